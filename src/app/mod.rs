@@ -1,0 +1,323 @@
+//! The command line: options are parsed into typed structs (`args`), validated in one place
+//! (`Options::from_args` and friends) before any work, then the analysis runs and the
+//! outputs are written atomically. Usage errors exit 2, other failures 1, each as one line.
+
+pub mod args;
+pub mod bench;
+
+use crate::analysis::{memory_needed, run_map, run_mode_counts, MapSummary, ModesSummary};
+use crate::backend::Backend;
+use crate::class::{Class, Hull};
+use crate::grid::Grid;
+use crate::model::{ModeSet, Particle, Physics};
+use crate::output::atomic::{check_writable, write_atomic};
+use crate::output::figure::{thousands, write_png};
+use crate::output::{csv, map_png};
+use args::{number_list, Cli, Command, GridArgs, MapArgs, ModesArgs};
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A failure, with the exit code it calls for.
+#[derive(Debug)]
+pub enum AppError {
+    /// Bad input: exit 2.
+    Usage(String),
+    /// The work failed: exit 1.
+    Failed(String),
+}
+
+impl AppError {
+    pub fn code(&self) -> i32 {
+        match self {
+            AppError::Usage(_) => 2,
+            AppError::Failed(_) => 1,
+        }
+    }
+
+    pub fn message(&self) -> &str {
+        match self {
+            AppError::Usage(m) | AppError::Failed(m) => m,
+        }
+    }
+}
+
+fn usage(flag: &str, value: impl std::fmt::Display, why: impl std::fmt::Display) -> AppError {
+    AppError::Usage(format!("{flag} {value}: {why}"))
+}
+
+/// Entry point of the binary: returns the process exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+                let _ = e.print();
+                return 0;
+            }
+            // clap's message, on one line: its first line names the flag and the value.
+            let text = e.render().to_string();
+            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            return 2;
+        }
+    };
+    match run(cli) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {}", e.message());
+            e.code()
+        }
+    }
+}
+
+pub fn run(cli: Cli) -> Result<(), AppError> {
+    match cli.command {
+        None => map_command(&cli.map),
+        Some(Command::Modes(args)) => modes_command(&args),
+        Some(Command::Bench(args)) => bench::bench_command(&args),
+    }
+}
+
+/// The largest grid accepted even for counts only: beyond it a run would take hours.
+pub const MAX_CELLS: u64 = 1 << 40;
+
+fn grid_from(args: &GridArgs) -> Result<Grid, AppError> {
+    if !args.height.is_positive() {
+        return Err(usage("--height", args.height, "the channel height must be positive"));
+    }
+    if !args.spacing.is_positive() {
+        return Err(usage("--spacing", args.spacing, "the grid spacing must be positive"));
+    }
+    let grid = Grid::new(args.spacing, args.height, 2).map_err(|why| usage("--spacing", args.spacing, why))?;
+    match grid.cells() {
+        Some(c) if c <= MAX_CELLS => Ok(grid),
+        _ => Err(usage(
+            "--spacing",
+            args.spacing,
+            format!("gives a {} x {} grid, more than the {} cells a run may take", grid.points, grid.points, thousands(MAX_CELLS)),
+        )),
+    }
+}
+
+/// Memory this machine can give a run: half of what the kernel reports available.
+pub fn memory_budget() -> u128 {
+    let avail_kb = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        m.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u128>().ok())
+    });
+    avail_kb.map(|kb| kb * 1024 / 2).unwrap_or(4 << 30)
+}
+
+fn human_bytes(b: u128) -> String {
+    let units = ["B", "KB", "MB", "GB", "TB", "PB"];
+    let mut v = b as f64;
+    let mut i = 0;
+    while v >= 1000.0 && i + 1 < units.len() {
+        v /= 1000.0;
+        i += 1;
+    }
+    format!("{v:.1} {}", units[i])
+}
+
+fn check_memory(grid: &Grid, n_modes: usize, keep: bool, raw: bool) -> Result<(), AppError> {
+    let need = memory_needed(grid, n_modes, keep, raw);
+    let budget = memory_budget();
+    if need > budget {
+        let hint = if keep { "use a coarser --spacing, or drop -o/--csv to count only" } else { "use a coarser --spacing" };
+        return Err(AppError::Usage(format!(
+            "--spacing {}: a {} x {} grid would need {} of memory, more than the {} this run may use; {hint}",
+            grid.spacing,
+            grid.points,
+            grid.points,
+            human_bytes(need),
+            human_bytes(budget)
+        )));
+    }
+    Ok(())
+}
+
+fn check_output(flag: &str, path: &Option<PathBuf>) -> Result<(), AppError> {
+    if let Some(p) = path {
+        check_writable(p).map_err(|why| usage(flag, p.display(), why))?;
+    }
+    Ok(())
+}
+
+/// A progress bar on stderr for long work (hidden when stderr is not a terminal).
+fn progress_bar(rows: u64, work: f64, what: &str) -> Option<ProgressBar> {
+    // About a second of work on two cores.
+    if work < 2e8 {
+        return None;
+    }
+    let bar = ProgressBar::with_draw_target(Some(rows), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% {elapsed} eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_message(what.to_string());
+    Some(bar)
+}
+
+/// Everything the map command needs, validated.
+struct MapOptions {
+    grid: Grid,
+    modes: ModeSet,
+    physics: Physics,
+    hull: Hull,
+}
+
+fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
+    let grid = grid_from(&args.grid)?;
+    let modes = match &args.mode_set {
+        Some(set) => set.clone(),
+        None => ModeSet::first(args.modes).map_err(|why| usage("--modes", args.modes, why))?,
+    };
+    let radii = &args.radii.0;
+    let list = |v: &[crate::units::Length]| v.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(",");
+    if radii.len() != 2 {
+        return Err(usage("--radii", list(radii), format!("needs one radius per particle (2), got {}", radii.len())));
+    }
+    if let Some(bad) = radii.iter().find(|r| !r.is_positive()) {
+        return Err(usage("--radii", list(radii), format!("radii must be positive, got {bad}")));
+    }
+    let contrast = number_list(&args.contrast, 2, "particle", |v| {
+        if v == 0.0 { Err("a contrast factor of 0 means the particle does not move; give a nonzero value".into()) } else { Ok(()) }
+    })
+    .map_err(|why| usage("--contrast", &args.contrast, why))?;
+    let energy = number_list(&args.energy, modes.len(), "mode", |v| {
+        if v > 0.0 { Ok(()) } else { Err(format!("acoustic energy densities must be positive, got {v}")) }
+    })
+    .map_err(|why| usage("--energy", &args.energy, why))?;
+    let physics = Physics {
+        height: args.grid.height,
+        viscosity: args.viscosity,
+        particles: radii.iter().zip(&contrast).map(|(&radius, &contrast)| Particle { radius, contrast }).collect(),
+        energy,
+    };
+    check_output("--output", &args.output)?;
+    check_output("--csv", &args.csv)?;
+    let keep = args.output.is_some() || args.csv.is_some();
+    check_memory(&grid, modes.len(), keep, args.raw)?;
+    Ok(MapOptions { grid, modes, physics, hull: args.grid.hull })
+}
+
+fn write_file(path: &Path, fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>) -> Result<(), AppError> {
+    write_atomic(path, fill).map_err(|e| AppError::Failed(format!("writing '{}' failed: {e}", path.display())))
+}
+
+fn map_command(args: &MapArgs) -> Result<(), AppError> {
+    let opts = map_options(args)?;
+    let backend = Backend::Cpu;
+    let keep = args.output.is_some() || args.csv.is_some();
+    let p = opts.grid.points;
+    let bar = progress_bar(p, (p * p) as f64 * opts.modes.len() as f64, "classifying");
+    let tick = |rows: u64| {
+        if let Some(b) = &bar {
+            b.inc(rows)
+        }
+    };
+    let outcome = run_map(backend, &opts.grid, &opts.modes, keep, &tick);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let summary = MapSummary::new(&opts.grid, &opts.modes, &opts.physics, opts.hull, backend.info(), &outcome);
+    let classes = outcome.classes.as_deref().unwrap_or(&[]);
+    if let Some(path) = &args.output {
+        let img = if args.raw {
+            map_png::raw_map(&opts.grid, classes, opts.hull)
+        } else {
+            let labels = map_png::MapLabels { modes: &opts.modes.describe(), hull: opts.hull, counts: outcome.counts };
+            map_png::figure_map(&opts.grid, classes, &labels).map_err(|e| AppError::Failed(e.to_string()))?
+        };
+        write_file(path, |w| write_png(&img, w))?;
+    }
+    if let Some(path) = &args.csv {
+        write_file(path, |w| csv::write_cells(&opts.grid, classes, w))?;
+    }
+    if args.grid.json {
+        println!("{}", serde_json::to_string(&summary).expect("summary serialises"));
+    } else {
+        print_map_summary(&summary, &opts, args);
+    }
+    Ok(())
+}
+
+fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArgs) {
+    let g = &opts.grid;
+    println!(
+        "gridmap: modes {} on a {} x {} grid (spacing {}, height {}), {} hull",
+        opts.modes.describe(),
+        g.points,
+        g.points,
+        g.spacing,
+        g.height,
+        s.hull.name()
+    );
+    for class in Class::ALL {
+        let n = opts_count(s, class);
+        println!("  {:<11} {:>12}  {:>5.1} %", class.name(), thousands(n), 100.0 * n as f64 / s.points.max(1) as f64);
+    }
+    println!(
+        "  locally controllable ({}): {} of {} = {:.2} %   (strict {:.2} %, closed {:.2} %)",
+        s.hull.name(),
+        thousands(s.controllable),
+        thousands(s.points),
+        s.percent,
+        s.percent_strict,
+        s.percent_closed
+    );
+    println!("  backend {} ({} threads), {:.1} ms", s.backend.kind, s.backend.threads, s.elapsed_ms);
+    for path in [&args.output, &args.csv].into_iter().flatten() {
+        println!("  wrote {}", path.display());
+    }
+}
+
+fn opts_count(s: &MapSummary, class: Class) -> u64 {
+    match class {
+        Class::Interior => s.interior,
+        Class::Boundary => s.boundary,
+        Class::Outside => s.outside,
+        Class::Degenerate => s.degenerate,
+    }
+}
+
+fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
+    if args.from > args.to {
+        return Err(usage("--from", args.from, format!("is larger than --to {}", args.to)));
+    }
+    let grid = grid_from(&args.grid)?;
+    check_memory(&grid, args.to as usize, false, false)?;
+    let backend = Backend::Cpu;
+    let start = Instant::now();
+    let p = grid.points;
+    let bar = progress_bar(p, (p * p) as f64 * args.to as f64, "classifying");
+    let tick = |rows: u64| {
+        if let Some(b) = &bar {
+            b.inc(rows)
+        }
+    };
+    let counts = run_mode_counts(backend, &grid, args.to, &tick).map_err(|why| usage("--to", args.to, why))?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let hull = args.grid.hull;
+    let summary = ModesSummary::new(&grid, args.from, &counts, hull, args.target, backend.info(), start.elapsed());
+    if args.grid.json {
+        println!("{}", serde_json::to_string(&summary).expect("summary serialises"));
+        return Ok(());
+    }
+    println!("gridmap modes: {} x {} grid (spacing {}, height {}), modes 1..N", p, p, grid.spacing, grid.height);
+    println!("{:>4} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9}", "N", "interior", "boundary", "outside", "degenerate", "strict %", "closed %");
+    for r in &summary.rows {
+        println!(
+            "{:>4} {:>10} {:>10} {:>10} {:>10} {:>9.2} {:>9.2}",
+            r.modes, r.interior, r.boundary, r.outside, r.degenerate, r.percent_strict, r.percent_closed
+        );
+    }
+    match summary.first_reaching_target {
+        Some(n) => println!("smallest N reaching {} % ({} hull): {n}", args.target, hull.name()),
+        None => println!("no N in {}..{} reaches {} % ({} hull)", args.from, args.to, args.target, hull.name()),
+    }
+    println!("backend {} ({} threads), {:.1} ms", summary.backend.kind, summary.backend.threads, summary.elapsed_ms);
+    Ok(())
+}

@@ -1,0 +1,4 @@
+//! CPU bodies of the kernels, one file per kernel, written to be read beside the WGSL of the
+//! same name. They are the fallback where no GPU works and the oracle of the GPU path.
+
+pub mod interior2d;

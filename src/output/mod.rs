@@ -1,0 +1,6 @@
+//! Everything the tool writes: atomic files, PNG maps, CSV tables.
+
+pub mod atomic;
+pub mod csv;
+pub mod figure;
+pub mod map_png;

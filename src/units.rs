@@ -1,0 +1,281 @@
+//! Physical quantities given on the command line, parsed exactly.
+//!
+//! Lengths are kept as exact decimals (`mantissa * 10^exp10` metres) so that the grid
+//! spacing over the channel height is an exact rational: the sample points are then
+//! `x = k * s / M` with integers `s`, `M`, which is what makes the degenerate lines exact
+//! (DESIGN.md section 2, "Exact degeneracy").
+
+use std::fmt;
+
+/// A length in metres, `mantissa * 10^exp10`, exact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Length {
+    /// Signed so that a negative input can be reported by the caller with its flag.
+    pub mantissa: i128,
+    pub exp10: i32,
+}
+
+/// Units a length may carry, with their power of ten relative to the metre.
+const LENGTH_UNITS: &[(&str, i32)] = &[
+    ("m", 0),
+    ("cm", -2),
+    ("mm", -3),
+    ("um", -6),
+    ("\u{b5}m", -6), // MICRO SIGN
+    ("\u{3bc}m", -6), // GREEK SMALL LETTER MU
+    ("nm", -9),
+];
+
+const LENGTH_HINT: &str = "write a length with its unit, e.g. 5um, 5\u{b5}m, 0.005mm or 5e-6m";
+
+impl Length {
+    pub fn from_um(um: i64) -> Length {
+        Length { mantissa: um as i128, exp10: -6 }
+    }
+
+    pub fn meters(&self) -> f64 {
+        self.mantissa as f64 * 10f64.powi(self.exp10)
+    }
+
+    pub fn micrometers(&self) -> f64 {
+        self.mantissa as f64 * 10f64.powi(self.exp10 + 6)
+    }
+
+    /// `k` times this length, exactly (`None` past 128 bits).
+    pub fn times(&self, k: u64) -> Option<Length> {
+        Some(Length { mantissa: self.mantissa.checked_mul(k as i128)?, exp10: self.exp10 })
+    }
+
+    /// The value in micrometres as an exact decimal string, without trailing zeros.
+    pub fn micrometers_exact(&self) -> String {
+        exact_decimal(self.mantissa, self.exp10 + 6)
+    }
+
+    pub fn is_positive(&self) -> bool {
+        self.mantissa > 0
+    }
+
+    /// `self / other` as a reduced fraction `(num, den)`, both positive.
+    /// `None` when either is not positive or the exact values do not fit in 128 bits.
+    pub fn ratio(&self, other: &Length) -> Option<(u128, u128)> {
+        if !self.is_positive() || !other.is_positive() {
+            return None;
+        }
+        let (mut num, mut den) = (self.mantissa as u128, other.mantissa as u128);
+        let shift = self.exp10 - other.exp10;
+        let scale = 10u128.checked_pow(shift.unsigned_abs())?;
+        if shift >= 0 {
+            num = num.checked_mul(scale)?;
+        } else {
+            den = den.checked_mul(scale)?;
+        }
+        let g = gcd(num, den);
+        Some((num / g, den / g))
+    }
+
+    /// Parses `5um`, `5 um`, `5µm`, `0.005mm`, `5e-6m`. A bare number is refused with a
+    /// message saying which unit to add.
+    pub fn parse(text: &str) -> Result<Length, String> {
+        let t = text.trim();
+        let split = t
+            .char_indices()
+            .find(|&(i, c)| {
+                c.is_alphabetic() && !((c == 'e' || c == 'E') && exponent_follows(&t[i + 1..]))
+            })
+            .map(|(i, _)| i)
+            .unwrap_or(t.len());
+        let (number, unit) = (t[..split].trim(), t[split..].trim());
+        let dec = Decimal::parse(number).ok_or_else(|| format!("'{text}' is not a length: {LENGTH_HINT}"))?;
+        if unit.is_empty() {
+            return Err(format!("'{text}' has no unit: {LENGTH_HINT}"));
+        }
+        let &(_, unit_exp) = LENGTH_UNITS
+            .iter()
+            .find(|(name, _)| *name == unit)
+            .ok_or_else(|| format!("unknown length unit '{unit}' in '{text}': use m, cm, mm, um (\u{b5}m) or nm"))?;
+        Ok(Length { mantissa: dec.mantissa, exp10: dec.exp10 + unit_exp })
+    }
+}
+
+fn exponent_follows(rest: &str) -> bool {
+    let rest = rest.strip_prefix(['+', '-']).unwrap_or(rest);
+    rest.starts_with(|c: char| c.is_ascii_digit())
+}
+
+impl fmt::Display for Length {
+    /// Micrometres, the unit of the paper, without trailing zeros.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}um", self.micrometers_exact())
+    }
+}
+
+/// `mantissa * 10^exp10` written out exactly, e.g. `(25, -1)` as `2.5`.
+pub fn exact_decimal(mantissa: i128, exp10: i32) -> String {
+    let sign = if mantissa < 0 { "-" } else { "" };
+    let digits = mantissa.unsigned_abs().to_string();
+    if exp10 >= 0 {
+        if mantissa == 0 {
+            return "0".into();
+        }
+        return format!("{sign}{digits}{}", "0".repeat(exp10 as usize));
+    }
+    let frac_len = (-exp10) as usize;
+    let padded = if digits.len() <= frac_len { format!("{}{digits}", "0".repeat(frac_len + 1 - digits.len())) } else { digits };
+    let (int, frac) = padded.split_at(padded.len() - frac_len);
+    let frac = frac.trim_end_matches('0');
+    if frac.is_empty() { format!("{sign}{int}") } else { format!("{sign}{int}.{frac}") }
+}
+
+/// Formats a float with up to 6 significant decimals and no trailing zeros.
+pub fn fmt_number(v: f64) -> String {
+    let s = format!("{:.6}", v);
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s.is_empty() || s == "-0" { "0".to_string() } else { s.to_string() }
+}
+
+/// An exact decimal number `mantissa * 10^exp10`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Decimal {
+    pub mantissa: i128,
+    pub exp10: i32,
+}
+
+impl Decimal {
+    /// Plain decimal syntax: `-12.5`, `5e-6`, `.5`. No `inf`, no `nan`.
+    pub fn parse(s: &str) -> Option<Decimal> {
+        let (neg, body) = match s.strip_prefix('-') {
+            Some(rest) => (true, rest),
+            None => (false, s.strip_prefix('+').unwrap_or(s)),
+        };
+        let (mant, exp) = match body.find(['e', 'E']) {
+            Some(i) => (&body[..i], Some(&body[i + 1..])),
+            None => (body, None),
+        };
+        let (int_part, frac_part) = match mant.find('.') {
+            Some(i) => (&mant[..i], &mant[i + 1..]),
+            None => (mant, ""),
+        };
+        if int_part.is_empty() && frac_part.is_empty() {
+            return None;
+        }
+        if !int_part.chars().chain(frac_part.chars()).all(|c| c.is_ascii_digit()) {
+            return None;
+        }
+        let mut mantissa: i128 = 0;
+        for c in int_part.chars().chain(frac_part.chars()) {
+            mantissa = mantissa.checked_mul(10)?.checked_add(c.to_digit(10)? as i128)?;
+        }
+        let mut exp10 = -(frac_part.len() as i32);
+        if let Some(e) = exp {
+            let e: i32 = e.parse().ok()?;
+            if e.abs() > 300 {
+                return None;
+            }
+            exp10 += e;
+        }
+        Some(Decimal { mantissa: if neg { -mantissa } else { mantissa }, exp10 })
+    }
+
+    pub fn value(&self) -> f64 {
+        format!("{}e{}", self.mantissa, self.exp10).parse().unwrap_or(f64::NAN)
+    }
+}
+
+/// A plain finite number (contrast factors); `nan`, `inf` and garbage are refused.
+pub fn parse_number(text: &str) -> Result<f64, String> {
+    Decimal::parse(text.trim())
+        .map(|d| d.value())
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| format!("'{text}' is not a finite number"))
+}
+
+/// A quantity with an optional unit from `units` (name, factor to the SI unit); a bare
+/// number is taken in the SI unit `si`.
+pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f64, String> {
+    let t = text.trim();
+    let split = t
+        .char_indices()
+        .find(|&(i, c)| {
+            c.is_alphabetic() && !((c == 'e' || c == 'E') && exponent_follows(&t[i + 1..]))
+        })
+        .map(|(i, _)| i)
+        .unwrap_or(t.len());
+    let (number, unit) = (t[..split].trim(), t[split..].trim());
+    let value = parse_number(number).map_err(|_| format!("'{text}' is not a number in {si}"))?;
+    if unit.is_empty() {
+        return Ok(value);
+    }
+    let compact: String = unit.chars().filter(|c| !c.is_whitespace() && *c != '*' && *c != '.' && *c != '\u{b7}').collect();
+    units
+        .iter()
+        .find(|(name, _)| *name == compact)
+        .map(|&(_, factor)| value * factor)
+        .ok_or_else(|| {
+            let names: Vec<&str> = units.iter().map(|(n, _)| *n).collect();
+            format!("unknown unit '{unit}' in '{text}': use {} (or a bare number in {si})", names.join(", "))
+        })
+}
+
+pub fn gcd(mut a: u128, mut b: u128) -> u128 {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lengths_in_every_unit_are_exact() {
+        let five = Length::parse("5um").unwrap();
+        for s in ["5um", "5 um", "5\u{b5}m", "5\u{3bc}m", "0.005mm", "5e-6m", "5E-6 m", "5000nm", "0.0005cm"] {
+            let l = Length::parse(s).unwrap();
+            assert_eq!(l.ratio(&five), Some((1, 1)), "{s}");
+        }
+        let h = Length::parse("800um").unwrap();
+        assert_eq!(five.ratio(&h), Some((1, 160)));
+        assert_eq!(Length::parse("2.5um").unwrap().ratio(&h), Some((1, 320)));
+        assert_eq!(Length::parse("7um").unwrap().ratio(&h), Some((7, 800)));
+    }
+
+    #[test]
+    fn exact_decimals() {
+        assert_eq!(exact_decimal(25, -1), "2.5");
+        assert_eq!(exact_decimal(5, 0), "5");
+        assert_eq!(exact_decimal(5, 2), "500");
+        assert_eq!(exact_decimal(3, -3), "0.003");
+        assert_eq!(exact_decimal(30, -1), "3");
+        assert_eq!(Length::parse("0.1um").unwrap().times(3).unwrap().micrometers_exact(), "0.3");
+        assert_eq!(Length::parse("5e-6m").unwrap().to_string(), "5um");
+    }
+
+    #[test]
+    fn bad_lengths_say_why() {
+        assert!(Length::parse("5").unwrap_err().contains("no unit"));
+        assert!(Length::parse("5parsec").unwrap_err().contains("unknown length unit 'parsec'"));
+        assert!(Length::parse("abc").unwrap_err().contains("not a length"));
+        assert!(Length::parse("nan").unwrap_err().contains("not a length"));
+        assert!(Length::parse("").is_err());
+        assert!(!Length::parse("0um").unwrap().is_positive());
+        assert!(!Length::parse("-1mm").unwrap().is_positive());
+    }
+
+    #[test]
+    fn numbers_refuse_nan_and_inf() {
+        assert_eq!(parse_number("0.17").unwrap(), 0.17);
+        assert_eq!(parse_number("-0.5").unwrap(), -0.5);
+        assert!(parse_number("nan").is_err());
+        assert!(parse_number("inf").is_err());
+        assert!(parse_number("1e999").is_err());
+    }
+
+    #[test]
+    fn units_convert() {
+        let visc = [("Pas", 1.0), ("mPas", 1e-3)];
+        assert!((parse_with_units("0.89mPa s", "Pa s", &visc).unwrap() - 0.89e-3).abs() < 1e-18);
+        assert_eq!(parse_with_units("1e-3", "Pa s", &visc).unwrap(), 1e-3);
+        assert!(parse_with_units("1 furlong", "Pa s", &visc).is_err());
+    }
+}
