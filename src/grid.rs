@@ -70,17 +70,33 @@ impl Grid {
     }
 }
 
-/// `sin(2 pi r / m)` for `0 <= r < m`, with `sin = 0` exactly at `r = 0` and `2 r = m`, and
-/// exact antisymmetry `exact_sine(m - r) == -exact_sine(r)`.
+/// `sin(2 pi r / m)` for `0 <= r < m`, evaluated at a canonical representative so that every
+/// symmetry of the sine that maps the grid onto itself holds bit for bit:
+/// zeros at `r = 0` and `2 r = m`; `sin(2 pi (m - r) / m) = -sin(2 pi r / m)` (reflection
+/// `x -> 1 - x`); for even `m`, `sin(2 pi (r + m/2) / m) = -sin(2 pi r / m)` (shift by 1/2);
+/// for `m` divisible by 4, `sin(2 pi (m/2 - r) / m) = sin(2 pi r / m)`. Then the vectors on
+/// `x2 = x1 +- 1/2` and `x1 + x2 = 1/2, 3/2` lie exactly on the diagonals, as they do in exact
+/// arithmetic, instead of a rounding error away from them.
 pub fn exact_sine(r: u64, m: u64) -> f64 {
     debug_assert!(r < m);
-    if r == 0 || 2 * r == m {
-        0.0
+    let (mut r, mut sign) = (r, 1.0);
+    if m % 2 == 0 && 2 * r >= m {
+        // sin(theta + pi) = -sin(theta)
+        r -= m / 2;
+        sign = -1.0;
     } else if 2 * r > m {
-        -exact_sine(m - r, m)
-    } else {
-        (2.0 * PI * (r as f64 / m as f64)).sin()
+        // sin(2 pi - theta) = -sin(theta)
+        r = m - r;
+        sign = -1.0;
     }
+    if r == 0 || 2 * r == m {
+        return 0.0;
+    }
+    if m % 4 == 0 && 4 * r > m {
+        // sin(pi - theta) = sin(theta)
+        r = m / 2 - r;
+    }
+    sign * (2.0 * PI * (r as f64 / m as f64)).sin()
 }
 
 /// The mode values of one axis: `value(k, j) = sin(2 pi u_j x_k)` for every grid point `k`
@@ -151,6 +167,12 @@ mod tests {
             }
             for r in 1..m.min(5000) {
                 assert_eq!(exact_sine(m - r, m), -exact_sine(r, m), "m={m} r={r}");
+                if m % 2 == 0 {
+                    assert_eq!(exact_sine((r + m / 2) % m, m), -exact_sine(r, m), "m={m} r={r}");
+                }
+                if m % 4 == 0 && r < m / 2 {
+                    assert_eq!(exact_sine(m / 2 - r, m), exact_sine(r, m), "m={m} r={r}");
+                }
                 let want = (2.0 * PI * r as f64 / m as f64).sin();
                 assert!((exact_sine(r, m) - want).abs() < 1e-12, "m={m} r={r}");
             }

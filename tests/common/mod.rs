@@ -1,0 +1,24 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use gridmap::backend::Backend;
+use gridmap::grid::Grid;
+use gridmap::model::ModeSet;
+use gridmap::units::Length;
+
+pub fn grid(spacing: &str) -> Grid {
+    Grid::new(Length::parse(spacing).unwrap(), Length::parse("800um").unwrap(), 2).unwrap()
+}
+
+/// The class codes of every cell (`i1 * points + i2`) for modes 1..n.
+pub fn class_map(grid: &Grid, n: u32) -> Vec<u8> {
+    let out = gridmap::analysis::run_map(Backend::Cpu, grid, &ModeSet::first(n).unwrap(), true, &|_| {});
+    out.classes.unwrap()
+}
+
+/// `k1 / M` and friends as exact integer tests on the grid `x = k s / M`.
+pub fn on_degenerate_line(grid: &Grid, k1: u64, k2: u64) -> bool {
+    let (s, m) = (grid.step, grid.period);
+    let (a, b) = (k1 * s, k2 * s);
+    2 * a == m || 2 * b == m || a == b || a + b == m
+}
