@@ -23,21 +23,48 @@ pub struct MapOutcome {
     pub elapsed: Duration,
 }
 
+/// How a run visits the grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Visit {
+    /// Every cell, classes kept (for a picture or a table).
+    Classes,
+    /// Counts only; on a symmetric grid (`Grid::is_symmetric`) only the fundamental domain
+    /// of its 8-fold symmetry when `fold` is set (exact: see `cpu::interior2d`).
+    Counts { fold: bool },
+}
+
+impl Visit {
+    /// Whether this visit folds on this grid.
+    pub fn folds(self, grid: &Grid) -> bool {
+        matches!(self, Visit::Counts { fold: true }) && grid.is_symmetric()
+    }
+
+    /// Rows the progress callback will be told about in all.
+    pub fn progress_rows(self, grid: &Grid) -> u64 {
+        Backend::dispatch_rows(grid.points as usize, self.folds(grid)) as u64
+    }
+}
+
 /// Classifies every cell of the two-particle grid under the mode set.
-pub fn run_map(backend: Backend, grid: &Grid, modes: &ModeSet, keep_classes: bool, progress: &(dyn Fn(u64) + Sync)) -> MapOutcome {
+pub fn run_map(backend: Backend, grid: &Grid, modes: &ModeSet, visit: Visit, progress: &(dyn Fn(u64) + Sync)) -> MapOutcome {
     let start = Instant::now();
     let axis = AxisTable::new(grid, modes);
     let p = grid.points as usize;
-    let mut classes = keep_classes.then(|| vec![0u8; p * p]);
-    let counts = backend.interior2d(p, &axis, classes.as_deref_mut(), progress);
+    let (counts, classes) = match visit {
+        Visit::Classes => {
+            let mut classes = vec![0u8; p * p];
+            (backend.interior2d(p, &axis, &mut classes, progress), Some(classes))
+        }
+        Visit::Counts { .. } => (backend.interior2d_counts(p, &axis, visit.folds(grid), progress), None),
+    };
     MapOutcome { counts, classes, elapsed: start.elapsed() }
 }
 
 /// Counts for modes `1..=n` for every `n` in `1..=to`, in one pass over the grid.
-pub fn run_mode_counts(backend: Backend, grid: &Grid, to: u32, progress: &(dyn Fn(u64) + Sync)) -> Result<Vec<ClassCounts>, String> {
+pub fn run_mode_counts(backend: Backend, grid: &Grid, to: u32, fold: bool, progress: &(dyn Fn(u64) + Sync)) -> Result<Vec<ClassCounts>, String> {
     let modes = ModeSet::first(to)?;
     let axis = AxisTable::new(grid, &modes);
-    Ok(backend.interior2d_prefixes(grid.points as usize, &axis, progress))
+    Ok(backend.interior2d_prefixes(grid.points as usize, &axis, fold && grid.is_symmetric(), progress))
 }
 
 #[derive(Serialize)]
@@ -68,6 +95,8 @@ pub struct MapSummary {
     pub percent_closed: f64,
     pub hull: Hull,
     pub backend: BackendInfo,
+    /// Whether only the fundamental domain of the grid's 8-fold symmetry was visited.
+    pub symmetry_fold: bool,
     pub elapsed_ms: f64,
     pub particles: Vec<ParticleSummary>,
     pub viscosity_pa_s: f64,
@@ -75,7 +104,7 @@ pub struct MapSummary {
 }
 
 impl MapSummary {
-    pub fn new(grid: &Grid, modes: &ModeSet, physics: &Physics, hull: Hull, backend: BackendInfo, outcome: &MapOutcome) -> MapSummary {
+    pub fn new(grid: &Grid, modes: &ModeSet, physics: &Physics, hull: Hull, backend: BackendInfo, visit: Visit, outcome: &MapOutcome) -> MapSummary {
         let c = &outcome.counts;
         MapSummary {
             modes: modes.modes().to_vec(),
@@ -93,6 +122,7 @@ impl MapSummary {
             percent_closed: c.percent(Hull::Closed),
             hull,
             backend,
+            symmetry_fold: visit.folds(grid),
             elapsed_ms: outcome.elapsed.as_secs_f64() * 1e3,
             particles: physics
                 .particles

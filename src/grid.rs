@@ -54,6 +54,11 @@ impl Grid {
         self.points.checked_pow(self.dims as u32)
     }
 
+    /// Whether `x -> 1 - x` maps the grid onto itself (the last point mirrors the first).
+    pub fn is_symmetric(&self) -> bool {
+        (self.points + 1) as u128 * self.step as u128 == self.period as u128
+    }
+
     /// Scaled coordinate of the `k`-th point, `k = 1..=points`.
     pub fn coordinate(&self, k: u64) -> f64 {
         (k as f64 * self.step as f64) / self.period as f64

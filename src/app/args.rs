@@ -50,6 +50,11 @@ pub struct GridArgs {
     pub json: bool,
 }
 
+/// Shared by the counting commands.
+const NO_FOLD_HELP: &str = "Visit every cell even when counting only. By default a count on a grid that \
+x -> 1 - x maps onto itself visits one eighth of it: the verdict is exactly invariant under \
+reflecting either coordinate and under swapping the particles, so the counts are the same.";
+
 #[derive(Args, Debug)]
 pub struct MapArgs {
     /// Play modes 1..N.
@@ -83,6 +88,8 @@ pub struct MapArgs {
     /// Write one row per cell: x1_um,x2_um,class.
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
+    #[arg(long, help = NO_FOLD_HELP)]
+    pub no_fold: bool,
 }
 
 #[derive(Args, Debug)]
@@ -98,6 +105,8 @@ pub struct ModesArgs {
     pub target: f64,
     #[command(flatten)]
     pub grid: GridArgs,
+    #[arg(long, help = NO_FOLD_HELP)]
+    pub no_fold: bool,
 }
 
 #[derive(Args, Debug)]

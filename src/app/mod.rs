@@ -5,7 +5,7 @@
 pub mod args;
 pub mod bench;
 
-use crate::analysis::{memory_needed, run_map, run_mode_counts, MapSummary, ModesSummary};
+use crate::analysis::{memory_needed, run_map, run_mode_counts, MapSummary, ModesSummary, Visit};
 use crate::backend::Backend;
 use crate::class::{Class, Hull};
 use crate::grid::Grid;
@@ -80,8 +80,9 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
     }
 }
 
-/// The largest grid accepted even for counts only: beyond it a run would take hours.
-pub const MAX_CELLS: u64 = 1 << 40;
+/// The largest grid accepted even for counts only: 10^11 cells, about a quarter of an hour at
+/// 10^8 cells/s; beyond it a run would take hours.
+pub const MAX_CELLS: u64 = 100_000_000_000;
 
 fn grid_from(args: &GridArgs) -> Result<Grid, AppError> {
     if !args.height.is_positive() {
@@ -96,7 +97,13 @@ fn grid_from(args: &GridArgs) -> Result<Grid, AppError> {
         _ => Err(usage(
             "--spacing",
             args.spacing,
-            format!("gives a {} x {} grid, more than the {} cells a run may take", grid.points, grid.points, thousands(MAX_CELLS)),
+            format!(
+                "gives a {} x {} grid ({} cells), more than the {} cells a run may take (hours of work); use a coarser spacing",
+                grid.points,
+                grid.points,
+                grid.cells().map(thousands).unwrap_or_else(|| "more than 2^64".into()),
+                thousands(MAX_CELLS)
+            ),
         )),
     }
 }
@@ -209,18 +216,20 @@ fn map_command(args: &MapArgs) -> Result<(), AppError> {
     let opts = map_options(args)?;
     let backend = Backend::Cpu;
     let keep = args.output.is_some() || args.csv.is_some();
+    let visit = if keep { Visit::Classes } else { Visit::Counts { fold: !args.no_fold } };
     let p = opts.grid.points;
-    let bar = progress_bar(p, (p * p) as f64 * opts.modes.len() as f64, "classifying");
+    let work = (p * p) as f64 * opts.modes.len() as f64 / if visit.folds(&opts.grid) { 8.0 } else { 1.0 };
+    let bar = progress_bar(visit.progress_rows(&opts.grid), work, "classifying");
     let tick = |rows: u64| {
         if let Some(b) = &bar {
             b.inc(rows)
         }
     };
-    let outcome = run_map(backend, &opts.grid, &opts.modes, keep, &tick);
+    let outcome = run_map(backend, &opts.grid, &opts.modes, visit, &tick);
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let summary = MapSummary::new(&opts.grid, &opts.modes, &opts.physics, opts.hull, backend.info(), &outcome);
+    let summary = MapSummary::new(&opts.grid, &opts.modes, &opts.physics, opts.hull, backend.info(), visit, &outcome);
     let classes = outcome.classes.as_deref().unwrap_or(&[]);
     if let Some(path) = &args.output {
         let img = if args.raw {
@@ -266,7 +275,8 @@ fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArgs) {
         s.percent_strict,
         s.percent_closed
     );
-    println!("  backend {} ({} threads), {:.1} ms", s.backend.kind, s.backend.threads, s.elapsed_ms);
+    let fold = if s.symmetry_fold { ", 8-fold symmetry" } else { "" };
+    println!("  backend {} ({} threads{fold}), {:.1} ms", s.backend.kind, s.backend.threads, s.elapsed_ms);
     for path in [&args.output, &args.csv].into_iter().flatten() {
         println!("  wrote {}", path.display());
     }
@@ -290,13 +300,15 @@ fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
     let backend = Backend::Cpu;
     let start = Instant::now();
     let p = grid.points;
-    let bar = progress_bar(p, (p * p) as f64 * args.to as f64, "classifying");
+    let visit = Visit::Counts { fold: !args.no_fold };
+    let work = (p * p) as f64 * args.to as f64 / if visit.folds(&grid) { 8.0 } else { 1.0 };
+    let bar = progress_bar(visit.progress_rows(&grid), work, "classifying");
     let tick = |rows: u64| {
         if let Some(b) = &bar {
             b.inc(rows)
         }
     };
-    let counts = run_mode_counts(backend, &grid, args.to, &tick).map_err(|why| usage("--to", args.to, why))?;
+    let counts = run_mode_counts(backend, &grid, args.to, !args.no_fold, &tick).map_err(|why| usage("--to", args.to, why))?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

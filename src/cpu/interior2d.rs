@@ -38,15 +38,25 @@ pub struct Interior2dParams {
     pub row_offset: u32,
     /// Rows in this dispatch.
     pub rows: u32,
+    /// Nonzero: visit only the fundamental domain of the grid's symmetry, with weights
+    /// (counts only; see `for_each_cell`).
+    pub folded: u32,
+    pub _pad: [u32; 3],
 }
 
-/// Sign of `a x b` with the tolerance above: -1, 0 or 1.
+/// Sign of `a x b` with the tolerance above: -1, 0 or 1. The kernel's vectors have
+/// coordinates in [-1, 1] (sines, or vectors scaled to unit max-norm), so `|a.x b.y| + |a.y b.x|
+/// <= 2` and any `|a x b| > 2 CROSS_REL_TOL` is a clear sign: the exact test runs only below that.
 #[inline(always)]
 fn side(a: DVec2, b: DVec2) -> i32 {
     let p = a.x * b.y;
     let q = a.y * b.x;
     let d = p - q;
-    if d.abs() <= CROSS_REL_TOL * (p.abs() + q.abs()) {
+    if d > 2.0 * CROSS_REL_TOL {
+        1
+    } else if d < -2.0 * CROSS_REL_TOL {
+        -1
+    } else if d.abs() <= CROSS_REL_TOL * (p.abs() + q.abs()) {
         0
     } else if d > 0.0 {
         1
@@ -146,10 +156,13 @@ impl ConeSweep {
     }
 }
 
-/// The verdict for any set of vectors in R^2 (physical or not).
+/// The verdict for any set of vectors in R^2 (physical or not). Each vector is first scaled to
+/// unit max-norm (a positive factor: the verdict does not change), as `side` expects.
 pub fn classify_vectors(vectors: impl IntoIterator<Item = DVec2>) -> Class {
     let mut sweep = ConeSweep::default();
     for v in vectors {
+        let m = v.abs().max_element();
+        let v = if m > 0.0 { v / m } else { v };
         if sweep.push(v) {
             break;
         }
@@ -161,8 +174,8 @@ pub fn classify_vectors(vectors: impl IntoIterator<Item = DVec2>) -> Class {
 #[inline(always)]
 pub fn interior2d_cell(a: &[f64], b: &[f64]) -> Class {
     let mut sweep = ConeSweep::default();
-    for j in 0..a.len() {
-        if sweep.push(DVec2::new(a[j], b[j])) {
+    for (&x, &y) in a.iter().zip(b) {
+        if sweep.push(DVec2::new(x, y)) {
             return Class::Interior;
         }
     }
@@ -191,8 +204,8 @@ pub fn interior2d(params: &Interior2dParams, axis: &[f64], classes: Option<&mut 
     for r in 0..params.rows as usize {
         let i1 = params.row_offset as usize + r;
         let a = &axis[i1 * n..(i1 + 1) * n];
-        for i2 in 0..p {
-            let class = interior2d_cell(a, &axis[i2 * n..(i2 + 1) * n]);
+        for (i2, b) in axis.chunks_exact(n).take(p).enumerate() {
+            let class = interior2d_cell(a, b);
             counts.add(class);
             if let Some(out) = classes.as_deref_mut() {
                 out[r * p + i2] = class as u8;
@@ -202,21 +215,53 @@ pub fn interior2d(params: &Interior2dParams, axis: &[f64], classes: Option<&mut 
     counts
 }
 
-/// One dispatch of the prefix variant: per-prefix counts, `counts[j]` for modes `u_1..u_{j+1}`.
-pub fn interior2d_prefixes(params: &Interior2dParams, axis: &[f64]) -> Vec<ClassCounts> {
+/// The cells a dispatch visits, with the number of grid cells each one stands for.
+///
+/// Unfolded: every cell of the rows, weight 1. Folded (`params.folded != 0`, only for grids
+/// mapped onto themselves by `x -> 1 - x`, i.e. `(points + 1) * step == period`): the verdict
+/// is invariant, bit for bit, under `x_i -> 1 - x_i` (the axis table is exactly antisymmetric,
+/// `side` flips sign exactly) and under swapping x1 and x2, so the cells
+/// `i1 <= i2 < ceil(points / 2)` stand for all eight images: weight `w(i1) w(i2)`, doubled
+/// off the diagonal, with `w(i) = 1` on the middle index of an odd axis and 2 elsewhere.
+#[inline(always)]
+fn for_each_cell(params: &Interior2dParams, axis: &[f64], mut visit: impl FnMut(&[f64], &[f64], u64)) {
     let (p, n) = (params.points as usize, params.n_modes as usize);
-    let mut counts = vec![ClassCounts::default(); n];
-    let mut scratch = vec![Class::Degenerate; n];
+    let half = p.div_ceil(2);
+    let w = |i: usize| if p % 2 == 1 && i == p / 2 { 1u64 } else { 2 };
     for r in 0..params.rows as usize {
         let i1 = params.row_offset as usize + r;
         let a = &axis[i1 * n..(i1 + 1) * n];
-        for i2 in 0..p {
-            interior2d_cell_prefixes(a, &axis[i2 * n..(i2 + 1) * n], &mut scratch);
-            for (c, &class) in counts.iter_mut().zip(&scratch) {
-                c.add(class);
+        if params.folded == 0 {
+            for b in axis.chunks_exact(n).take(p) {
+                visit(a, b, 1);
+            }
+        } else {
+            for i2 in i1..half {
+                let weight = w(i1) * w(i2) * if i1 == i2 { 1 } else { 2 };
+                visit(a, &axis[i2 * n..(i2 + 1) * n], weight);
             }
         }
     }
+}
+
+/// One dispatch, counts only (the rows of the fundamental domain when folded).
+pub fn interior2d_counts(params: &Interior2dParams, axis: &[f64]) -> ClassCounts {
+    let mut counts = ClassCounts::default();
+    for_each_cell(params, axis, |a, b, weight| counts.0[interior2d_cell(a, b) as usize] += weight);
+    counts
+}
+
+/// One dispatch of the prefix variant: per-prefix counts, `counts[j]` for modes `u_1..u_{j+1}`.
+pub fn interior2d_prefixes(params: &Interior2dParams, axis: &[f64]) -> Vec<ClassCounts> {
+    let n = params.n_modes as usize;
+    let mut counts = vec![ClassCounts::default(); n];
+    let mut scratch = vec![Class::Degenerate; n];
+    for_each_cell(params, axis, |a, b, weight| {
+        interior2d_cell_prefixes(a, b, &mut scratch);
+        for (c, &class) in counts.iter_mut().zip(&scratch) {
+            c.0[class as usize] += weight;
+        }
+    });
     counts
 }
 

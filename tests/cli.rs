@@ -1,0 +1,198 @@
+//! The real binary on real arguments.
+
+use assert_cmd::Command;
+use std::fs;
+use std::path::Path;
+
+fn gridmap() -> Command {
+    Command::cargo_bin("gridmap").unwrap()
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = gridmap().args(args).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn json_summary_has_the_promised_keys_and_consistent_counts() {
+    let v = json(&["--modes", "5", "--spacing", "5um"]);
+    for key in ["modes", "grid", "points", "interior", "boundary", "outside", "degenerate", "controllable", "percent", "hull", "backend", "elapsed_ms"] {
+        assert!(v.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(v["modes"], serde_json::json!([1, 2, 3, 4, 5]));
+    assert_eq!(v["grid"], serde_json::json!([159, 159]));
+    assert_eq!(v["points"], 25_281);
+    assert_eq!(v["backend"]["kind"], "cpu");
+    assert_eq!(v["hull"], "strict");
+    let sum: u64 = ["interior", "boundary", "outside", "degenerate"].iter().map(|k| v[k].as_u64().unwrap()).sum();
+    assert_eq!(sum, 25_281);
+    assert_eq!(v["controllable"], v["interior"]);
+    let closed = json(&["--modes", "5", "--hull", "closed"]);
+    assert_eq!(closed["controllable"].as_u64().unwrap(), v["interior"].as_u64().unwrap() + v["boundary"].as_u64().unwrap());
+    assert!(closed["percent"].as_f64().unwrap() > v["percent"].as_f64().unwrap());
+}
+
+#[test]
+fn mode_set_and_units_are_equivalent_spellings() {
+    let a = json(&["--modes", "5"]);
+    for args in [
+        vec!["--mode-set", "1-5"],
+        vec!["--mode-set", "5,4,1-3"],
+        vec!["--spacing", "0.005mm"],
+        vec!["--spacing", "5\u{b5}m"],
+        vec!["--spacing", "5e-6m", "--height", "0.8mm"],
+    ] {
+        let b = json(&args);
+        for key in ["interior", "boundary", "outside", "degenerate"] {
+            assert_eq!(a[key], b[key], "{args:?}: {key}");
+        }
+    }
+    let odd = json(&["--mode-set", "1,3,5-9"]);
+    assert_eq!(odd["modes"], serde_json::json!([1, 3, 5, 6, 7, 8, 9]));
+    assert_ne!(odd["interior"], a["interior"]);
+}
+
+#[test]
+fn modes_table_matches_single_runs() {
+    let table = {
+        let out = gridmap().args(["modes", "--from", "1", "--to", "12", "--json"]).output().unwrap();
+        assert!(out.status.success());
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let rows = table["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 12);
+    for n in [1usize, 3, 5, 10, 12] {
+        let single = json(&["--modes", &n.to_string()]);
+        for key in ["interior", "boundary", "outside", "degenerate"] {
+            assert_eq!(rows[n - 1][key], single[key], "N {n} {key}");
+        }
+    }
+    // The first N reaching 80 % is the first row whose percentage does.
+    let first = rows.iter().find(|r| r["percent"].as_f64().unwrap() >= 80.0).map(|r| r["modes"].clone());
+    assert_eq!(table["first_reaching_target"], first.unwrap_or(serde_json::Value::Null));
+    let text = String::from_utf8(gridmap().args(["modes", "--to", "12"]).output().unwrap().stdout).unwrap();
+    assert!(text.contains("smallest N reaching 80 %"), "{text}");
+}
+
+#[test]
+fn png_csv_and_raw_outputs_agree_with_the_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("map.png");
+    let raw = dir.path().join("raw.png");
+    let csv = dir.path().join("cells.csv");
+    let v = json(&["--modes", "5", "-o", png.to_str().unwrap(), "--csv", csv.to_str().unwrap()]);
+    let fig = image::open(&png).unwrap().to_rgb8();
+    assert!(fig.width() >= 800 && fig.height() >= 800);
+    let text = fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("x1_um,x2_um,class"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 25_281);
+    for class in ["interior", "boundary", "outside", "degenerate"] {
+        assert_eq!(rows.iter().filter(|r| r[2] == class).count() as u64, v[class].as_u64().unwrap(), "{class}");
+    }
+    assert_eq!(rows[0], vec!["5", "5", "degenerate"]);
+    assert_eq!(rows[25_280], vec!["795", "795", "degenerate"]);
+
+    gridmap().args(["--modes", "5", "-o", raw.to_str().unwrap(), "--raw"]).assert().success();
+    let img = image::open(&raw).unwrap().to_rgb8();
+    assert_eq!((img.width(), img.height()), (159, 159));
+    // Pixel (col, row) shows cell (x1 = col + 1, x2 = 159 - row): origin bottom-left.
+    let colour = |class: &str| match class {
+        "interior" => [46u8, 160, 67],
+        "degenerate" => [40, 70, 160],
+        _ => [214, 39, 40],
+    };
+    for r in rows.iter().step_by(97) {
+        let (x1, x2): (f64, f64) = (r[0].parse().unwrap(), r[1].parse().unwrap());
+        let (col, row) = ((x1 / 5.0) as u32 - 1, 159 - (x2 / 5.0) as u32);
+        assert_eq!(img.get_pixel(col, row).0, colour(r[2]), "cell {r:?}");
+    }
+}
+
+#[test]
+fn human_summary_names_grid_and_percentages() {
+    let out = gridmap().args(["--modes", "5", "--spacing", "5um"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("159 x 159"), "{text}");
+    assert!(text.contains("closed 58.42 %"), "{text}");
+}
+
+#[test]
+fn help_lists_defaults_with_units() {
+    let out = gridmap().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    for s in ["[default: 5um]", "[default: 800um]", "[default: 1um,2um]", "[default: 0.17]", "J/m^3", "Pa s", "[default: strict]"] {
+        assert!(text.contains(s), "--help lacks {s}:\n{text}");
+    }
+}
+
+/// Runs a failing command: exit 2, one "error:" line naming `needle`, no output written.
+fn refuses(args: &[&str], needle: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("map.png");
+    let out = gridmap().args(args).arg("-o").arg(&png).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: not one line: {err}");
+    assert!(err.starts_with("error:"), "{args:?}: {err}");
+    assert!(err.contains(needle), "{args:?}: {err} lacks {needle}");
+    assert!(!png.exists(), "{args:?} wrote output");
+    assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0, "{args:?} left files");
+}
+
+#[test]
+fn bad_input_is_refused_with_one_line_and_exit_2() {
+    refuses(&["--modes", "0"], "--modes");
+    refuses(&["--modes", "-3"], "-3");
+    refuses(&["--modes", "five"], "five");
+    refuses(&["--spacing", "0um"], "--spacing");
+    refuses(&["--spacing", "900um"], "not inside the channel");
+    refuses(&["--spacing", "5"], "no unit");
+    refuses(&["--spacing", "5parsec"], "parsec");
+    refuses(&["--height", "-1mm"], "--height");
+    refuses(&["--radii", "1um"], "--radii");
+    refuses(&["--radii", "0um,2um"], "positive");
+    refuses(&["--contrast", "nan"], "--contrast");
+    refuses(&["--contrast", "0"], "--contrast");
+    refuses(&["--energy", "1,2"], "--energy");
+    refuses(&["--energy", "-1"], "--energy");
+    refuses(&["--viscosity", "0"], "--viscosity");
+    refuses(&["--mode-set", "3-1"], "backwards");
+    refuses(&["--mode-set", "0,1"], "--mode-set");
+    refuses(&["--modes", "3", "--mode-set", "1,2"], "cannot be used with");
+    refuses(&["--hull", "open"], "open");
+    refuses(&["--spacing", "0.003um"], "memory");
+    refuses(&["--spacing", "1pm"], "--spacing");
+    // Counts only, but far too many cells to finish.
+    let out = gridmap().args(["--spacing", "1nm"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cells a run may take"));
+}
+
+#[test]
+fn output_in_a_missing_folder_is_refused_before_work() {
+    let out = gridmap().args(["--modes", "5", "-o", "/no/such/folder/map.png"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--output") && err.contains("does not exist"), "{err}");
+    let out = gridmap().args(["--csv", "/no/such/folder/cells.csv"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn a_failed_run_leaves_the_old_file_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("map.png");
+    fs::write(&png, b"previous map").unwrap();
+    let out = gridmap().args(["--spacing", "5", "-o"]).arg(&png).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(fs::read(&png).unwrap(), b"previous map");
+    gridmap().arg("-o").arg(&png).assert().success();
+    assert!(image::open(&png).is_ok());
+    assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1, "temporary files left");
+    assert!(!Path::new(&format!("{}.tmp", png.display())).exists());
+}
