@@ -46,7 +46,13 @@ impl Visit {
 }
 
 /// Classifies every cell of the two-particle grid under the mode set.
-pub fn run_map(backend: Backend, grid: &Grid, modes: &ModeSet, visit: Visit, progress: &(dyn Fn(u64) + Sync)) -> MapOutcome {
+pub fn run_map(
+    backend: Backend,
+    grid: &Grid,
+    modes: &ModeSet,
+    visit: Visit,
+    progress: &(dyn Fn(u64) + Sync),
+) -> MapOutcome {
     let start = Instant::now();
     let axis = AxisTable::new(grid, modes);
     let p = grid.points as usize;
@@ -57,11 +63,21 @@ pub fn run_map(backend: Backend, grid: &Grid, modes: &ModeSet, visit: Visit, pro
         }
         Visit::Counts { .. } => (backend.interior2d_counts(p, &axis, visit.folds(grid), progress), None),
     };
-    MapOutcome { counts, classes, elapsed: start.elapsed() }
+    MapOutcome {
+        counts,
+        classes,
+        elapsed: start.elapsed(),
+    }
 }
 
 /// Counts for modes `1..=n` for every `n` in `1..=to`, in one pass over the grid.
-pub fn run_mode_counts(backend: Backend, grid: &Grid, to: u32, fold: bool, progress: &(dyn Fn(u64) + Sync)) -> Result<Vec<ClassCounts>, String> {
+pub fn run_mode_counts(
+    backend: Backend,
+    grid: &Grid,
+    to: u32,
+    fold: bool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Vec<ClassCounts>, String> {
     let modes = ModeSet::first(to)?;
     let axis = AxisTable::new(grid, &modes);
     Ok(backend.interior2d_prefixes(grid.points as usize, &axis, fold && grid.is_symmetric(), progress))
@@ -104,7 +120,15 @@ pub struct MapSummary {
 }
 
 impl MapSummary {
-    pub fn new(grid: &Grid, modes: &ModeSet, physics: &Physics, hull: Hull, backend: BackendInfo, visit: Visit, outcome: &MapOutcome) -> MapSummary {
+    pub fn new(
+        grid: &Grid,
+        modes: &ModeSet,
+        physics: &Physics,
+        hull: Hull,
+        backend: BackendInfo,
+        visit: Visit,
+        outcome: &MapOutcome,
+    ) -> MapSummary {
         let c = &outcome.counts;
         MapSummary {
             modes: modes.modes().to_vec(),
@@ -170,7 +194,15 @@ pub struct ModesSummary {
 }
 
 impl ModesSummary {
-    pub fn new(grid: &Grid, from: u32, counts: &[ClassCounts], hull: Hull, target: f64, backend: BackendInfo, elapsed: Duration) -> ModesSummary {
+    pub fn new(
+        grid: &Grid,
+        from: u32,
+        counts: &[ClassCounts],
+        hull: Hull,
+        target: f64,
+        backend: BackendInfo,
+        elapsed: Duration,
+    ) -> ModesSummary {
         let rows: Vec<ModesRow> = counts
             .iter()
             .enumerate()

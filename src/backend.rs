@@ -2,7 +2,7 @@
 //! a `Backend` picks the body that executes a dispatch.
 
 use crate::class::ClassCounts;
-use crate::cpu::interior2d::{interior2d, interior2d_counts, interior2d_prefixes, Interior2dParams};
+use crate::cpu::interior2d::{Interior2dParams, interior2d, interior2d_counts, interior2d_prefixes};
 use crate::grid::AxisTable;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -28,13 +28,22 @@ const ROWS_PER_DISPATCH: usize = 8;
 impl Backend {
     pub fn info(&self) -> BackendInfo {
         match self {
-            Backend::Cpu => BackendInfo { kind: "cpu", threads: rayon::current_num_threads() },
+            Backend::Cpu => BackendInfo {
+                kind: "cpu",
+                threads: rayon::current_num_threads(),
+            },
         }
     }
 
     /// Runs `interior2d` over the whole `points x points` grid and fills `classes`
     /// (`points * points` bytes, index `i1 * points + i2`). `progress` is told the rows done.
-    pub fn interior2d(&self, points: usize, axis: &AxisTable, classes: &mut [u8], progress: &(dyn Fn(u64) + Sync)) -> ClassCounts {
+    pub fn interior2d(
+        &self,
+        points: usize,
+        axis: &AxisTable,
+        classes: &mut [u8],
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> ClassCounts {
         match self {
             Backend::Cpu => classes
                 .par_chunks_mut(ROWS_PER_DISPATCH * points)
@@ -52,7 +61,13 @@ impl Backend {
     /// Counts only. With `fold`, only the fundamental domain of the grid's symmetry is
     /// visited (the caller checks the grid is symmetric). `progress` is told the rows done, of
     /// `dispatch_rows(points, fold)`.
-    pub fn interior2d_counts(&self, points: usize, axis: &AxisTable, fold: bool, progress: &(dyn Fn(u64) + Sync)) -> ClassCounts {
+    pub fn interior2d_counts(
+        &self,
+        points: usize,
+        axis: &AxisTable,
+        fold: bool,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> ClassCounts {
         match self {
             Backend::Cpu => Self::dispatches(points, fold)
                 .into_par_iter()
@@ -67,7 +82,13 @@ impl Backend {
     }
 
     /// The prefix variant of `interior2d`: counts for modes `u_1..u_j`, every `j`.
-    pub fn interior2d_prefixes(&self, points: usize, axis: &AxisTable, fold: bool, progress: &(dyn Fn(u64) + Sync)) -> Vec<ClassCounts> {
+    pub fn interior2d_prefixes(
+        &self,
+        points: usize,
+        axis: &AxisTable,
+        fold: bool,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Vec<ClassCounts> {
         let n = axis.n_modes;
         match self {
             Backend::Cpu => Self::dispatches(points, fold)
@@ -78,7 +99,10 @@ impl Backend {
                     progress(rows as u64);
                     counts
                 })
-                .reduce(|| vec![ClassCounts::default(); n], |a, b| a.into_iter().zip(b).map(|(x, y)| x.merge(y)).collect()),
+                .reduce(
+                    || vec![ClassCounts::default(); n],
+                    |a, b| a.into_iter().zip(b).map(|(x, y)| x.merge(y)).collect(),
+                ),
         }
     }
 
@@ -101,6 +125,9 @@ impl Backend {
     /// `(row_offset, rows)` of every dispatch: all rows, or the first half when folded.
     fn dispatches(points: usize, fold: bool) -> Vec<(usize, usize)> {
         let rows = Self::dispatch_rows(points, fold);
-        (0..rows).step_by(ROWS_PER_DISPATCH).map(|s| (s, ROWS_PER_DISPATCH.min(rows - s))).collect()
+        (0..rows)
+            .step_by(ROWS_PER_DISPATCH)
+            .map(|s| (s, ROWS_PER_DISPATCH.min(rows - s)))
+            .collect()
     }
 }

@@ -79,12 +79,20 @@ impl ClassCounts {
     }
 
     pub fn controllable(&self, hull: Hull) -> u64 {
-        Class::ALL.iter().filter(|&&c| hull.counts(c)).map(|&c| self.get(c)).sum()
+        Class::ALL
+            .iter()
+            .filter(|&&c| hull.counts(c))
+            .map(|&c| self.get(c))
+            .sum()
     }
 
     pub fn percent(&self, hull: Hull) -> f64 {
         let total = self.total();
-        if total == 0 { 0.0 } else { 100.0 * self.controllable(hull) as f64 / total as f64 }
+        if total == 0 {
+            0.0
+        } else {
+            100.0 * self.controllable(hull) as f64 / total as f64
+        }
     }
 
     pub fn merge(mut self, other: ClassCounts) -> ClassCounts {

@@ -41,12 +41,23 @@ impl Grid {
         let (step, period) = spacing
             .ratio(&height)
             .filter(|&(_, m)| m <= MAX_PERIOD)
-            .ok_or_else(|| format!("spacing {spacing} over height {height} is too fine a fraction to evaluate exactly"))?;
+            .ok_or_else(|| {
+                format!("spacing {spacing} over height {height} is too fine a fraction to evaluate exactly")
+            })?;
         if step >= period {
-            return Err(format!("spacing {spacing} is not inside the channel (height {height}): no grid point"));
+            return Err(format!(
+                "spacing {spacing} is not inside the channel (height {height}): no grid point"
+            ));
         }
         let points = (period - 1) / step;
-        Ok(Grid { spacing, height, step: step as u64, period: period as u64, points: points as u64, dims })
+        Ok(Grid {
+            spacing,
+            height,
+            step: step as u64,
+            period: period as u64,
+            points: points as u64,
+            dims,
+        })
     }
 
     /// Total number of cells, `points^dims`, or `None` past `u64`.
@@ -118,7 +129,12 @@ impl AxisTable {
         let n = modes.len();
         let mut values = Vec::with_capacity(grid.points as usize * n);
         for k in 1..=grid.points {
-            values.extend(modes.modes().iter().map(|&u| exact_sine(grid.residue(u, k), grid.period)));
+            values.extend(
+                modes
+                    .modes()
+                    .iter()
+                    .map(|&u| exact_sine(grid.residue(u, k), grid.period)),
+            );
         }
         AxisTable { n_modes: n, values }
     }
@@ -157,7 +173,11 @@ mod tests {
 
     #[test]
     fn spacing_outside_the_channel_is_refused() {
-        assert!(Grid::new(um(900), um(800), 2).unwrap_err().contains("not inside the channel"));
+        assert!(
+            Grid::new(um(900), um(800), 2)
+                .unwrap_err()
+                .contains("not inside the channel")
+        );
         assert!(Grid::new(um(800), um(800), 2).is_err());
         assert!(Grid::new(um(0), um(800), 2).unwrap_err().contains("positive"));
         assert!(Grid::new(um(5), um(-800), 2).unwrap_err().contains("positive"));

@@ -47,7 +47,10 @@ impl ModeSet {
             let bad = || format!("'{part}' in '{text}' is neither a mode number nor a range like 5-9");
             match part.split_once('-') {
                 Some((a, b)) => {
-                    let (a, b): (u32, u32) = (a.trim().parse().map_err(|_| bad())?, b.trim().parse().map_err(|_| bad())?);
+                    let (a, b): (u32, u32) = (
+                        a.trim().parse().map_err(|_| bad())?,
+                        b.trim().parse().map_err(|_| bad())?,
+                    );
                     if a > b {
                         return Err(format!("range '{part}' in '{text}' runs backwards"));
                     }
@@ -87,7 +90,11 @@ impl ModeSet {
             while j + 1 < self.0.len() && self.0[j + 1] == self.0[j] + 1 {
                 j += 1;
             }
-            parts.push(if j > i { format!("{}-{}", self.0[i], self.0[j]) } else { self.0[i].to_string() });
+            parts.push(if j > i {
+                format!("{}-{}", self.0[i], self.0[j])
+            } else {
+                self.0[i].to_string()
+            });
             i = j + 1;
         }
         parts.join(",")
@@ -136,6 +143,10 @@ impl Physics {
     /// The velocity field `f_u(x)` of eq. (12), 1/s in scaled coordinates, at `x` with
     /// sines `sines[i] = sin(2 pi u x_i)` already evaluated.
     pub fn velocity(&self, j: usize, mode: u32, sines: &[f64]) -> Vec<f64> {
-        sines.iter().enumerate().map(|(i, s)| self.coefficient(i, j) * mode as f64 * s).collect()
+        sines
+            .iter()
+            .enumerate()
+            .map(|(i, s)| self.coefficient(i, j) * mode as f64 * s)
+            .collect()
     }
 }

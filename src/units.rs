@@ -21,7 +21,7 @@ const LENGTH_UNITS: &[(&str, i32)] = &[
     ("cm", -2),
     ("mm", -3),
     ("um", -6),
-    ("\u{b5}m", -6), // MICRO SIGN
+    ("\u{b5}m", -6),  // MICRO SIGN
     ("\u{3bc}m", -6), // GREEK SMALL LETTER MU
     ("nm", -9),
 ];
@@ -30,7 +30,10 @@ const LENGTH_HINT: &str = "write a length with its unit, e.g. 5um, 5\u{b5}m, 0.0
 
 impl Length {
     pub fn from_um(um: i64) -> Length {
-        Length { mantissa: um as i128, exp10: -6 }
+        Length {
+            mantissa: um as i128,
+            exp10: -6,
+        }
     }
 
     pub fn meters(&self) -> f64 {
@@ -43,7 +46,10 @@ impl Length {
 
     /// `k` times this length, exactly (`None` past 128 bits).
     pub fn times(&self, k: u64) -> Option<Length> {
-        Some(Length { mantissa: self.mantissa.checked_mul(k as i128)?, exp10: self.exp10 })
+        Some(Length {
+            mantissa: self.mantissa.checked_mul(k as i128)?,
+            exp10: self.exp10,
+        })
     }
 
     /// The value in micrometres as an exact decimal string, without trailing zeros.
@@ -79,9 +85,7 @@ impl Length {
         let t = text.trim();
         let split = t
             .char_indices()
-            .find(|&(i, c)| {
-                c.is_alphabetic() && !((c == 'e' || c == 'E') && exponent_follows(&t[i + 1..]))
-            })
+            .find(|&(i, c)| c.is_alphabetic() && !((c == 'e' || c == 'E') && exponent_follows(&t[i + 1..])))
             .map(|(i, _)| i)
             .unwrap_or(t.len());
         let (number, unit) = (t[..split].trim(), t[split..].trim());
@@ -93,7 +97,10 @@ impl Length {
             .iter()
             .find(|(name, _)| *name == unit)
             .ok_or_else(|| format!("unknown length unit '{unit}' in '{text}': use m, cm, mm, um (\u{b5}m) or nm"))?;
-        Ok(Length { mantissa: dec.mantissa, exp10: dec.exp10 + unit_exp })
+        Ok(Length {
+            mantissa: dec.mantissa,
+            exp10: dec.exp10 + unit_exp,
+        })
     }
 }
 
@@ -120,17 +127,29 @@ pub fn exact_decimal(mantissa: i128, exp10: i32) -> String {
         return format!("{sign}{digits}{}", "0".repeat(exp10 as usize));
     }
     let frac_len = (-exp10) as usize;
-    let padded = if digits.len() <= frac_len { format!("{}{digits}", "0".repeat(frac_len + 1 - digits.len())) } else { digits };
+    let padded = if digits.len() <= frac_len {
+        format!("{}{digits}", "0".repeat(frac_len + 1 - digits.len()))
+    } else {
+        digits
+    };
     let (int, frac) = padded.split_at(padded.len() - frac_len);
     let frac = frac.trim_end_matches('0');
-    if frac.is_empty() { format!("{sign}{int}") } else { format!("{sign}{int}.{frac}") }
+    if frac.is_empty() {
+        format!("{sign}{int}")
+    } else {
+        format!("{sign}{int}.{frac}")
+    }
 }
 
 /// Formats a float with up to 6 significant decimals and no trailing zeros.
 pub fn fmt_number(v: f64) -> String {
     let s = format!("{:.6}", v);
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s.is_empty() || s == "-0" { "0".to_string() } else { s.to_string() }
+    if s.is_empty() || s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
+    }
 }
 
 /// An exact decimal number `mantissa * 10^exp10`.
@@ -173,7 +192,10 @@ impl Decimal {
             }
             exp10 += e;
         }
-        Some(Decimal { mantissa: if neg { -mantissa } else { mantissa }, exp10 })
+        Some(Decimal {
+            mantissa: if neg { -mantissa } else { mantissa },
+            exp10,
+        })
     }
 
     pub fn value(&self) -> f64 {
@@ -195,9 +217,7 @@ pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f
     let t = text.trim();
     let split = t
         .char_indices()
-        .find(|&(i, c)| {
-            c.is_alphabetic() && !((c == 'e' || c == 'E') && exponent_follows(&t[i + 1..]))
-        })
+        .find(|&(i, c)| c.is_alphabetic() && !((c == 'e' || c == 'E') && exponent_follows(&t[i + 1..])))
         .map(|(i, _)| i)
         .unwrap_or(t.len());
     let (number, unit) = (t[..split].trim(), t[split..].trim());
@@ -205,14 +225,20 @@ pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f
     if unit.is_empty() {
         return Ok(value);
     }
-    let compact: String = unit.chars().filter(|c| !c.is_whitespace() && *c != '*' && *c != '.' && *c != '\u{b7}').collect();
+    let compact: String = unit
+        .chars()
+        .filter(|c| !c.is_whitespace() && *c != '*' && *c != '.' && *c != '\u{b7}')
+        .collect();
     units
         .iter()
         .find(|(name, _)| *name == compact)
         .map(|&(_, factor)| value * factor)
         .ok_or_else(|| {
             let names: Vec<&str> = units.iter().map(|(n, _)| *n).collect();
-            format!("unknown unit '{unit}' in '{text}': use {} (or a bare number in {si})", names.join(", "))
+            format!(
+                "unknown unit '{unit}' in '{text}': use {} (or a bare number in {si})",
+                names.join(", ")
+            )
         })
 }
 
@@ -230,7 +256,17 @@ mod tests {
     #[test]
     fn lengths_in_every_unit_are_exact() {
         let five = Length::parse("5um").unwrap();
-        for s in ["5um", "5 um", "5\u{b5}m", "5\u{3bc}m", "0.005mm", "5e-6m", "5E-6 m", "5000nm", "0.0005cm"] {
+        for s in [
+            "5um",
+            "5 um",
+            "5\u{b5}m",
+            "5\u{3bc}m",
+            "0.005mm",
+            "5e-6m",
+            "5E-6 m",
+            "5000nm",
+            "0.0005cm",
+        ] {
             let l = Length::parse(s).unwrap();
             assert_eq!(l.ratio(&five), Some((1, 1)), "{s}");
         }
@@ -247,14 +283,21 @@ mod tests {
         assert_eq!(exact_decimal(5, 2), "500");
         assert_eq!(exact_decimal(3, -3), "0.003");
         assert_eq!(exact_decimal(30, -1), "3");
-        assert_eq!(Length::parse("0.1um").unwrap().times(3).unwrap().micrometers_exact(), "0.3");
+        assert_eq!(
+            Length::parse("0.1um").unwrap().times(3).unwrap().micrometers_exact(),
+            "0.3"
+        );
         assert_eq!(Length::parse("5e-6m").unwrap().to_string(), "5um");
     }
 
     #[test]
     fn bad_lengths_say_why() {
         assert!(Length::parse("5").unwrap_err().contains("no unit"));
-        assert!(Length::parse("5parsec").unwrap_err().contains("unknown length unit 'parsec'"));
+        assert!(
+            Length::parse("5parsec")
+                .unwrap_err()
+                .contains("unknown length unit 'parsec'")
+        );
         assert!(Length::parse("abc").unwrap_err().contains("not a length"));
         assert!(Length::parse("nan").unwrap_err().contains("not a length"));
         assert!(Length::parse("").is_err());

@@ -10,14 +10,31 @@ fn gridmap() -> Command {
 
 fn json(args: &[&str]) -> serde_json::Value {
     let out = gridmap().args(args).arg("--json").output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
 #[test]
 fn json_summary_has_the_promised_keys_and_consistent_counts() {
     let v = json(&["--modes", "5", "--spacing", "5um"]);
-    for key in ["modes", "grid", "points", "interior", "boundary", "outside", "degenerate", "controllable", "percent", "hull", "backend", "elapsed_ms"] {
+    for key in [
+        "modes",
+        "grid",
+        "points",
+        "interior",
+        "boundary",
+        "outside",
+        "degenerate",
+        "controllable",
+        "percent",
+        "hull",
+        "backend",
+        "elapsed_ms",
+    ] {
         assert!(v.get(key).is_some(), "missing key {key}");
     }
     assert_eq!(v["modes"], serde_json::json!([1, 2, 3, 4, 5]));
@@ -25,11 +42,17 @@ fn json_summary_has_the_promised_keys_and_consistent_counts() {
     assert_eq!(v["points"], 25_281);
     assert_eq!(v["backend"]["kind"], "cpu");
     assert_eq!(v["hull"], "strict");
-    let sum: u64 = ["interior", "boundary", "outside", "degenerate"].iter().map(|k| v[k].as_u64().unwrap()).sum();
+    let sum: u64 = ["interior", "boundary", "outside", "degenerate"]
+        .iter()
+        .map(|k| v[k].as_u64().unwrap())
+        .sum();
     assert_eq!(sum, 25_281);
     assert_eq!(v["controllable"], v["interior"]);
     let closed = json(&["--modes", "5", "--hull", "closed"]);
-    assert_eq!(closed["controllable"].as_u64().unwrap(), v["interior"].as_u64().unwrap() + v["boundary"].as_u64().unwrap());
+    assert_eq!(
+        closed["controllable"].as_u64().unwrap(),
+        v["interior"].as_u64().unwrap() + v["boundary"].as_u64().unwrap()
+    );
     assert!(closed["percent"].as_f64().unwrap() > v["percent"].as_f64().unwrap());
 }
 
@@ -56,7 +79,10 @@ fn mode_set_and_units_are_equivalent_spellings() {
 #[test]
 fn modes_table_matches_single_runs() {
     let table = {
-        let out = gridmap().args(["modes", "--from", "1", "--to", "12", "--json"]).output().unwrap();
+        let out = gridmap()
+            .args(["modes", "--from", "1", "--to", "12", "--json"])
+            .output()
+            .unwrap();
         assert!(out.status.success());
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
     };
@@ -69,7 +95,10 @@ fn modes_table_matches_single_runs() {
         }
     }
     // The first N reaching 80 % is the first row whose percentage does.
-    let first = rows.iter().find(|r| r["percent"].as_f64().unwrap() >= 80.0).map(|r| r["modes"].clone());
+    let first = rows
+        .iter()
+        .find(|r| r["percent"].as_f64().unwrap() >= 80.0)
+        .map(|r| r["modes"].clone());
     assert_eq!(table["first_reaching_target"], first.unwrap_or(serde_json::Value::Null));
     let text = String::from_utf8(gridmap().args(["modes", "--to", "12"]).output().unwrap().stdout).unwrap();
     assert!(text.contains("smallest N reaching 80 %"), "{text}");
@@ -81,7 +110,14 @@ fn png_csv_and_raw_outputs_agree_with_the_counts() {
     let png = dir.path().join("map.png");
     let raw = dir.path().join("raw.png");
     let csv = dir.path().join("cells.csv");
-    let v = json(&["--modes", "5", "-o", png.to_str().unwrap(), "--csv", csv.to_str().unwrap()]);
+    let v = json(&[
+        "--modes",
+        "5",
+        "-o",
+        png.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
     let fig = image::open(&png).unwrap().to_rgb8();
     assert!(fig.width() >= 800 && fig.height() >= 800);
     let text = fs::read_to_string(&csv).unwrap();
@@ -90,12 +126,19 @@ fn png_csv_and_raw_outputs_agree_with_the_counts() {
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 25_281);
     for class in ["interior", "boundary", "outside", "degenerate"] {
-        assert_eq!(rows.iter().filter(|r| r[2] == class).count() as u64, v[class].as_u64().unwrap(), "{class}");
+        assert_eq!(
+            rows.iter().filter(|r| r[2] == class).count() as u64,
+            v[class].as_u64().unwrap(),
+            "{class}"
+        );
     }
     assert_eq!(rows[0], vec!["5", "5", "degenerate"]);
     assert_eq!(rows[25_280], vec!["795", "795", "degenerate"]);
 
-    gridmap().args(["--modes", "5", "-o", raw.to_str().unwrap(), "--raw"]).assert().success();
+    gridmap()
+        .args(["--modes", "5", "-o", raw.to_str().unwrap(), "--raw"])
+        .assert()
+        .success();
     let img = image::open(&raw).unwrap().to_rgb8();
     assert_eq!((img.width(), img.height()), (159, 159));
     // Pixel (col, row) shows cell (x1 = col + 1, x2 = 159 - row): origin bottom-left.
@@ -125,7 +168,15 @@ fn help_lists_defaults_with_units() {
     let out = gridmap().arg("--help").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    for s in ["[default: 5um]", "[default: 800um]", "[default: 1um,2um]", "[default: 0.17]", "J/m^3", "Pa s", "[default: strict]"] {
+    for s in [
+        "[default: 5um]",
+        "[default: 800um]",
+        "[default: 1um,2um]",
+        "[default: 0.17]",
+        "J/m^3",
+        "Pa s",
+        "[default: strict]",
+    ] {
         assert!(text.contains(s), "--help lacks {s}:\n{text}");
     }
 }
@@ -175,7 +226,10 @@ fn bad_input_is_refused_with_one_line_and_exit_2() {
 
 #[test]
 fn output_in_a_missing_folder_is_refused_before_work() {
-    let out = gridmap().args(["--modes", "5", "-o", "/no/such/folder/map.png"]).output().unwrap();
+    let out = gridmap()
+        .args(["--modes", "5", "-o", "/no/such/folder/map.png"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--output") && err.contains("does not exist"), "{err}");

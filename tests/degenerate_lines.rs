@@ -22,9 +22,21 @@ fn degenerate_exactly_on_the_symmetry_lines_and_nowhere_else() {
                     let class = Class::from_code(map[i1 * p + i2]);
                     let on_line = on_degenerate_line(&g, i1 as u64 + 1, i2 as u64 + 1);
                     if on_line || n == 1 {
-                        assert_eq!(class, Class::Degenerate, "spacing {spacing}, N {n}, cell ({}, {})", i1 + 1, i2 + 1);
+                        assert_eq!(
+                            class,
+                            Class::Degenerate,
+                            "spacing {spacing}, N {n}, cell ({}, {})",
+                            i1 + 1,
+                            i2 + 1
+                        );
                     } else {
-                        assert_ne!(class, Class::Degenerate, "spacing {spacing}, N {n}, cell ({}, {})", i1 + 1, i2 + 1);
+                        assert_ne!(
+                            class,
+                            Class::Degenerate,
+                            "spacing {spacing}, N {n}, cell ({}, {})",
+                            i1 + 1,
+                            i2 + 1
+                        );
                     }
                     on_lines += (on_line && n == 1) as usize;
                 }
@@ -44,7 +56,10 @@ fn no_interior_cell_below_three_modes() {
         let g = grid(spacing);
         for n in 1..=2 {
             let map = class_map(&g, n);
-            assert!(map.iter().all(|&c| Class::from_code(c) != Class::Interior), "spacing {spacing}, N {n}");
+            assert!(
+                map.iter().all(|&c| Class::from_code(c) != Class::Interior),
+                "spacing {spacing}, N {n}"
+            );
         }
         // ...and N = 3 does give interior cells, so the check above can fail.
         assert!(class_map(&g, 3).iter().any(|&c| Class::from_code(c) == Class::Interior));

@@ -36,7 +36,10 @@ fn physical_map(g: &Grid, physics: &Physics, modes: &ModeSet, flip_mode: Option<
 }
 
 fn random_physics(rng: &mut StdRng, n_modes: usize) -> Physics {
-    let radius = |rng: &mut StdRng| Length { mantissa: rng.random_range(100..10_000), exp10: -9 };
+    let radius = |rng: &mut StdRng| Length {
+        mantissa: rng.random_range(100..10_000),
+        exp10: -9,
+    };
     let contrast = |rng: &mut StdRng| {
         let c: f64 = rng.random_range(0.01..1.0);
         if rng.random_bool(0.5) { -c } else { c }
@@ -44,7 +47,12 @@ fn random_physics(rng: &mut StdRng, n_modes: usize) -> Physics {
     Physics {
         height: Length::from_um(800),
         viscosity: rng.random_range(1e-4..1e-2),
-        particles: (0..2).map(|_| Particle { radius: radius(rng), contrast: contrast(rng) }).collect(),
+        particles: (0..2)
+            .map(|_| Particle {
+                radius: radius(rng),
+                contrast: contrast(rng),
+            })
+            .collect(),
         energy: (0..n_modes).map(|_| 10f64.powf(rng.random_range(-1.0..3.0))).collect(),
     }
 }

@@ -9,13 +9,13 @@
 //! N = 1..20, must agree. A negative control shows the comparison can fail.
 
 mod common;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT};
 use common::grid;
 use gridmap::class::Class;
 use gridmap::cpu::interior2d::interior2d_cell_prefixes;
 use gridmap::grid::AxisTable;
 use gridmap::model::ModeSet;
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
@@ -33,7 +33,11 @@ fn oracle(vectors: &[[f64; 2]]) -> Class {
     let mut unit: Vec<[f64; 2]> = Vec::with_capacity(n);
     for v in vectors {
         let len = v[0].hypot(v[1]);
-        let u = if len == 0.0 { [0.0, 0.0] } else { [v[0] / len, v[1] / len] };
+        let u = if len == 0.0 {
+            [0.0, 0.0]
+        } else {
+            [v[0] / len, v[1] / len]
+        };
         if !unit.contains(&u) {
             unit.push(u);
         }
@@ -43,7 +47,15 @@ fn oracle(vectors: &[[f64; 2]]) -> Class {
     // infeasible and 0 is outside: consistent iff appending the right-hand side as a column
     // does not raise the rank (singular values by SVD).
     let eq = DMatrix::from_fn(3, n, |r, c| if r < 2 { unit[c][r] } else { 1.0 });
-    let aug = DMatrix::from_fn(3, n + 1, |r, c| if c < n { eq[(r, c)] } else if r == 2 { 1.0 } else { 0.0 });
+    let aug = DMatrix::from_fn(3, n + 1, |r, c| {
+        if c < n {
+            eq[(r, c)]
+        } else if r == 2 {
+            1.0
+        } else {
+            0.0
+        }
+    });
     if aug.rank(1e-10) > eq.rank(1e-10) {
         return Class::Outside;
     }
@@ -55,7 +67,19 @@ fn oracle(vectors: &[[f64; 2]]) -> Class {
     rows.push((0..n).map(|_| 1.0).chain([0.0]).collect());
     for j in 0..n {
         // b - A x = lambda_j - t >= 0
-        rows.push((0..=n).map(|i| if i == j { -1.0 } else if i == n { 1.0 } else { 0.0 }).collect());
+        rows.push(
+            (0..=n)
+                .map(|i| {
+                    if i == j {
+                        -1.0
+                    } else if i == n {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+        );
     }
     let a = CscMatrix::from(rows.iter());
     let mut b = vec![0.0; 3 + n];
@@ -85,7 +109,11 @@ fn oracle(vectors: &[[f64; 2]]) -> Class {
 
 /// Cells (N, k1, k2) where the sweep and the oracle disagree, with `perturb` applied to the
 /// vectors the sweep sees.
-fn disagreements(spacing: &str, max_n: u32, perturb: impl Fn(&mut Vec<f64>, &mut Vec<f64>) + Sync) -> Vec<(usize, u64, u64, Class, Class)> {
+fn disagreements(
+    spacing: &str,
+    max_n: u32,
+    perturb: impl Fn(&mut Vec<f64>, &mut Vec<f64>) + Sync,
+) -> Vec<(usize, u64, u64, Class, Class)> {
     let g = grid(spacing);
     let modes = ModeSet::first(max_n).unwrap();
     let axis = AxisTable::new(&g, &modes);
@@ -113,14 +141,24 @@ fn disagreements(spacing: &str, max_n: u32, perturb: impl Fn(&mut Vec<f64>, &mut
 #[test]
 fn cone_sweep_agrees_with_lp_and_svd_on_every_cell_for_n_1_to_20() {
     let bad = disagreements("5um", 20, |_, _| {});
-    assert!(bad.is_empty(), "{} disagreements, first: {:?}", bad.len(), &bad[..bad.len().min(10)]);
+    assert!(
+        bad.is_empty(),
+        "{} disagreements, first: {:?}",
+        bad.len(),
+        &bad[..bad.len().min(10)]
+    );
 }
 
 #[test]
 fn cone_sweep_agrees_with_lp_on_other_spacings() {
     for spacing in ["7um", "16um"] {
         let bad = disagreements(spacing, 12, |_, _| {});
-        assert!(bad.is_empty(), "{spacing}: {} disagreements, first: {:?}", bad.len(), &bad[..bad.len().min(10)]);
+        assert!(
+            bad.is_empty(),
+            "{spacing}: {} disagreements, first: {:?}",
+            bad.len(),
+            &bad[..bad.len().min(10)]
+        );
     }
 }
 
@@ -133,4 +171,3 @@ fn negative_control_a_perturbed_sweep_disagrees() {
     });
     assert!(bad.len() > 50, "only {} disagreements", bad.len());
 }
-

@@ -13,24 +13,46 @@ use std::process::Command;
 fn peer() -> Option<PathBuf> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/peers/paper_method.py");
     let ok = path.exists()
-        && Command::new("python3").args(["-c", "import numpy, scipy.spatial"]).output().map(|o| o.status.success()).unwrap_or(false);
+        && Command::new("python3")
+            .args(["-c", "import numpy, scipy.spatial"])
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
     if ok {
         return Some(path);
     }
     if std::env::var("GRIDMAP_REQUIRE_PEER").as_deref() == Ok("1") {
-        panic!("GRIDMAP_REQUIRE_PEER=1 but the peer {} or python3 with numpy and scipy is missing", path.display());
+        panic!(
+            "GRIDMAP_REQUIRE_PEER=1 but the peer {} or python3 with numpy and scipy is missing",
+            path.display()
+        );
     }
-    eprintln!("SKIPPED: python3 with numpy and scipy, or {}, not found", path.display());
+    eprintln!(
+        "SKIPPED: python3 with numpy and scipy, or {}, not found",
+        path.display()
+    );
     None
 }
 
 fn peer_count(path: &PathBuf, modes: u32) -> u64 {
     let out = Command::new("python3")
         .arg(path)
-        .args(["grid", "--modes", &modes.to_string(), "--spacing-um", "5", "--height-um", "800"])
+        .args([
+            "grid",
+            "--modes",
+            &modes.to_string(),
+            "--spacing-um",
+            "5",
+            "--height-um",
+            "800",
+        ])
         .output()
         .expect("python3 runs");
-    assert!(out.status.success(), "peer failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "peer failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("peer prints JSON");
     assert_eq!(v["points"], 25_281);
     v["controllable"].as_u64().unwrap()
@@ -41,10 +63,19 @@ fn closed_count_equals_scipy_delaunay() {
     let Some(path) = peer() else { return };
     let g = common::grid("5um");
     for n in [3u32, 5, 10] {
-        let out = gridmap::analysis::run_map(gridmap::backend::Backend::Cpu, &g, &ModeSet::first(n).unwrap(), gridmap::analysis::Visit::Counts { fold: false }, &|_| {});
+        let out = gridmap::analysis::run_map(
+            gridmap::backend::Backend::Cpu,
+            &g,
+            &ModeSet::first(n).unwrap(),
+            gridmap::analysis::Visit::Counts { fold: false },
+            &|_| {},
+        );
         let want = peer_count(&path, n);
         assert_eq!(out.counts.controllable(Hull::Closed), want, "N = {n}");
-        assert!(out.counts.controllable(Hull::Strict) < want, "N = {n}: the strict count must be below the closed one");
+        assert!(
+            out.counts.controllable(Hull::Strict) < want,
+            "N = {n}: the strict count must be below the closed one"
+        );
         if n == 5 {
             // The paper's figure: 58.4 %.
             assert_eq!(format!("{:.1}", out.counts.percent(Hull::Closed)), "58.4");

@@ -5,7 +5,7 @@
 
 mod common;
 use common::{class_map, grid};
-use gridmap::analysis::{run_map, run_mode_counts, Visit};
+use gridmap::analysis::{Visit, run_map, run_mode_counts};
 use gridmap::backend::Backend;
 use gridmap::model::ModeSet;
 
@@ -55,6 +55,9 @@ fn asymmetric_grids_are_not_folded() {
     // On this grid the map is not symmetric, so folding it would be wrong: make sure.
     let map = class_map(&g, 5);
     let p = g.points as usize;
-    let asymmetric = (0..p).flat_map(|i1| (0..p).map(move |i2| (i1, i2))).filter(|&(i1, i2)| map[i1 * p + i2] != map[(p - 1 - i1) * p + i2]).count();
+    let asymmetric = (0..p)
+        .flat_map(|i1| (0..p).map(move |i2| (i1, i2)))
+        .filter(|&(i1, i2)| map[i1 * p + i2] != map[(p - 1 - i1) * p + i2])
+        .count();
     assert!(asymmetric > 0);
 }

@@ -2,8 +2,8 @@
 //! what is wrong with the value; clap adds the flag.
 
 use crate::class::Hull;
-use crate::model::{defaults, ModeSet, MAX_MODE};
-use crate::units::{parse_number, parse_with_units, Length};
+use crate::model::{MAX_MODE, ModeSet, defaults};
+use crate::units::{Length, parse_number, parse_with_units};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -137,7 +137,10 @@ fn length(s: &str) -> Result<Length, String> {
 }
 
 fn length_list(s: &str) -> Result<LengthList, String> {
-    s.split(',').map(Length::parse).collect::<Result<Vec<_>, _>>().map(LengthList)
+    s.split(',')
+        .map(Length::parse)
+        .collect::<Result<Vec<_>, _>>()
+        .map(LengthList)
 }
 
 fn mode_count(s: &str) -> Result<u32, String> {
@@ -155,17 +158,33 @@ fn mode_list(s: &str) -> Result<ModeSet, String> {
 
 fn percent(s: &str) -> Result<f64, String> {
     let v = parse_number(s)?;
-    if (0.0..=100.0).contains(&v) { Ok(v) } else { Err(format!("a percentage runs from 0 to 100, got {s}")) }
+    if (0.0..=100.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("a percentage runs from 0 to 100, got {s}"))
+    }
 }
 
 fn viscosity(s: &str) -> Result<f64, String> {
     let v = parse_with_units(s, "Pa s", &[("Pas", 1.0), ("mPas", 1e-3), ("cP", 1e-3), ("P", 0.1)])?;
-    if v > 0.0 { Ok(v) } else { Err(format!("viscosity must be positive, got {s}")) }
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("viscosity must be positive, got {s}"))
+    }
 }
 
 /// One value for all, or exactly `count` values; each checked by `check`.
-pub fn number_list(text: &str, count: usize, what: &str, check: impl Fn(f64) -> Result<(), String>) -> Result<Vec<f64>, String> {
-    let values = text.split(',').map(parse_number).collect::<Result<Vec<f64>, String>>()?;
+pub fn number_list(
+    text: &str,
+    count: usize,
+    what: &str,
+    check: impl Fn(f64) -> Result<(), String>,
+) -> Result<Vec<f64>, String> {
+    let values = text
+        .split(',')
+        .map(parse_number)
+        .collect::<Result<Vec<f64>, String>>()?;
     for &v in &values {
         check(v)?;
     }

@@ -5,7 +5,7 @@
 pub mod args;
 pub mod bench;
 
-use crate::analysis::{memory_needed, run_map, run_mode_counts, MapSummary, ModesSummary, Visit};
+use crate::analysis::{MapSummary, ModesSummary, Visit, memory_needed, run_map, run_mode_counts};
 use crate::backend::Backend;
 use crate::class::{Class, Hull};
 use crate::grid::Grid;
@@ -13,7 +13,7 @@ use crate::model::{ModeSet, Particle, Physics};
 use crate::output::atomic::{check_writable, write_atomic};
 use crate::output::figure::{thousands, write_png};
 use crate::output::{csv, map_png};
-use args::{number_list, Cli, Command, GridArgs, MapArgs, ModesArgs};
+use args::{Cli, Command, GridArgs, MapArgs, ModesArgs, number_list};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
@@ -53,13 +53,22 @@ pub fn main() -> i32 {
         Ok(cli) => cli,
         Err(e) => {
             use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
                 let _ = e.print();
                 return 0;
             }
             // clap's message, on one line: its first line names the flag and the value.
             let text = e.render().to_string();
-            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            let mut line = text.lines().next().unwrap_or("error: bad arguments").to_string();
+            if let Some(values) = text.lines().map(str::trim).find(|l| l.starts_with("[possible values")) {
+                line = format!("{line} {values}");
+            }
+            eprintln!("{line}");
             return 2;
         }
     };
@@ -111,7 +120,9 @@ fn grid_from(args: &GridArgs) -> Result<Grid, AppError> {
 /// Memory this machine can give a run: half of what the kernel reports available.
 pub fn memory_budget() -> u128 {
     let avail_kb = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
-        m.lines().find(|l| l.starts_with("MemAvailable:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<u128>().ok())
+        m.lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<u128>().ok())
     });
     avail_kb.map(|kb| kb * 1024 / 2).unwrap_or(4 << 30)
 }
@@ -131,7 +142,11 @@ fn check_memory(grid: &Grid, n_modes: usize, keep: bool, raw: bool) -> Result<()
     let need = memory_needed(grid, n_modes, keep, raw);
     let budget = memory_budget();
     if need > budget {
-        let hint = if keep { "use a coarser --spacing, or drop -o/--csv to count only" } else { "use a coarser --spacing" };
+        let hint = if keep {
+            "use a coarser --spacing, or drop -o/--csv to count only"
+        } else {
+            "use a coarser --spacing"
+        };
         return Err(AppError::Usage(format!(
             "--spacing {}: a {} x {} grid would need {} of memory, more than the {} this run may use; {hint}",
             grid.spacing,
@@ -159,7 +174,8 @@ fn progress_bar(rows: u64, work: f64, what: &str) -> Option<ProgressBar> {
     }
     let bar = ProgressBar::with_draw_target(Some(rows), ProgressDrawTarget::stderr());
     bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% {elapsed} eta {eta}").unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% {elapsed} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_message(what.to_string());
     Some(bar)
@@ -182,33 +198,61 @@ fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
     let radii = &args.radii.0;
     let list = |v: &[crate::units::Length]| v.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(",");
     if radii.len() != 2 {
-        return Err(usage("--radii", list(radii), format!("needs one radius per particle (2), got {}", radii.len())));
+        return Err(usage(
+            "--radii",
+            list(radii),
+            format!("needs one radius per particle (2), got {}", radii.len()),
+        ));
     }
     if let Some(bad) = radii.iter().find(|r| !r.is_positive()) {
-        return Err(usage("--radii", list(radii), format!("radii must be positive, got {bad}")));
+        return Err(usage(
+            "--radii",
+            list(radii),
+            format!("radii must be positive, got {bad}"),
+        ));
     }
     let contrast = number_list(&args.contrast, 2, "particle", |v| {
-        if v == 0.0 { Err("a contrast factor of 0 means the particle does not move; give a nonzero value".into()) } else { Ok(()) }
+        if v == 0.0 {
+            Err("a contrast factor of 0 means the particle does not move; give a nonzero value".into())
+        } else {
+            Ok(())
+        }
     })
     .map_err(|why| usage("--contrast", &args.contrast, why))?;
     let energy = number_list(&args.energy, modes.len(), "mode", |v| {
-        if v > 0.0 { Ok(()) } else { Err(format!("acoustic energy densities must be positive, got {v}")) }
+        if v > 0.0 {
+            Ok(())
+        } else {
+            Err(format!("acoustic energy densities must be positive, got {v}"))
+        }
     })
     .map_err(|why| usage("--energy", &args.energy, why))?;
     let physics = Physics {
         height: args.grid.height,
         viscosity: args.viscosity,
-        particles: radii.iter().zip(&contrast).map(|(&radius, &contrast)| Particle { radius, contrast }).collect(),
+        particles: radii
+            .iter()
+            .zip(&contrast)
+            .map(|(&radius, &contrast)| Particle { radius, contrast })
+            .collect(),
         energy,
     };
     check_output("--output", &args.output)?;
     check_output("--csv", &args.csv)?;
     let keep = args.output.is_some() || args.csv.is_some();
     check_memory(&grid, modes.len(), keep, args.raw)?;
-    Ok(MapOptions { grid, modes, physics, hull: args.grid.hull })
+    Ok(MapOptions {
+        grid,
+        modes,
+        physics,
+        hull: args.grid.hull,
+    })
 }
 
-fn write_file(path: &Path, fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>) -> Result<(), AppError> {
+fn write_file(
+    path: &Path,
+    fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> Result<(), AppError> {
     write_atomic(path, fill).map_err(|e| AppError::Failed(format!("writing '{}' failed: {e}", path.display())))
 }
 
@@ -216,7 +260,11 @@ fn map_command(args: &MapArgs) -> Result<(), AppError> {
     let opts = map_options(args)?;
     let backend = Backend::Cpu;
     let keep = args.output.is_some() || args.csv.is_some();
-    let visit = if keep { Visit::Classes } else { Visit::Counts { fold: !args.no_fold } };
+    let visit = if keep {
+        Visit::Classes
+    } else {
+        Visit::Counts { fold: !args.no_fold }
+    };
     let p = opts.grid.points;
     let work = (p * p) as f64 * opts.modes.len() as f64 / if visit.folds(&opts.grid) { 8.0 } else { 1.0 };
     let bar = progress_bar(visit.progress_rows(&opts.grid), work, "classifying");
@@ -229,13 +277,25 @@ fn map_command(args: &MapArgs) -> Result<(), AppError> {
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let summary = MapSummary::new(&opts.grid, &opts.modes, &opts.physics, opts.hull, backend.info(), visit, &outcome);
+    let summary = MapSummary::new(
+        &opts.grid,
+        &opts.modes,
+        &opts.physics,
+        opts.hull,
+        backend.info(),
+        visit,
+        &outcome,
+    );
     let classes = outcome.classes.as_deref().unwrap_or(&[]);
     if let Some(path) = &args.output {
         let img = if args.raw {
             map_png::raw_map(&opts.grid, classes, opts.hull)
         } else {
-            let labels = map_png::MapLabels { modes: &opts.modes.describe(), hull: opts.hull, counts: outcome.counts };
+            let labels = map_png::MapLabels {
+                modes: &opts.modes.describe(),
+                hull: opts.hull,
+                counts: outcome.counts,
+            };
             map_png::figure_map(&opts.grid, classes, &labels).map_err(|e| AppError::Failed(e.to_string()))?
         };
         write_file(path, |w| write_png(&img, w))?;
@@ -264,7 +324,12 @@ fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArgs) {
     );
     for class in Class::ALL {
         let n = opts_count(s, class);
-        println!("  {:<11} {:>12}  {:>5.1} %", class.name(), thousands(n), 100.0 * n as f64 / s.points.max(1) as f64);
+        println!(
+            "  {:<11} {:>12}  {:>5.1} %",
+            class.name(),
+            thousands(n),
+            100.0 * n as f64 / s.points.max(1) as f64
+        );
     }
     println!(
         "  locally controllable ({}): {} of {} = {:.2} %   (strict {:.2} %, closed {:.2} %)",
@@ -276,7 +341,10 @@ fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArgs) {
         s.percent_closed
     );
     let fold = if s.symmetry_fold { ", 8-fold symmetry" } else { "" };
-    println!("  backend {} ({} threads{fold}), {:.1} ms", s.backend.kind, s.backend.threads, s.elapsed_ms);
+    println!(
+        "  backend {} ({} threads{fold}), {:.1} ms",
+        s.backend.kind, s.backend.threads, s.elapsed_ms
+    );
     for path in [&args.output, &args.csv].into_iter().flatten() {
         println!("  wrote {}", path.display());
     }
@@ -308,18 +376,33 @@ fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
             b.inc(rows)
         }
     };
-    let counts = run_mode_counts(backend, &grid, args.to, !args.no_fold, &tick).map_err(|why| usage("--to", args.to, why))?;
+    let counts =
+        run_mode_counts(backend, &grid, args.to, !args.no_fold, &tick).map_err(|why| usage("--to", args.to, why))?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
     let hull = args.grid.hull;
-    let summary = ModesSummary::new(&grid, args.from, &counts, hull, args.target, backend.info(), start.elapsed());
+    let summary = ModesSummary::new(
+        &grid,
+        args.from,
+        &counts,
+        hull,
+        args.target,
+        backend.info(),
+        start.elapsed(),
+    );
     if args.grid.json {
         println!("{}", serde_json::to_string(&summary).expect("summary serialises"));
         return Ok(());
     }
-    println!("gridmap modes: {} x {} grid (spacing {}, height {}), modes 1..N", p, p, grid.spacing, grid.height);
-    println!("{:>4} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9}", "N", "interior", "boundary", "outside", "degenerate", "strict %", "closed %");
+    println!(
+        "gridmap modes: {} x {} grid (spacing {}, height {}), modes 1..N",
+        p, p, grid.spacing, grid.height
+    );
+    println!(
+        "{:>4} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9}",
+        "N", "interior", "boundary", "outside", "degenerate", "strict %", "closed %"
+    );
     for r in &summary.rows {
         println!(
             "{:>4} {:>10} {:>10} {:>10} {:>10} {:>9.2} {:>9.2}",
@@ -328,8 +411,17 @@ fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
     }
     match summary.first_reaching_target {
         Some(n) => println!("smallest N reaching {} % ({} hull): {n}", args.target, hull.name()),
-        None => println!("no N in {}..{} reaches {} % ({} hull)", args.from, args.to, args.target, hull.name()),
+        None => println!(
+            "no N in {}..{} reaches {} % ({} hull)",
+            args.from,
+            args.to,
+            args.target,
+            hull.name()
+        ),
     }
-    println!("backend {} ({} threads), {:.1} ms", summary.backend.kind, summary.backend.threads, summary.elapsed_ms);
+    println!(
+        "backend {} ({} threads), {:.1} ms",
+        summary.backend.kind, summary.backend.threads, summary.elapsed_ms
+    );
     Ok(())
 }

@@ -70,11 +70,19 @@ fn side(a: DVec2, b: DVec2) -> i32 {
 pub enum Cone {
     Empty,
     /// From `cw` counter-clockwise to `ccw`, angle < pi; a ray when `ray` is set.
-    Wedge { cw: DVec2, ccw: DVec2, ray: bool },
+    Wedge {
+        cw: DVec2,
+        ccw: DVec2,
+        ray: bool,
+    },
     /// The line through `dir`.
-    Line { dir: DVec2 },
+    Line {
+        dir: DVec2,
+    },
     /// The closed half-plane `{w : dir x w >= 0}`.
-    Half { dir: DVec2 },
+    Half {
+        dir: DVec2,
+    },
     /// All of R^2.
     Plane,
 }
@@ -88,7 +96,10 @@ pub struct ConeSweep {
 
 impl Default for ConeSweep {
     fn default() -> Self {
-        ConeSweep { cone: Cone::Empty, has_zero: false }
+        ConeSweep {
+            cone: Cone::Empty,
+            has_zero: false,
+        }
     }
 }
 
@@ -101,7 +112,11 @@ impl ConeSweep {
             return matches!(self.cone, Cone::Plane);
         }
         self.cone = match self.cone {
-            Cone::Empty => Cone::Wedge { cw: v, ccw: v, ray: true },
+            Cone::Empty => Cone::Wedge {
+                cw: v,
+                ccw: v,
+                ray: true,
+            },
             Cone::Wedge { cw, ccw, ray: true } => match side(cw, v) {
                 1 => Cone::Wedge { cw, ccw: v, ray: false },
                 -1 => Cone::Wedge { cw: v, ccw, ray: false },
@@ -247,7 +262,9 @@ fn for_each_cell(params: &Interior2dParams, axis: &[f64], mut visit: impl FnMut(
 /// One dispatch, counts only (the rows of the fundamental domain when folded).
 pub fn interior2d_counts(params: &Interior2dParams, axis: &[f64]) -> ClassCounts {
     let mut counts = ClassCounts::default();
-    for_each_cell(params, axis, |a, b, weight| counts.0[interior2d_cell(a, b) as usize] += weight);
+    for_each_cell(params, axis, |a, b, weight| {
+        counts.0[interior2d_cell(a, b) as usize] += weight
+    });
     counts
 }
 
@@ -279,15 +296,36 @@ mod tests {
         assert_eq!(classify_vectors([v(1.0, 0.0), v(2.0, 0.0)]), Class::Degenerate);
         assert_eq!(classify_vectors([v(1.0, 0.0), v(-2.0, 0.0)]), Class::Degenerate);
         assert_eq!(classify_vectors([v(1.0, 0.0), v(0.0, 1.0)]), Class::Outside);
-        assert_eq!(classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(0.0, 0.0)]), Class::Boundary);
-        assert_eq!(classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(-1.0, 0.0)]), Class::Boundary);
-        assert_eq!(classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(-1.0, -1.0)]), Class::Interior);
-        assert_eq!(classify_vectors([v(1.0, 0.0), v(-1.0, 0.0), v(0.0, 1.0), v(0.0, -1.0)]), Class::Interior);
-        assert_eq!(classify_vectors([v(1.0, 1.0), v(1.0, -1.0), v(2.0, 0.1)]), Class::Outside);
+        assert_eq!(
+            classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(0.0, 0.0)]),
+            Class::Boundary
+        );
+        assert_eq!(
+            classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(-1.0, 0.0)]),
+            Class::Boundary
+        );
+        assert_eq!(
+            classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(-1.0, -1.0)]),
+            Class::Interior
+        );
+        assert_eq!(
+            classify_vectors([v(1.0, 0.0), v(-1.0, 0.0), v(0.0, 1.0), v(0.0, -1.0)]),
+            Class::Interior
+        );
+        assert_eq!(
+            classify_vectors([v(1.0, 1.0), v(1.0, -1.0), v(2.0, 0.1)]),
+            Class::Outside
+        );
         assert_eq!(classify_vectors([v(0.0, 0.0)]), Class::Degenerate);
         // Three vectors only just missing a half-plane: outside, then interior.
-        assert_eq!(classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(-1.0, 1e-9)]), Class::Outside);
-        assert_eq!(classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(-1.0, -1e-9)]), Class::Interior);
+        assert_eq!(
+            classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(-1.0, 1e-9)]),
+            Class::Outside
+        );
+        assert_eq!(
+            classify_vectors([v(1.0, 0.0), v(0.0, 1.0), v(-1.0, -1e-9)]),
+            Class::Interior
+        );
     }
 
     #[test]

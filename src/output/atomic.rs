@@ -7,7 +7,10 @@ use std::path::{Path, PathBuf};
 
 /// The temporary name used while `path` is being written.
 pub fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!(".{name}.gridmap-tmp-{}", std::process::id()))
 }
 
@@ -69,7 +72,11 @@ mod tests {
 
     #[test]
     fn missing_folder_is_reported() {
-        assert!(check_writable(Path::new("/no/such/folder/map.png")).unwrap_err().contains("does not exist"));
+        assert!(
+            check_writable(Path::new("/no/such/folder/map.png"))
+                .unwrap_err()
+                .contains("does not exist")
+        );
         assert!(check_writable(Path::new("map.png")).is_ok());
         assert!(check_writable(Path::new("/tmp")).unwrap_err().contains("is a folder"));
     }

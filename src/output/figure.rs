@@ -14,8 +14,12 @@ pub const FONT: &str = "sans-serif";
 pub fn ensure_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
-        plotters::style::register_font(FONT, plotters::style::FontStyle::Normal, epaint_default_fonts::UBUNTU_LIGHT)
-            .unwrap_or_else(|_| panic!("the embedded font does not parse"));
+        plotters::style::register_font(
+            FONT,
+            plotters::style::FontStyle::Normal,
+            epaint_default_fonts::UBUNTU_LIGHT,
+        )
+        .unwrap_or_else(|_| panic!("the embedded font does not parse"));
     });
 }
 

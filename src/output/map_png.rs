@@ -2,7 +2,7 @@
 //! (x1, x2) in micrometres, origin bottom-left, with title and legend; or the bare
 //! one-pixel-per-cell map for scripts (`--raw`).
 
-use super::figure::{ensure_font, plot_error, thousands, BACKGROUND, BLUE, FONT, GREEN, RED};
+use super::figure::{BACKGROUND, BLUE, FONT, GREEN, RED, ensure_font, plot_error, thousands};
 use crate::class::{Class, ClassCounts, Hull};
 use crate::grid::Grid;
 use image::RgbImage;
@@ -63,6 +63,8 @@ pub fn figure_map(grid: &Grid, classes: &[u8], labels: &MapLabels) -> io::Result
         chart
             .configure_mesh()
             .disable_mesh()
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| format!("{v:.0}"))
             .x_desc("x\u{2081} (\u{b5}m)")
             .y_desc("x\u{2082} (\u{b5}m)")
             .label_style((FONT, 15))
@@ -71,16 +73,32 @@ pub fn figure_map(grid: &Grid, classes: &[u8], labels: &MapLabels) -> io::Result
             .map_err(plot_error)?;
         plot_px = chart.plotting_area().get_pixel_range();
 
-        let under = if hull == Hull::Strict { "boundary counts as not controllable" } else { "boundary counts as controllable" };
+        let under = if hull == Hull::Strict {
+            "boundary counts as not controllable"
+        } else {
+            "boundary counts as controllable"
+        };
         let total = labels.counts.total();
         let pct = |n: u64| 100.0 * n as f64 / total.max(1) as f64;
         let controllable = labels.counts.controllable(hull);
         let degenerate = labels.counts.get(Class::Degenerate);
         let not_controllable = total - controllable - degenerate;
         let entries = [
-            (GREEN, "controllable".to_string(), format!("{} ({:.1} %)", thousands(controllable), pct(controllable))),
-            (RED, "not controllable".to_string(), format!("{} ({:.1} %)", thousands(not_controllable), pct(not_controllable))),
-            (BLUE, "degenerate (no interior)".to_string(), format!("{} ({:.1} %)", thousands(degenerate), pct(degenerate))),
+            (
+                GREEN,
+                "controllable".to_string(),
+                format!("{} ({:.1} %)", thousands(controllable), pct(controllable)),
+            ),
+            (
+                RED,
+                "not controllable".to_string(),
+                format!("{} ({:.1} %)", thousands(not_controllable), pct(not_controllable)),
+            ),
+            (
+                BLUE,
+                "degenerate (no interior)".to_string(),
+                format!("{} ({:.1} %)", thousands(degenerate), pct(degenerate)),
+            ),
         ];
         let text = |s: &str, x: i32, y: i32, size: u32| Text::new(s.to_string(), (x, y), (FONT, size).into_font());
         let y0 = 90;
@@ -88,20 +106,28 @@ pub fn figure_map(grid: &Grid, classes: &[u8], labels: &MapLabels) -> io::Result
         for (i, (rgb, name, count)) in entries.iter().enumerate() {
             let y = y0 + 56 * i as i32;
             let colour = RGBColor(rgb[0], rgb[1], rgb[2]);
-            right.draw(&Rectangle::new([(10, y), (32, y + 22)], colour.filled())).map_err(plot_error)?;
+            right
+                .draw(&Rectangle::new([(10, y), (32, y + 22)], colour.filled()))
+                .map_err(plot_error)?;
             right.draw(&text(name, 42, y, 16)).map_err(plot_error)?;
             right.draw(&text(count, 42, y + 20, 14)).map_err(plot_error)?;
         }
         let notes = [
             format!("{} x {} = {} cells", grid.points, grid.points, thousands(total)),
-            format!("spacing {}, height {}", grid.spacing, grid.height),
+            format!(
+                "spacing {} \u{b5}m, height {} \u{b5}m",
+                grid.spacing.micrometers_exact(),
+                grid.height.micrometers_exact()
+            ),
             format!("hull {}: {under}", hull.name()),
             format!("interior {}", thousands(labels.counts.get(Class::Interior))),
             format!("boundary {}", thousands(labels.counts.get(Class::Boundary))),
             format!("outside {}", thousands(labels.counts.get(Class::Outside))),
         ];
         for (i, note) in notes.iter().enumerate() {
-            right.draw(&text(note, 10, y0 + 200 + 24 * i as i32, 14)).map_err(plot_error)?;
+            right
+                .draw(&text(note, 10, y0 + 200 + 24 * i as i32, 14))
+                .map_err(plot_error)?;
         }
         root.present().map_err(plot_error)?;
     }
