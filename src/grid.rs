@@ -96,7 +96,7 @@ impl Grid {
 pub fn exact_sine(r: u64, m: u64) -> f64 {
     debug_assert!(r < m);
     let (mut r, mut sign) = (r, 1.0);
-    if m % 2 == 0 && 2 * r >= m {
+    if m.is_multiple_of(2) && 2 * r >= m {
         // sin(theta + pi) = -sin(theta)
         r -= m / 2;
         sign = -1.0;
@@ -108,7 +108,7 @@ pub fn exact_sine(r: u64, m: u64) -> f64 {
     if r == 0 || 2 * r == m {
         return 0.0;
     }
-    if m % 4 == 0 && 4 * r > m {
+    if m.is_multiple_of(4) && 4 * r > m {
         // sin(pi - theta) = sin(theta)
         r = m / 2 - r;
     }

@@ -250,3 +250,31 @@ fn a_failed_run_leaves_the_old_file_alone() {
     assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1, "temporary files left");
     assert!(!Path::new(&format!("{}.tmp", png.display())).exists());
 }
+
+#[test]
+fn a_run_killed_mid_write_leaves_the_old_file() {
+    // A 1999 x 1999 grid: a CSV of about 4 M rows, long enough to be killed while writing.
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("cells.csv");
+    fs::write(&csv, b"old table\n").unwrap();
+    let exe = assert_cmd::cargo::cargo_bin("gridmap");
+    for delay_ms in [50u64, 200, 600] {
+        let mut child = std::process::Command::new(&exe)
+            .args(["--spacing", "0.4um", "--csv"])
+            .arg(&csv)
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let _ = child.kill();
+        let status = child.wait().unwrap();
+        let text = fs::read_to_string(&csv).unwrap();
+        if status.success() {
+            // It finished before the kill: then the file is the whole new table.
+            assert_eq!(text.lines().count(), 1 + 1999 * 1999);
+            fs::write(&csv, b"old table\n").unwrap();
+        } else {
+            assert_eq!(text, "old table\n", "killed after {delay_ms} ms: the target changed");
+        }
+    }
+}
