@@ -47,32 +47,32 @@ impl Visit {
 
 /// Classifies every cell of the two-particle grid under the mode set.
 pub fn run_map(
-    backend: Backend,
+    backend: &Backend,
     grid: &Grid,
     modes: &ModeSet,
     visit: Visit,
     progress: &(dyn Fn(u64) + Sync),
-) -> MapOutcome {
+) -> Result<MapOutcome, String> {
     let start = Instant::now();
     let axis = AxisTable::new(grid, modes);
     let p = grid.points as usize;
     let (counts, classes) = match visit {
         Visit::Classes => {
             let mut classes = vec![0u8; p * p];
-            (backend.interior2d(p, &axis, &mut classes, progress), Some(classes))
+            (backend.interior2d(p, &axis, &mut classes, progress)?, Some(classes))
         }
-        Visit::Counts { .. } => (backend.interior2d_counts(p, &axis, visit.folds(grid), progress), None),
+        Visit::Counts { .. } => (backend.interior2d_counts(p, &axis, visit.folds(grid), progress)?, None),
     };
-    MapOutcome {
+    Ok(MapOutcome {
         counts,
         classes,
         elapsed: start.elapsed(),
-    }
+    })
 }
 
 /// Counts for modes `1..=n` for every `n` in `1..=to`, in one pass over the grid.
 pub fn run_mode_counts(
-    backend: Backend,
+    backend: &Backend,
     grid: &Grid,
     to: u32,
     fold: bool,

@@ -1,28 +1,74 @@
 //! Where the kernels run. Everything above this module (analysis, outputs) is written once;
-//! a `Backend` picks the body that executes a dispatch.
+//! a `Backend` picks the body that executes a dispatch: the CPU bodies in `src/cpu/` or the
+//! WGSL kernels in `shaders/` through `src/gpu/`.
 
 use crate::class::ClassCounts;
 use crate::cpu::interior2d::{Interior2dParams, interior2d, interior2d_counts, interior2d_prefixes};
+use crate::gpu::GpuContext;
+use crate::gpu::interior2d::Interior2dKernel;
 use crate::grid::AxisTable;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::sync::Arc;
+
+/// An open GPU device with its compiled kernels.
+pub struct GpuBackend {
+    pub ctx: GpuContext,
+    interior2d: Interior2dKernel,
+}
+
+impl GpuBackend {
+    pub fn new(ctx: GpuContext) -> Result<GpuBackend, String> {
+        let interior2d = Interior2dKernel::new(&ctx)?;
+        Ok(GpuBackend { ctx, interior2d })
+    }
+
+    /// The first adapter matching `filter` (software adapters only with `allow_software`).
+    pub fn open(filter: Option<&str>, allow_software: bool) -> Result<GpuBackend, String> {
+        GpuBackend::new(GpuContext::open(filter, allow_software)?)
+    }
+
+    /// `interior2d` with at most `max_chunk_rows` rows per dispatch (tests cross chunk
+    /// borders with it; the backend itself sizes chunks from the adapter's limits).
+    pub fn interior2d_chunked(
+        &self,
+        points: usize,
+        axis: &AxisTable,
+        classes: Option<&mut [u8]>,
+        fold: bool,
+        max_chunk_rows: u64,
+    ) -> Result<ClassCounts, String> {
+        self.interior2d
+            .run(&self.ctx, points, axis, classes, fold, Some(max_chunk_rows), &|_| {})
+    }
+}
 
 /// The execution engine of the kernels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone)]
 pub enum Backend {
     /// The CPU bodies in `src/cpu/`, parallel over grid rows with rayon.
     Cpu,
+    /// The WGSL kernels on a GPU adapter.
+    Gpu(Arc<GpuBackend>),
 }
 
 /// What ran the analysis, for the JSON summary.
 #[derive(Clone, Debug, Serialize)]
 pub struct BackendInfo {
     pub kind: &'static str,
-    pub threads: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threads: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adapter: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub device_type: Option<String>,
+    /// Floating-point precision of the kernels and the cross-product tolerance used with it.
+    pub precision: &'static str,
+    pub cross_rel_tol: f64,
 }
 
-/// Rows per dispatch: enough work per task to amortise scheduling, small enough to balance
-/// the load on two cores and to report progress often.
+/// Rows per CPU dispatch: enough work per task to amortise scheduling, small enough to
+/// balance the load on two cores and to report progress often.
 const ROWS_PER_DISPATCH: usize = 8;
 
 impl Backend {
@@ -30,8 +76,23 @@ impl Backend {
         match self {
             Backend::Cpu => BackendInfo {
                 kind: "cpu",
-                threads: rayon::current_num_threads(),
+                threads: Some(rayon::current_num_threads()),
+                adapter: None,
+                device_type: None,
+                precision: "f64",
+                cross_rel_tol: crate::cpu::interior2d::CROSS_REL_TOL,
             },
+            Backend::Gpu(g) => {
+                let (precision, cross_rel_tol) = g.ctx.precision();
+                BackendInfo {
+                    kind: "gpu",
+                    threads: None,
+                    adapter: Some(g.ctx.adapter.name.clone()),
+                    device_type: Some(g.ctx.adapter.device_type.clone()),
+                    precision,
+                    cross_rel_tol,
+                }
+            }
         }
     }
 
@@ -43,18 +104,22 @@ impl Backend {
         axis: &AxisTable,
         classes: &mut [u8],
         progress: &(dyn Fn(u64) + Sync),
-    ) -> ClassCounts {
+    ) -> Result<ClassCounts, String> {
         match self {
-            Backend::Cpu => classes
+            Backend::Cpu => Ok(classes
                 .par_chunks_mut(ROWS_PER_DISPATCH * points)
                 .enumerate()
                 .map(|(c, chunk)| {
-                    let params = Self::params(points, axis, c * ROWS_PER_DISPATCH, chunk.len() / points, false);
+                    let mut params = Self::params(points, axis, c * ROWS_PER_DISPATCH, chunk.len() / points, false);
+                    params.write_classes = 1;
                     let counts = interior2d(&params, &axis.values, Some(chunk));
                     progress(params.rows as u64);
                     counts
                 })
-                .reduce(ClassCounts::default, ClassCounts::merge),
+                .reduce(ClassCounts::default, ClassCounts::merge)),
+            Backend::Gpu(g) => g
+                .interior2d
+                .run(&g.ctx, points, axis, Some(classes), false, None, progress),
         }
     }
 
@@ -67,9 +132,9 @@ impl Backend {
         axis: &AxisTable,
         fold: bool,
         progress: &(dyn Fn(u64) + Sync),
-    ) -> ClassCounts {
+    ) -> Result<ClassCounts, String> {
         match self {
-            Backend::Cpu => Self::dispatches(points, fold)
+            Backend::Cpu => Ok(Self::dispatches(points, fold)
                 .into_par_iter()
                 .map(|(start, rows)| {
                     let params = Self::params(points, axis, start, rows, fold);
@@ -77,11 +142,13 @@ impl Backend {
                     progress(rows as u64);
                     counts
                 })
-                .reduce(ClassCounts::default, ClassCounts::merge),
+                .reduce(ClassCounts::default, ClassCounts::merge)),
+            Backend::Gpu(g) => g.interior2d.run(&g.ctx, points, axis, None, fold, None, progress),
         }
     }
 
-    /// The prefix variant of `interior2d`: counts for modes `u_1..u_j`, every `j`.
+    /// The prefix variant of `interior2d`: counts for modes `u_1..u_j`, every `j`. It runs on
+    /// the CPU bodies whatever the backend (there is no GPU kernel for it yet).
     pub fn interior2d_prefixes(
         &self,
         points: usize,
@@ -90,20 +157,18 @@ impl Backend {
         progress: &(dyn Fn(u64) + Sync),
     ) -> Vec<ClassCounts> {
         let n = axis.n_modes;
-        match self {
-            Backend::Cpu => Self::dispatches(points, fold)
-                .into_par_iter()
-                .map(|(start, rows)| {
-                    let params = Self::params(points, axis, start, rows, fold);
-                    let counts = interior2d_prefixes(&params, &axis.values);
-                    progress(rows as u64);
-                    counts
-                })
-                .reduce(
-                    || vec![ClassCounts::default(); n],
-                    |a, b| a.into_iter().zip(b).map(|(x, y)| x.merge(y)).collect(),
-                ),
-        }
+        Self::dispatches(points, fold)
+            .into_par_iter()
+            .map(|(start, rows)| {
+                let params = Self::params(points, axis, start, rows, fold);
+                let counts = interior2d_prefixes(&params, &axis.values);
+                progress(rows as u64);
+                counts
+            })
+            .reduce(
+                || vec![ClassCounts::default(); n],
+                |a, b| a.into_iter().zip(b).map(|(x, y)| x.merge(y)).collect(),
+            )
     }
 
     fn params(points: usize, axis: &AxisTable, row_offset: usize, rows: usize, fold: bool) -> Interior2dParams {
@@ -113,7 +178,8 @@ impl Backend {
             row_offset: row_offset as u32,
             rows: rows as u32,
             folded: fold as u32,
-            _pad: [0; 3],
+            write_classes: 0,
+            _pad: [0; 2],
         }
     }
 
@@ -122,7 +188,7 @@ impl Backend {
         if fold { points.div_ceil(2) } else { points }
     }
 
-    /// `(row_offset, rows)` of every dispatch: all rows, or the first half when folded.
+    /// `(row_offset, rows)` of every CPU dispatch: all rows, or the first half when folded.
     fn dispatches(points: usize, fold: bool) -> Vec<(usize, usize)> {
         let rows = Self::dispatch_rows(points, fold);
         (0..rows)

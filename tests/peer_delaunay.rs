@@ -64,12 +64,13 @@ fn closed_count_equals_scipy_delaunay() {
     let g = common::grid("5um");
     for n in [3u32, 5, 10] {
         let out = gridmap::analysis::run_map(
-            gridmap::backend::Backend::Cpu,
+            &gridmap::backend::Backend::Cpu,
             &g,
             &ModeSet::first(n).unwrap(),
             gridmap::analysis::Visit::Counts { fold: false },
             &|_| {},
-        );
+        )
+        .unwrap();
         let want = peer_count(&path, n);
         assert_eq!(out.counts.controllable(Hull::Closed), want, "N = {n}");
         assert!(

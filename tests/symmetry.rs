@@ -14,13 +14,17 @@ fn folded_counts_equal_full_counts_for_every_prefix() {
     for spacing in ["5um", "10um", "4um", "2.5um", "16um", "3.2um"] {
         let g = grid(spacing);
         assert!(g.is_symmetric(), "{spacing}");
-        let full = run_mode_counts(Backend::Cpu, &g, 20, false, &|_| {}).unwrap();
-        let folded = run_mode_counts(Backend::Cpu, &g, 20, true, &|_| {}).unwrap();
+        let full = run_mode_counts(&Backend::Cpu, &g, 20, false, &|_| {}).unwrap();
+        let folded = run_mode_counts(&Backend::Cpu, &g, 20, true, &|_| {}).unwrap();
         assert_eq!(full, folded, "{spacing}");
         for n in [3u32, 5, 20] {
             let modes = ModeSet::first(n).unwrap();
-            let a = run_map(Backend::Cpu, &g, &modes, Visit::Counts { fold: true }, &|_| {}).counts;
-            let b = run_map(Backend::Cpu, &g, &modes, Visit::Classes, &|_| {}).counts;
+            let a = run_map(&Backend::Cpu, &g, &modes, Visit::Counts { fold: true }, &|_| {})
+                .unwrap()
+                .counts;
+            let b = run_map(&Backend::Cpu, &g, &modes, Visit::Classes, &|_| {})
+                .unwrap()
+                .counts;
             assert_eq!(a, b, "{spacing} N {n}");
             assert_eq!(a, full[n as usize - 1], "{spacing} N {n}");
         }
@@ -49,8 +53,8 @@ fn asymmetric_grids_are_not_folded() {
     let g = grid("7um");
     assert!(!g.is_symmetric());
     assert!(!Visit::Counts { fold: true }.folds(&g));
-    let full = run_mode_counts(Backend::Cpu, &g, 12, false, &|_| {}).unwrap();
-    let asked = run_mode_counts(Backend::Cpu, &g, 12, true, &|_| {}).unwrap();
+    let full = run_mode_counts(&Backend::Cpu, &g, 12, false, &|_| {}).unwrap();
+    let asked = run_mode_counts(&Backend::Cpu, &g, 12, true, &|_| {}).unwrap();
     assert_eq!(full, asked);
     // On this grid the map is not symmetric, so folding it would be wrong: make sure.
     let map = class_map(&g, 5);

@@ -18,6 +18,21 @@ pub struct Cli {
     pub command: Option<Command>,
     #[command(flatten)]
     pub map: MapArgs,
+    /// Where the kernels run. auto: a GPU adapter when one works and the grid is large enough
+    /// to gain from it (software adapters only when named with --adapter), else the CPU path,
+    /// with a one-line note saying which and why; gpu: a GPU adapter or an error; cpu: the CPU path.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto, global = true)]
+    pub backend: BackendChoice,
+    /// Use the adapter whose name contains NAME (any case); see `gridmap adapters`.
+    #[arg(long, value_name = "NAME", global = true)]
+    pub adapter: Option<String>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendChoice {
+    Auto,
+    Gpu,
+    Cpu,
 }
 
 #[derive(Subcommand, Debug)]
@@ -25,9 +40,12 @@ pub enum Command {
     /// The controllable percentage for N = FROM..TO (modes 1..N) on one grid, and the smallest
     /// N reaching the target (the paper: about 10 for 80 %).
     Modes(ModesArgs),
-    /// Times the paper grid and a 64 M-cell grid (counts only) and prints cells per second;
-    /// with --peer, runs the Python way of doing it beside.
+    /// Times the paper grid and a 64 M-cell grid (counts only) and prints cells per second,
+    /// on the CPU path and on a GPU adapter when one opens; with --peer, runs the Python way
+    /// of doing it beside.
     Bench(BenchArgs),
+    /// Lists every GPU adapter found (name, backend, device type, the limits that matter).
+    Adapters(AdaptersArgs),
 }
 
 /// Grid geometry, shared by every command.
@@ -124,6 +142,13 @@ pub struct BenchArgs {
     #[arg(long, value_name = "LEN", default_value = "0.1um", value_parser = length)]
     pub large_spacing: Length,
     /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct AdaptersArgs {
+    /// Print one JSON list instead of the table.
     #[arg(long)]
     pub json: bool,
 }

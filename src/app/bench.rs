@@ -85,7 +85,7 @@ fn machine() -> String {
     )
 }
 
-pub fn bench_command(args: &BenchArgs) -> Result<(), AppError> {
+pub fn bench_command(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
     let h = Length::from_um(800);
     let paper = Grid::new(Length::from_um(5), h, 2).map_err(AppError::Failed)?;
     let large = Grid::new(args.large_spacing, h, 2)
@@ -96,11 +96,27 @@ pub fn bench_command(args: &BenchArgs) -> Result<(), AppError> {
             args.large_spacing, large.points, large.points
         )));
     }
-    let backend = Backend::Cpu;
+    // The CPU path always; a GPU adapter too when one opens (software ones included: the
+    // point is to measure them), unless --backend cpu.
+    let mut backends = vec![("cpu".to_string(), Backend::Cpu)];
+    if request.choice != super::args::BackendChoice::Cpu {
+        match crate::backend::GpuBackend::open(request.adapter.as_deref(), true) {
+            Ok(g) => backends.push((
+                format!("gpu {}", g.ctx.adapter.name),
+                Backend::Gpu(std::sync::Arc::new(g)),
+            )),
+            Err(why) if request.choice == super::args::BackendChoice::Gpu => {
+                return Err(AppError::Failed(format!("--backend gpu: {why}")));
+            }
+            Err(why) => super::note(&format!("benchmarking the CPU path only: {why}")),
+        }
+    }
     let mut rows = Vec::new();
-    let mut run = |name: String, grid: &Grid, n: u32, visit: Visit, repeat: u32| -> f64 {
+    let mut run = |name: String, backend: &Backend, grid: &Grid, n: u32, visit: Visit, repeat: u32| -> f64 {
         let modes = ModeSet::first(n).expect("valid mode count");
-        let (t, out) = time(repeat, || run_map(backend, grid, &modes, visit, &|_| {}));
+        let (t, out) = time(repeat, || {
+            run_map(backend, grid, &modes, visit, &|_| {}).expect("benchmark run")
+        });
         let cells = out.counts.total();
         rows.push(Row {
             workload: name,
@@ -112,44 +128,57 @@ pub fn bench_command(args: &BenchArgs) -> Result<(), AppError> {
         t.as_secs_f64()
     };
     let small_repeat = args.repeat.max(5) * 20;
-    let paper_s = run(
-        "paper grid 159^2, N=5, counts, all cells".into(),
-        &paper,
-        5,
-        Visit::Counts { fold: false },
-        small_repeat,
-    );
-    run(
-        "paper grid 159^2, N=5, counts, 8-fold".into(),
-        &paper,
-        5,
-        Visit::Counts { fold: true },
-        small_repeat,
-    );
-    run(
-        "paper grid 159^2, N=5, per-cell classes".into(),
-        &paper,
-        5,
-        Visit::Classes,
-        small_repeat,
-    );
+    let mut paper_s = f64::NAN;
     let p = large.points;
-    for n in [5u32, 20] {
-        run(
-            format!("{p}^2 grid, N={n}, counts, all cells"),
-            &large,
-            n,
-            Visit::Counts { fold: false },
-            args.repeat,
+    for (name, backend) in &backends {
+        let all = Visit::Counts { fold: false };
+        let fold = Visit::Counts { fold: true };
+        let s = run(
+            format!("{name}: paper grid 159^2, N=5, counts, all cells"),
+            backend,
+            &paper,
+            5,
+            all,
+            small_repeat,
         );
-        if large.is_symmetric() {
+        if name == "cpu" {
+            paper_s = s;
+        }
+        run(
+            format!("{name}: paper grid 159^2, N=5, counts, 8-fold"),
+            backend,
+            &paper,
+            5,
+            fold,
+            small_repeat,
+        );
+        run(
+            format!("{name}: paper grid 159^2, N=5, per-cell classes"),
+            backend,
+            &paper,
+            5,
+            Visit::Classes,
+            small_repeat,
+        );
+        for n in [5u32, 20] {
             run(
-                format!("{p}^2 grid, N={n}, counts, 8-fold"),
+                format!("{name}: {p}^2 grid, N={n}, counts, all cells"),
+                backend,
                 &large,
                 n,
-                Visit::Counts { fold: true },
+                all,
                 args.repeat,
             );
+            if large.is_symmetric() {
+                run(
+                    format!("{name}: {p}^2 grid, N={n}, counts, 8-fold"),
+                    backend,
+                    &large,
+                    n,
+                    fold,
+                    args.repeat,
+                );
+            }
         }
     }
     // The whole process, as a user runs it.
@@ -163,7 +192,7 @@ pub fn bench_command(args: &BenchArgs) -> Result<(), AppError> {
         let png = dir.join("map.png");
         let (t, ok) = time(small_repeat / 4, || {
             let mut cmd = Command::new(&exe);
-            cmd.args(["--modes", "5", "--json"]);
+            cmd.args(["--modes", "5", "--json", "--backend", "cpu"]);
             if !extra.is_empty() {
                 cmd.arg("-o").arg(&png);
             }

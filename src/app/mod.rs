@@ -6,17 +6,18 @@ pub mod args;
 pub mod bench;
 
 use crate::analysis::{MapSummary, ModesSummary, Visit, memory_needed, run_map, run_mode_counts};
-use crate::backend::Backend;
+use crate::backend::{Backend, GpuBackend};
 use crate::class::{Class, Hull};
 use crate::grid::Grid;
 use crate::model::{ModeSet, Particle, Physics};
 use crate::output::atomic::{check_writable, write_atomic};
 use crate::output::figure::{thousands, write_png};
 use crate::output::{csv, map_png};
-use args::{Cli, Command, GridArgs, MapArgs, ModesArgs, number_list};
+use args::{AdaptersArgs, BackendChoice, Cli, Command, GridArgs, MapArgs, ModesArgs, number_list};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// A failure, with the exit code it calls for.
@@ -82,11 +83,101 @@ pub fn main() -> i32 {
 }
 
 pub fn run(cli: Cli) -> Result<(), AppError> {
+    let choice = BackendRequest {
+        choice: cli.backend,
+        adapter: cli.adapter.clone(),
+    };
     match cli.command {
-        None => map_command(&cli.map),
-        Some(Command::Modes(args)) => modes_command(&args),
-        Some(Command::Bench(args)) => bench::bench_command(&args),
+        None => map_command(&cli.map, &choice),
+        Some(Command::Modes(args)) => modes_command(&args, &choice),
+        Some(Command::Bench(args)) => bench::bench_command(&args, &choice),
+        Some(Command::Adapters(args)) => adapters_command(&args),
     }
+}
+
+/// The global `--backend` and `--adapter` options.
+pub struct BackendRequest {
+    pub choice: BackendChoice,
+    pub adapter: Option<String>,
+}
+
+/// Below this many cell-modes, `auto` does not open a GPU: the work is done on the CPU
+/// sooner than a device opens (about a tenth of a second of CPU work).
+const AUTO_GPU_MIN_WORK: f64 = 2e7;
+
+pub(crate) fn note(text: &str) {
+    eprintln!("note: {text}");
+}
+
+impl BackendRequest {
+    /// The backend to run a job of `work` cell-modes on.
+    fn open(&self, work: f64) -> Result<Backend, AppError> {
+        let adapter = self.adapter.as_deref();
+        match self.choice {
+            BackendChoice::Cpu => Ok(Backend::Cpu),
+            BackendChoice::Gpu => GpuBackend::open(adapter, true)
+                .map(|g| Backend::Gpu(Arc::new(g)))
+                .map_err(|why| AppError::Failed(format!("--backend gpu: {why}"))),
+            BackendChoice::Auto => {
+                if adapter.is_none() && work < AUTO_GPU_MIN_WORK {
+                    note("backend cpu (auto: a job this small finishes on the CPU before a GPU device opens)");
+                    return Ok(Backend::Cpu);
+                }
+                match GpuBackend::open(adapter, adapter.is_some()) {
+                    Ok(g) => {
+                        let (precision, _) = g.ctx.precision();
+                        note(&format!(
+                            "backend gpu: {} ({}, {precision})",
+                            g.ctx.adapter.name, g.ctx.adapter.device_type
+                        ));
+                        Ok(Backend::Gpu(Arc::new(g)))
+                    }
+                    Err(why) => {
+                        note(&format!("backend cpu (auto: {why})"));
+                        Ok(Backend::Cpu)
+                    }
+                }
+            }
+        }
+    }
+
+    /// Runs `job` on `backend`; under `auto` a GPU failure reruns it on the CPU path.
+    fn run<T>(&self, backend: Backend, job: impl Fn(&Backend) -> Result<T, String>) -> Result<(T, Backend), AppError> {
+        match job(&backend) {
+            Ok(v) => Ok((v, backend)),
+            Err(why) if self.choice == BackendChoice::Auto && matches!(backend, Backend::Gpu(_)) => {
+                note(&format!("the GPU run failed ({why}); finishing on the CPU path"));
+                let cpu = Backend::Cpu;
+                let v = job(&cpu).map_err(AppError::Failed)?;
+                Ok((v, cpu))
+            }
+            Err(why) => Err(AppError::Failed(why)),
+        }
+    }
+}
+
+fn adapters_command(args: &AdaptersArgs) -> Result<(), AppError> {
+    let adapters = crate::gpu::list_adapters();
+    if args.json {
+        println!("{}", serde_json::to_string(&adapters).expect("adapters serialise"));
+        return Ok(());
+    }
+    if adapters.is_empty() {
+        println!("no GPU adapter found (Vulkan); gridmap runs on the CPU path");
+        return Ok(());
+    }
+    for a in &adapters {
+        println!("{} [{}, {}] driver: {}", a.name, a.backend, a.device_type, a.driver);
+        println!(
+            "    f64: {}, max storage binding {} MB, max buffer {} MB, workgroups/dim {}, invocations/workgroup {}",
+            if a.shader_f64 { "yes" } else { "no" },
+            a.max_storage_buffer_binding_size >> 20,
+            a.max_buffer_size >> 20,
+            a.max_compute_workgroups_per_dimension,
+            a.max_compute_invocations_per_workgroup
+        );
+    }
+    Ok(())
 }
 
 /// The largest grid accepted even for counts only: 10^11 cells, about a quarter of an hour at
@@ -256,9 +347,8 @@ fn write_file(
     write_atomic(path, fill).map_err(|e| AppError::Failed(format!("writing '{}' failed: {e}", path.display())))
 }
 
-fn map_command(args: &MapArgs) -> Result<(), AppError> {
+fn map_command(args: &MapArgs, request: &BackendRequest) -> Result<(), AppError> {
     let opts = map_options(args)?;
-    let backend = Backend::Cpu;
     let keep = args.output.is_some() || args.csv.is_some();
     let visit = if keep {
         Visit::Classes
@@ -267,16 +357,20 @@ fn map_command(args: &MapArgs) -> Result<(), AppError> {
     };
     let p = opts.grid.points;
     let work = (p * p) as f64 * opts.modes.len() as f64 / if visit.folds(&opts.grid) { 8.0 } else { 1.0 };
-    let bar = progress_bar(visit.progress_rows(&opts.grid), work, "classifying");
-    let tick = |rows: u64| {
+    let backend = request.open(work)?;
+    let (outcome, backend) = request.run(backend, |b| {
+        let bar = progress_bar(visit.progress_rows(&opts.grid), work, "classifying");
+        let tick = |rows: u64| {
+            if let Some(b) = &bar {
+                b.inc(rows)
+            }
+        };
+        let out = run_map(b, &opts.grid, &opts.modes, visit, &tick);
         if let Some(b) = &bar {
-            b.inc(rows)
+            b.finish_and_clear();
         }
-    };
-    let outcome = run_map(backend, &opts.grid, &opts.modes, visit, &tick);
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+        out
+    })?;
     let summary = MapSummary::new(
         &opts.grid,
         &opts.modes,
@@ -341,10 +435,12 @@ fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArgs) {
         s.percent_closed
     );
     let fold = if s.symmetry_fold { ", 8-fold symmetry" } else { "" };
-    println!(
-        "  backend {} ({} threads{fold}), {:.1} ms",
-        s.backend.kind, s.backend.threads, s.elapsed_ms
-    );
+    let on = match (&s.backend.adapter, s.backend.threads) {
+        (Some(a), _) => format!("{a}, {}", s.backend.precision),
+        (None, Some(t)) => format!("{t} threads"),
+        (None, None) => String::new(),
+    };
+    println!("  backend {} ({on}{fold}), {:.1} ms", s.backend.kind, s.elapsed_ms);
     for path in [&args.output, &args.csv].into_iter().flatten() {
         println!("  wrote {}", path.display());
     }
@@ -359,12 +455,15 @@ fn opts_count(s: &MapSummary, class: Class) -> u64 {
     }
 }
 
-fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
+fn modes_command(args: &ModesArgs, request: &BackendRequest) -> Result<(), AppError> {
     if args.from > args.to {
         return Err(usage("--from", args.from, format!("is larger than --to {}", args.to)));
     }
     let grid = grid_from(&args.grid)?;
     check_memory(&grid, args.to as usize, false, false)?;
+    if request.choice == BackendChoice::Gpu {
+        note("gridmap modes runs on the CPU path: there is no GPU kernel for the per-N counts yet");
+    }
     let backend = Backend::Cpu;
     let start = Instant::now();
     let p = grid.points;
@@ -377,7 +476,7 @@ fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
         }
     };
     let counts =
-        run_mode_counts(backend, &grid, args.to, !args.no_fold, &tick).map_err(|why| usage("--to", args.to, why))?;
+        run_mode_counts(&backend, &grid, args.to, !args.no_fold, &tick).map_err(|why| usage("--to", args.to, why))?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -421,7 +520,9 @@ fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
     }
     println!(
         "backend {} ({} threads), {:.1} ms",
-        summary.backend.kind, summary.backend.threads, summary.elapsed_ms
+        summary.backend.kind,
+        summary.backend.threads.unwrap_or(1),
+        summary.elapsed_ms
     );
     Ok(())
 }

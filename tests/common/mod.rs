@@ -13,12 +13,13 @@ pub fn grid(spacing: &str) -> Grid {
 /// The class codes of every cell (`i1 * points + i2`) for modes 1..n.
 pub fn class_map(grid: &Grid, n: u32) -> Vec<u8> {
     let out = gridmap::analysis::run_map(
-        Backend::Cpu,
+        &Backend::Cpu,
         grid,
         &ModeSet::first(n).unwrap(),
         gridmap::analysis::Visit::Classes,
         &|_| {},
-    );
+    )
+    .unwrap();
     out.classes.unwrap()
 }
 

@@ -1,0 +1,172 @@
+// interior2d: the two-particle local-controllability test, one cell per grid point.
+//
+// Mirror of src/cpu/interior2d.rs: the same cone sweep, the same bindings in the same order,
+// the same constants. Change both together.
+//
+// Each invocation classifies 4 consecutive cells of one row (x1 index) and writes them as one
+// u32, one byte per cell (little-endian: cell i2 = 4 * word + c in byte c), so the class
+// buffer reads back as one byte per cell with a row stride of `words = ceil(points / 4)` words.
+// Counts are reduced per workgroup, then added to the global counters once per workgroup.
+//
+// The host substitutes the `alias real` line and CROSS_REL_TOL for an f32 build where the
+// adapter has no SHADER_F64 (see src/gpu/interior2d.rs).
+
+alias real = f64;
+const CROSS_REL_TOL: real = 1e-12;
+
+// WGSL struct Interior2dParams == Rust struct cpu::interior2d::Interior2dParams.
+struct Interior2dParams {
+    points: u32,
+    n_modes: u32,
+    row_offset: u32,
+    rows: u32,
+    folded: u32,
+    write_classes: u32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Interior2dParams;
+@group(0) @binding(1) var<storage, read> axis: array<real>;
+@group(0) @binding(2) var<storage, read_write> classes: array<u32>;
+@group(0) @binding(3) var<storage, read_write> counts: array<atomic<u32>, 4>;
+
+var<workgroup> wg_counts: array<atomic<u32>, 4>;
+
+const INTERIOR: u32 = 0u;
+const BOUNDARY: u32 = 1u;
+const OUTSIDE: u32 = 2u;
+const DEGENERATE: u32 = 3u;
+
+// Sign of a x b with the relative tolerance. Branch-free, which SIMD lanes prefer; the same
+// result as the CPU body's, whose fast path (|a x b| > 2 tol: a clear sign) only skips work
+// that cannot change it, since coordinates lie in [-1, 1].
+fn side(a: vec2<real>, b: vec2<real>) -> i32 {
+    let p = a.x * b.y;
+    let q = a.y * b.x;
+    let d = p - q;
+    let collinear = abs(d) <= CROSS_REL_TOL * (abs(p) + abs(q));
+    return select(select(-1, 1, d > 0.0), 0, collinear);
+}
+
+// The sweep state (Rust struct ConeSweep): w is the first nonzero vector; left / right the
+// extreme vectors strictly left / right of its line; opposite: a vector along -w was seen.
+struct ConeSweep {
+    w: vec2<real>,
+    left: vec2<real>,
+    right: vec2<real>,
+    has_w: bool,
+    has_left: bool,
+    has_right: bool,
+    opposite: bool,
+    has_zero: bool,
+}
+
+fn is_plane(c: ConeSweep) -> bool {
+    return c.has_left && c.has_right && (c.opposite || side(c.left, c.right) > 0);
+}
+
+fn sweep_class(c: ConeSweep) -> u32 {
+    if !c.has_left && !c.has_right {
+        return DEGENERATE;
+    }
+    var half_plane = c.opposite;
+    if c.has_left && c.has_right {
+        if is_plane(c) {
+            return INTERIOR;
+        }
+        half_plane = !c.opposite && side(c.left, c.right) == 0;
+    }
+    if half_plane || c.has_zero {
+        return BOUNDARY;
+    }
+    return OUTSIDE;
+}
+
+// One cell: rows i1 (x1) and i2 (x2) of the axis table.
+fn interior2d_cell(i1: u32, i2: u32) -> u32 {
+    let n = params.n_modes;
+    let zero = vec2<real>(0.0, 0.0);
+    var c = ConeSweep(zero, zero, zero, false, false, false, false, false);
+    for (var j = 0u; j < n; j++) {
+        let v = vec2<real>(axis[i1 * n + j], axis[i2 * n + j]);
+        if v.x == 0.0 && v.y == 0.0 {
+            c.has_zero = true;
+        } else if !c.has_w {
+            c.w = v;
+            c.left = v;
+            c.right = v;
+            c.has_w = true;
+        } else {
+            let s = side(c.w, v);
+            let into_left = s > 0 && side(c.left, v) > 0;
+            let into_right = s < 0 && side(v, c.right) > 0;
+            c.left = select(c.left, v, into_left);
+            c.right = select(c.right, v, into_right);
+            c.has_left = c.has_left || s > 0;
+            c.has_right = c.has_right || s < 0;
+            c.opposite = c.opposite || (s == 0 && dot(c.w, v) < 0.0);
+        }
+        if is_plane(c) {
+            return INTERIOR;
+        }
+    }
+    return sweep_class(c);
+}
+
+// Cells of the grid one cell of the fundamental domain stands for (see for_each_cell).
+fn fold_weight(i: u32) -> u32 {
+    if params.points % 2u == 1u && i == params.points / 2u {
+        return 1u;
+    }
+    return 2u;
+}
+
+@compute @workgroup_size(256)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    if lid < 4u {
+        atomicStore(&wg_counts[lid], 0u);
+    }
+    workgroupBarrier();
+    let words = (params.points + 3u) / 4u;
+    let word = gid.x;
+    let r = gid.y;
+    if word < words && r < params.rows {
+        let i1 = params.row_offset + r;
+        let half = (params.points + 1u) / 2u;
+        // Per-invocation counts, added to the workgroup's once.
+        var local = vec4<u32>(0u, 0u, 0u, 0u);
+        var packed = 0u;
+        for (var c = 0u; c < 4u; c++) {
+            let i2 = word * 4u + c;
+            if params.folded == 0u {
+                if i2 < params.points {
+                    let verdict = interior2d_cell(i1, i2);
+                    local[verdict] += 1u;
+                    packed |= verdict << (8u * c);
+                }
+            } else if i2 >= i1 && i2 < half {
+                var weight = fold_weight(i1) * fold_weight(i2);
+                if i1 != i2 {
+                    weight *= 2u;
+                }
+                local[interior2d_cell(i1, i2)] += weight;
+            }
+        }
+        for (var k = 0u; k < 4u; k++) {
+            if local[k] > 0u {
+                atomicAdd(&wg_counts[k], local[k]);
+            }
+        }
+        if params.write_classes != 0u {
+            classes[r * words + word] = packed;
+        }
+    }
+    workgroupBarrier();
+    if lid < 4u {
+        let c = atomicLoad(&wg_counts[lid]);
+        if c > 0u {
+            atomicAdd(&counts[lid], c);
+        }
+    }
+}

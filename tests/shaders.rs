@@ -1,0 +1,95 @@
+//! Every shader in shaders/ parses and validates with naga (so a broken shader fails
+//! `cargo test`, not a user's run), in the f64 build and in the f32 build the host makes for
+//! adapters without SHADER_F64; and each kernel keeps its CPU mirror's constants.
+
+use gridmap::cpu::interior2d::CROSS_REL_TOL;
+use gridmap::gpu::interior2d::{CROSS_REL_TOL_F32, SOURCE, source};
+use naga::valid::{Capabilities, ValidationFlags, Validator};
+use std::path::PathBuf;
+
+fn validate(name: &str, wgsl: &str, caps: Capabilities) -> Result<(), String> {
+    let module = naga::front::wgsl::parse_str(wgsl).map_err(|e| format!("{name}: {}", e.emit_to_string(wgsl)))?;
+    Validator::new(ValidationFlags::all(), caps)
+        .validate(&module)
+        .map(|_| ())
+        .map_err(|e| format!("{name}: {}", e.emit_to_string(wgsl)))
+}
+
+#[test]
+fn every_shader_validates() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("wgsl") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        validate(&name, &text, Capabilities::all()).unwrap();
+        seen += 1;
+    }
+    assert!(seen >= 1, "no shader found in {}", dir.display());
+}
+
+#[test]
+fn interior2d_builds_in_both_precisions() {
+    validate("interior2d f64", &source(true), Capabilities::FLOAT64).unwrap();
+    let f32_build = source(false);
+    assert!(f32_build.contains("alias real = f32;"));
+    assert!(!f32_build.contains("f64"), "the f32 build still names f64");
+    validate("interior2d f32", &f32_build, Capabilities::empty()).unwrap();
+    // Negative control: the f64 build needs the FLOAT64 capability.
+    assert!(validate("interior2d f64 without FLOAT64", &source(true), Capabilities::empty()).is_err());
+    // And a broken shader does fail.
+    assert!(validate("broken", &SOURCE.replace("fn side(", "fn side(("), Capabilities::all()).is_err());
+}
+
+#[test]
+fn interior2d_keeps_the_cpu_constants() {
+    let line = SOURCE
+        .lines()
+        .find(|l| l.starts_with("const CROSS_REL_TOL: real ="))
+        .expect("tolerance constant");
+    let value: f64 = line
+        .trim_end_matches(';')
+        .rsplit('=')
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert_eq!(value, CROSS_REL_TOL);
+    let f32_line = source(false)
+        .lines()
+        .find(|l| l.starts_with("const CROSS_REL_TOL: real ="))
+        .unwrap()
+        .to_string();
+    let f32_value: f32 = f32_line
+        .trim_end_matches(';')
+        .rsplit('=')
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert_eq!(f32_value, CROSS_REL_TOL_F32);
+    // The uniform block matches the Rust struct: 8 u32 fields, 32 bytes.
+    assert_eq!(std::mem::size_of::<gridmap::cpu::interior2d::Interior2dParams>(), 32);
+    let block = &SOURCE[SOURCE.find("struct Interior2dParams {").unwrap()..];
+    let block = &block[..block.find('}').unwrap()];
+    let fields: Vec<&str> = block.lines().skip(1).map(str::trim).filter(|l| !l.is_empty()).collect();
+    assert_eq!(
+        fields,
+        [
+            "points: u32,",
+            "n_modes: u32,",
+            "row_offset: u32,",
+            "rows: u32,",
+            "folded: u32,",
+            "write_classes: u32,",
+            "_pad0: u32,",
+            "_pad1: u32,"
+        ]
+    );
+}
