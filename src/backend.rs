@@ -5,7 +5,7 @@
 use crate::class::ClassCounts;
 use crate::cpu::interior2d::{Interior2dParams, interior2d, interior2d_counts, interior2d_prefixes};
 use crate::gpu::GpuContext;
-use crate::gpu::interior2d::Interior2dKernel;
+use crate::gpu::interior2d::{Dispatch, Interior2dKernel};
 use crate::grid::AxisTable;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -143,7 +143,17 @@ impl Backend {
                     counts
                 })
                 .reduce(ClassCounts::default, ClassCounts::merge)),
-            Backend::Gpu(g) => g.interior2d.run(&g.ctx, points, axis, None, fold, None, progress),
+            Backend::Gpu(g) => g.interior2d.run(
+                &g.ctx,
+                points,
+                axis,
+                None,
+                Dispatch {
+                    fold,
+                    max_chunk_rows: None,
+                },
+                progress,
+            ),
         }
     }
 

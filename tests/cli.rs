@@ -278,3 +278,100 @@ fn a_run_killed_mid_write_leaves_the_old_file() {
         }
     }
 }
+
+/// Whether a GPU adapter opens here (GRIDMAP_REQUIRE_GPU=1 makes its absence a failure).
+fn gpu_available() -> bool {
+    let out = gridmap().args(["adapters", "--json"]).output().unwrap();
+    assert!(out.status.success());
+    let list: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    if list.is_empty() && std::env::var("GRIDMAP_REQUIRE_GPU").as_deref() == Ok("1") {
+        panic!("GRIDMAP_REQUIRE_GPU=1 but `gridmap adapters` lists none");
+    }
+    for a in &list {
+        for key in [
+            "name",
+            "backend",
+            "device_type",
+            "shader_f64",
+            "max_storage_buffer_binding_size",
+        ] {
+            assert!(a.get(key).is_some(), "adapter entry lacks {key}: {a}");
+        }
+    }
+    if list.is_empty() {
+        eprintln!("SKIPPED: no GPU adapter");
+    }
+    !list.is_empty()
+}
+
+#[test]
+fn backend_options_are_global_and_reported() {
+    let cpu = json(&["--backend", "cpu", "--modes", "5"]);
+    assert_eq!(cpu["backend"]["kind"], "cpu");
+    // Global options go before or after a subcommand.
+    for args in [
+        vec!["--backend", "cpu", "modes", "--to", "3"],
+        vec!["modes", "--to", "3", "--backend", "cpu"],
+    ] {
+        gridmap().args(&args).assert().success();
+    }
+    // auto on a small job stays on the CPU and says why, on one line of stderr.
+    let out = gridmap().args(["--modes", "5", "--json"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("note: backend cpu (auto:"), "{err}");
+    if !gpu_available() {
+        let out = gridmap().args(["--backend", "gpu", "--json"]).output().unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: --backend gpu:"));
+        return;
+    }
+    let gpu = json(&["--backend", "gpu", "--modes", "5"]);
+    assert_eq!(gpu["backend"]["kind"], "gpu");
+    assert!(gpu["backend"]["adapter"].as_str().is_some_and(|s| !s.is_empty()));
+    assert!(gpu["backend"]["device_type"].is_string());
+    for key in ["interior", "boundary", "outside", "degenerate"] {
+        assert_eq!(gpu[key], cpu[key], "{key}");
+    }
+    // An adapter that does not exist: gpu fails naming what exists, auto falls back.
+    let out = gridmap()
+        .args(["--backend", "gpu", "--adapter", "no-such-adapter"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no-such-adapter") && err.contains("found:"), "{err}");
+    let out = gridmap()
+        .args(["--adapter", "no-such-adapter", "--spacing", "1um", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("backend cpu (auto:"));
+}
+
+#[test]
+fn gpu_map_png_equals_cpu_map_png() {
+    if !gpu_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("cpu.png"), dir.path().join("gpu.png"));
+    gridmap()
+        .args(["--modes", "7", "--backend", "cpu", "--raw", "-o"])
+        .arg(&a)
+        .assert()
+        .success();
+    gridmap()
+        .args(["--modes", "7", "--backend", "gpu", "--raw", "-o"])
+        .arg(&b)
+        .assert()
+        .success();
+    assert_eq!(fs::read(&a).unwrap(), fs::read(&b).unwrap());
+}
+
+#[test]
+fn map_options_with_a_subcommand_are_refused() {
+    let out = gridmap().args(["--modes", "3", "modes"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--modes belongs to the map command"), "{err}");
+}

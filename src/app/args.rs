@@ -12,7 +12,7 @@ Maps local controllability (0 in the interior of the convex hull of the mode vec
 over the two-particle state space of a 1-D standing-wave channel.";
 
 #[derive(Parser, Debug)]
-#[command(name = "gridmap", version, about = ABOUT, args_conflicts_with_subcommands = true)]
+#[command(name = "gridmap", version, about = ABOUT, subcommand_negates_reqs = true)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,

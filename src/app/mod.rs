@@ -14,7 +14,6 @@ use crate::output::atomic::{check_writable, write_atomic};
 use crate::output::figure::{thousands, write_png};
 use crate::output::{csv, map_png};
 use args::{AdaptersArgs, BackendChoice, Cli, Command, GridArgs, MapArgs, ModesArgs, number_list};
-use clap::Parser;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -48,9 +47,32 @@ fn usage(flag: &str, value: impl std::fmt::Display, why: impl std::fmt::Display)
     AppError::Usage(format!("{flag} {value}: {why}"))
 }
 
+/// Parses the command line. The map's options belong to the map command alone: given with a
+/// subcommand they are refused (the global --backend and --adapter go anywhere).
+fn parse() -> Result<Cli, clap::Error> {
+    use clap::{CommandFactory, FromArgMatches};
+    let mut cmd = Cli::command();
+    let matches = cmd.try_get_matches_from_mut(std::env::args_os())?;
+    if let Some((sub, _)) = matches.subcommand() {
+        for id in matches.ids() {
+            let id = id.as_str();
+            if !matches!(id, "backend" | "adapter")
+                && matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
+            {
+                let flag = id.replace('_', "-");
+                return Err(cmd.error(
+                    clap::error::ErrorKind::ArgumentConflict,
+                    format!("--{flag} belongs to the map command; put the options of '{sub}' after it"),
+                ));
+            }
+        }
+    }
+    Cli::from_arg_matches(&matches)
+}
+
 /// Entry point of the binary: returns the process exit code.
 pub fn main() -> i32 {
-    let cli = match Cli::try_parse() {
+    let cli = match parse() {
         Ok(cli) => cli,
         Err(e) => {
             use clap::error::ErrorKind;

@@ -32,6 +32,13 @@ pub fn source(f64: bool) -> String {
     )
 }
 
+/// How to cover the grid: folded (counts only), and an optional cap on rows per dispatch.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Dispatch {
+    pub fold: bool,
+    pub max_chunk_rows: Option<u64>,
+}
+
 /// The compiled kernel on one device.
 pub struct Interior2dKernel {
     pipeline: wgpu::ComputePipeline,
@@ -83,10 +90,10 @@ impl Interior2dKernel {
         points: usize,
         axis: &AxisTable,
         mut classes: Option<&mut [u8]>,
-        fold: bool,
-        max_chunk_rows: Option<u64>,
+        how: Dispatch,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Result<ClassCounts, String> {
+        let Dispatch { fold, max_chunk_rows } = how;
         let dev = &ctx.device;
         let limits = &ctx.limits;
         let axis_bytes: Vec<u8> = if ctx.f64 {
@@ -95,7 +102,7 @@ impl Interior2dKernel {
             let v: Vec<f32> = axis.values.iter().map(|&x| x as f32).collect();
             bytemuck::cast_slice(&v).to_vec()
         };
-        let max_binding = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+        let max_binding = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
         if axis_bytes.len() as u64 > max_binding {
             return Err(format!(
                 "the axis table ({} bytes) exceeds the adapter's storage binding limit ({max_binding} bytes)",

@@ -40,7 +40,7 @@ fn summary(adapter: &wgpu::Adapter) -> AdapterSummary {
         device_type: device_type(info.device_type).into(),
         driver: format!("{} {}", info.driver, info.driver_info).trim().to_string(),
         shader_f64: adapter.features().contains(wgpu::Features::SHADER_F64),
-        max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size as u64,
+        max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
         max_buffer_size: limits.max_buffer_size,
         max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
         max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
