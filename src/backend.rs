@@ -38,8 +38,17 @@ impl GpuBackend {
         fold: bool,
         max_chunk_rows: u64,
     ) -> Result<ClassCounts, String> {
-        self.interior2d
-            .run(&self.ctx, points, axis, classes, fold, Some(max_chunk_rows), &|_| {})
+        self.interior2d.run(
+            &self.ctx,
+            points,
+            axis,
+            classes,
+            Dispatch {
+                fold,
+                max_chunk_rows: Some(max_chunk_rows),
+            },
+            &|_| {},
+        )
     }
 }
 
@@ -119,7 +128,7 @@ impl Backend {
                 .reduce(ClassCounts::default, ClassCounts::merge)),
             Backend::Gpu(g) => g
                 .interior2d
-                .run(&g.ctx, points, axis, Some(classes), false, None, progress),
+                .run(&g.ctx, points, axis, Some(classes), Dispatch::default(), progress),
         }
     }
 
