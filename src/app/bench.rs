@@ -102,7 +102,7 @@ pub fn bench_command(args: &BenchArgs, request: &super::BackendRequest) -> Resul
     if request.choice != super::args::BackendChoice::Cpu {
         match crate::backend::GpuBackend::open(request.adapter.as_deref(), true) {
             Ok(g) => backends.push((
-                format!("gpu {}", g.ctx.adapter.name),
+                format!("gpu {}", g.ctx.adapter.name.split(' ').next().unwrap_or("")),
                 Backend::Gpu(std::sync::Arc::new(g)),
             )),
             Err(why) if request.choice == super::args::BackendChoice::Gpu => {
@@ -226,14 +226,15 @@ pub fn bench_command(args: &BenchArgs, request: &super::BackendRequest) -> Resul
         println!("{}", serde_json::to_string(&report).expect("report serialises"));
         return Ok(());
     }
+    println!("gridmap bench on {} ({} threads)", report.machine, report.threads);
+    let width = report.rows.iter().map(|r| r.workload.len()).max().unwrap_or(40);
     println!(
-        "gridmap bench on {} ({} threads), backend cpu",
-        report.machine, report.threads
+        "{:<width$} {:>12} {:>12} {:>14}",
+        "workload", "cells", "median", "cells/s"
     );
-    println!("{:<46} {:>12} {:>12} {:>14}", "workload", "cells", "median", "cells/s");
     for r in &report.rows {
         println!(
-            "{:<46} {:>12} {:>10.3}ms {:>14.3e}",
+            "{:<width$} {:>12} {:>10.3}ms {:>14.3e}",
             r.workload,
             r.cells,
             r.median_s * 1e3,
