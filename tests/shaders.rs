@@ -45,35 +45,25 @@ fn interior2d_builds_in_both_precisions() {
     assert!(validate("broken", &SOURCE.replace("fn side(", "fn side(("), Capabilities::all()).is_err());
 }
 
-#[test]
-fn interior2d_keeps_the_cpu_constants() {
-    let line = SOURCE
+/// The value of `const CROSS_REL_TOL` in a WGSL source.
+fn tolerance_in(wgsl: &str) -> f64 {
+    let line = wgsl
         .lines()
         .find(|l| l.starts_with("const CROSS_REL_TOL: real ="))
         .expect("tolerance constant");
-    let value: f64 = line
-        .trim_end_matches(';')
+    line.trim_end_matches(';')
         .rsplit('=')
         .next()
         .unwrap()
         .trim()
         .parse()
-        .unwrap();
-    assert_eq!(value, CROSS_REL_TOL);
-    let f32_line = source(false)
-        .lines()
-        .find(|l| l.starts_with("const CROSS_REL_TOL: real ="))
         .unwrap()
-        .to_string();
-    let f32_value: f32 = f32_line
-        .trim_end_matches(';')
-        .rsplit('=')
-        .next()
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap();
-    assert_eq!(f32_value, CROSS_REL_TOL_F32);
+}
+
+#[test]
+fn interior2d_keeps_the_cpu_constants() {
+    assert_eq!(tolerance_in(SOURCE), CROSS_REL_TOL);
+    assert_eq!(tolerance_in(&source(false)) as f32, CROSS_REL_TOL_F32);
     // The uniform block matches the Rust struct: 8 u32 fields, 32 bytes.
     assert_eq!(std::mem::size_of::<gridmap::cpu::interior2d::Interior2dParams>(), 32);
     let block = &SOURCE[SOURCE.find("struct Interior2dParams {").unwrap()..];
