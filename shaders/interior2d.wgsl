@@ -122,6 +122,29 @@ fn fold_weight(i: u32) -> u32 {
     return 2u;
 }
 
+// Cell c of folded dispatch row r (Rust fn fold_cell): grid row r, then grid row half - 1 - r.
+// Returns (i1, i2, weight), weight 0 past the row's end.
+fn fold_cell(r: u32, c: u32) -> vec3<u32> {
+    let half = (params.points + 1u) / 2u;
+    let ia = r;
+    let ib = half - 1u - r;
+    let len_a = half - ia;
+    var i1 = ia;
+    var i2 = ia + c;
+    if c >= len_a {
+        if ib == ia || c - len_a >= half - ib {
+            return vec3<u32>(0u, 0u, 0u);
+        }
+        i1 = ib;
+        i2 = ib + c - len_a;
+    }
+    var weight = fold_weight(i1) * fold_weight(i2);
+    if i1 != i2 {
+        weight *= 2u;
+    }
+    return vec3<u32>(i1, i2, weight);
+}
+
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     if lid < 4u {
@@ -131,9 +154,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
     let words = (params.points + 3u) / 4u;
     let word = gid.x;
     let r = gid.y;
-    if word < words && r < params.rows {
+    // Folded rows hold ceil(points / 2) + 1 cells (see fold_cell).
+    let row_cells = select(params.points, (params.points + 1u) / 2u + 1u, params.folded != 0u);
+    if word * 4u < row_cells && r < params.rows {
         let i1 = params.row_offset + r;
-        let half = (params.points + 1u) / 2u;
         // Per-invocation counts, added to the workgroup's once.
         var local = vec4<u32>(0u, 0u, 0u, 0u);
         var packed = 0u;
@@ -145,12 +169,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
                     local[verdict] += 1u;
                     packed |= verdict << (8u * c);
                 }
-            } else if i2 >= i1 && i2 < half {
-                var weight = fold_weight(i1) * fold_weight(i2);
-                if i1 != i2 {
-                    weight *= 2u;
+            } else {
+                let cell = fold_cell(i1, i2);
+                if cell.z > 0u {
+                    local[interior2d_cell(cell.x, cell.y)] += cell.z;
                 }
-                local[interior2d_cell(i1, i2)] += weight;
             }
         }
         for (var k = 0u; k < 4u; k++) {

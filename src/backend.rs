@@ -202,12 +202,13 @@ impl Backend {
         }
     }
 
-    /// Rows the dispatches of a counts-only run cover.
+    /// Rows the dispatches of a counts-only run cover: every grid row, or the
+    /// `ceil(ceil(points / 2) / 2)` rows of the folded rectangle (`cpu::interior2d::fold_cell`).
     pub fn dispatch_rows(points: usize, fold: bool) -> usize {
-        if fold { points.div_ceil(2) } else { points }
+        if fold { points.div_ceil(2).div_ceil(2) } else { points }
     }
 
-    /// `(row_offset, rows)` of every CPU dispatch: all rows, or the first half when folded.
+    /// `(row_offset, rows)` of every CPU dispatch.
     fn dispatches(points: usize, fold: bool) -> Vec<(usize, usize)> {
         let rows = Self::dispatch_rows(points, fold);
         (0..rows)

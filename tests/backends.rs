@@ -20,7 +20,11 @@ fn gpu() -> Option<Backend> {
             if std::env::var("GRIDMAP_REQUIRE_GPU").as_deref() == Ok("1") {
                 panic!("GRIDMAP_REQUIRE_GPU=1 but no GPU adapter opens: {why}");
             }
-            eprintln!("SKIPPED: GPU tests, no adapter: {why}");
+            {
+                use std::io::Write;
+                // Straight to stderr: the test harness captures eprintln!, and a skip must show.
+                let _ = writeln!(std::io::stderr(), "SKIPPED: GPU tests, no adapter: {why}");
+            }
             None
         }
     })

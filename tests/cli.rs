@@ -299,7 +299,11 @@ fn gpu_available() -> bool {
         }
     }
     if list.is_empty() {
-        eprintln!("SKIPPED: no GPU adapter");
+        {
+            use std::io::Write;
+            // Straight to stderr: the test harness captures eprintln!, and a skip must show.
+            let _ = writeln!(std::io::stderr(), "SKIPPED: no GPU adapter");
+        }
     }
     !list.is_empty()
 }

@@ -27,7 +27,10 @@ fn peer() -> Option<PathBuf> {
             path.display()
         );
     }
-    eprintln!(
+    // Straight to stderr: the test harness captures eprintln!, and a skip must show.
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
         "SKIPPED: python3 with numpy and scipy, or {}, not found",
         path.display()
     );

@@ -223,27 +223,47 @@ pub fn interior2d(params: &Interior2dParams, axis: &[f64], classes: Option<&mut 
 /// mapped onto themselves by `x -> 1 - x`, i.e. `(points + 1) * step == period`): the verdict
 /// is invariant, bit for bit, under `x_i -> 1 - x_i` (the axis table is exactly antisymmetric,
 /// `side` flips sign exactly) and under swapping x1 and x2, so the cells
-/// `i1 <= i2 < ceil(points / 2)` stand for all eight images: weight `w(i1) w(i2)`, doubled
-/// off the diagonal, with `w(i) = 1` on the middle index of an odd axis and 2 elsewhere.
+/// `i1 <= i2 < half = ceil(points / 2)` stand for all eight images: weight `w(i1) w(i2)`,
+/// doubled off the diagonal, with `w(i) = 1` on the middle index of an odd axis and 2
+/// elsewhere. That triangle is visited as a rectangle: dispatch row `r` takes grid row `r`
+/// (`half - r` cells) followed by grid row `half - 1 - r` (`r + 1` cells), `half + 1` cells in
+/// all, so `ceil(half / 2)` dispatch rows cover it with no idle lanes (`fold_cell`).
 #[inline(always)]
 fn for_each_cell(params: &Interior2dParams, axis: &[f64], mut visit: impl FnMut(&[f64], &[f64], u64)) {
     let (p, n) = (params.points as usize, params.n_modes as usize);
-    let half = p.div_ceil(2);
-    let w = |i: usize| if p % 2 == 1 && i == p / 2 { 1u64 } else { 2 };
-    for r in 0..params.rows as usize {
-        let i1 = params.row_offset as usize + r;
-        let a = &axis[i1 * n..(i1 + 1) * n];
+    let row = |i: usize| &axis[i * n..(i + 1) * n];
+    for r in params.row_offset as usize..(params.row_offset + params.rows) as usize {
         if params.folded == 0 {
+            let a = row(r);
             for b in axis.chunks_exact(n).take(p) {
                 visit(a, b, 1);
             }
         } else {
-            for i2 in i1..half {
-                let weight = w(i1) * w(i2) * if i1 == i2 { 1 } else { 2 };
-                visit(a, &axis[i2 * n..(i2 + 1) * n], weight);
+            for c in 0..=p.div_ceil(2) {
+                if let Some((i1, i2, weight)) = fold_cell(p, r, c) {
+                    visit(row(i1), row(i2), weight);
+                }
             }
         }
     }
+}
+
+/// Cell `c` of folded dispatch row `r` (see `for_each_cell`): `(i1, i2, weight)`, or `None`
+/// past the row's end.
+#[inline(always)]
+pub fn fold_cell(points: usize, r: usize, c: usize) -> Option<(usize, usize, u64)> {
+    let half = points.div_ceil(2);
+    let (ia, ib) = (r, half - 1 - r);
+    let len_a = half - ia;
+    let (i1, i2) = if c < len_a {
+        (ia, ia + c)
+    } else if ib != ia && c - len_a < half - ib {
+        (ib, ib + c - len_a)
+    } else {
+        return None;
+    };
+    let w = |i: usize| if points % 2 == 1 && i == points / 2 { 1u64 } else { 2 };
+    Some((i1, i2, w(i1) * w(i2) * if i1 == i2 { 1 } else { 2 }))
 }
 
 /// One dispatch, counts only (the rows of the fundamental domain when folded).

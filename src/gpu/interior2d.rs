@@ -110,9 +110,13 @@ impl Interior2dKernel {
             ));
         }
         let words = points.div_ceil(4) as u64;
-        let half = points.div_ceil(2);
-        let rows_total = if fold { half } else { points };
-        let dispatch_words = if fold { half.div_ceil(4) as u64 } else { words };
+        let rows_total = crate::backend::Backend::dispatch_rows(points, fold);
+        // Folded rows hold ceil(points / 2) + 1 cells (cpu::interior2d::fold_cell).
+        let dispatch_words = if fold {
+            (points.div_ceil(2) + 1).div_ceil(4) as u64
+        } else {
+            words
+        };
         let groups_x = dispatch_words.div_ceil(WORKGROUP as u64);
         if groups_x > limits.max_compute_workgroups_per_dimension as u64 {
             return Err(format!(
