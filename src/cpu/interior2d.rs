@@ -6,8 +6,9 @@
 //!
 //! Bindings:
 //!   0: `Interior2dParams` (uniform), 1: axis table (`points * n_modes` values, row `k - 1`
-//!   = point `k`), 2: classes out (one per cell, `i1 * points + i2`), 3: counts out
-//!   (`4 * n_modes`: per prefix length of the mode list, per class).
+//!   = point `k`), 2: classes out (one byte per cell, `i1 * points + i2`; the GPU packs four
+//!   per u32 with rows padded to whole words), 3: counts out (one per class). The prefix
+//!   variant `interior2d_prefixes` (counts per prefix of the mode list) has no GPU kernel yet.
 //!
 //! The test is an O(N) sweep over the vectors, no trigonometry (DESIGN.md section 2, "Two
 //! particles", the angular-gap form): relative to the first nonzero vector w, it keeps the
