@@ -70,11 +70,6 @@ impl Grid {
         (self.points + 1) as u128 * self.step as u128 == self.period as u128
     }
 
-    /// Scaled coordinate of the `k`-th point, `k = 1..=points`.
-    pub fn coordinate(&self, k: u64) -> f64 {
-        (k as f64 * self.step as f64) / self.period as f64
-    }
-
     /// Physical position of the `k`-th point in micrometres.
     pub fn position_um(&self, k: u64) -> f64 {
         k as f64 * self.spacing.micrometers()

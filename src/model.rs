@@ -77,10 +77,6 @@ impl ModeSet {
         self.0.is_empty()
     }
 
-    pub fn max(&self) -> u32 {
-        *self.0.last().expect("a mode set is never empty")
-    }
-
     /// `1-5` or `1,3,5-9`: the shortest list of runs.
     pub fn describe(&self) -> String {
         let mut parts = Vec::new();

@@ -141,17 +141,6 @@ pub fn exact_decimal(mantissa: i128, exp10: i32) -> String {
     }
 }
 
-/// Formats a float with up to 6 significant decimals and no trailing zeros.
-pub fn fmt_number(v: f64) -> String {
-    let s = format!("{:.6}", v);
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s.is_empty() || s == "-0" {
-        "0".to_string()
-    } else {
-        s.to_string()
-    }
-}
-
 /// An exact decimal number `mantissa * 10^exp10`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Decimal {
