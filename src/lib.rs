@@ -15,4 +15,7 @@ pub mod gpu;
 pub mod grid;
 pub mod model;
 pub mod output;
+pub mod sampling;
+pub mod statistics;
+pub mod sweep;
 pub mod units;

@@ -2,3 +2,4 @@
 //! same name. They are the fallback where no GPU works and the oracle of the GPU path.
 
 pub mod interior2d;
+pub mod interior_nd;

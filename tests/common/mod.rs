@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod oracle;
+
 use gridmap::backend::Backend;
 use gridmap::grid::Grid;
 use gridmap::model::ModeSet;

@@ -1,0 +1,381 @@
+//! CPU body of the kernel `interior_nd` (p particles): where does 0 lie with respect to the
+//! convex hull of N vectors in R^p, with the signed margin of DESIGN.md section 2.
+//!
+//! Written loop for loop, on flat arrays with explicit indices and no allocation once the
+//! `Workspace` has grown to the problem's size, so that the WGSL kernel of the n-dimensional
+//! test can follow it line by line (one tableau per sample in storage).
+//!
+//! Input layout: `vectors[j * dims + i]` is coordinate `i` of vector `j` (N rows of p), so the
+//! vectors of the first `n` modes are a prefix of the slice.
+//!
+//! The test, in three steps:
+//! 1. Each nonzero vector is scaled to unit Euclidean norm (its ray is all that matters), so
+//!    the margin is comparable across points. Zero vectors stay zero.
+//! 2. Rank, by Gaussian elimination with partial pivoting. Rank < p: `degenerate` (co F has
+//!    no interior in R^p; the grid's degenerate hyperplanes give exact zeros here).
+//! 3. The LP "maximise t subject to V lambda = 0, sum lambda = 1, lambda_j >= t". With
+//!    `lambda = mu + t 1` and the centroid `c = V 1 / N`, it becomes
+//!    `minimise sum mu subject to sum_j mu_j (v_j - c) = -c, mu >= 0`, and
+//!    `t* = (1 - min sum mu) / N`. A dense two-phase simplex (artificial variables, Dantzig's
+//!    rule with Bland's rule after a run of degenerate pivots, so it cannot cycle) solves it.
+//!    Infeasible (0 outside the affine hull): `outside` with margin minus infinity. Otherwise
+//!    `t* > MARGIN_TOL` interior, `|t*| <= MARGIN_TOL` boundary, below that outside.
+//!
+//! These are the classes of the two-particle kernel `interior2d`, cell for cell (a test).
+
+use crate::class::Class;
+
+/// An elimination pivot below this (the vectors have unit norm) counts as zero: the column
+/// depends on the earlier ones. Exact degeneracies leave a few ulps; a genuinely full set
+/// on the paper's grids leaves pivots many orders of magnitude above it.
+pub const RANK_REL_TOL: f64 = 1e-10;
+/// `|t*|` at or below this is the boundary (0 on the hull's surface). t* is at most 1/N.
+pub const MARGIN_TOL: f64 = 1e-9;
+/// A tableau entry at or below this does not serve as a pivot.
+pub const PIVOT_TOL: f64 = 1e-11;
+/// A reduced cost must be below minus this for its column to enter.
+pub const COST_TOL: f64 = 1e-12;
+/// Phase 1 ending with the artificials summing above this: the LP is infeasible.
+pub const FEASIBILITY_TOL: f64 = 1e-9;
+/// After this many pivots in a row that do not move, the simplex switches to Bland's rule.
+pub const DEGENERATE_STREAK: u32 = 8;
+/// A cap on pivots per phase, as a multiple of rows + columns. Bland's rule terminates, so the
+/// cap is only a guard; a test checks it is never reached.
+pub const PIVOT_CAP_FACTOR: usize = 50;
+
+/// The verdict on one point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Verdict {
+    pub class: Class,
+    /// The LP optimum t* over the unit-normalised vectors: positive inside, 0 on the boundary,
+    /// negative outside (minus infinity when 0 is not even in the affine hull); 0 for
+    /// `degenerate` sets, which have no interior.
+    pub margin: f64,
+}
+
+/// Scratch memory of one worker. It grows to the largest problem seen and is then reused.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    /// The normalised vectors, N rows of p.
+    unit: Vec<f64>,
+    /// Elimination copy for the rank.
+    elim: Vec<f64>,
+    /// The simplex tableau: p constraint rows, then the phase-2 and phase-1 objective rows;
+    /// each row holds N mu columns, p artificial columns and the right-hand side.
+    tableau: Vec<f64>,
+    /// Copy of the pivot row.
+    pivot_row: Vec<f64>,
+    /// Basic variable of each constraint row.
+    basis: Vec<usize>,
+    /// Pivots taken by the last LP (both phases), for tests and benchmarks.
+    pub pivots: usize,
+    /// Whether the last LP hit the pivot cap (never expected).
+    pub capped: bool,
+}
+
+impl Workspace {
+    pub fn new() -> Workspace {
+        Workspace::default()
+    }
+
+    fn prepare(&mut self, dims: usize, n: usize) {
+        let width = n + dims + 1;
+        grow(&mut self.unit, n * dims);
+        grow(&mut self.elim, n * dims);
+        grow(&mut self.tableau, (dims + 2) * width);
+        grow(&mut self.pivot_row, width);
+        if self.basis.len() < dims {
+            self.basis.resize(dims, 0);
+        }
+    }
+}
+
+fn grow(v: &mut Vec<f64>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
+    }
+}
+
+/// Classifies the first `n` vectors of `vectors` (rows of `dims`).
+pub fn classify(vectors: &[f64], dims: usize, n: usize, ws: &mut Workspace) -> Verdict {
+    debug_assert!(vectors.len() >= n * dims && dims >= 1);
+    ws.prepare(dims, n);
+    normalise(&vectors[..n * dims], dims, &mut ws.unit[..n * dims]);
+    if n < dims || rank(&ws.unit[..n * dims], dims, n, &mut ws.elim[..n * dims]) < dims {
+        ws.pivots = 0;
+        ws.capped = false;
+        return Verdict {
+            class: Class::Degenerate,
+            margin: 0.0,
+        };
+    }
+    let margin = max_margin(dims, n, ws);
+    Verdict {
+        class: class_of_margin(margin),
+        margin,
+    }
+}
+
+/// The class of a full-rank set with LP optimum `margin`.
+pub fn class_of_margin(margin: f64) -> Class {
+    if margin > MARGIN_TOL {
+        Class::Interior
+    } else if margin >= -MARGIN_TOL {
+        Class::Boundary
+    } else {
+        Class::Outside
+    }
+}
+
+/// Scales every nonzero row to unit Euclidean norm.
+fn normalise(src: &[f64], dims: usize, dst: &mut [f64]) {
+    let n = src.len() / dims;
+    for j in 0..n {
+        let row = j * dims;
+        let mut norm2 = 0.0;
+        for i in 0..dims {
+            norm2 += src[row + i] * src[row + i];
+        }
+        let scale = if norm2 > 0.0 { 1.0 / norm2.sqrt() } else { 0.0 };
+        for i in 0..dims {
+            dst[row + i] = src[row + i] * scale;
+        }
+    }
+}
+
+/// Rank of the `n x dims` matrix `a` (unit rows), destroying `elim`.
+fn rank(a: &[f64], dims: usize, n: usize, elim: &mut [f64]) -> usize {
+    elim.copy_from_slice(a);
+    let mut rank = 0;
+    for c in 0..dims {
+        let mut best = 0.0;
+        let mut best_row = rank;
+        for r in rank..n {
+            let x = elim[r * dims + c].abs();
+            if x > best {
+                best = x;
+                best_row = r;
+            }
+        }
+        if best <= RANK_REL_TOL {
+            continue;
+        }
+        if best_row != rank {
+            for k in c..dims {
+                elim.swap(best_row * dims + k, rank * dims + k);
+            }
+        }
+        let pivot = elim[rank * dims + c];
+        for r in rank + 1..n {
+            let f = elim[r * dims + c] / pivot;
+            if f != 0.0 {
+                for k in c + 1..dims {
+                    elim[r * dims + k] -= f * elim[rank * dims + k];
+                }
+            }
+            elim[r * dims + c] = 0.0;
+        }
+        rank += 1;
+        if rank == n {
+            break;
+        }
+    }
+    rank
+}
+
+/// The LP optimum t* for the normalised vectors in `ws.unit` (module docs, step 3).
+fn max_margin(dims: usize, n: usize, ws: &mut Workspace) -> f64 {
+    let width = n + dims + 1;
+    let rhs = width - 1;
+    let (phase2, phase1) = (dims, dims + 1);
+    let unit = &ws.unit;
+    let tab = &mut ws.tableau[..(dims + 2) * width];
+    tab.fill(0.0);
+    let inv_n = 1.0 / n as f64;
+    for i in 0..dims {
+        let mut mean = 0.0;
+        for j in 0..n {
+            mean += unit[j * dims + i];
+        }
+        mean *= inv_n;
+        // Row i: sum_j mu_j (v_ji - c_i) = -c_i, signed so that the right-hand side is >= 0.
+        let sign = if mean > 0.0 { -1.0 } else { 1.0 };
+        for j in 0..n {
+            tab[i * width + j] = sign * (unit[j * dims + i] - mean);
+        }
+        tab[i * width + n + i] = 1.0;
+        tab[i * width + rhs] = -sign * mean;
+        ws.basis[i] = n + i;
+    }
+    for j in 0..n {
+        // Phase 2 minimises sum mu; phase 1 the sum of the artificials, priced out of the basis.
+        tab[phase2 * width + j] = 1.0;
+        let mut s = 0.0;
+        for i in 0..dims {
+            s += tab[i * width + j];
+        }
+        tab[phase1 * width + j] = -s;
+    }
+    let mut b = 0.0;
+    for i in 0..dims {
+        b += tab[i * width + rhs];
+    }
+    tab[phase1 * width + rhs] = -b;
+
+    ws.pivots = 0;
+    ws.capped = false;
+    let cap = PIVOT_CAP_FACTOR * (dims + n);
+    let (p1, c1) = simplex(tab, &mut ws.pivot_row, &mut ws.basis, dims, width, phase1, n, cap);
+    ws.pivots += p1;
+    ws.capped |= c1;
+    if -tab[phase1 * width + rhs] > FEASIBILITY_TOL {
+        return f64::NEG_INFINITY;
+    }
+    // Artificials still basic (at zero): swap them for a mu column of their row if it has one;
+    // a row without one is redundant and never limits a ratio.
+    for i in 0..dims {
+        if ws.basis[i] < n {
+            continue;
+        }
+        let mut best = PIVOT_TOL;
+        let mut col = usize::MAX;
+        for j in 0..n {
+            let x = tab[i * width + j].abs();
+            if x > best {
+                best = x;
+                col = j;
+            }
+        }
+        if col != usize::MAX {
+            pivot(tab, &mut ws.pivot_row, dims + 2, width, i, col);
+            ws.basis[i] = col;
+            ws.pivots += 1;
+        }
+    }
+    let (p2, c2) = simplex(tab, &mut ws.pivot_row, &mut ws.basis, dims, width, phase2, n, cap);
+    ws.pivots += p2;
+    ws.capped |= c2;
+    let sum_mu = -tab[phase2 * width + rhs];
+    (1.0 - sum_mu) * inv_n
+}
+
+/// Minimises the objective in row `obj` over the first `cols` columns. Returns the pivots
+/// taken and whether the cap stopped it.
+#[allow(clippy::too_many_arguments)]
+fn simplex(
+    tab: &mut [f64],
+    pivot_row: &mut [f64],
+    basis: &mut [usize],
+    rows: usize,
+    width: usize,
+    obj: usize,
+    cols: usize,
+    cap: usize,
+) -> (usize, bool) {
+    let rhs = width - 1;
+    let mut streak = 0;
+    for taken in 0..cap {
+        let bland = streak >= DEGENERATE_STREAK;
+        let mut col = usize::MAX;
+        let mut best = -COST_TOL;
+        for j in 0..cols {
+            let d = tab[obj * width + j];
+            if d < best {
+                col = j;
+                if bland {
+                    break;
+                }
+                best = d;
+            }
+        }
+        if col == usize::MAX {
+            return (taken, false);
+        }
+        // Ratio test; ties go to the smallest basic index (Bland's leaving rule).
+        let mut row = usize::MAX;
+        let mut best_ratio = f64::INFINITY;
+        for i in 0..rows {
+            let a = tab[i * width + col];
+            if a > PIVOT_TOL {
+                let ratio = (tab[i * width + rhs] / a).max(0.0);
+                if ratio < best_ratio || (ratio == best_ratio && basis[i] < basis[row]) {
+                    best_ratio = ratio;
+                    row = i;
+                }
+            }
+        }
+        if row == usize::MAX {
+            // Unbounded: cannot happen (both objectives are bounded below by 0).
+            return (taken, false);
+        }
+        streak = if best_ratio == 0.0 { streak + 1 } else { 0 };
+        pivot(tab, pivot_row, rows + 2, width, row, col);
+        basis[row] = col;
+    }
+    (cap, true)
+}
+
+/// Gauss-Jordan pivot on (`r`, `c`) over all `rows_total` rows.
+fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    let inv = 1.0 / tab[r * width + c];
+    for k in 0..width {
+        pivot_row[k] = tab[r * width + k] * inv;
+        tab[r * width + k] = pivot_row[k];
+    }
+    tab[r * width + c] = 1.0;
+    for i in 0..rows_total {
+        if i == r {
+            continue;
+        }
+        let f = tab[i * width + c];
+        if f != 0.0 {
+            for k in 0..width {
+                tab[i * width + k] -= f * pivot_row[k];
+            }
+            tab[i * width + c] = 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn verdict(vs: &[&[f64]]) -> Verdict {
+        let dims = vs[0].len();
+        let flat: Vec<f64> = vs.iter().flat_map(|v| v.iter().copied()).collect();
+        classify(&flat, dims, vs.len(), &mut Workspace::new())
+    }
+
+    #[test]
+    fn small_cases_by_hand() {
+        // The simplex around 0 in the plane: interior, margin 1/3 for equal weights.
+        let v = verdict(&[&[1.0, 0.0], &[-0.5, 0.75f64.sqrt()], &[-0.5, -0.75f64.sqrt()]]);
+        assert_eq!(v.class, Class::Interior);
+        assert!((v.margin - 1.0 / 3.0).abs() < 1e-12, "{v:?}");
+        // A zero vector with a spanning pair that is not positively spanning: boundary.
+        assert_eq!(verdict(&[&[1.0, 0.0], &[0.0, 1.0], &[0.0, 0.0]]).class, Class::Boundary);
+        // Opposite pair plus one side: boundary.
+        assert_eq!(verdict(&[&[1.0, 0.0], &[-1.0, 0.0], &[0.0, 1.0]]).class, Class::Boundary);
+        // A cone: outside.
+        assert_eq!(verdict(&[&[1.0, 0.0], &[1.0, 1.0], &[0.0, 1.0]]).class, Class::Outside);
+        // On a line: degenerate even though lambda > 0 exists.
+        assert_eq!(verdict(&[&[1.0, 2.0], &[-2.0, -4.0]]).class, Class::Degenerate);
+        // Fewer vectors than dimensions.
+        assert_eq!(verdict(&[&[1.0, 0.0, 0.0], &[-1.0, 0.0, 0.0]]).class, Class::Degenerate);
+        // Full rank, affine hull missing 0: outside at minus infinity.
+        let v = verdict(&[&[1.0, 0.0], &[1.0, 1.0]]);
+        assert_eq!((v.class, v.margin), (Class::Outside, f64::NEG_INFINITY));
+        // The cross-polytope in R^3: interior, margin 1/6.
+        let v = verdict(&[
+            &[1.0, 0.0, 0.0],
+            &[-1.0, 0.0, 0.0],
+            &[0.0, 1.0, 0.0],
+            &[0.0, -1.0, 0.0],
+            &[0.0, 0.0, 1.0],
+            &[0.0, 0.0, -1.0],
+        ]);
+        assert_eq!(v.class, Class::Interior);
+        assert!((v.margin - 1.0 / 6.0).abs() < 1e-12, "{v:?}");
+    }
+}

@@ -1,0 +1,135 @@
+//! Sample points of the sampled sweeps and the Gaussian vectors of `gridmap wendel`.
+//!
+//! Every sample has its own random stream, a function of (seed, what, index) only, so the
+//! numbers of a run do not depend on the thread count, the backend or how a sweep is cut
+//! into shards.
+
+use crate::grid::{Grid, exact_sine};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+/// Where the sample points of a sweep lie.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Positions {
+    /// Uniform over the points of the p-dimensional grid (the paper's figure).
+    Grid,
+    /// Uniform in ]0, 1[ per coordinate: off the grid's degenerate hyperplanes.
+    Continuous,
+}
+
+/// Tags that keep the streams of different uses apart.
+pub mod stream_tag {
+    pub const GRID_SAMPLE: u64 = 1;
+    pub const CONTINUOUS_SAMPLE: u64 = 2;
+    pub const GAUSSIAN: u64 = 3;
+    pub const RADII: u64 = 4;
+}
+
+/// SplitMix64's finaliser: a bijective mix of 64 bits.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The random stream of one sample.
+pub fn stream(seed: u64, tag: u64, dims: u64, index: u64) -> StdRng {
+    StdRng::seed_from_u64(mix(mix(mix(seed) ^ tag) ^ dims.rotate_left(32)) ^ index)
+}
+
+/// Grid indices `k_i` in `1..=points` of sample `index` of a p-particle sweep.
+pub fn grid_point(seed: u64, dims: usize, index: u64, points: u64, k: &mut [u64]) {
+    let mut rng = stream(seed, stream_tag::GRID_SAMPLE, dims as u64, index);
+    for ki in k.iter_mut().take(dims) {
+        *ki = rng.random_range(1..=points);
+    }
+}
+
+/// Scaled positions `x_i` in ]0, 1[ of sample `index` (continuous positions).
+pub fn continuous_point(seed: u64, dims: usize, index: u64, x: &mut [f64]) {
+    let mut rng = stream(seed, stream_tag::CONTINUOUS_SAMPLE, dims as u64, index);
+    for xi in x.iter_mut().take(dims) {
+        let mut v: f64 = rng.random();
+        while v == 0.0 {
+            v = rng.random();
+        }
+        *xi = v;
+    }
+}
+
+/// Mode vectors `g_u(x)` for modes `1..=n` at grid point `k`, rows of `dims` (the layout of
+/// `cpu::interior_nd`), evaluated exactly through the residues `u k s mod M`.
+pub fn grid_vectors(grid: &Grid, k: &[u64], n: usize, out: &mut [f64]) {
+    let dims = k.len();
+    for u in 1..=n {
+        for (i, &ki) in k.iter().enumerate() {
+            out[(u - 1) * dims + i] = exact_sine(grid.residue(u as u32, ki), grid.period);
+        }
+    }
+}
+
+/// Mode vectors for modes `1..=n` at continuous positions `x`.
+pub fn continuous_vectors(x: &[f64], n: usize, out: &mut [f64]) {
+    let dims = x.len();
+    for u in 1..=n {
+        for (i, &xi) in x.iter().enumerate() {
+            // The phase reduced to one period first: accurate for large u.
+            let phase = (u as f64 * xi).fract();
+            out[(u - 1) * dims + i] = (std::f64::consts::TAU * phase).sin();
+        }
+    }
+}
+
+/// `n` i.i.d. standard Gaussian vectors in R^dims of sample `index`, rows of `dims`.
+pub fn gaussian_vectors(seed: u64, dims: usize, n: usize, index: u64, out: &mut [f64]) {
+    let mut rng = stream(seed, stream_tag::GAUSSIAN, dims as u64, index);
+    for v in out.iter_mut().take(n * dims) {
+        *v = rng.sample(StandardNormal);
+    }
+}
+
+/// Radii of a sweep's particles, micrometres: 1 and 2, each further one uniform in [1, 2]
+/// from the seed (the paper's section IV.C).
+pub fn sweep_radii_um(seed: u64, particles: usize) -> Vec<f64> {
+    let mut rng = stream(seed, stream_tag::RADII, 0, 0);
+    (0..particles)
+        .map(|i| match i {
+            0 => 1.0,
+            1 => 2.0,
+            _ => rng.random_range(1.0..=2.0),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn streams_differ_by_seed_tag_dims_and_index_and_repeat() {
+        let draw = |s, t, d, i| stream(s, t, d, i).random::<u64>();
+        assert_eq!(draw(1, 1, 2, 3), draw(1, 1, 2, 3));
+        let base = draw(1, 1, 2, 3);
+        for other in [draw(2, 1, 2, 3), draw(1, 2, 2, 3), draw(1, 1, 3, 3), draw(1, 1, 2, 4)] {
+            assert_ne!(base, other);
+        }
+    }
+
+    #[test]
+    fn grid_points_cover_the_range() {
+        let mut k = [0u64; 3];
+        let mut seen = [false; 10];
+        for i in 0..500 {
+            grid_point(7, 3, i, 9, &mut k);
+            for &ki in &k {
+                assert!((1..=9).contains(&ki));
+                seen[ki as usize] = true;
+            }
+        }
+        assert!(seen[1..].iter().all(|&s| s));
+    }
+}
