@@ -111,7 +111,8 @@ pub struct MapSummary {
     pub percent_closed: f64,
     pub hull: Hull,
     pub backend: BackendInfo,
-    /// Whether only the fundamental domain of the grid's 8-fold symmetry was visited.
+    /// Whether only the fundamental domain of the grid's symmetry was visited (8-fold for
+    /// two particles, 2^p p! for p).
     pub symmetry_fold: bool,
     pub elapsed_ms: f64,
     pub particles: Vec<ParticleSummary>,
@@ -126,7 +127,7 @@ impl MapSummary {
         physics: &Physics,
         hull: Hull,
         backend: BackendInfo,
-        visit: Visit,
+        folded: bool,
         outcome: &MapOutcome,
     ) -> MapSummary {
         let c = &outcome.counts;
@@ -146,7 +147,7 @@ impl MapSummary {
             percent_closed: c.percent(Hull::Closed),
             hull,
             backend,
-            symmetry_fold: visit.folds(grid),
+            symmetry_fold: folded,
             elapsed_ms: outcome.elapsed.as_secs_f64() * 1e3,
             particles: physics
                 .particles

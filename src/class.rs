@@ -1,6 +1,6 @@
 //! The four verdicts of the local-controllability test (DESIGN.md section 2) and their counts.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Where 0 lies with respect to the convex hull co F(x) of the mode vectors.
 /// The numeric codes are the ones the kernels write (one byte per cell on the CPU).
@@ -36,7 +36,7 @@ impl Class {
 }
 
 /// Which points count as locally controllable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Hull {
     /// 0 in the interior of co F(x): the paper's definition, eq. (13).
@@ -68,6 +68,11 @@ pub struct ClassCounts(pub [u64; 4]);
 impl ClassCounts {
     pub fn add(&mut self, class: Class) {
         self.0[class as usize] += 1;
+    }
+
+    /// Adds `weight` cells of `class` (a folded visit's orbit).
+    pub fn add_weighted(&mut self, class: Class, weight: u64) {
+        self.0[class as usize] += weight;
     }
 
     pub fn get(&self, class: Class) -> u64 {

@@ -11,6 +11,7 @@ pub mod app;
 pub mod backend;
 pub mod class;
 pub mod cpu;
+pub mod fullgrid;
 pub mod gpu;
 pub mod grid;
 pub mod model;

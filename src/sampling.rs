@@ -20,6 +20,15 @@ pub enum Positions {
     Continuous,
 }
 
+impl Positions {
+    pub fn name(self) -> &'static str {
+        match self {
+            Positions::Grid => "grid",
+            Positions::Continuous => "continuous",
+        }
+    }
+}
+
 /// Tags that keep the streams of different uses apart.
 pub mod stream_tag {
     pub const GRID_SAMPLE: u64 = 1;

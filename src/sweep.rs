@@ -205,3 +205,153 @@ pub fn run_wendel(dims: usize, n: usize, samples: u64, seed: u64, progress: &(dy
         )
         .reduce(ClassCounts::default, ClassCounts::merge)
 }
+
+/// One row of a sweep's output (keys fixed by the issue; percentages in %).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SweepRecord {
+    pub particles: u32,
+    pub modes: u32,
+    pub samples: u64,
+    pub controllable: u64,
+    pub percent: f64,
+    /// 95 % Wilson score interval of the percentage.
+    pub wilson_low: f64,
+    pub wilson_high: f64,
+    pub seed: u64,
+    pub positions: Positions,
+    pub hull: Hull,
+    /// Radii of the p particles in micrometres (they change speeds, not the verdicts).
+    pub radii_um: Vec<f64>,
+}
+
+impl SweepRecord {
+    pub fn new(spec: &SweepSpec, count: &SweepCount) -> SweepRecord {
+        let (lo, hi) = crate::statistics::wilson_interval(count.controllable, count.samples, crate::statistics::Z_95);
+        SweepRecord {
+            particles: count.particles,
+            modes: count.modes,
+            samples: count.samples,
+            controllable: count.controllable,
+            percent: 100.0 * count.controllable as f64 / count.samples.max(1) as f64,
+            wilson_low: 100.0 * lo,
+            wilson_high: 100.0 * hi,
+            seed: spec.seed,
+            positions: spec.positions,
+            hull: spec.hull,
+            radii_um: crate::sampling::sweep_radii_um(spec.seed, count.particles as usize),
+        }
+    }
+}
+
+/// The parameters of a sweep as written into a shard's file, to refuse merging parts of
+/// different sweeps. Lengths are kept as their exact decimal text.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct SweepKey {
+    pub particles: (u32, u32),
+    pub modes: (u32, u32),
+    pub samples: u64,
+    pub seed: u64,
+    pub positions: Positions,
+    pub hull: Hull,
+    pub spacing: String,
+    pub height: String,
+}
+
+impl SweepKey {
+    pub fn of(spec: &SweepSpec) -> SweepKey {
+        SweepKey {
+            particles: spec.particles,
+            modes: spec.modes,
+            samples: spec.samples,
+            seed: spec.seed,
+            positions: spec.positions,
+            hull: spec.hull,
+            spacing: spec.grid.spacing.to_string(),
+            height: spec.grid.height.to_string(),
+        }
+    }
+}
+
+/// Part `shard.0` of `shard.1` of a sweep: the file `--shard K/M -o` writes.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SweepPart {
+    /// Marks the file as a gridmap sweep part.
+    pub gridmap_sweep_part: u32,
+    pub sweep: SweepKey,
+    pub shard: (u64, u64),
+    /// (particles, modes, samples, controllable) of this part.
+    pub counts: Vec<(u32, u32, u64, u64)>,
+}
+
+/// Version of the part format.
+pub const PART_FORMAT: u32 = 1;
+
+impl SweepPart {
+    pub fn new(spec: &SweepSpec, shard: (u64, u64), counts: &[SweepCount]) -> SweepPart {
+        SweepPart {
+            gridmap_sweep_part: PART_FORMAT,
+            sweep: SweepKey::of(spec),
+            shard,
+            counts: counts
+                .iter()
+                .map(|c| (c.particles, c.modes, c.samples, c.controllable))
+                .collect(),
+        }
+    }
+}
+
+/// Adds up the parts of one sweep: every part 1..=M exactly once, all of the same sweep.
+/// The error says which part is wrong and why.
+pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<SweepCount>), String> {
+    let (first_name, first) = parts.first().ok_or("no parts to merge")?;
+    let m = first.shard.1;
+    let mut seen = vec![false; m as usize];
+    let mut total: Vec<SweepCount> = Vec::new();
+    for (name, part) in parts {
+        if part.gridmap_sweep_part != PART_FORMAT {
+            return Err(format!("{name}: part format {} is not {PART_FORMAT}", part.gridmap_sweep_part));
+        }
+        if part.sweep != first.sweep {
+            return Err(format!(
+                "{name} is a part of a different sweep than {first_name} (parameters differ: {:?} vs {:?})",
+                part.sweep, first.sweep
+            ));
+        }
+        let (k, mk) = part.shard;
+        if mk != m || k == 0 || k > m {
+            return Err(format!("{name}: part {k}/{mk} does not belong to a split into {m} parts"));
+        }
+        if std::mem::replace(&mut seen[k as usize - 1], true) {
+            return Err(format!("{name}: part {k}/{m} is given twice"));
+        }
+        let counts: Vec<SweepCount> = part
+            .counts
+            .iter()
+            .map(|&(particles, modes, samples, controllable)| SweepCount {
+                particles,
+                modes,
+                samples,
+                controllable,
+            })
+            .collect();
+        if total.is_empty() {
+            total = counts;
+        } else if total.len() != counts.len()
+            || total
+                .iter()
+                .zip(&counts)
+                .any(|(a, b)| (a.particles, a.modes) != (b.particles, b.modes))
+        {
+            return Err(format!("{name}: its (particles, modes) cells differ from {first_name}'s"));
+        } else {
+            for (a, b) in total.iter_mut().zip(&counts) {
+                a.samples += b.samples;
+                a.controllable += b.controllable;
+            }
+        }
+    }
+    if let Some(missing) = seen.iter().position(|s| !s) {
+        return Err(format!("part {}/{m} is missing", missing + 1));
+    }
+    Ok((first.sweep.clone(), total))
+}

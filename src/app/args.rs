@@ -3,6 +3,7 @@
 
 use crate::class::Hull;
 use crate::model::{MAX_MODE, ModeSet, defaults};
+use crate::sampling::Positions;
 use crate::units::{Length, parse_number, parse_with_units};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -46,6 +47,16 @@ pub enum Command {
     Bench(BenchArgs),
     /// Lists every GPU adapter found (name, backend, device type, the limits that matter).
     Adapters(AdaptersArgs),
+    /// The paper's multi-particle sweep (fig:multiple_part): for each particle count p and mode
+    /// count N, the share of sampled states that are locally controllable, with 95 % Wilson
+    /// score intervals. Shardable (--shard K/M, then `gridmap merge`).
+    Sweep(SweepArgs),
+    /// Adds up the parts of a sharded sweep (`gridmap sweep --shard K/M -o part.json`) into
+    /// the result of the unsharded sweep.
+    Merge(MergeArgs),
+    /// Checks the n-dimensional test against Wendel's theorem: the share of N Gaussian vectors
+    /// in R^P that positively span, measured, with its Wilson interval and the exact value.
+    Wendel(WendelArgs),
 }
 
 /// Grid geometry, shared by every command.
@@ -83,9 +94,15 @@ pub struct MapArgs {
     pub mode_set: Option<ModeSet>,
     #[command(flatten)]
     pub grid: GridArgs,
-    /// Particle radii a_i, one per particle (two particles).
-    #[arg(long, value_name = "LEN,LEN", default_value = "1um,2um", value_parser = length_list, allow_hyphen_values = true)]
-    pub radii: LengthList,
+    /// Number of particles p: the map covers the full p-dimensional grid (p^dims cells). For
+    /// p > 2 the picture shows, over (x1, x2), the controllable share across the other
+    /// coordinates.
+    #[arg(long, value_name = "P", default_value = "2", value_parser = map_particles, allow_hyphen_values = true)]
+    pub particles: u32,
+    /// Particle radii a_i, one per particle. Default: 1 um and 2 um, and 1.5 um for every
+    /// further particle. Radii change speeds, not which states are controllable.
+    #[arg(long, value_name = "LEN,...", value_parser = length_list, allow_hyphen_values = true)]
+    pub radii: Option<LengthList>,
     /// Acoustic contrast factors Phi_i (dimensionless, nonzero, either sign): one for all
     /// particles or one per particle. Default: polystyrene-like in water.
     #[arg(long, value_name = "PHI[,PHI]", default_value_t = defaults::CONTRAST.to_string(), allow_hyphen_values = true)]
@@ -151,6 +168,169 @@ pub struct AdaptersArgs {
     /// Print one JSON list instead of the table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Shared by the sampled commands.
+const SEED_HELP: &str = "Seed of the random samples: the same seed gives the same numbers, whatever the \
+thread count or the shard split.";
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Particle counts p: a range FROM-TO or one count.
+    #[arg(long, value_name = "P|FROM-TO", default_value = "2-10", value_parser = particle_range)]
+    pub particles: (u32, u32),
+    /// Mode counts N (modes 1..N played): a range FROM-TO or one count.
+    #[arg(long, value_name = "N|FROM-TO", default_value = "2-20", value_parser = mode_range)]
+    pub modes: (u32, u32),
+    /// Sample points per particle count (the same points for every N, as in the paper).
+    #[arg(long, value_name = "S", default_value = "3000", value_parser = sample_count, allow_hyphen_values = true)]
+    pub samples: u64,
+    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
+    pub seed: u64,
+    /// Where the samples lie. grid: uniform over the points of the p-dimensional grid (the
+    /// paper's figure; many fall on the grid's degenerate hyperplanes at large p, see DESIGN.md
+    /// section 3); continuous: uniform in ]0, H[ per coordinate.
+    #[arg(long, value_enum, default_value_t = Positions::Grid)]
+    pub positions: Positions,
+    #[command(flatten)]
+    pub grid: GridArgs,
+    /// Write the plot (percentage against N, one line per p, Wilson bounds dashed) as PNG;
+    /// with --shard, write this part's counts as JSON instead (for `gridmap merge`).
+    #[arg(short, long, value_name = "PATH")]
+    pub output: Option<PathBuf>,
+    /// Write one row per (p, N).
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+    /// Run only the K-th of M disjoint parts of the samples (1 <= K <= M) and write it to -o.
+    #[arg(long, value_name = "K/M", value_parser = shard, requires = "output")]
+    pub shard: Option<(u64, u64)>,
+    /// Solve one LP per (sample, N) instead of searching each sample's smallest controllable N
+    /// (same numbers: the verdict is monotone in N; slower, for checking and timing).
+    #[arg(long)]
+    pub direct: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The part files written by `gridmap sweep --shard K/M -o PART`.
+    #[arg(value_name = "PARTS", required = true)]
+    pub parts: Vec<PathBuf>,
+    /// Where to write the merged result (JSON, the records of `gridmap sweep --json`).
+    #[arg(short, long, value_name = "PATH")]
+    pub output: PathBuf,
+    /// Also write the merged table as CSV.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+    /// Also draw the merged sweep's plot.
+    #[arg(long, value_name = "PATH")]
+    pub plot: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct WendelArgs {
+    /// Dimension p of the vectors (particles).
+    #[arg(long, value_name = "P", default_value = "10", value_parser = particle_count, allow_hyphen_values = true)]
+    pub particles: u32,
+    /// Number N of vectors (modes).
+    #[arg(long, value_name = "N", default_value = "20", value_parser = mode_count, allow_hyphen_values = true)]
+    pub modes: u32,
+    /// Random sets drawn.
+    #[arg(long, value_name = "S", default_value = "10000", value_parser = sample_count, allow_hyphen_values = true)]
+    pub samples: u64,
+    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
+    pub seed: u64,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The most particles a sampled command takes (the tableau of one test grows as p N).
+pub const MAX_PARTICLES: u32 = 256;
+/// The most particles of a full grid: even 3 points per axis give 3^16 = 4.3e7 cells.
+pub const MAX_GRID_PARTICLES: u32 = 16;
+/// The most samples per (p, N) of a sweep: 10^9 is hours of work already.
+pub const MAX_SAMPLES: u64 = 1_000_000_000;
+
+fn whole_number(s: &str, what: &str) -> Result<u64, String> {
+    let v = parse_number(s).map_err(|_| format!("'{s}' is not a whole number of {what}"))?;
+    if v.fract() != 0.0 || v < 0.0 {
+        return Err(format!("'{s}' is not a whole number of {what}"));
+    }
+    if v >= u64::MAX as f64 {
+        return Err(format!("{s} {what} is far too many"));
+    }
+    Ok(v as u64)
+}
+
+fn particle_count(s: &str) -> Result<u32, String> {
+    let p = whole_number(s, "particles")?;
+    if p == 0 {
+        return Err("needs at least one particle".into());
+    }
+    if p > MAX_PARTICLES as u64 {
+        return Err(format!("at most {MAX_PARTICLES} particles are supported, got {p}"));
+    }
+    Ok(p as u32)
+}
+
+fn map_particles(s: &str) -> Result<u32, String> {
+    let p = particle_count(s)?;
+    if p < 2 {
+        return Err("a map needs at least two particles (its picture is over (x1, x2))".into());
+    }
+    if p > MAX_GRID_PARTICLES {
+        return Err(format!(
+            "a full grid of {p} particles has at least 3^{p} cells; at most {MAX_GRID_PARTICLES} particles (use `gridmap sweep` to sample more)"
+        ));
+    }
+    Ok(p)
+}
+
+/// `A-B` or `A`, each checked by `one`.
+fn range_of(s: &str, one: fn(&str) -> Result<u32, String>) -> Result<(u32, u32), String> {
+    let (a, b) = match s.split_once('-') {
+        Some((a, b)) if !a.trim().is_empty() => (one(a.trim())?, one(b.trim())?),
+        _ => {
+            let v = one(s.trim())?;
+            (v, v)
+        }
+    };
+    if a > b {
+        return Err(format!("the range {s} runs backwards (write FROM-TO with FROM <= TO)"));
+    }
+    Ok((a, b))
+}
+
+fn particle_range(s: &str) -> Result<(u32, u32), String> {
+    range_of(s, particle_count)
+}
+
+fn mode_range(s: &str) -> Result<(u32, u32), String> {
+    range_of(s, mode_count)
+}
+
+fn sample_count(s: &str) -> Result<u64, String> {
+    let n = whole_number(s, "samples")?;
+    if n == 0 {
+        return Err("needs at least one sample".into());
+    }
+    if n > MAX_SAMPLES {
+        return Err(format!(
+            "more than {} samples per count; at about 10^6 tests per second that is days of work",
+            crate::output::figure::thousands(MAX_SAMPLES)
+        ));
+    }
+    Ok(n)
+}
+
+fn shard(s: &str) -> Result<(u64, u64), String> {
+    let (k, m) = s.split_once('/').ok_or_else(|| format!("'{s}' is not K/M (part K of M)"))?;
+    let parse = |t: &str| t.trim().parse::<u64>().map_err(|_| format!("'{s}' is not K/M with whole numbers"));
+    let (k, m) = (parse(k)?, parse(m)?);
+    if m == 0 || k == 0 || k > m {
+        return Err(format!("part {k} of {m} does not exist: K runs from 1 to M"));
+    }
+    Ok((k, m))
 }
 
 /// A comma-separated list of lengths.

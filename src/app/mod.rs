@@ -4,6 +4,8 @@
 
 pub mod args;
 pub mod bench;
+pub mod ndmap;
+pub mod sweep;
 
 use crate::analysis::{MapSummary, ModesSummary, Visit, memory_needed, run_map, run_mode_counts};
 use crate::backend::{Backend, GpuBackend};
@@ -43,7 +45,7 @@ impl AppError {
     }
 }
 
-fn usage(flag: &str, value: impl std::fmt::Display, why: impl std::fmt::Display) -> AppError {
+pub(crate) fn usage(flag: &str, value: impl std::fmt::Display, why: impl std::fmt::Display) -> AppError {
     AppError::Usage(format!("{flag} {value}: {why}"))
 }
 
@@ -114,6 +116,9 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
         Some(Command::Modes(args)) => modes_command(&args, &choice),
         Some(Command::Bench(args)) => bench::bench_command(&args, &choice),
         Some(Command::Adapters(args)) => adapters_command(&args),
+        Some(Command::Sweep(args)) => sweep::sweep_command(&args),
+        Some(Command::Merge(args)) => sweep::merge_command(&args),
+        Some(Command::Wendel(args)) => sweep::wendel_command(&args),
     }
 }
 
@@ -240,7 +245,7 @@ pub fn memory_budget() -> u128 {
     avail_kb.map(|kb| kb * 1024 / 2).unwrap_or(4 << 30)
 }
 
-fn human_bytes(b: u128) -> String {
+pub(crate) fn human_bytes(b: u128) -> String {
     let units = ["B", "KB", "MB", "GB", "TB", "PB"];
     let mut v = b as f64;
     let mut i = 0;
@@ -272,7 +277,7 @@ fn check_memory(grid: &Grid, n_modes: usize, keep: bool, raw: bool) -> Result<()
     Ok(())
 }
 
-fn check_output(flag: &str, path: &Option<PathBuf>) -> Result<(), AppError> {
+pub(crate) fn check_output(flag: &str, path: &Option<PathBuf>) -> Result<(), AppError> {
     if let Some(p) = path {
         check_writable(p).map_err(|why| usage(flag, p.display(), why))?;
     }
@@ -280,7 +285,7 @@ fn check_output(flag: &str, path: &Option<PathBuf>) -> Result<(), AppError> {
 }
 
 /// A progress bar on stderr for long work (hidden when stderr is not a terminal).
-fn progress_bar(rows: u64, work: f64, what: &str) -> Option<ProgressBar> {
+pub(crate) fn progress_bar(rows: u64, work: f64, what: &str) -> Option<ProgressBar> {
     // About a second of work on two cores.
     if work < 2e8 {
         return None;
@@ -295,26 +300,44 @@ fn progress_bar(rows: u64, work: f64, what: &str) -> Option<ProgressBar> {
 }
 
 /// Everything the map command needs, validated.
-struct MapOptions {
-    grid: Grid,
-    modes: ModeSet,
-    physics: Physics,
-    hull: Hull,
+pub(crate) struct MapOptions {
+    pub(crate) grid: Grid,
+    pub(crate) modes: ModeSet,
+    pub(crate) physics: Physics,
+    pub(crate) hull: Hull,
 }
 
 fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
-    let grid = grid_from(&args.grid)?;
+    let grid = if args.particles == 2 {
+        grid_from(&args.grid)?
+    } else {
+        ndmap::nd_grid(args)?
+    };
     let modes = match &args.mode_set {
         Some(set) => set.clone(),
         None => ModeSet::first(args.modes).map_err(|why| usage("--modes", args.modes, why))?,
     };
-    let radii = &args.radii.0;
+    let dims = args.particles as usize;
+    let default_radii: Vec<crate::units::Length>;
+    let radii = match &args.radii {
+        Some(list) => &list.0,
+        None => {
+            default_radii = (0..dims)
+                .map(|i| match i {
+                    0 => crate::units::Length::from_um(1),
+                    1 => crate::units::Length::from_um(2),
+                    _ => crate::units::Length::parse("1.5um").expect("a valid length"),
+                })
+                .collect();
+            &default_radii
+        }
+    };
     let list = |v: &[crate::units::Length]| v.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(",");
-    if radii.len() != 2 {
+    if radii.len() != dims {
         return Err(usage(
             "--radii",
             list(radii),
-            format!("needs one radius per particle (2), got {}", radii.len()),
+            format!("needs one radius per particle ({dims}), got {}", radii.len()),
         ));
     }
     if let Some(bad) = radii.iter().find(|r| !r.is_positive()) {
@@ -324,7 +347,7 @@ fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
             format!("radii must be positive, got {bad}"),
         ));
     }
-    let contrast = number_list(&args.contrast, 2, "particle", |v| {
+    let contrast = number_list(&args.contrast, dims, "particle", |v| {
         if v == 0.0 {
             Err("a contrast factor of 0 means the particle does not move; give a nonzero value".into())
         } else {
@@ -353,7 +376,11 @@ fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
     check_output("--output", &args.output)?;
     check_output("--csv", &args.csv)?;
     let keep = args.output.is_some() || args.csv.is_some();
-    check_memory(&grid, modes.len(), keep, args.raw)?;
+    if args.particles == 2 {
+        check_memory(&grid, modes.len(), keep, args.raw)?;
+    } else {
+        ndmap::check_nd(&grid, modes.len(), args)?;
+    }
     Ok(MapOptions {
         grid,
         modes,
@@ -362,7 +389,7 @@ fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
     })
 }
 
-fn write_file(
+pub(crate) fn write_file(
     path: &Path,
     fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
 ) -> Result<(), AppError> {
@@ -371,6 +398,9 @@ fn write_file(
 
 fn map_command(args: &MapArgs, request: &BackendRequest) -> Result<(), AppError> {
     let opts = map_options(args)?;
+    if args.particles > 2 {
+        return ndmap::nd_map_command(args, &opts, request);
+    }
     let keep = args.output.is_some() || args.csv.is_some();
     let visit = if keep {
         Visit::Classes
@@ -399,7 +429,7 @@ fn map_command(args: &MapArgs, request: &BackendRequest) -> Result<(), AppError>
         &opts.physics,
         opts.hull,
         backend.info(),
-        visit,
+        visit.folds(&opts.grid),
         &outcome,
     );
     let classes = outcome.classes.as_deref().unwrap_or(&[]);
@@ -427,13 +457,16 @@ fn map_command(args: &MapArgs, request: &BackendRequest) -> Result<(), AppError>
     Ok(())
 }
 
-fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArgs) {
+pub(crate) fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArgs) {
     let g = &opts.grid;
     println!(
-        "gridmap: modes {} on a {} x {} grid (spacing {}, height {}), {} hull",
+        "gridmap: modes {} on a {} grid (spacing {}, height {}), {} hull",
         opts.modes.describe(),
-        g.points,
-        g.points,
+        if g.dims == 2 {
+            format!("{} x {}", g.points, g.points)
+        } else {
+            format!("{}^{} ({} particles)", g.points, g.dims, g.dims)
+        },
         g.spacing,
         g.height,
         s.hull.name()
@@ -456,7 +489,11 @@ fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArgs) {
         s.percent_strict,
         s.percent_closed
     );
-    let fold = if s.symmetry_fold { ", 8-fold symmetry" } else { "" };
+    let fold = match (s.symmetry_fold, g.dims) {
+        (false, _) => String::new(),
+        (true, 2) => ", 8-fold symmetry".to_string(),
+        (true, p) => format!(", {}-fold symmetry", (1..=p as u64).product::<u64>() << p),
+    };
     let on = match (&s.backend.adapter, s.backend.threads) {
         (Some(a), _) => format!("{a}, {}", s.backend.precision),
         (None, Some(t)) => format!("{t} threads"),

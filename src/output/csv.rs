@@ -1,11 +1,15 @@
-//! One row per cell: `x1_um,x2_um,class`.
+//! CSV tables: one row per cell (`x1_um,...,xp_um,class`) and one row per sweep record.
 
 use crate::class::Class;
 use crate::grid::Grid;
+use crate::sweep::SweepRecord;
 use std::io::{self, Write};
 
+/// Cells in index order `sum_i (k_i - 1) points^(p - 1 - i)` (the last coordinate fastest).
 pub fn write_cells(grid: &Grid, classes: &[u8], w: &mut impl Write) -> io::Result<()> {
-    writeln!(w, "x1_um,x2_um,class")?;
+    let dims = grid.dims;
+    let header: Vec<String> = (1..=dims).map(|i| format!("x{i}_um")).collect();
+    writeln!(w, "{},class", header.join(","))?;
     let p = grid.points;
     let pos: Vec<String> = (1..=p)
         .map(|k| {
@@ -15,11 +19,43 @@ pub fn write_cells(grid: &Grid, classes: &[u8], w: &mut impl Write) -> io::Resul
                 .unwrap_or_else(|| grid.position_um(k).to_string())
         })
         .collect();
-    for i1 in 0..p as usize {
-        for i2 in 0..p as usize {
-            let class = Class::from_code(classes[i1 * p as usize + i2]);
-            writeln!(w, "{},{},{}", pos[i1], pos[i2], class.name())?;
+    let mut k = vec![0usize; dims];
+    for &code in classes {
+        for &ki in &k {
+            write!(w, "{},", pos[ki])?;
         }
+        writeln!(w, "{}", Class::from_code(code).name())?;
+        for i in (0..dims).rev() {
+            k[i] += 1;
+            if k[i] < p as usize {
+                break;
+            }
+            k[i] = 0;
+        }
+    }
+    Ok(())
+}
+
+pub fn write_sweep(records: &[SweepRecord], w: &mut impl Write) -> io::Result<()> {
+    writeln!(
+        w,
+        "particles,modes,samples,controllable,percent,wilson_low,wilson_high,seed,positions,hull"
+    )?;
+    for r in records {
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{},{},{},{}",
+            r.particles,
+            r.modes,
+            r.samples,
+            r.controllable,
+            r.percent,
+            r.wilson_low,
+            r.wilson_high,
+            r.seed,
+            r.positions.name(),
+            r.hull.name()
+        )?;
     }
     Ok(())
 }

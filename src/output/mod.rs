@@ -4,3 +4,5 @@ pub mod atomic;
 pub mod csv;
 pub mod figure;
 pub mod map_png;
+pub mod sweep_png;
+pub mod fraction_png;

@@ -1,0 +1,146 @@
+//! The main command for p > 2 particles: the full p-dimensional grid on the n-dimensional
+//! test (`fullgrid`). Counts only, it visits one cell per symmetry orbit; with a picture or
+//! a table, every cell.
+
+use super::args::MapArgs;
+use super::{
+    AppError, BackendRequest, MapOptions, check_output, human_bytes, memory_budget, note, print_map_summary,
+    progress_bar, usage, write_file,
+};
+use crate::analysis::{MapOutcome, MapSummary};
+use crate::backend::Backend;
+use crate::fullgrid::{NdVisit, cells_visited, progress_steps, run_full_grid};
+use crate::grid::Grid;
+use crate::output::figure::{thousands, write_png};
+use crate::output::{csv, fraction_png};
+
+/// The most cells a p-dimensional run classifies: about ten minutes on two cores at the
+/// ~10^6 small tests per second the CPU body manages.
+pub const MAX_ND_VISITS: u64 = 500_000_000;
+
+fn visit_of(args: &MapArgs) -> NdVisit {
+    if args.output.is_some() || args.csv.is_some() {
+        NdVisit::Cells {
+            classes: args.csv.is_some(),
+        }
+    } else {
+        NdVisit::Counts { fold: !args.no_fold }
+    }
+}
+
+/// The p-dimensional grid of the main command, refused when too large to finish.
+pub fn nd_grid(args: &MapArgs) -> Result<Grid, AppError> {
+    let g = &args.grid;
+    if !g.height.is_positive() {
+        return Err(usage("--height", g.height, "the channel height must be positive"));
+    }
+    if !g.spacing.is_positive() {
+        return Err(usage("--spacing", g.spacing, "the grid spacing must be positive"));
+    }
+    let dims = args.particles as usize;
+    let grid = Grid::new(g.spacing, g.height, dims).map_err(|why| usage("--spacing", g.spacing, why))?;
+    let visit = visit_of(args);
+    let size = match grid.cells() {
+        Some(c) => thousands(c),
+        None => format!("more than {}", thousands(u64::MAX)),
+    };
+    match cells_visited(&grid, visit) {
+        Some(v) if v <= MAX_ND_VISITS => Ok(grid),
+        visited => Err(usage(
+            "--particles",
+            args.particles,
+            format!(
+                "with --spacing {} the grid has {}^{dims} = {size} cells; a run would classify {}, more than the {} it may take; use a coarser spacing, fewer particles{}, or `gridmap sweep` to sample",
+                g.spacing,
+                grid.points,
+                visited.map(thousands).unwrap_or_else(|| "too many".into()),
+                thousands(MAX_ND_VISITS),
+                if matches!(visit, NdVisit::Cells { .. }) { ", drop -o/--csv to count only (folded)" } else { "" },
+            ),
+        )),
+    }
+}
+
+/// Memory of a p-dimensional run: one byte per cell for a table, per-(x1, x2) counts.
+pub fn check_nd(grid: &Grid, _n_modes: usize, args: &MapArgs) -> Result<(), AppError> {
+    if args.raw {
+        return Err(usage(
+            "--raw",
+            "",
+            "the bare one-pixel-per-cell map is for two particles; for p > 2 the picture shows shares",
+        ));
+    }
+    let cells = grid.cells().unwrap_or(u64::MAX) as u128;
+    // The CSV: a byte per cell in memory.
+    let need = if args.csv.is_some() { cells } else { 0 } + 32 * (grid.points as u128).pow(2);
+    let budget = memory_budget();
+    if need > budget {
+        return Err(usage(
+            "--csv",
+            args.csv.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
+            format!(
+                "a table of {} cells needs {} of memory, more than the {} this run may use",
+                thousands(cells as u64),
+                human_bytes(need),
+                human_bytes(budget)
+            ),
+        ));
+    }
+    check_output("--output", &args.output)?;
+    check_output("--csv", &args.csv)
+}
+
+pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, request: &BackendRequest) -> Result<(), AppError> {
+    if request.choice == super::args::BackendChoice::Gpu {
+        note("the p-particle map runs on the CPU path: the n-dimensional kernel has no GPU body yet");
+    }
+    let backend = Backend::Cpu;
+    let visit = visit_of(args);
+    let grid = &opts.grid;
+    let work = cells_visited(grid, visit).unwrap_or(u64::MAX) as f64 * opts.modes.len() as f64 * 20.0;
+    let bar = progress_bar(progress_steps(grid, visit), work, "classifying");
+    let tick = |n: u64| {
+        if let Some(b) = &bar {
+            b.inc(n)
+        }
+    };
+    let out = run_full_grid(grid, &opts.modes, visit, &tick);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let outcome = MapOutcome {
+        counts: out.counts,
+        classes: None,
+        elapsed: out.elapsed,
+    };
+    let summary = MapSummary::new(
+        grid,
+        &opts.modes,
+        &opts.physics,
+        opts.hull,
+        backend.info(),
+        visit.folds(grid),
+        &outcome,
+    );
+    if let (Some(path), Some(plane)) = (&args.output, &out.plane) {
+        let labels = fraction_png::FractionLabels {
+            modes: &opts.modes.describe(),
+            hull: opts.hull,
+            counts: out.counts,
+        };
+        let img = fraction_png::fraction_map(grid, plane, &labels).map_err(|e| AppError::Failed(e.to_string()))?;
+        write_file(path, |w| write_png(&img, w))?;
+    }
+    if let (Some(path), Some(classes)) = (&args.csv, &out.classes) {
+        write_file(path, |w| csv::write_cells(grid, classes, w))?;
+    }
+    if args.grid.json {
+        println!("{}", serde_json::to_string(&summary).expect("summary serialises"));
+    } else {
+        print_map_summary(&summary, opts, args);
+        if visit.folds(grid) {
+            println!("  visited {} cells (one per symmetry orbit)", thousands(out.visited));
+        }
+    }
+    Ok(())
+}
