@@ -116,7 +116,12 @@ pub fn first_controllable(
 }
 
 /// Runs samples `range` of the sweep for every (p, N); `progress` hears of finished samples.
-pub fn run_sweep(spec: &SweepSpec, range: (u64, u64), method: Method, progress: &(dyn Fn(u64) + Sync)) -> Vec<SweepCount> {
+pub fn run_sweep(
+    spec: &SweepSpec,
+    range: (u64, u64),
+    method: Method,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<SweepCount> {
     let (n_lo, n_hi) = spec.modes;
     let width = (n_hi - n_lo + 1) as usize;
     let mut out = Vec::new();
@@ -137,14 +142,8 @@ pub fn run_sweep(spec: &SweepSpec, range: (u64, u64), method: Method, progress: 
                         scratch.load(spec, dims, n_hi as usize, index);
                         match method {
                             Method::Threshold => {
-                                let first = first_controllable(
-                                    &scratch.vectors,
-                                    dims,
-                                    n_lo,
-                                    n_hi,
-                                    spec.hull,
-                                    &mut scratch.ws,
-                                );
+                                let first =
+                                    first_controllable(&scratch.vectors, dims, n_lo, n_hi, spec.hull, &mut scratch.ws);
                                 if let Some(n) = first {
                                     for c in &mut controllable[(n - n_lo) as usize..] {
                                         *c += 1;
@@ -309,7 +308,10 @@ pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<Sweep
     let mut total: Vec<SweepCount> = Vec::new();
     for (name, part) in parts {
         if part.gridmap_sweep_part != PART_FORMAT {
-            return Err(format!("{name}: part format {} is not {PART_FORMAT}", part.gridmap_sweep_part));
+            return Err(format!(
+                "{name}: part format {} is not {PART_FORMAT}",
+                part.gridmap_sweep_part
+            ));
         }
         if part.sweep != first.sweep {
             return Err(format!(
@@ -319,7 +321,9 @@ pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<Sweep
         }
         let (k, mk) = part.shard;
         if mk != m || k == 0 || k > m {
-            return Err(format!("{name}: part {k}/{mk} does not belong to a split into {m} parts"));
+            return Err(format!(
+                "{name}: part {k}/{mk} does not belong to a split into {m} parts"
+            ));
         }
         if std::mem::replace(&mut seen[k as usize - 1], true) {
             return Err(format!("{name}: part {k}/{m} is given twice"));
@@ -342,7 +346,9 @@ pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<Sweep
                 .zip(&counts)
                 .any(|(a, b)| (a.particles, a.modes) != (b.particles, b.modes))
         {
-            return Err(format!("{name}: its (particles, modes) cells differ from {first_name}'s"));
+            return Err(format!(
+                "{name}: its (particles, modes) cells differ from {first_name}'s"
+            ));
         } else {
             for (a, b) in total.iter_mut().zip(&counts) {
                 a.samples += b.samples;

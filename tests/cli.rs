@@ -1,6 +1,8 @@
 //! The real binary on real arguments.
 
+mod common;
 use assert_cmd::Command;
+use common::refuses;
 use std::fs;
 use std::path::Path;
 
@@ -171,7 +173,7 @@ fn help_lists_defaults_with_units() {
     for s in [
         "[default: 5um]",
         "[default: 800um]",
-        "[default: 1um,2um]",
+        "Default: 1 um and 2 um",
         "[default: 0.17]",
         "J/m^3",
         "Pa s",
@@ -179,20 +181,6 @@ fn help_lists_defaults_with_units() {
     ] {
         assert!(text.contains(s), "--help lacks {s}:\n{text}");
     }
-}
-
-/// Runs a failing command: exit 2, one "error:" line naming `needle`, no output written.
-fn refuses(args: &[&str], needle: &str) {
-    let dir = tempfile::tempdir().unwrap();
-    let png = dir.path().join("map.png");
-    let out = gridmap().args(args).arg("-o").arg(&png).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: not one line: {err}");
-    assert!(err.starts_with("error:"), "{args:?}: {err}");
-    assert!(err.contains(needle), "{args:?}: {err} lacks {needle}");
-    assert!(!png.exists(), "{args:?} wrote output");
-    assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 0, "{args:?} left files");
 }
 
 #[test]

@@ -182,7 +182,13 @@ fn simplex_agrees_with_the_lp_oracle_on_random_and_degenerate_instances() {
     kinds.dedup();
     assert!(cases.len() > 4000, "{} instances", cases.len());
     let bad = disagreements(&cases, |_, _| {});
-    assert!(bad.is_empty(), "{} of {} disagree, first: {:#?}", bad.len(), cases.len(), &bad[..bad.len().min(8)]);
+    assert!(
+        bad.is_empty(),
+        "{} of {} disagree, first: {:#?}",
+        bad.len(),
+        cases.len(),
+        &bad[..bad.len().min(8)]
+    );
     // The instances reach every class.
     let mut ws = Workspace::new();
     for class in Class::ALL {
@@ -233,9 +239,19 @@ fn grid_disagreements(spacing: &str, max_n: u32, flip_mode: Option<usize>) -> Ve
 #[test]
 fn agrees_with_the_two_particle_kernel_on_every_cell_for_n_1_to_20() {
     let bad = grid_disagreements("5um", 20, None);
-    assert!(bad.is_empty(), "{} disagreements, first {:?}", bad.len(), &bad[..bad.len().min(10)]);
+    assert!(
+        bad.is_empty(),
+        "{} disagreements, first {:?}",
+        bad.len(),
+        &bad[..bad.len().min(10)]
+    );
     let bad = grid_disagreements("7um", 12, None);
-    assert!(bad.is_empty(), "7um: {} disagreements, first {:?}", bad.len(), &bad[..bad.len().min(10)]);
+    assert!(
+        bad.is_empty(),
+        "7um: {} disagreements, first {:?}",
+        bad.len(),
+        &bad[..bad.len().min(10)]
+    );
 }
 
 #[test]
@@ -248,9 +264,9 @@ fn negative_control_two_particle_comparison_can_fail() {
 fn on_degenerate_hyperplane(g: &Grid, k: &[u64]) -> bool {
     let m = g.period;
     let x: Vec<u64> = k.iter().map(|&ki| ki * g.step).collect();
-    x.iter().enumerate().any(|(i, &a)| {
-        2 * a == m || x[..i].iter().any(|&b| a == b || a + b == m)
-    })
+    x.iter()
+        .enumerate()
+        .any(|(i, &a)| 2 * a == m || x[..i].iter().any(|&b| a == b || a + b == m))
 }
 
 #[test]
@@ -278,5 +294,10 @@ fn degenerate_exactly_on_the_grids_hyperplanes() {
         }
     }
     assert!(on > 1000, "only {on} samples on hyperplanes");
-    assert!(wrong.is_empty(), "{} wrong, first {:?}", wrong.len(), &wrong[..wrong.len().min(5)]);
+    assert!(
+        wrong.is_empty(),
+        "{} wrong, first {:?}",
+        wrong.len(),
+        &wrong[..wrong.len().min(5)]
+    );
 }

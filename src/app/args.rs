@@ -288,17 +288,21 @@ fn map_particles(s: &str) -> Result<u32, String> {
 
 /// `A-B` or `A`, each checked by `one`.
 fn range_of(s: &str, one: fn(&str) -> Result<u32, String>) -> Result<(u32, u32), String> {
-    let (a, b) = match s.split_once('-') {
-        Some((a, b)) if !a.trim().is_empty() => (one(a.trim())?, one(b.trim())?),
+    match s.split_once('-') {
+        Some((a, b)) if !a.trim().is_empty() => {
+            let (a, b) = (a.trim(), b.trim());
+            if let (Ok(x), Ok(y)) = (a.parse::<u64>(), b.parse::<u64>())
+                && x > y
+            {
+                return Err(format!("the range {s} runs backwards (write FROM-TO with FROM <= TO)"));
+            }
+            Ok((one(a)?, one(b)?))
+        }
         _ => {
             let v = one(s.trim())?;
-            (v, v)
+            Ok((v, v))
         }
-    };
-    if a > b {
-        return Err(format!("the range {s} runs backwards (write FROM-TO with FROM <= TO)"));
     }
-    Ok((a, b))
 }
 
 fn particle_range(s: &str) -> Result<(u32, u32), String> {
@@ -324,8 +328,14 @@ fn sample_count(s: &str) -> Result<u64, String> {
 }
 
 fn shard(s: &str) -> Result<(u64, u64), String> {
-    let (k, m) = s.split_once('/').ok_or_else(|| format!("'{s}' is not K/M (part K of M)"))?;
-    let parse = |t: &str| t.trim().parse::<u64>().map_err(|_| format!("'{s}' is not K/M with whole numbers"));
+    let (k, m) = s
+        .split_once('/')
+        .ok_or_else(|| format!("'{s}' is not K/M (part K of M)"))?;
+    let parse = |t: &str| {
+        t.trim()
+            .parse::<u64>()
+            .map_err(|_| format!("'{s}' is not K/M with whole numbers"))
+    };
     let (k, m) = (parse(k)?, parse(m)?);
     if m == 0 || k == 0 || k > m {
         return Err(format!("part {k} of {m} does not exist: K runs from 1 to M"));

@@ -55,7 +55,11 @@ pub fn nd_grid(args: &MapArgs) -> Result<Grid, AppError> {
                 grid.points,
                 visited.map(thousands).unwrap_or_else(|| "too many".into()),
                 thousands(MAX_ND_VISITS),
-                if matches!(visit, NdVisit::Cells { .. }) { ", drop -o/--csv to count only (folded)" } else { "" },
+                if matches!(visit, NdVisit::Cells { .. }) {
+                    ", drop -o/--csv to count only (folded)"
+                } else {
+                    ""
+                },
             ),
         )),
     }

@@ -32,7 +32,10 @@ fn spec_of(args: &SweepArgs) -> Result<SweepSpec, AppError> {
 
 fn print_table(records: &[SweepRecord], header: &str) {
     println!("{header}");
-    println!("{:>4} {:>5} {:>9} {:>13} {:>8}   {:<17}", "p", "N", "samples", "controllable", "%", "95 % Wilson (%)");
+    println!(
+        "{:>4} {:>5} {:>9} {:>13} {:>8}   {:<17}",
+        "p", "N", "samples", "controllable", "%", "95 % Wilson (%)"
+    );
     for r in records {
         println!(
             "{:>4} {:>5} {:>9} {:>13} {:>8.2}   {:>6.2} .. {:>6.2}",
@@ -55,7 +58,12 @@ fn header_of(key: &SweepKey) -> String {
 }
 
 fn plot_note(key: &SweepKey) -> String {
-    format!("{} samples, {} positions, seed {}", thousands(key.samples), key.positions.name(), key.seed)
+    format!(
+        "{} samples, {} positions, seed {}",
+        thousands(key.samples),
+        key.positions.name(),
+        key.seed
+    )
 }
 
 fn write_outputs(
@@ -136,7 +144,11 @@ pub fn sweep_command(args: &SweepArgs) -> Result<(), AppError> {
             elapsed.as_secs_f64(),
             tests as f64 / elapsed.as_secs_f64().max(1e-9),
             rayon::current_num_threads(),
-            if args.direct { "one LP per test" } else { "threshold search per sample" }
+            if args.direct {
+                "one LP per test"
+            } else {
+                "threshold search per sample"
+            }
         );
         for path in [&args.output, &args.csv].into_iter().flatten() {
             println!("wrote {}", path.display());
@@ -155,8 +167,13 @@ pub fn merge_command(args: &MergeArgs) -> Result<(), AppError> {
     for path in &args.parts {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| usage("PARTS", &name, format!("cannot read it: {e}")))?;
-        let part: SweepPart = serde_json::from_str(&text)
-            .map_err(|e| usage("PARTS", &name, format!("not a part written by `gridmap sweep --shard`: {e}")))?;
+        let part: SweepPart = serde_json::from_str(&text).map_err(|e| {
+            usage(
+                "PARTS",
+                &name,
+                format!("not a part written by `gridmap sweep --shard`: {e}"),
+            )
+        })?;
         parts.push((name, part));
     }
     let (key, counts) = merge_parts(&parts).map_err(|why| AppError::Usage(format!("merge: {why}")))?;
@@ -180,7 +197,10 @@ pub fn merge_command(args: &MergeArgs) -> Result<(), AppError> {
         writeln!(w)
     })?;
     write_outputs(&records, &key, args.plot.as_deref(), args.csv.as_deref())?;
-    print_table(&records, &format!("{} (merged from {} parts)", header_of(&key), parts.len()));
+    print_table(
+        &records,
+        &format!("{} (merged from {} parts)", header_of(&key), parts.len()),
+    );
     println!("wrote {}", args.output.display());
     Ok(())
 }
@@ -261,7 +281,11 @@ pub fn wendel_command(args: &WendelArgs) -> Result<(), AppError> {
     );
     println!(
         "  Wendel's exact value: {exact:.5}  ({})",
-        if s.within { "inside the interval" } else { "OUTSIDE the interval" }
+        if s.within {
+            "inside the interval"
+        } else {
+            "OUTSIDE the interval"
+        }
     );
     println!(
         "  boundary {}, outside {}, degenerate {}; {:.1} ms, {:.3e} tests/s",

@@ -356,7 +356,10 @@ mod tests {
         // A zero vector with a spanning pair that is not positively spanning: boundary.
         assert_eq!(verdict(&[&[1.0, 0.0], &[0.0, 1.0], &[0.0, 0.0]]).class, Class::Boundary);
         // Opposite pair plus one side: boundary.
-        assert_eq!(verdict(&[&[1.0, 0.0], &[-1.0, 0.0], &[0.0, 1.0]]).class, Class::Boundary);
+        assert_eq!(
+            verdict(&[&[1.0, 0.0], &[-1.0, 0.0], &[0.0, 1.0]]).class,
+            Class::Boundary
+        );
         // A cone: outside.
         assert_eq!(verdict(&[&[1.0, 0.0], &[1.0, 1.0], &[0.0, 1.0]]).class, Class::Outside);
         // On a line: degenerate even though lambda > 0 exists.

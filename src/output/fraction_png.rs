@@ -48,7 +48,11 @@ pub fn fraction_map(grid: &Grid, plane: &[ClassCounts], labels: &FractionLabels)
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         let (left, right) = root.split_horizontally(850);
-        let others = if p == 3 { "x\u{2083}".to_string() } else { format!("x\u{2083}..x{p}") };
+        let others = if p == 3 {
+            "x\u{2083}".to_string()
+        } else {
+            format!("x\u{2083}..x{p}")
+        };
         let title = format!(
             "{p} particles, modes {} ({} hull): {:.1} % controllable",
             labels.modes,
@@ -104,7 +108,12 @@ pub fn fraction_map(grid: &Grid, plane: &[ClassCounts], labels: &FractionLabels)
             ))
             .map_err(plot_error)?;
         right
-            .draw(&text(&format!("spacing {} \u{b5}m", grid.spacing.micrometers_exact()), 4, h as i32 - 34, 13))
+            .draw(&text(
+                &format!("spacing {} \u{b5}m", grid.spacing.micrometers_exact()),
+                4,
+                h as i32 - 34,
+                13,
+            ))
             .map_err(plot_error)?;
         root.present().map_err(plot_error)?;
     }

@@ -3,6 +3,6 @@
 pub mod atomic;
 pub mod csv;
 pub mod figure;
+pub mod fraction_png;
 pub mod map_png;
 pub mod sweep_png;
-pub mod fraction_png;

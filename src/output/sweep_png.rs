@@ -66,7 +66,9 @@ pub fn sweep_figure(records: &[SweepRecord], title_note: &str) -> io::Result<Rgb
             chart
                 .draw_series(line(|r| r.percent).map(|pt| Circle::new(pt, 3, colour.filled())))
                 .map_err(plot_error)?;
-            for bound in [(|r: &SweepRecord| r.wilson_low) as fn(&SweepRecord) -> f64, |r| r.wilson_high] {
+            for bound in [(|r: &SweepRecord| r.wilson_low) as fn(&SweepRecord) -> f64, |r| {
+                r.wilson_high
+            }] {
                 chart
                     .draw_series(DashedLineSeries::new(line(bound), 6, 4, colour.stroke_width(1)))
                     .map_err(plot_error)?;

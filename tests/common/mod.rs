@@ -31,3 +31,23 @@ pub fn on_degenerate_line(grid: &Grid, k1: u64, k2: u64) -> bool {
     let (a, b) = (k1 * s, k2 * s);
     2 * a == m || 2 * b == m || a == b || a + b == m
 }
+
+/// Runs a failing command: exit 2, one "error:" line naming `needle`, no output written.
+pub fn refuses(args: &[&str], needle: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("map.png");
+    let mut cmd = assert_cmd::Command::cargo_bin("gridmap").unwrap();
+    cmd.args(args);
+    // `wendel` writes no file; everything else is given one to (not) write.
+    if args.first() != Some(&"wendel") {
+        cmd.arg("-o").arg(&png);
+    }
+    let out = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: not one line: {err}");
+    assert!(err.starts_with("error:"), "{args:?}: {err}");
+    assert!(err.contains(needle), "{args:?}: {err} lacks {needle}");
+    assert!(!png.exists(), "{args:?} wrote output");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "{args:?} left files");
+}

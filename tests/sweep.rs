@@ -1,0 +1,414 @@
+//! The p-particle analyses: full p-dimensional grids, the sampled sweep (threshold search,
+//! determinism, shards and merge), Wendel's theorem, and their command-line errors.
+
+mod common;
+use assert_cmd::Command;
+use common::refuses;
+use gridmap::class::{Class, Hull};
+use gridmap::fullgrid::{NdVisit, run_full_grid};
+use gridmap::grid::Grid;
+use gridmap::model::ModeSet;
+use gridmap::sampling::Positions;
+use gridmap::statistics::{Z_95, wendel_probability, wilson_interval};
+use gridmap::sweep::{Method, SweepSpec, run_sweep, run_wendel};
+use gridmap::units::Length;
+
+fn grid(spacing: &str, dims: usize) -> Grid {
+    Grid::new(Length::parse(spacing).unwrap(), Length::parse("800um").unwrap(), dims).unwrap()
+}
+
+fn spec(particles: (u32, u32), modes: (u32, u32), samples: u64, positions: Positions, hull: Hull) -> SweepSpec {
+    SweepSpec {
+        particles,
+        modes,
+        samples,
+        seed: 5,
+        positions,
+        hull,
+        grid: grid("5um", 2),
+    }
+}
+
+#[test]
+fn folded_p_dimensional_counts_equal_the_full_grid() {
+    for (spacing, dims, n) in [
+        ("20um", 3, 5),
+        ("20um", 3, 9),
+        ("25um", 3, 7),
+        ("50um", 4, 6),
+        ("40um", 4, 8),
+    ] {
+        let g = grid(spacing, dims);
+        let modes = ModeSet::first(n).unwrap();
+        let folded = run_full_grid(&g, &modes, NdVisit::Counts { fold: true }, &|_| {});
+        let full = run_full_grid(&g, &modes, NdVisit::Counts { fold: false }, &|_| {});
+        assert!(
+            folded.visited * 10 < full.visited,
+            "{spacing} p={dims}: fold visited {}",
+            folded.visited
+        );
+        assert_eq!(folded.counts, full.counts, "{spacing} p={dims} N={n}");
+        assert_eq!(full.counts.total(), g.cells().unwrap());
+    }
+}
+
+#[test]
+fn negative_control_fold_on_an_asymmetric_mode_set_differs() {
+    // Reflection x -> 1 - x flips the sign of every sine; permutation symmetry holds for any
+    // mode set, so the fold stays exact. Break it instead by giving the folded run a grid
+    // whose mirror is not a grid point (7 um: 114 points, (114 + 1) 7 != 800): the fold is
+    // then refused and both runs visit everything...
+    let g = grid("7um", 3);
+    assert!(!g.is_symmetric());
+    let m = ModeSet::first(4).unwrap();
+    let f = run_full_grid(&g, &m, NdVisit::Counts { fold: true }, &|_| {});
+    assert_eq!(f.visited, g.cells().unwrap());
+    // ...and a wrong orbit weight would show: dropping the mirror factor loses cells.
+    let g = grid("40um", 3);
+    let folded = run_full_grid(&g, &m, NdVisit::Counts { fold: true }, &|_| {});
+    assert_ne!(folded.visited, folded.counts.total());
+}
+
+#[test]
+fn plane_counts_add_up_and_p2_matches_the_two_particle_map() {
+    let g = grid("20um", 3);
+    let m = ModeSet::first(6).unwrap();
+    let cells = run_full_grid(&g, &m, NdVisit::Cells { classes: true }, &|_| {});
+    let plane = cells.plane.unwrap();
+    assert_eq!(plane.len(), 39 * 39);
+    let total: u64 = plane.iter().map(|c| c.total()).sum();
+    assert_eq!(total, 39u64.pow(3));
+    assert_eq!(cells.classes.unwrap().len(), 39usize.pow(3));
+    // p = 2 through the n-dimensional path equals the two-particle kernel's counts.
+    let g2 = grid("5um", 2);
+    let m5 = ModeSet::first(5).unwrap();
+    let nd = run_full_grid(&g2, &m5, NdVisit::Counts { fold: false }, &|_| {});
+    assert_eq!(nd.counts.get(Class::Interior), 14_696);
+    assert_eq!(nd.counts.controllable(Hull::Closed), 14_768);
+}
+
+#[test]
+fn threshold_search_equals_one_lp_per_test() {
+    for (positions, hull) in [
+        (Positions::Grid, Hull::Strict),
+        (Positions::Grid, Hull::Closed),
+        (Positions::Continuous, Hull::Strict),
+    ] {
+        let s = spec((2, 6), (2, 14), 400, positions, hull);
+        let fast = run_sweep(&s, (0, 400), Method::Threshold, &|_| {});
+        let direct = run_sweep(&s, (0, 400), Method::Direct, &|_| {});
+        assert_eq!(fast, direct, "{positions:?} {hull:?}");
+        // Monotone in N, as the search assumes; and something is controllable.
+        for w in fast.windows(2) {
+            if w[0].particles == w[1].particles {
+                assert!(w[0].controllable <= w[1].controllable);
+            }
+        }
+        assert!(fast.iter().any(|c| c.controllable > 0));
+    }
+}
+
+#[test]
+fn negative_control_different_seeds_differ() {
+    let a = spec((3, 3), (4, 10), 500, Positions::Grid, Hull::Strict);
+    let mut b = a.clone();
+    b.seed += 1;
+    assert_ne!(
+        run_sweep(&a, (0, 500), Method::Threshold, &|_| {}),
+        run_sweep(&b, (0, 500), Method::Threshold, &|_| {})
+    );
+}
+
+#[test]
+fn same_seed_same_numbers_whatever_the_thread_count_and_split() {
+    let s = spec((2, 5), (2, 12), 600, Positions::Grid, Hull::Strict);
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let serial = one.install(|| run_sweep(&s, (0, 600), Method::Threshold, &|_| {}));
+    let parallel = run_sweep(&s, (0, 600), Method::Threshold, &|_| {});
+    assert_eq!(serial, parallel);
+    // Three uneven parts add up to the whole.
+    let mut sum = run_sweep(&s, (0, 77), Method::Threshold, &|_| {});
+    for r in [(77, 400), (400, 600)] {
+        for (a, b) in sum.iter_mut().zip(run_sweep(&s, r, Method::Threshold, &|_| {})) {
+            a.samples += b.samples;
+            a.controllable += b.controllable;
+        }
+    }
+    assert_eq!(sum, serial);
+}
+
+#[test]
+fn wendel_fraction_matches_the_theorem_at_small_and_large_sizes() {
+    for (p, n, samples) in [
+        (1, 3, 4000),
+        (2, 5, 6000),
+        (3, 6, 6000),
+        (5, 12, 4000),
+        (10, 20, 3000),
+        (30, 64, 600),
+    ] {
+        let c = run_wendel(p, n, samples, 17, &|_| {});
+        let hits = c.get(Class::Interior);
+        // 99.9 % interval: one failure in a thousand runs of a correct test.
+        let (lo, hi) = wilson_interval(hits, samples, 3.29);
+        let exact = wendel_probability(p as u32, n as u32);
+        assert!(
+            lo <= exact && exact <= hi,
+            "p={p} N={n}: {hits}/{samples}, exact {exact}"
+        );
+        // Gaussian vectors are in general position: no boundary, no degenerate set.
+        assert_eq!(c.get(Class::Boundary) + c.get(Class::Degenerate), 0, "p={p} N={n}");
+    }
+}
+
+#[test]
+fn negative_control_wendel_check_detects_a_wrong_dimension() {
+    // Measured at p = 4, compared with the theorem at p = 3: far outside the interval.
+    let c = run_wendel(4, 8, 4000, 17, &|_| {});
+    let (lo, hi) = wilson_interval(c.get(Class::Interior), 4000, Z_95);
+    let wrong = wendel_probability(3, 8);
+    assert!(wrong < lo || wrong > hi);
+}
+
+fn gridmap() -> Command {
+    Command::cargo_bin("gridmap").unwrap()
+}
+
+fn stdout_of(args: &[&str]) -> String {
+    let out = gridmap().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn sweep_json_records_have_the_promised_keys() {
+    let text = stdout_of(&[
+        "sweep",
+        "--particles",
+        "2-3",
+        "--modes",
+        "2-6",
+        "--samples",
+        "300",
+        "--seed",
+        "4",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let rows = v.as_array().unwrap();
+    assert_eq!(rows.len(), 2 * 5);
+    for r in rows {
+        for key in [
+            "particles",
+            "modes",
+            "samples",
+            "controllable",
+            "percent",
+            "wilson_low",
+            "wilson_high",
+            "seed",
+        ] {
+            assert!(r.get(key).is_some(), "missing {key} in {r}");
+        }
+        assert_eq!(r["seed"], 4);
+        assert_eq!(r["samples"], 300);
+        let (lo, pct, hi) = (
+            r["wilson_low"].as_f64().unwrap(),
+            r["percent"].as_f64().unwrap(),
+            r["wilson_high"].as_f64().unwrap(),
+        );
+        assert!(lo <= pct && pct <= hi);
+        assert_eq!(
+            r["radii_um"].as_array().unwrap().len() as u64,
+            r["particles"].as_u64().unwrap()
+        );
+    }
+    // N = 2 cannot be controllable for p = 2 (dimension bound N >= p + 1).
+    assert_eq!(rows[0]["controllable"], 0);
+}
+
+#[test]
+fn merged_shards_equal_the_unsharded_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = [
+        "sweep",
+        "--particles",
+        "2-4",
+        "--modes",
+        "3-9",
+        "--samples",
+        "250",
+        "--seed",
+        "9",
+    ];
+    let whole = stdout_of(&[&base[..], &["--json"]].concat());
+    let mut parts = Vec::new();
+    for k in 1..=3 {
+        let path = dir.path().join(format!("part{k}.json"));
+        let shard = format!("{k}/3");
+        let out = gridmap()
+            .args(base)
+            .args(["--shard", &shard, "-o"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        parts.push(path);
+    }
+    let merged = dir.path().join("merged.json");
+    // Given out of order on purpose.
+    let out = gridmap()
+        .arg("merge")
+        .args([&parts[2], &parts[0], &parts[1]])
+        .arg("-o")
+        .arg(&merged)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let a: serde_json::Value = serde_json::from_str(&whole).unwrap();
+    let b: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&merged).unwrap()).unwrap();
+    assert_eq!(a, b);
+    // A missing part, a repeated part and a part of another sweep are refused.
+    let other = dir.path().join("other.json");
+    let out = gridmap()
+        .args([
+            "sweep",
+            "--particles",
+            "2-4",
+            "--modes",
+            "3-9",
+            "--samples",
+            "250",
+            "--seed",
+            "10",
+        ])
+        .args(["--shard", "1/3", "-o"])
+        .arg(&other)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    for (set, needle) in [
+        (vec![&parts[0], &parts[1]], "missing"),
+        (vec![&parts[0], &parts[0], &parts[1], &parts[2]], "twice"),
+        (vec![&other, &parts[1], &parts[2]], "parameters differ"),
+    ] {
+        let target = dir.path().join("bad.json");
+        let out = gridmap()
+            .arg("merge")
+            .args(set)
+            .arg("-o")
+            .arg(&target)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(needle), "{err} lacks {needle}");
+        assert!(!target.exists());
+    }
+}
+
+#[test]
+fn sweep_writes_plot_and_csv_and_the_p3_map_writes_its_picture() {
+    let dir = tempfile::tempdir().unwrap();
+    let (png, csv) = (dir.path().join("sweep.png"), dir.path().join("sweep.csv"));
+    let out = gridmap()
+        .args([
+            "sweep",
+            "--particles",
+            "2-3",
+            "--modes",
+            "2-8",
+            "--samples",
+            "200",
+            "-o",
+        ])
+        .arg(&png)
+        .arg("--csv")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let img = image::open(&png).unwrap();
+    assert!(img.width() > 800);
+    let table = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(table.lines().count(), 1 + 2 * 7);
+    assert!(table.starts_with("particles,modes,samples,controllable,percent,wilson_low,wilson_high,seed"));
+    let map = dir.path().join("p3.png");
+    let cells = dir.path().join("p3.csv");
+    let out = gridmap()
+        .args(["--particles", "3", "--spacing", "40um", "--modes", "6", "-o"])
+        .arg(&map)
+        .arg("--csv")
+        .arg(&cells)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(image::open(&map).unwrap().width() > 800);
+    let rows = std::fs::read_to_string(&cells).unwrap();
+    assert_eq!(rows.lines().count(), 1 + 19usize.pow(3));
+    assert!(
+        rows.starts_with("x1_um,x2_um,x3_um,class\n40,40,40,degenerate\n"),
+        "{}",
+        &rows[..60]
+    );
+}
+
+#[test]
+fn p_dimensional_json_summary_matches_the_library() {
+    let text = stdout_of(&["--particles", "3", "--spacing", "20um", "--modes", "5", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["grid"], serde_json::json!([39, 39, 39]));
+    let g = grid("20um", 3);
+    let lib = run_full_grid(
+        &g,
+        &ModeSet::first(5).unwrap(),
+        NdVisit::Counts { fold: false },
+        &|_| {},
+    );
+    assert_eq!(v["points"], 39u64.pow(3));
+    assert_eq!(v["interior"].as_u64().unwrap(), lib.counts.get(Class::Interior));
+    assert_eq!(v["degenerate"].as_u64().unwrap(), lib.counts.get(Class::Degenerate));
+    assert_eq!(v["particles"].as_array().unwrap().len(), 3);
+}
+
+#[test]
+fn wendel_json_has_the_promised_keys() {
+    let text = stdout_of(&[
+        "wendel",
+        "--particles",
+        "10",
+        "--modes",
+        "20",
+        "--samples",
+        "2000",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for key in ["measured", "wilson_low", "wilson_high", "exact"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["exact"], 0.5);
+}
+
+#[test]
+fn bad_p_particle_input_is_refused() {
+    refuses(&["sweep", "--particles", "0"], "--particles");
+    refuses(&["sweep", "--particles", "1-0"], "backwards");
+    refuses(&["sweep", "--modes", "2-1"], "backwards");
+    refuses(&["sweep", "--samples", "0"], "at least one sample");
+    refuses(&["sweep", "--samples", "1e12"], "days of work");
+    refuses(&["sweep", "--shard", "3/2"], "K runs from 1 to M");
+    refuses(&["sweep", "--shard", "x"], "K/M");
+    refuses(&["--particles", "0"], "--particles");
+    refuses(&["--particles", "6", "--spacing", "5um"], "cells");
+    refuses(
+        &["--particles", "3", "--radii", "1um,2um"],
+        "one radius per particle (3)",
+    );
+    refuses(&["wendel", "--particles", "0"], "--particles");
+    refuses(&["wendel", "--samples", "0"], "--samples");
+}
