@@ -94,9 +94,11 @@ fn threshold_search_equals_one_lp_per_test() {
         (Positions::Grid, Hull::Closed),
         (Positions::Continuous, Hull::Strict),
     ] {
-        let s = spec((2, 6), (2, 14), 400, positions, hull);
-        let fast = run_sweep(&s, (0, 400), Method::Threshold, &|_| {});
-        let direct = run_sweep(&s, (0, 400), Method::Direct, &|_| {});
+        // The paper's ranges: at p = 8..10 the grid has nearly singular (full-rank) sets
+        // that once made N = p look interior to the LP.
+        let s = spec((2, 10), (2, 20), 1000, positions, hull);
+        let fast = run_sweep(&s, (0, 1000), Method::Threshold, &|_| {});
+        let direct = run_sweep(&s, (0, 1000), Method::Direct, &|_| {});
         assert_eq!(fast, direct, "{positions:?} {hull:?}");
         // Monotone in N, as the search assumes; and something is controllable.
         for w in fast.windows(2) {

@@ -144,11 +144,30 @@ pub struct ModesArgs {
     pub no_fold: bool,
 }
 
+/// Which workloads `gridmap bench` times.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchSuite {
+    /// The two-particle grids.
+    Grid,
+    /// The sampled p-particle workloads: the paper's sweep, p = 60 / N = 600, Wendel.
+    Sweep,
+    /// Both.
+    All,
+}
+
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Also run ../shared/peers/paper_method.py grid (needs python3 with numpy and scipy).
+    /// Workloads to time.
+    #[arg(long, value_enum, default_value_t = BenchSuite::Grid)]
+    pub suite: BenchSuite,
+    /// Also run ../shared/peers/paper_method.py on the same work (needs python3 with numpy
+    /// and scipy): `grid` beside the grid suite, `sweep` on a subset beside the sweep suite.
     #[arg(long)]
     pub peer: bool,
+    /// Samples per (p, N) the peer's sweep runs (its time is scaled to the full sweep's
+    /// tests by its measured tests per second).
+    #[arg(long, value_name = "S", default_value = "20", value_parser = sample_count)]
+    pub peer_samples: u64,
     /// Path of the Python peer.
     #[arg(long, value_name = "PATH", default_value = "../shared/peers/paper_method.py")]
     pub peer_path: PathBuf,

@@ -86,6 +86,17 @@ fn machine() -> String {
 }
 
 pub fn bench_command(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
+    use super::args::BenchSuite;
+    if args.suite != BenchSuite::Grid {
+        sweep_bench(args)?;
+    }
+    if args.suite == BenchSuite::Sweep {
+        return Ok(());
+    }
+    grid_bench(args, request)
+}
+
+fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
     let h = Length::from_um(800);
     let paper = Grid::new(Length::from_um(5), h, 2).map_err(AppError::Failed)?;
     let large = Grid::new(args.large_spacing, h, 2)
@@ -281,4 +292,172 @@ fn run_peer(args: &BenchArgs, ours: u64, ours_s: f64) -> Result<PeerResult, AppE
         agrees: controllable == ours,
         speedup: seconds / ours_s,
     })
+}
+
+/// One sampled workload.
+#[derive(Serialize)]
+struct SweepRow {
+    workload: String,
+    /// Verdicts produced: (sample, p, N) triples.
+    tests: u64,
+    seconds: f64,
+    tests_per_s: f64,
+    /// Controllable verdicts in all (a checksum across runs and methods).
+    controllable: u64,
+}
+
+#[derive(Serialize)]
+struct SweepReport {
+    machine: String,
+    threads: usize,
+    rows: Vec<SweepRow>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    peer: Option<SweepPeer>,
+}
+
+#[derive(Serialize)]
+struct SweepPeer {
+    samples_per_cell: u64,
+    tests: u64,
+    seconds: f64,
+    tests_per_s: f64,
+    /// gridmap's paper-sweep tests per second over the peer's.
+    speedup: f64,
+    /// The peer's time scaled to the whole paper sweep.
+    full_sweep_s: f64,
+}
+
+fn sweep_bench(args: &BenchArgs) -> Result<(), AppError> {
+    use crate::sampling::Positions;
+    use crate::sweep::{Method, SweepSpec, run_sweep, run_wendel};
+    let grid = Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(AppError::Failed)?;
+    let paper = SweepSpec {
+        particles: (2, 10),
+        modes: (2, 20),
+        samples: 3000,
+        seed: 1,
+        positions: Positions::Grid,
+        hull: Hull::Strict,
+        grid: grid.clone(),
+    };
+    let large = SweepSpec {
+        particles: (60, 60),
+        modes: (600, 600),
+        samples: 1000,
+        positions: Positions::Continuous,
+        ..paper.clone()
+    };
+    let mut rows = Vec::new();
+    let mut sweep_row = |name: &str, spec: &SweepSpec, method: Method, repeat: u32| -> f64 {
+        let (t, counts) = time(repeat, || run_sweep(spec, (0, spec.samples), method, &|_| {}));
+        let tests = counts.iter().map(|c| c.samples).sum::<u64>();
+        rows.push(SweepRow {
+            workload: name.to_string(),
+            tests,
+            seconds: t.as_secs_f64(),
+            tests_per_s: tests as f64 / t.as_secs_f64(),
+            controllable: counts.iter().map(|c| c.controllable).sum(),
+        });
+        tests as f64 / t.as_secs_f64()
+    };
+    let paper_rate = sweep_row(
+        "cpu: paper sweep p=2..10, N=2..20, 3000 grid samples (threshold search)",
+        &paper,
+        Method::Threshold,
+        args.repeat,
+    );
+    sweep_row(
+        "cpu: paper sweep, one LP per test (--direct)",
+        &paper,
+        Method::Direct,
+        args.repeat.min(3),
+    );
+    sweep_row("cpu: p=60, N=600, 1000 continuous samples", &large, Method::Direct, 1);
+    let (t, counts) = time(1, || run_wendel(30, 64, 100_000, 1, &|_| {}));
+    rows.push(SweepRow {
+        workload: "cpu: wendel p=30, N=64, 10^5 sets".into(),
+        tests: 100_000,
+        seconds: t.as_secs_f64(),
+        tests_per_s: 1e5 / t.as_secs_f64(),
+        controllable: counts.get(crate::class::Class::Interior),
+    });
+    let peer = if args.peer {
+        let s = args.peer_samples;
+        let out = Command::new("python3")
+            .arg(&args.peer_path)
+            .args([
+                "sweep",
+                "--particles",
+                "2",
+                "10",
+                "--modes",
+                "2",
+                "20",
+                "--samples",
+                &s.to_string(),
+                "--seed",
+                "1",
+            ])
+            .output()
+            .map_err(|e| AppError::Failed(format!("--peer: cannot run python3: {e}")))?;
+        if !out.status.success() {
+            return Err(AppError::Failed(format!(
+                "--peer: {} sweep failed: {}",
+                args.peer_path.display(),
+                String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")
+            )));
+        }
+        let mut seconds = 0.0;
+        let mut tests = 0;
+        for line in String::from_utf8_lossy(&out.stdout).lines() {
+            let v: serde_json::Value =
+                serde_json::from_str(line).map_err(|e| AppError::Failed(format!("--peer: unreadable output: {e}")))?;
+            seconds += v["seconds"].as_f64().unwrap_or(f64::NAN);
+            tests += v["samples"].as_u64().unwrap_or(0);
+        }
+        let rate = tests as f64 / seconds;
+        Some(SweepPeer {
+            samples_per_cell: s,
+            tests,
+            seconds,
+            tests_per_s: rate,
+            speedup: paper_rate / rate,
+            full_sweep_s: 513_000.0 / rate,
+        })
+    } else {
+        None
+    };
+    let report = SweepReport {
+        machine: machine(),
+        threads: rayon::current_num_threads(),
+        rows,
+        peer,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string(&report).expect("report serialises"));
+        return Ok(());
+    }
+    println!(
+        "gridmap bench --suite sweep on {} ({} threads)",
+        report.machine, report.threads
+    );
+    let width = report.rows.iter().map(|r| r.workload.len()).max().unwrap_or(40);
+    println!(
+        "{:<width$} {:>10} {:>10} {:>12} {:>12}",
+        "workload", "tests", "seconds", "tests/s", "controllable"
+    );
+    for r in &report.rows {
+        println!(
+            "{:<width$} {:>10} {:>10.3} {:>12.3e} {:>12}",
+            r.workload, r.tests, r.seconds, r.tests_per_s, r.controllable
+        );
+    }
+    if let Some(p) = &report.peer {
+        println!(
+            "python peer (scipy HiGHS per test, paper sweep with {} samples per (p, N)): {} tests in {:.2} s = {:.3e} tests/s; \
+             the whole sweep would take it {:.0} s; gridmap's threshold search is {:.0}x its tests per second",
+            p.samples_per_cell, p.tests, p.seconds, p.tests_per_s, p.full_sweep_s, p.speedup
+        );
+    }
+    Ok(())
 }

@@ -18,7 +18,8 @@
 //!    `minimise sum mu subject to sum_j mu_j (v_j - c) = -c, mu >= 0`, and
 //!    `t* = (1 - min sum mu) / N`. A dense two-phase simplex (artificial variables, Dantzig's
 //!    rule with Bland's rule after a run of degenerate pivots, so it cannot cycle) solves it.
-//!    Infeasible (0 outside the affine hull): `outside` with margin minus infinity. Otherwise
+//!    Infeasible (0 outside the affine hull; always so for N = p independent vectors, which
+//!    is decided without the LP): `outside` with margin minus infinity. Otherwise
 //!    `t* > MARGIN_TOL` interior, `|t*| <= MARGIN_TOL` boundary, below that outside.
 //!
 //! These are the classes of the two-particle kernel `interior2d`, cell for cell (a test).
@@ -107,6 +108,17 @@ pub fn classify(vectors: &[f64], dims: usize, n: usize, ws: &mut Workspace) -> V
         return Verdict {
             class: Class::Degenerate,
             margin: 0.0,
+        };
+    }
+    if n == dims {
+        // p independent vectors: V lambda = 0 forces lambda = 0, so sum lambda = 1 is out of
+        // reach and 0 is not even in the affine hull. Decided here, exactly: for a nearly
+        // singular (though full-rank) set the LP would see an almost-feasible system.
+        ws.pivots = 0;
+        ws.capped = false;
+        return Verdict {
+            class: Class::Outside,
+            margin: f64::NEG_INFINITY,
         };
     }
     let margin = max_margin(dims, n, ws);
@@ -366,6 +378,9 @@ mod tests {
         assert_eq!(verdict(&[&[1.0, 2.0], &[-2.0, -4.0]]).class, Class::Degenerate);
         // Fewer vectors than dimensions.
         assert_eq!(verdict(&[&[1.0, 0.0, 0.0], &[-1.0, 0.0, 0.0]]).class, Class::Degenerate);
+        // p independent vectors: outside, never interior (dimension bound).
+        let v = verdict(&[&[1.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[-1.0, -1.0, 1e-9]]);
+        assert_eq!((v.class, v.margin), (Class::Outside, f64::NEG_INFINITY));
         // Full rank, affine hull missing 0: outside at minus infinity.
         let v = verdict(&[&[1.0, 0.0], &[1.0, 1.0]]);
         assert_eq!((v.class, v.margin), (Class::Outside, f64::NEG_INFINITY));
