@@ -83,14 +83,12 @@ impl Scratch {
     /// Class of the cell at `self.k`.
     fn classify(&mut self, axis: &AxisTable) -> Class {
         let dims = self.k.len();
-        let n = axis.n_modes;
         for (i, &ki) in self.k.iter().enumerate() {
-            let row = axis.row(ki);
-            for j in 0..n {
-                self.vectors[j * dims + i] = row[j];
+            for (j, &value) in axis.row(ki).iter().enumerate() {
+                self.vectors[j * dims + i] = value;
             }
         }
-        classify(&self.vectors, dims, n, &mut self.ws).class
+        classify(&self.vectors, dims, axis.n_modes, &mut self.ws).class
     }
 }
 

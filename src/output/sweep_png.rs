@@ -76,7 +76,7 @@ pub fn sweep_figure(records: &[SweepRecord], title_note: &str) -> io::Result<Rgb
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(SeriesLabelPosition::UpperLeft)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font((FONT, 15))
