@@ -3,8 +3,10 @@
 //! WGSL kernels in `shaders/` through `src/gpu/`.
 
 use crate::class::ClassCounts;
+use crate::cpu::interior_nd::{InteriorNdParams, interior_nd};
 use crate::cpu::interior2d::{Interior2dParams, interior2d, interior2d_counts, interior2d_prefixes};
 use crate::gpu::GpuContext;
+use crate::gpu::interior_nd::InteriorNdKernel;
 use crate::gpu::interior2d::{Dispatch, Interior2dKernel};
 use crate::grid::AxisTable;
 use rayon::prelude::*;
@@ -15,12 +17,25 @@ use std::sync::Arc;
 pub struct GpuBackend {
     pub ctx: GpuContext,
     interior2d: Interior2dKernel,
+    /// Built on first use: the two-particle runs do not need it.
+    interior_nd: std::sync::OnceLock<Result<InteriorNdKernel, String>>,
 }
 
 impl GpuBackend {
     pub fn new(ctx: GpuContext) -> Result<GpuBackend, String> {
         let interior2d = Interior2dKernel::new(&ctx)?;
-        Ok(GpuBackend { ctx, interior2d })
+        Ok(GpuBackend {
+            ctx,
+            interior2d,
+            interior_nd: std::sync::OnceLock::new(),
+        })
+    }
+
+    fn interior_nd_kernel(&self) -> Result<&InteriorNdKernel, String> {
+        self.interior_nd
+            .get_or_init(|| InteriorNdKernel::new(&self.ctx))
+            .as_ref()
+            .map_err(Clone::clone)
     }
 
     /// The first adapter matching `filter` (software adapters only with `allow_software`).
@@ -102,6 +117,43 @@ impl Backend {
                     cross_rel_tol,
                 }
             }
+        }
+    }
+
+    /// Runs `interior_nd` on `params.samples` samples (bindings as in `cpu::interior_nd`):
+    /// `codes` gets two u32 per sample, `margins` one value.
+    pub fn interior_nd(
+        &self,
+        params: &InteriorNdParams,
+        vectors: &[f64],
+        indices: &[u32],
+        codes: &mut [u32],
+        margins: &mut [f64],
+    ) -> Result<(), String> {
+        match self {
+            Backend::Cpu => {
+                interior_nd(params, vectors, indices, codes, margins);
+                Ok(())
+            }
+            Backend::Gpu(g) => g
+                .interior_nd_kernel()?
+                .run(&g.ctx, params, vectors, indices, codes, margins),
+        }
+    }
+
+    /// Whether `interior_nd` can classify `n` vectors in R^dims here (`Err` says why not).
+    pub fn nd_fits(&self, dims: u32, n: u32) -> Result<(), String> {
+        match self {
+            Backend::Cpu => Ok(()),
+            Backend::Gpu(g) => crate::gpu::interior_nd::fits(&g.ctx, dims, n),
+        }
+    }
+
+    /// The margin tolerance of the n-dimensional test on this backend.
+    pub fn margin_tol(&self) -> f64 {
+        match self {
+            Backend::Cpu => crate::cpu::interior_nd::MARGIN_TOL,
+            Backend::Gpu(g) => crate::gpu::interior_nd::margin_tol(g.ctx.f64),
         }
     }
 

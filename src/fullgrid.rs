@@ -7,12 +7,16 @@
 //! the particles (permutes the coordinates) leave the verdict unchanged (DESIGN.md section 2,
 //! invariance). That is the group of order 2^p p!, so a 4-particle grid needs ~1/384 of the
 //! work. Each visited cell carries the size of its orbit as its weight.
+//!
+//! The host enumerates the cells in batches of grid indices; a `Backend` runs the kernel
+//! `interior_nd` on them (gathering the vectors from the exact axis table).
 
-use crate::class::{Class, ClassCounts};
-use crate::cpu::interior_nd::{Workspace, classify};
+use crate::backend::Backend;
+use crate::class::{Class, ClassCounts, Hull};
+use crate::cpu::interior_nd::INPUT_GRID;
 use crate::grid::{AxisTable, Grid};
 use crate::model::ModeSet;
-use rayon::prelude::*;
+use crate::sweep::nd_params;
 use std::time::{Duration, Instant};
 
 /// How a run visits the p-dimensional grid.
@@ -64,34 +68,6 @@ pub fn cells_visited(grid: &Grid, visit: NdVisit) -> Option<u64> {
     }
 }
 
-/// Per-worker buffers.
-struct Scratch {
-    ws: Workspace,
-    vectors: Vec<f64>,
-    k: Vec<u64>,
-}
-
-impl Scratch {
-    fn new(dims: usize, n: usize) -> Scratch {
-        Scratch {
-            ws: Workspace::new(),
-            vectors: vec![0.0; dims * n],
-            k: vec![1; dims],
-        }
-    }
-
-    /// Class of the cell at `self.k`.
-    fn classify(&mut self, axis: &AxisTable) -> Class {
-        let dims = self.k.len();
-        for (i, &ki) in self.k.iter().enumerate() {
-            for (j, &value) in axis.row(ki).iter().enumerate() {
-                self.vectors[j * dims + i] = value;
-            }
-        }
-        classify(&self.vectors, dims, axis.n_modes, &mut self.ws).class
-    }
-}
-
 /// Steps `k[from..]` to the next tuple in `lo..=hi` per coordinate (odometer, last fastest).
 /// With `sorted`, only non-decreasing tuples, each coordinate at least the one before.
 fn advance(k: &mut [u64], from: usize, lo: u64, hi: u64, sorted: bool) -> bool {
@@ -131,8 +107,17 @@ fn orbit_weight(r: &[u64], points: u64) -> u64 {
     w
 }
 
-/// Classifies the p-dimensional grid under the mode set.
-pub fn run_full_grid(grid: &Grid, modes: &ModeSet, visit: NdVisit, progress: &(dyn Fn(u64) + Sync)) -> NdOutcome {
+/// Cells per kernel dispatch.
+const BATCH_CELLS: usize = 1 << 16;
+
+/// Classifies the p-dimensional grid under the mode set, on `backend`.
+pub fn run_full_grid(
+    backend: &Backend,
+    grid: &Grid,
+    modes: &ModeSet,
+    visit: NdVisit,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<NdOutcome, String> {
     let start = Instant::now();
     let dims = grid.dims;
     assert!(dims >= 2, "the p-dimensional grid needs p >= 2");
@@ -141,66 +126,71 @@ pub fn run_full_grid(grid: &Grid, modes: &ModeSet, visit: NdVisit, progress: &(d
     let n = modes.len();
     let fold = visit.folds(grid);
     let hi = if fold { points.div_ceil(2) } else { points };
-    // One task per (k1, k2); the rest of the coordinates inside it.
-    let tasks: Vec<(u64, u64)> = (1..=hi)
-        .flat_map(|a| ((if fold { a } else { 1 })..=hi).map(move |b| (a, b)))
-        .collect();
+    let keep_plane = matches!(visit, NdVisit::Cells { .. });
     let keep_classes = matches!(visit, NdVisit::Cells { classes: true });
-    let per_task = if fold { 0 } else { points.pow(dims as u32 - 2) as usize };
-    let results: Vec<(ClassCounts, Vec<u8>, u64)> = tasks
-        .par_iter()
-        .map_init(
-            || Scratch::new(dims, n),
-            |s, &(a, b)| {
-                let mut counts = ClassCounts::default();
-                let mut classes = Vec::with_capacity(if keep_classes { per_task } else { 0 });
-                let mut visited = 0u64;
-                s.k[0] = a;
-                s.k[1] = b;
-                for i in 2..dims {
-                    s.k[i] = if fold { b } else { 1 };
-                }
-                loop {
-                    let class = s.classify(&axis);
-                    visited += 1;
-                    if fold {
-                        counts.add_weighted(class, orbit_weight(&s.k, points));
-                    } else {
-                        counts.add(class);
-                    }
-                    if keep_classes {
-                        classes.push(class as u8);
-                    }
-                    if !advance(&mut s.k, 2, 1, hi, fold) {
-                        break;
-                    }
-                }
-                progress(1);
-                (counts, classes, visited)
-            },
-        )
-        .collect();
     let mut counts = ClassCounts::default();
-    let mut visited = 0;
-    for (c, _, v) in &results {
-        counts = counts.merge(*c);
-        visited += v;
-    }
-    let (plane, classes) = match visit {
-        NdVisit::Counts { .. } => (None, None),
-        NdVisit::Cells { classes } => {
-            let plane = results.iter().map(|r| r.0).collect();
-            let all = classes.then(|| results.into_iter().flat_map(|r| r.1).collect());
-            (Some(plane), all)
+    let mut plane = vec![ClassCounts::default(); if keep_plane { (points * points) as usize } else { 0 }];
+    let mut classes = Vec::new();
+    let mut visited = 0u64;
+    // One batch: the cells' grid indices, their orbit weights and their (k1, k2) pixel.
+    let mut indices: Vec<u32> = Vec::with_capacity(BATCH_CELLS * dims);
+    let mut weights: Vec<u64> = Vec::with_capacity(BATCH_CELLS);
+    let mut pixels: Vec<u32> = Vec::with_capacity(BATCH_CELLS);
+    let mut codes = vec![0u32; 2 * BATCH_CELLS];
+    let mut margins = vec![0.0; BATCH_CELLS];
+    let mut flush = |indices: &mut Vec<u32>, weights: &mut Vec<u64>, pixels: &mut Vec<u32>| -> Result<(), String> {
+        let m = weights.len();
+        if m == 0 {
+            return Ok(());
         }
+        let params = nd_params(dims, n, m, INPUT_GRID, false, n as u32, n as u32, Hull::Strict);
+        backend.interior_nd(&params, &axis.values, indices, &mut codes, &mut margins)?;
+        for c in 0..m {
+            let class = Class::from_code(codes[2 * c] as u8);
+            counts.add_weighted(class, weights[c]);
+            if keep_plane {
+                plane[pixels[c] as usize].add(class);
+            }
+            if keep_classes {
+                classes.push(class as u8);
+            }
+        }
+        visited += m as u64;
+        indices.clear();
+        weights.clear();
+        pixels.clear();
+        Ok(())
     };
-    NdOutcome {
+    let mut k = vec![1u64; dims];
+    for a in 1..=hi {
+        for b in (if fold { a } else { 1 })..=hi {
+            k[0] = a;
+            k[1] = b;
+            for ki in k.iter_mut().skip(2) {
+                *ki = if fold { b } else { 1 };
+            }
+            loop {
+                indices.extend(k.iter().map(|&x| x as u32));
+                weights.push(if fold { orbit_weight(&k, points) } else { 1 });
+                pixels.push(((a - 1) * points + (b - 1)) as u32);
+                if weights.len() == BATCH_CELLS {
+                    flush(&mut indices, &mut weights, &mut pixels)?;
+                }
+                if !advance(&mut k, 2, 1, hi, fold) {
+                    break;
+                }
+            }
+            progress(1);
+        }
+    }
+    flush(&mut indices, &mut weights, &mut pixels)?;
+    Ok(NdOutcome {
         counts,
-        plane,
-        classes,
+        plane: keep_plane.then_some(plane),
+        classes: keep_classes.then_some(classes),
         visited,
         elapsed: start.elapsed(),
-    }
+    })
 }
 
 /// Tasks `run_full_grid` reports to `progress` in all.

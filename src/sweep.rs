@@ -8,11 +8,16 @@
 //! counts for every N follow from those thresholds: about log2 of the mode range LPs per
 //! point instead of one per (point, N). `Method::Direct` runs every (point, N) on its own, to
 //! check and to time the shortcut.
+//!
+//! The host draws the samples (grid indices, or vectors), in batches, and a `Backend` runs the
+//! kernel `interior_nd` on them: the same points on every backend.
 
-use crate::class::{ClassCounts, Hull};
-use crate::cpu::interior_nd::{Workspace, classify};
-use crate::grid::Grid;
-use crate::sampling::{Positions, continuous_point, continuous_vectors, gaussian_vectors, grid_point, grid_vectors};
+use crate::backend::Backend;
+use crate::class::{Class, ClassCounts, Hull};
+use crate::cpu::interior_nd::{INPUT_GRID, INPUT_VECTORS, InteriorNdParams, scratch_len};
+use crate::grid::{AxisTable, Grid};
+use crate::model::ModeSet;
+use crate::sampling::{Positions, continuous_point, continuous_vectors, gaussian_vectors, grid_point};
 use rayon::prelude::*;
 
 /// What a sweep computes (everything that determines its numbers).
@@ -52,157 +57,178 @@ pub fn shard_range(samples: u64, k: u64, m: u64) -> (u64, u64) {
     (cut(k - 1), cut(k))
 }
 
-/// Samples per parallel task.
-const CHUNK: u64 = 32;
+/// Bytes of sample input one host batch holds (vectors of continuous or Gaussian samples).
+const BATCH_BYTES: usize = 64 << 20;
+/// Samples per host batch at most.
+const BATCH_SAMPLES: usize = 1 << 16;
 
-/// Per-worker buffers.
-struct Scratch {
-    ws: Workspace,
-    vectors: Vec<f64>,
-    k: Vec<u64>,
-    x: Vec<f64>,
+/// Samples per host batch for `dims` x `stride` vectors per sample.
+fn batch_len(dims: usize, stride: usize) -> usize {
+    (BATCH_BYTES / (dims * stride * 8).max(1)).clamp(1, BATCH_SAMPLES)
 }
 
-impl Scratch {
-    fn new(dims: usize, n: usize) -> Scratch {
-        Scratch {
-            ws: Workspace::new(),
-            vectors: vec![0.0; dims * n],
-            k: vec![0; dims],
-            x: vec![0.0; dims],
-        }
-    }
-
-    /// Fills `vectors` with the mode vectors of modes 1..=n at sample `index`.
-    fn load(&mut self, spec: &SweepSpec, dims: usize, n: usize, index: u64) {
-        match spec.positions {
-            Positions::Grid => {
-                grid_point(spec.seed, dims, index, spec.grid.points, &mut self.k);
-                grid_vectors(&spec.grid, &self.k, n, &mut self.vectors);
-            }
-            Positions::Continuous => {
-                continuous_point(spec.seed, dims, index, &mut self.x);
-                continuous_vectors(&self.x, n, &mut self.vectors);
-            }
-        }
-    }
-}
-
-/// The smallest N in `lo..=hi` whose first N vectors count under `hull`, if any.
-pub fn first_controllable(
-    vectors: &[f64],
+/// The dispatch parameters of the n-dimensional kernel.
+#[allow(clippy::too_many_arguments)]
+pub fn nd_params(
     dims: usize,
-    lo: u32,
-    hi: u32,
+    stride: usize,
+    samples: usize,
+    input: u32,
+    search: bool,
+    n_lo: u32,
+    n_hi: u32,
     hull: Hull,
-    ws: &mut Workspace,
-) -> Option<u32> {
-    // No set of N <= p vectors has 0 in its hull with full rank (dimension bound).
-    let lo = lo.max(dims as u32 + 1);
-    let mut counts = |n: u32| hull.counts(classify(vectors, dims, n as usize, ws).class);
-    if lo > hi || !counts(hi) {
-        return None;
+) -> InteriorNdParams {
+    InteriorNdParams {
+        dims: dims as u32,
+        stride: stride as u32,
+        samples: samples as u32,
+        input,
+        search: search as u32,
+        n_lo,
+        n_hi,
+        closed: (hull == Hull::Closed) as u32,
+        scratch_stride: scratch_len(dims, n_hi as usize) as u32,
+        _pad: [0; 3],
     }
-    let (mut lo, mut hi) = (lo, hi);
-    while lo < hi {
-        let mid = lo + (hi - lo) / 2;
-        if counts(mid) {
-            hi = mid;
-        } else {
-            lo = mid + 1;
-        }
-    }
-    Some(hi)
 }
 
-/// Runs samples `range` of the sweep for every (p, N); `progress` hears of finished samples.
+/// Runs samples `range` of the sweep for every (p, N) on `backend`; `progress` hears of
+/// finished samples.
 pub fn run_sweep(
+    backend: &Backend,
     spec: &SweepSpec,
     range: (u64, u64),
     method: Method,
     progress: &(dyn Fn(u64) + Sync),
-) -> Vec<SweepCount> {
+) -> Result<Vec<SweepCount>, String> {
     let (n_lo, n_hi) = spec.modes;
     let width = (n_hi - n_lo + 1) as usize;
+    let stride = n_hi as usize;
+    // Grid samples gather their vectors from the exact axis table of modes 1..n_hi.
+    let axis = match spec.positions {
+        Positions::Grid => Some(AxisTable::new(&spec.grid, &ModeSet::first(n_hi)?)),
+        Positions::Continuous => None,
+    };
     let mut out = Vec::new();
+    let (mut indices, mut vectors) = (Vec::<u32>::new(), Vec::<f64>::new());
     for p in spec.particles.0..=spec.particles.1 {
         let dims = p as usize;
-        let chunks: Vec<(u64, u64)> = (range.0..range.1)
-            .step_by(CHUNK as usize)
-            .map(|s| (s, (s + CHUNK).min(range.1)))
-            .collect();
-        let hist = chunks
-            .par_iter()
-            .map_init(
-                || Scratch::new(dims, n_hi as usize),
-                |scratch, &(s, e)| {
-                    // controllable[j]: samples controllable with n_lo + j modes.
-                    let mut controllable = vec![0u64; width];
-                    for index in s..e {
-                        scratch.load(spec, dims, n_hi as usize, index);
-                        match method {
-                            Method::Threshold => {
-                                let first =
-                                    first_controllable(&scratch.vectors, dims, n_lo, n_hi, spec.hull, &mut scratch.ws);
-                                if let Some(n) = first {
-                                    for c in &mut controllable[(n - n_lo) as usize..] {
-                                        *c += 1;
-                                    }
-                                }
+        let batch = batch_len(dims, stride) as u64;
+        // first[j]: samples whose smallest controllable N is n_lo + j (threshold search);
+        // controllable[j]: samples controllable with n_lo + j modes (direct).
+        let mut first = vec![0u64; width];
+        let mut controllable = vec![0u64; width];
+        let mut start = range.0;
+        while start < range.1 {
+            let m = batch.min(range.1 - start) as usize;
+            let data: &[f64] = match &axis {
+                Some(axis) => {
+                    indices.resize(m * dims, 0);
+                    indices.par_chunks_mut(dims).enumerate().for_each_init(
+                        || vec![0u64; dims],
+                        |k, (s, row)| {
+                            grid_point(spec.seed, dims, start + s as u64, spec.grid.points, k);
+                            for (o, &ki) in row.iter_mut().zip(k.iter()) {
+                                *o = ki as u32;
                             }
-                            Method::Direct => {
-                                for (j, c) in controllable.iter_mut().enumerate() {
-                                    let n = n_lo as usize + j;
-                                    let class = classify(&scratch.vectors, dims, n, &mut scratch.ws).class;
-                                    *c += spec.hull.counts(class) as u64;
-                                }
-                            }
+                        },
+                    );
+                    &axis.values
+                }
+                None => {
+                    vectors.resize(m * stride * dims, 0.0);
+                    vectors.par_chunks_mut(stride * dims).enumerate().for_each_init(
+                        || vec![0.0; dims],
+                        |x, (s, set)| {
+                            continuous_point(spec.seed, dims, start + s as u64, x);
+                            continuous_vectors(x, stride, set);
+                        },
+                    );
+                    &vectors
+                }
+            };
+            let input = if axis.is_some() { INPUT_GRID } else { INPUT_VECTORS };
+            let mut codes = vec![0u32; 2 * m];
+            let mut margins = vec![0.0; m];
+            match method {
+                Method::Threshold => {
+                    let params = nd_params(dims, stride, m, input, true, n_lo, n_hi, spec.hull);
+                    backend.interior_nd(&params, data, &indices, &mut codes, &mut margins)?;
+                    for c in codes.chunks(2) {
+                        if c[1] != 0 {
+                            first[(c[1] - n_lo) as usize] += 1;
                         }
                     }
-                    progress(e - s);
-                    controllable
-                },
-            )
-            .reduce(
-                || vec![0u64; width],
-                |mut a, b| {
-                    for (x, y) in a.iter_mut().zip(b) {
-                        *x += y;
+                }
+                Method::Direct => {
+                    for (j, count) in controllable.iter_mut().enumerate() {
+                        let n = n_lo + j as u32;
+                        let params = nd_params(dims, stride, m, input, false, n_lo, n, spec.hull);
+                        backend.interior_nd(&params, data, &indices, &mut codes, &mut margins)?;
+                        *count += codes
+                            .chunks(2)
+                            .filter(|c| spec.hull.counts(Class::from_code(c[0] as u8)))
+                            .count() as u64;
                     }
-                    a
-                },
-            );
-        out.extend(hist.into_iter().enumerate().map(|(j, controllable)| SweepCount {
-            particles: p,
-            modes: n_lo + j as u32,
-            samples: range.1 - range.0,
-            controllable,
-        }));
+                }
+            }
+            progress(m as u64);
+            start += m as u64;
+        }
+        if method == Method::Threshold {
+            let mut running = 0;
+            for (c, f) in controllable.iter_mut().zip(&first) {
+                running += f;
+                *c = running;
+            }
+        }
+        out.extend(
+            controllable
+                .into_iter()
+                .enumerate()
+                .map(|(j, controllable)| SweepCount {
+                    particles: p,
+                    modes: n_lo + j as u32,
+                    samples: range.1 - range.0,
+                    controllable,
+                }),
+        );
     }
-    out
+    Ok(out)
 }
 
-/// Classes of `samples` sets of `n` i.i.d. Gaussian vectors in R^dims.
-pub fn run_wendel(dims: usize, n: usize, samples: u64, seed: u64, progress: &(dyn Fn(u64) + Sync)) -> ClassCounts {
-    let chunks: Vec<(u64, u64)> = (0..samples)
-        .step_by(CHUNK as usize)
-        .map(|s| (s, (s + CHUNK).min(samples)))
-        .collect();
-    chunks
-        .par_iter()
-        .map_init(
-            || (Workspace::new(), vec![0.0; dims * n]),
-            |(ws, vectors), &(s, e)| {
-                let mut counts = ClassCounts::default();
-                for index in s..e {
-                    gaussian_vectors(seed, dims, n, index, vectors);
-                    counts.add(classify(vectors, dims, n, ws).class);
-                }
-                progress(e - s);
-                counts
-            },
-        )
-        .reduce(ClassCounts::default, ClassCounts::merge)
+/// Classes of `samples` sets of `n` i.i.d. Gaussian vectors in R^dims, on `backend`.
+pub fn run_wendel(
+    backend: &Backend,
+    dims: usize,
+    n: usize,
+    samples: u64,
+    seed: u64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<ClassCounts, String> {
+    let batch = batch_len(dims, n) as u64;
+    let mut counts = ClassCounts::default();
+    let mut vectors = Vec::new();
+    let mut start = 0;
+    while start < samples {
+        let m = batch.min(samples - start) as usize;
+        vectors.resize(m * n * dims, 0.0);
+        vectors
+            .par_chunks_mut(n * dims)
+            .enumerate()
+            .for_each(|(s, set)| gaussian_vectors(seed, dims, n, start + s as u64, set));
+        let mut codes = vec![0u32; 2 * m];
+        let mut margins = vec![0.0; m];
+        let params = nd_params(dims, n, m, INPUT_VECTORS, false, n as u32, n as u32, Hull::Strict);
+        backend.interior_nd(&params, &vectors, &[], &mut codes, &mut margins)?;
+        for c in codes.chunks(2) {
+            counts.add(Class::from_code(c[0] as u8));
+        }
+        progress(m as u64);
+        start += m as u64;
+    }
+    Ok(counts)
 }
 
 /// One row of a sweep's output (keys fixed by the issue; percentages in %).

@@ -3,33 +3,14 @@
 //! GRIDMAP_REQUIRE_GPU=1 (as in CI) makes that a failure. Parity: the GPU gives the class of
 //! every cell exactly as the CPU body does; a negative control shows the comparison can fail.
 
+#[macro_use]
 mod common;
-use common::{grid, on_degenerate_line};
+use common::{gpu, grid, on_degenerate_line};
 use gridmap::analysis::{Visit, run_map, run_mode_counts};
-use gridmap::backend::{Backend, GpuBackend};
+use gridmap::backend::Backend;
 use gridmap::class::{Class, Hull};
 use gridmap::grid::{AxisTable, Grid};
 use gridmap::model::ModeSet;
-use std::sync::{Arc, OnceLock};
-
-fn gpu() -> Option<Backend> {
-    static GPU: OnceLock<Option<Backend>> = OnceLock::new();
-    GPU.get_or_init(|| match GpuBackend::open(None, true) {
-        Ok(g) => Some(Backend::Gpu(Arc::new(g))),
-        Err(why) => {
-            if std::env::var("GRIDMAP_REQUIRE_GPU").as_deref() == Ok("1") {
-                panic!("GRIDMAP_REQUIRE_GPU=1 but no GPU adapter opens: {why}");
-            }
-            {
-                use std::io::Write;
-                // Straight to stderr: the test harness captures eprintln!, and a skip must show.
-                let _ = writeln!(std::io::stderr(), "SKIPPED: GPU tests, no adapter: {why}");
-            }
-            None
-        }
-    })
-    .clone()
-}
 
 fn classes(backend: &Backend, g: &Grid, n: u32) -> Vec<u8> {
     run_map(backend, g, &ModeSet::first(n).unwrap(), Visit::Classes, &|_| {})
@@ -82,17 +63,6 @@ fn body_counts_agree_with_classes_and_folds(backend: &Backend) {
             }
         }
     }
-}
-
-macro_rules! on_every_backend {
-    ($($body:ident),*) => {
-        mod cpu {
-            $(#[test] fn $body() { super::$body(&gridmap::backend::Backend::Cpu); })*
-        }
-        mod gpu {
-            $(#[test] fn $body() { if let Some(b) = super::gpu() { super::$body(&b); } })*
-        }
-    };
 }
 
 on_every_backend!(

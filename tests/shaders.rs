@@ -83,3 +83,69 @@ fn interior2d_keeps_the_cpu_constants() {
         ]
     );
 }
+
+#[test]
+fn interior_nd_builds_in_both_precisions_and_keeps_the_cpu_constants() {
+    use gridmap::cpu::interior_nd as cpu;
+    use gridmap::gpu::interior_nd::{F32_TOLERANCES, SOURCE as ND, source as nd_source};
+    validate("interior_nd f64", &nd_source(true), Capabilities::FLOAT64).unwrap();
+    let f32_build = nd_source(false);
+    assert!(!f32_build.contains("f64"), "the f32 build still names f64");
+    validate("interior_nd f32", &f32_build, Capabilities::empty()).unwrap();
+    assert!(
+        validate(
+            "interior_nd f64 without FLOAT64",
+            &nd_source(true),
+            Capabilities::empty()
+        )
+        .is_err()
+    );
+    let constant = |wgsl: &str, name: &str| -> f64 {
+        let prefix = format!("const {name}: ");
+        let line = wgsl
+            .lines()
+            .find(|l| l.starts_with(&prefix))
+            .unwrap_or_else(|| panic!("no {name}"));
+        let v = line.trim_end_matches(';').rsplit('=').next().unwrap().trim();
+        v.trim_end_matches('u').parse().unwrap()
+    };
+    for (name, value) in [
+        ("RANK_REL_TOL", cpu::RANK_REL_TOL),
+        ("MARGIN_TOL", cpu::MARGIN_TOL),
+        ("PIVOT_TOL", cpu::PIVOT_TOL),
+        ("COST_TOL", cpu::COST_TOL),
+        ("FEASIBILITY_TOL", cpu::FEASIBILITY_TOL),
+        ("DEGENERATE_STEP", cpu::DEGENERATE_STEP),
+        ("DEGENERATE_STREAK", cpu::DEGENERATE_STREAK as f64),
+        ("PIVOT_CAP_FACTOR", cpu::PIVOT_CAP_FACTOR as f64),
+        ("INFEASIBLE_MARGIN", cpu::INFEASIBLE_MARGIN),
+        ("INPUT_GRID", cpu::INPUT_GRID as f64),
+    ] {
+        assert_eq!(constant(ND, name), value, "{name}");
+    }
+    for (name, value) in F32_TOLERANCES {
+        assert_eq!(constant(&f32_build, name) as f32, value, "f32 {name}");
+    }
+    // The uniform block matches the Rust struct field for field.
+    assert_eq!(std::mem::size_of::<cpu::InteriorNdParams>(), 48);
+    let block = &ND[ND.find("struct InteriorNdParams {").unwrap()..];
+    let block = &block[..block.find('}').unwrap()];
+    let fields: Vec<&str> = block.lines().skip(1).map(str::trim).filter(|l| !l.is_empty()).collect();
+    assert_eq!(
+        fields,
+        [
+            "dims: u32,",
+            "stride: u32,",
+            "samples: u32,",
+            "input: u32,",
+            "search: u32,",
+            "n_lo: u32,",
+            "n_hi: u32,",
+            "closed: u32,",
+            "scratch_stride: u32,",
+            "_pad0: u32,",
+            "_pad1: u32,",
+            "_pad2: u32,"
+        ]
+    );
+}

@@ -1,9 +1,11 @@
 //! The p-particle analyses: full p-dimensional grids, the sampled sweep (threshold search,
 //! determinism, shards and merge), Wendel's theorem, and their command-line errors.
 
+#[macro_use]
 mod common;
 use assert_cmd::Command;
 use common::refuses;
+use gridmap::backend::Backend;
 use gridmap::class::{Class, Hull};
 use gridmap::fullgrid::{NdVisit, run_full_grid};
 use gridmap::grid::Grid;
@@ -29,8 +31,9 @@ fn spec(particles: (u32, u32), modes: (u32, u32), samples: u64, positions: Posit
     }
 }
 
-#[test]
-fn folded_p_dimensional_counts_equal_the_full_grid() {
+// ---- bodies, run on every backend ---------------------------------------------------------
+
+fn body_folded_p_dimensional_counts_equal_the_full_grid(backend: &Backend) {
     for (spacing, dims, n) in [
         ("20um", 3, 5),
         ("20um", 3, 9),
@@ -40,8 +43,8 @@ fn folded_p_dimensional_counts_equal_the_full_grid() {
     ] {
         let g = grid(spacing, dims);
         let modes = ModeSet::first(n).unwrap();
-        let folded = run_full_grid(&g, &modes, NdVisit::Counts { fold: true }, &|_| {});
-        let full = run_full_grid(&g, &modes, NdVisit::Counts { fold: false }, &|_| {});
+        let folded = run_full_grid(backend, &g, &modes, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
+        let full = run_full_grid(backend, &g, &modes, NdVisit::Counts { fold: false }, &|_| {}).unwrap();
         assert!(
             folded.visited * 10 < full.visited,
             "{spacing} p={dims}: fold visited {}",
@@ -52,8 +55,7 @@ fn folded_p_dimensional_counts_equal_the_full_grid() {
     }
 }
 
-#[test]
-fn negative_control_fold_on_an_asymmetric_mode_set_differs() {
+fn body_negative_control_fold_on_an_asymmetric_grid_differs(backend: &Backend) {
     // Reflection x -> 1 - x flips the sign of every sine; permutation symmetry holds for any
     // mode set, so the fold stays exact. Break it instead by giving the folded run a grid
     // whose mirror is not a grid point (7 um: 114 points, (114 + 1) 7 != 800): the fold is
@@ -61,19 +63,18 @@ fn negative_control_fold_on_an_asymmetric_mode_set_differs() {
     let g = grid("7um", 3);
     assert!(!g.is_symmetric());
     let m = ModeSet::first(4).unwrap();
-    let f = run_full_grid(&g, &m, NdVisit::Counts { fold: true }, &|_| {});
+    let f = run_full_grid(backend, &g, &m, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
     assert_eq!(f.visited, g.cells().unwrap());
     // ...and a wrong orbit weight would show: dropping the mirror factor loses cells.
     let g = grid("40um", 3);
-    let folded = run_full_grid(&g, &m, NdVisit::Counts { fold: true }, &|_| {});
+    let folded = run_full_grid(backend, &g, &m, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
     assert_ne!(folded.visited, folded.counts.total());
 }
 
-#[test]
-fn plane_counts_add_up_and_p2_matches_the_two_particle_map() {
+fn body_plane_counts_add_up_and_p2_matches_the_two_particle_map(backend: &Backend) {
     let g = grid("20um", 3);
     let m = ModeSet::first(6).unwrap();
-    let cells = run_full_grid(&g, &m, NdVisit::Cells { classes: true }, &|_| {});
+    let cells = run_full_grid(backend, &g, &m, NdVisit::Cells { classes: true }, &|_| {}).unwrap();
     let plane = cells.plane.unwrap();
     assert_eq!(plane.len(), 39 * 39);
     let total: u64 = plane.iter().map(|c| c.total()).sum();
@@ -82,13 +83,12 @@ fn plane_counts_add_up_and_p2_matches_the_two_particle_map() {
     // p = 2 through the n-dimensional path equals the two-particle kernel's counts.
     let g2 = grid("5um", 2);
     let m5 = ModeSet::first(5).unwrap();
-    let nd = run_full_grid(&g2, &m5, NdVisit::Counts { fold: false }, &|_| {});
+    let nd = run_full_grid(backend, &g2, &m5, NdVisit::Counts { fold: false }, &|_| {}).unwrap();
     assert_eq!(nd.counts.get(Class::Interior), 14_696);
     assert_eq!(nd.counts.controllable(Hull::Closed), 14_768);
 }
 
-#[test]
-fn threshold_search_equals_one_lp_per_test() {
+fn body_threshold_search_equals_one_lp_per_test(backend: &Backend) {
     for (positions, hull) in [
         (Positions::Grid, Hull::Strict),
         (Positions::Grid, Hull::Closed),
@@ -97,8 +97,8 @@ fn threshold_search_equals_one_lp_per_test() {
         // The paper's ranges: at p = 8..10 the grid has nearly singular (full-rank) sets
         // that once made N = p look interior to the LP.
         let s = spec((2, 10), (2, 20), 1000, positions, hull);
-        let fast = run_sweep(&s, (0, 1000), Method::Threshold, &|_| {});
-        let direct = run_sweep(&s, (0, 1000), Method::Direct, &|_| {});
+        let fast = run_sweep(backend, &s, (0, 1000), Method::Threshold, &|_| {}).unwrap();
+        let direct = run_sweep(backend, &s, (0, 1000), Method::Direct, &|_| {}).unwrap();
         assert_eq!(fast, direct, "{positions:?} {hull:?}");
         // Monotone in N, as the search assumes; and something is controllable.
         for w in fast.windows(2) {
@@ -110,28 +110,29 @@ fn threshold_search_equals_one_lp_per_test() {
     }
 }
 
-#[test]
-fn negative_control_different_seeds_differ() {
+fn body_negative_control_different_seeds_differ(backend: &Backend) {
     let a = spec((3, 3), (4, 10), 500, Positions::Grid, Hull::Strict);
     let mut b = a.clone();
     b.seed += 1;
     assert_ne!(
-        run_sweep(&a, (0, 500), Method::Threshold, &|_| {}),
-        run_sweep(&b, (0, 500), Method::Threshold, &|_| {})
+        run_sweep(backend, &a, (0, 500), Method::Threshold, &|_| {}).unwrap(),
+        run_sweep(backend, &b, (0, 500), Method::Threshold, &|_| {}).unwrap()
     );
 }
 
-#[test]
-fn same_seed_same_numbers_whatever_the_thread_count_and_split() {
+fn body_same_seed_same_numbers_whatever_the_thread_count_and_split(backend: &Backend) {
     let s = spec((2, 5), (2, 12), 600, Positions::Grid, Hull::Strict);
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let serial = one.install(|| run_sweep(&s, (0, 600), Method::Threshold, &|_| {}));
-    let parallel = run_sweep(&s, (0, 600), Method::Threshold, &|_| {});
+    let serial = one.install(|| run_sweep(backend, &s, (0, 600), Method::Threshold, &|_| {}).unwrap());
+    let parallel = run_sweep(backend, &s, (0, 600), Method::Threshold, &|_| {}).unwrap();
     assert_eq!(serial, parallel);
     // Three uneven parts add up to the whole.
-    let mut sum = run_sweep(&s, (0, 77), Method::Threshold, &|_| {});
+    let mut sum = run_sweep(backend, &s, (0, 77), Method::Threshold, &|_| {}).unwrap();
     for r in [(77, 400), (400, 600)] {
-        for (a, b) in sum.iter_mut().zip(run_sweep(&s, r, Method::Threshold, &|_| {})) {
+        for (a, b) in sum
+            .iter_mut()
+            .zip(run_sweep(backend, &s, r, Method::Threshold, &|_| {}).unwrap())
+        {
             a.samples += b.samples;
             a.controllable += b.controllable;
         }
@@ -139,8 +140,7 @@ fn same_seed_same_numbers_whatever_the_thread_count_and_split() {
     assert_eq!(sum, serial);
 }
 
-#[test]
-fn wendel_fraction_matches_the_theorem_at_small_and_large_sizes() {
+fn body_wendel_fraction_matches_the_theorem_at_small_and_large_sizes(backend: &Backend) {
     for (p, n, samples) in [
         (1, 3, 4000),
         (2, 5, 6000),
@@ -149,7 +149,12 @@ fn wendel_fraction_matches_the_theorem_at_small_and_large_sizes() {
         (10, 20, 3000),
         (30, 64, 600),
     ] {
-        let c = run_wendel(p, n, samples, 17, &|_| {});
+        if let Err(why) = backend.nd_fits(p as u32, n as u32) {
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "SKIPPED: wendel p={p} N={n} on this backend: {why}");
+            continue;
+        }
+        let c = run_wendel(backend, p, n, samples, 17, &|_| {}).unwrap();
         let hits = c.get(Class::Interior);
         // 99.9 % interval: one failure in a thousand runs of a correct test.
         let (lo, hi) = wilson_interval(hits, samples, 3.29);
@@ -163,14 +168,26 @@ fn wendel_fraction_matches_the_theorem_at_small_and_large_sizes() {
     }
 }
 
-#[test]
-fn negative_control_wendel_check_detects_a_wrong_dimension() {
+fn body_negative_control_wendel_check_detects_a_wrong_dimension(backend: &Backend) {
     // Measured at p = 4, compared with the theorem at p = 3: far outside the interval.
-    let c = run_wendel(4, 8, 4000, 17, &|_| {});
+    let c = run_wendel(backend, 4, 8, 4000, 17, &|_| {}).unwrap();
     let (lo, hi) = wilson_interval(c.get(Class::Interior), 4000, Z_95);
     let wrong = wendel_probability(3, 8);
     assert!(wrong < lo || wrong > hi);
 }
+
+on_every_backend!(
+    body_folded_p_dimensional_counts_equal_the_full_grid,
+    body_negative_control_fold_on_an_asymmetric_grid_differs,
+    body_plane_counts_add_up_and_p2_matches_the_two_particle_map,
+    body_threshold_search_equals_one_lp_per_test,
+    body_negative_control_different_seeds_differ,
+    body_same_seed_same_numbers_whatever_the_thread_count_and_split,
+    body_wendel_fraction_matches_the_theorem_at_small_and_large_sizes,
+    body_negative_control_wendel_check_detects_a_wrong_dimension
+);
+
+// ---- the command line ---------------------------------------------------------------------
 
 fn gridmap() -> Command {
     Command::cargo_bin("gridmap").unwrap()
@@ -366,11 +383,13 @@ fn p_dimensional_json_summary_matches_the_library() {
     assert_eq!(v["grid"], serde_json::json!([39, 39, 39]));
     let g = grid("20um", 3);
     let lib = run_full_grid(
+        &Backend::Cpu,
         &g,
         &ModeSet::first(5).unwrap(),
         NdVisit::Counts { fold: false },
         &|_| {},
-    );
+    )
+    .unwrap();
     assert_eq!(v["points"], 39u64.pow(3));
     assert_eq!(v["interior"].as_u64().unwrap(), lib.counts.get(Class::Interior));
     assert_eq!(v["degenerate"].as_u64().unwrap(), lib.counts.get(Class::Degenerate));

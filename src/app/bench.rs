@@ -88,7 +88,7 @@ fn machine() -> String {
 pub fn bench_command(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
     use super::args::BenchSuite;
     if args.suite != BenchSuite::Grid {
-        sweep_bench(args)?;
+        sweep_bench(args, request)?;
     }
     if args.suite == BenchSuite::Sweep {
         return Ok(());
@@ -96,19 +96,9 @@ pub fn bench_command(args: &BenchArgs, request: &super::BackendRequest) -> Resul
     grid_bench(args, request)
 }
 
-fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
-    let h = Length::from_um(800);
-    let paper = Grid::new(Length::from_um(5), h, 2).map_err(AppError::Failed)?;
-    let large = Grid::new(args.large_spacing, h, 2)
-        .map_err(|why| AppError::Usage(format!("--large-spacing {}: {why}", args.large_spacing)))?;
-    if large.points > 20_000 {
-        return Err(AppError::Usage(format!(
-            "--large-spacing {}: a {} x {} grid is too large to benchmark",
-            args.large_spacing, large.points, large.points
-        )));
-    }
-    // The CPU path always; a GPU adapter too when one opens (software ones included: the
-    // point is to measure them), unless --backend cpu.
+/// The CPU path always; a GPU adapter too when one opens (software ones included: the point
+/// is to measure them), unless --backend cpu.
+fn bench_backends(request: &super::BackendRequest) -> Result<Vec<(String, Backend)>, AppError> {
     let mut backends = vec![("cpu".to_string(), Backend::Cpu)];
     if request.choice != super::args::BackendChoice::Cpu {
         match crate::backend::GpuBackend::open(request.adapter.as_deref(), true) {
@@ -122,6 +112,21 @@ fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), A
             Err(why) => super::note(&format!("benchmarking the CPU path only: {why}")),
         }
     }
+    Ok(backends)
+}
+
+fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
+    let h = Length::from_um(800);
+    let paper = Grid::new(Length::from_um(5), h, 2).map_err(AppError::Failed)?;
+    let large = Grid::new(args.large_spacing, h, 2)
+        .map_err(|why| AppError::Usage(format!("--large-spacing {}: {why}", args.large_spacing)))?;
+    if large.points > 20_000 {
+        return Err(AppError::Usage(format!(
+            "--large-spacing {}: a {} x {} grid is too large to benchmark",
+            args.large_spacing, large.points, large.points
+        )));
+    }
+    let backends = bench_backends(request)?;
     let mut rows = Vec::new();
     let mut run = |name: String, backend: &Backend, grid: &Grid, n: u32, visit: Visit, repeat: u32| -> f64 {
         let modes = ModeSet::first(n).expect("valid mode count");
@@ -327,7 +332,7 @@ struct SweepPeer {
     full_sweep_s: f64,
 }
 
-fn sweep_bench(args: &BenchArgs) -> Result<(), AppError> {
+fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
     use crate::sampling::Positions;
     use crate::sweep::{Method, SweepSpec, run_sweep, run_wendel};
     let grid = Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(AppError::Failed)?;
@@ -347,40 +352,57 @@ fn sweep_bench(args: &BenchArgs) -> Result<(), AppError> {
         positions: Positions::Continuous,
         ..paper.clone()
     };
+    let backends = bench_backends(request)?;
     let mut rows = Vec::new();
-    let mut sweep_row = |name: &str, spec: &SweepSpec, method: Method, repeat: u32| -> f64 {
-        let (t, counts) = time(repeat, || run_sweep(spec, (0, spec.samples), method, &|_| {}));
-        let tests = counts.iter().map(|c| c.samples).sum::<u64>();
+    let mut paper_rate = f64::NAN;
+    for (name, backend) in &backends {
+        let mut sweep_row = |what: &str, spec: &SweepSpec, method: Method, repeat: u32| -> Result<f64, AppError> {
+            let mut failed = None;
+            let (t, counts) = time(repeat, || {
+                run_sweep(backend, spec, (0, spec.samples), method, &|_| {}).unwrap_or_else(|e| {
+                    failed = Some(e);
+                    Vec::new()
+                })
+            });
+            if let Some(e) = failed {
+                return Err(AppError::Failed(format!("benchmark on {name} failed: {e}")));
+            }
+            let tests = counts.iter().map(|c| c.samples).sum::<u64>();
+            rows.push(SweepRow {
+                workload: format!("{name}: {what}"),
+                tests,
+                seconds: t.as_secs_f64(),
+                tests_per_s: tests as f64 / t.as_secs_f64(),
+                controllable: counts.iter().map(|c| c.controllable).sum(),
+            });
+            Ok(tests as f64 / t.as_secs_f64())
+        };
+        let rate = sweep_row(
+            "paper sweep p=2..10, N=2..20, 3000 grid samples (threshold search)",
+            &paper,
+            Method::Threshold,
+            args.repeat,
+        )?;
+        if name == "cpu" {
+            paper_rate = rate;
+        }
+        sweep_row(
+            "paper sweep, one LP per test (--direct)",
+            &paper,
+            Method::Direct,
+            args.repeat.min(3),
+        )?;
+        sweep_row("p=60, N=600, 1000 continuous samples", &large, Method::Direct, 1)?;
+        let (t, counts) = time(1, || run_wendel(backend, 30, 64, 100_000, 1, &|_| {}));
+        let counts = counts.map_err(|e| AppError::Failed(format!("benchmark on {name} failed: {e}")))?;
         rows.push(SweepRow {
-            workload: name.to_string(),
-            tests,
+            workload: format!("{name}: wendel p=30, N=64, 10^5 sets"),
+            tests: 100_000,
             seconds: t.as_secs_f64(),
-            tests_per_s: tests as f64 / t.as_secs_f64(),
-            controllable: counts.iter().map(|c| c.controllable).sum(),
+            tests_per_s: 1e5 / t.as_secs_f64(),
+            controllable: counts.get(crate::class::Class::Interior),
         });
-        tests as f64 / t.as_secs_f64()
-    };
-    let paper_rate = sweep_row(
-        "cpu: paper sweep p=2..10, N=2..20, 3000 grid samples (threshold search)",
-        &paper,
-        Method::Threshold,
-        args.repeat,
-    );
-    sweep_row(
-        "cpu: paper sweep, one LP per test (--direct)",
-        &paper,
-        Method::Direct,
-        args.repeat.min(3),
-    );
-    sweep_row("cpu: p=60, N=600, 1000 continuous samples", &large, Method::Direct, 1);
-    let (t, counts) = time(1, || run_wendel(30, 64, 100_000, 1, &|_| {}));
-    rows.push(SweepRow {
-        workload: "cpu: wendel p=30, N=64, 10^5 sets".into(),
-        tests: 100_000,
-        seconds: t.as_secs_f64(),
-        tests_per_s: 1e5 / t.as_secs_f64(),
-        controllable: counts.get(crate::class::Class::Interior),
-    });
+    }
     let peer = if args.peer {
         let s = args.peer_samples;
         let out = Command::new("python3")

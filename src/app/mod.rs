@@ -116,9 +116,9 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
         Some(Command::Modes(args)) => modes_command(&args, &choice),
         Some(Command::Bench(args)) => bench::bench_command(&args, &choice),
         Some(Command::Adapters(args)) => adapters_command(&args),
-        Some(Command::Sweep(args)) => sweep::sweep_command(&args),
+        Some(Command::Sweep(args)) => sweep::sweep_command(&args, &choice),
         Some(Command::Merge(args)) => sweep::merge_command(&args),
-        Some(Command::Wendel(args)) => sweep::wendel_command(&args),
+        Some(Command::Wendel(args)) => sweep::wendel_command(&args, &choice),
     }
 }
 
@@ -138,7 +138,7 @@ pub(crate) fn note(text: &str) {
 
 impl BackendRequest {
     /// The backend to run a job of `work` cell-modes on.
-    fn open(&self, work: f64) -> Result<Backend, AppError> {
+    pub(crate) fn open(&self, work: f64) -> Result<Backend, AppError> {
         let adapter = self.adapter.as_deref();
         match self.choice {
             BackendChoice::Cpu => Ok(Backend::Cpu),
@@ -169,7 +169,11 @@ impl BackendRequest {
     }
 
     /// Runs `job` on `backend`; under `auto` a GPU failure reruns it on the CPU path.
-    fn run<T>(&self, backend: Backend, job: impl Fn(&Backend) -> Result<T, String>) -> Result<(T, Backend), AppError> {
+    pub(crate) fn run<T>(
+        &self,
+        backend: Backend,
+        job: impl Fn(&Backend) -> Result<T, String>,
+    ) -> Result<(T, Backend), AppError> {
         match job(&backend) {
             Ok(v) => Ok((v, backend)),
             Err(why) if self.choice == BackendChoice::Auto && matches!(backend, Backend::Gpu(_)) => {

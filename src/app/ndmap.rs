@@ -4,11 +4,10 @@
 
 use super::args::MapArgs;
 use super::{
-    AppError, BackendRequest, MapOptions, check_output, human_bytes, memory_budget, note, print_map_summary,
-    progress_bar, usage, write_file,
+    AppError, BackendRequest, MapOptions, check_output, human_bytes, memory_budget, print_map_summary, progress_bar,
+    usage, write_file,
 };
 use crate::analysis::{MapOutcome, MapSummary};
-use crate::backend::Backend;
 use crate::fullgrid::{NdVisit, cells_visited, progress_steps, run_full_grid};
 use crate::grid::Grid;
 use crate::output::figure::{thousands, write_png};
@@ -95,23 +94,23 @@ pub fn check_nd(grid: &Grid, _n_modes: usize, args: &MapArgs) -> Result<(), AppE
 }
 
 pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, request: &BackendRequest) -> Result<(), AppError> {
-    if request.choice == super::args::BackendChoice::Gpu {
-        note("the p-particle map runs on the CPU path: the n-dimensional kernel has no GPU body yet");
-    }
-    let backend = Backend::Cpu;
     let visit = visit_of(args);
     let grid = &opts.grid;
     let work = cells_visited(grid, visit).unwrap_or(u64::MAX) as f64 * opts.modes.len() as f64 * 20.0;
-    let bar = progress_bar(progress_steps(grid, visit), work, "classifying");
-    let tick = |n: u64| {
+    let backend = request.open(work)?;
+    let (out, backend) = request.run(backend, |b| {
+        let bar = progress_bar(progress_steps(grid, visit), work, "classifying");
+        let tick = |n: u64| {
+            if let Some(b) = &bar {
+                b.inc(n)
+            }
+        };
+        let out = run_full_grid(b, grid, &opts.modes, visit, &tick);
         if let Some(b) = &bar {
-            b.inc(n)
+            b.finish_and_clear();
         }
-    };
-    let out = run_full_grid(grid, &opts.modes, visit, &tick);
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+        out
+    })?;
     let outcome = MapOutcome {
         counts: out.counts,
         classes: None,

@@ -1,7 +1,8 @@
 //! `gridmap sweep`, `gridmap merge` and `gridmap wendel`: the sampled analyses.
 
 use super::args::{MergeArgs, SweepArgs, WendelArgs};
-use super::{AppError, check_output, progress_bar, usage, write_file};
+use super::{AppError, BackendRequest, check_output, progress_bar, usage, write_file};
+use crate::backend::Backend;
 use crate::class::Class;
 use crate::grid::Grid;
 use crate::output::figure::{thousands, write_png};
@@ -82,7 +83,7 @@ fn write_outputs(
     Ok(())
 }
 
-pub fn sweep_command(args: &SweepArgs) -> Result<(), AppError> {
+pub fn sweep_command(args: &SweepArgs, request: &BackendRequest) -> Result<(), AppError> {
     let spec = spec_of(args)?;
     check_output("--output", &args.output)?;
     check_output("--csv", &args.csv)?;
@@ -102,19 +103,23 @@ pub fn sweep_command(args: &SweepArgs) -> Result<(), AppError> {
     let lps = if args.direct { ns } else { ns.log2().ceil() + 1.0 };
     let mean_p = (spec.particles.0 + spec.particles.1) as f64 / 2.0;
     let work = (samples_here * ps) as f64 * lps * mean_p * spec.modes.1 as f64 * 20.0;
-    let bar = progress_bar(samples_here * ps, work, "sampling");
-    let tick = |n: u64| {
-        if let Some(b) = &bar {
-            b.inc(n)
-        }
-    };
     let method = if args.direct { Method::Direct } else { Method::Threshold };
+    let backend = request.open(work / 20.0)?;
     let start = Instant::now();
-    let counts = run_sweep(&spec, range, method, &tick);
+    let (counts, backend) = request.run(backend, |b| {
+        let bar = progress_bar(samples_here * ps, work, "sampling");
+        let tick = |n: u64| {
+            if let Some(b) = &bar {
+                b.inc(n)
+            }
+        };
+        let out = run_sweep(b, &spec, range, method, &tick);
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        out
+    })?;
     let elapsed = start.elapsed();
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
     let key = SweepKey::of(&spec);
     if let Some((k, m)) = args.shard {
         let part = SweepPart::new(&spec, (k, m), &counts);
@@ -139,11 +144,11 @@ pub fn sweep_command(args: &SweepArgs) -> Result<(), AppError> {
         print_table(&records, &header_of(&key));
         let tests = samples_here * ps * ns as u64;
         println!(
-            "{} tests in {:.3} s ({:.3e} tests/s, {} threads, {})",
+            "{} tests in {:.3} s ({:.3e} tests/s, {}, {})",
             thousands(tests),
             elapsed.as_secs_f64(),
             tests as f64 / elapsed.as_secs_f64().max(1e-9),
-            rayon::current_num_threads(),
+            backend_words(&backend),
             if args.direct {
                 "one LP per test"
             } else {
@@ -226,23 +231,30 @@ struct WendelSummary {
     within: bool,
     elapsed_ms: f64,
     tests_per_second: f64,
+    backend: crate::backend::BackendInfo,
+    /// The margin band of the boundary class on that backend.
+    margin_tol: f64,
 }
 
-pub fn wendel_command(args: &WendelArgs) -> Result<(), AppError> {
+pub fn wendel_command(args: &WendelArgs, request: &BackendRequest) -> Result<(), AppError> {
     let (p, n) = (args.particles as usize, args.modes as usize);
     let work = args.samples as f64 * (p * n) as f64 * 20.0;
-    let bar = progress_bar(args.samples, work, "testing");
-    let tick = |k: u64| {
-        if let Some(b) = &bar {
-            b.inc(k)
-        }
-    };
+    let backend = request.open(work / 20.0)?;
     let start = Instant::now();
-    let counts = crate::sweep::run_wendel(p, n, args.samples, args.seed, &tick);
+    let (counts, backend) = request.run(backend, |b| {
+        let bar = progress_bar(args.samples, work, "testing");
+        let tick = |k: u64| {
+            if let Some(b) = &bar {
+                b.inc(k)
+            }
+        };
+        let out = crate::sweep::run_wendel(b, p, n, args.samples, args.seed, &tick);
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        out
+    })?;
     let elapsed = start.elapsed();
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
     let hits = counts.get(Class::Interior);
     let (lo, hi) = wilson_interval(hits, args.samples, Z_95);
     let exact = wendel_probability(args.particles, args.modes);
@@ -262,6 +274,8 @@ pub fn wendel_command(args: &WendelArgs) -> Result<(), AppError> {
         within: lo <= exact && exact <= hi,
         elapsed_ms: elapsed.as_secs_f64() * 1e3,
         tests_per_second: args.samples as f64 / elapsed.as_secs_f64().max(1e-9),
+        backend: backend.info(),
+        margin_tol: backend.margin_tol(),
     };
     if args.json {
         println!("{}", serde_json::to_string(&s).expect("summary serialises"));
@@ -288,8 +302,26 @@ pub fn wendel_command(args: &WendelArgs) -> Result<(), AppError> {
         }
     );
     println!(
-        "  boundary {}, outside {}, degenerate {}; {:.1} ms, {:.3e} tests/s",
-        s.boundary, s.outside, s.degenerate, s.elapsed_ms, s.tests_per_second
+        "  boundary {}, outside {}, degenerate {}; {:.1} ms, {:.3e} tests/s, {}",
+        s.boundary,
+        s.outside,
+        s.degenerate,
+        s.elapsed_ms,
+        s.tests_per_second,
+        backend_words(&backend)
     );
     Ok(())
+}
+
+/// "cpu (2 threads)" or "gpu llvmpipe (..., f64, margin tolerance 1e-9)".
+fn backend_words(backend: &Backend) -> String {
+    let info = backend.info();
+    match (&info.adapter, info.threads) {
+        (Some(a), _) => format!(
+            "gpu {a}, {}, margin tolerance {:e}",
+            info.precision,
+            backend.margin_tol()
+        ),
+        (None, t) => format!("cpu ({} threads)", t.unwrap_or(1)),
+    }
 }

@@ -23,8 +23,23 @@
 //!    `t* > MARGIN_TOL` interior, `|t*| <= MARGIN_TOL` boundary, below that outside.
 //!
 //! These are the classes of the two-particle kernel `interior2d`, cell for cell (a test).
+//!
+//! Mirror: `shaders/interior_nd.wgsl` (same steps, constants, bindings; change both together).
+//! The dispatch entry `interior_nd` classifies a batch of samples, each by one invocation:
+//!
+//! Bindings:
+//!   0: `InteriorNdParams` (uniform); 1: `vectors`: with `input == INPUT_VECTORS`, the vectors
+//!   of every sample (`samples * stride * dims`, sample-major, rows of `dims`), with
+//!   `input == INPUT_GRID` the axis table (`points * stride`, row `k - 1` = grid point k);
+//!   2: `indices` (`INPUT_GRID`: `samples * dims` 1-based grid indices); 3: scratch (per
+//!   invocation: unit vectors, elimination copy, tableau, pivot row: `scratch_len` reals);
+//!   4: basis (per invocation `dims` u32); 5: codes out (two u32 per sample: the class of the
+//!   first `n_hi` vectors, and with `search` the smallest controllable N or 0); 6: margins out
+//!   (one real per sample, `INFEASIBLE_MARGIN` for minus infinity on the GPU).
 
-use crate::class::Class;
+use crate::class::{Class, Hull};
+use bytemuck::{Pod, Zeroable};
+use rayon::prelude::*;
 
 /// An elimination pivot below this (the vectors have unit norm) counts as zero: the column
 /// depends on the earlier ones. Exact degeneracies leave a few ulps; a genuinely full set
@@ -40,9 +55,120 @@ pub const COST_TOL: f64 = 1e-12;
 pub const FEASIBILITY_TOL: f64 = 1e-9;
 /// After this many pivots in a row that do not move, the simplex switches to Bland's rule.
 pub const DEGENERATE_STREAK: u32 = 8;
+/// A pivot whose step (ratio) is at most this does not move. Exact zero is not enough: one
+/// rounding difference turns a zero step into 1e-17, and Dantzig's rule can then stall.
+pub const DEGENERATE_STEP: f64 = 1e-12;
 /// A cap on pivots per phase, as a multiple of rows + columns. Bland's rule terminates, so the
 /// cap is only a guard; a test checks it is never reached.
 pub const PIVOT_CAP_FACTOR: usize = 50;
+
+/// `InteriorNdParams::input`: the vectors of each sample are given.
+pub const INPUT_VECTORS: u32 = 0;
+/// `InteriorNdParams::input`: grid indices, gathered from the axis table.
+pub const INPUT_GRID: u32 = 1;
+/// The margin the GPU writes for "minus infinity" (WGSL has no infinity literal).
+pub const INFEASIBLE_MARGIN: f64 = -1e30;
+
+/// Uniform block of `interior_nd` (WGSL `struct InteriorNdParams`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct InteriorNdParams {
+    /// Particles p: the dimension of the vectors.
+    pub dims: u32,
+    /// Vectors stored per sample (`INPUT_VECTORS`) or per axis-table row (`INPUT_GRID`).
+    pub stride: u32,
+    /// Samples in this dispatch.
+    pub samples: u32,
+    /// `INPUT_VECTORS` or `INPUT_GRID`.
+    pub input: u32,
+    /// Nonzero: search the smallest N in `n_lo..=n_hi` whose first N vectors count under the
+    /// hull (`first_controllable`); zero: classify the first `n_hi` vectors only.
+    pub search: u32,
+    pub n_lo: u32,
+    pub n_hi: u32,
+    /// Nonzero: the closed hull counts (interior + boundary).
+    pub closed: u32,
+    /// Reals of scratch per invocation (`scratch_len(dims, n_hi)`).
+    pub scratch_stride: u32,
+    pub _pad: [u32; 3],
+}
+
+/// Reals of scratch one invocation needs for `n` vectors in R^dims.
+pub fn scratch_len(dims: usize, n: usize) -> usize {
+    2 * n * dims + (dims + 2) * (n + dims + 1) + (n + dims + 1)
+}
+
+/// The smallest N in `lo..=hi` whose first N vectors count under `hull`, if any, and the
+/// verdict on all `hi` vectors. The verdict only improves as vectors are added (monotone in
+/// N), so a binary search finds it.
+pub fn first_controllable(
+    vectors: &[f64],
+    dims: usize,
+    lo: u32,
+    hi: u32,
+    hull: Hull,
+    ws: &mut Workspace,
+) -> (Verdict, Option<u32>) {
+    let top = classify(vectors, dims, hi as usize, ws);
+    // No set of N <= p vectors has 0 in its hull with full rank (dimension bound).
+    let lo = lo.max(dims as u32 + 1);
+    if lo > hi || !hull.counts(top.class) {
+        return (top, None);
+    }
+    let (mut lo, mut hi) = (lo, hi);
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if hull.counts(classify(vectors, dims, mid as usize, ws).class) {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    (top, Some(hi))
+}
+
+/// The dispatch: every sample of `params`, in parallel. `vectors` and `indices` as bindings 1
+/// and 2; `codes` (2 per sample) and `margins` (1 per sample) as 5 and 6.
+pub fn interior_nd(
+    params: &InteriorNdParams,
+    vectors: &[f64],
+    indices: &[u32],
+    codes: &mut [u32],
+    margins: &mut [f64],
+) {
+    let dims = params.dims as usize;
+    let (stride, n) = (params.stride as usize, params.n_hi as usize);
+    let hull = if params.closed != 0 { Hull::Closed } else { Hull::Strict };
+    codes[..2 * params.samples as usize]
+        .par_chunks_mut(2)
+        .zip(margins[..params.samples as usize].par_iter_mut())
+        .enumerate()
+        .for_each_init(
+            || (Workspace::new(), vec![0.0; n * dims]),
+            |(ws, set), (sample, (code, margin))| {
+                let own: &[f64] = if params.input == INPUT_GRID {
+                    // Gather: coordinate i of vector j is the axis value of point k_i, mode j.
+                    for i in 0..dims {
+                        let k = indices[sample * dims + i] as usize;
+                        for j in 0..n {
+                            set[j * dims + i] = vectors[(k - 1) * stride + j];
+                        }
+                    }
+                    set
+                } else {
+                    &vectors[sample * stride * dims..(sample * stride + n) * dims]
+                };
+                let (verdict, first) = if params.search != 0 {
+                    first_controllable(own, dims, params.n_lo, params.n_hi, hull, ws)
+                } else {
+                    (classify(own, dims, n, ws), None)
+                };
+                code[0] = verdict.class as u32;
+                code[1] = first.unwrap_or(0);
+                *margin = verdict.margin;
+            },
+        );
+}
 
 /// The verdict on one point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -320,7 +446,7 @@ fn simplex(
             // Unbounded: cannot happen (both objectives are bounded below by 0).
             return (taken, false);
         }
-        streak = if best_ratio == 0.0 { streak + 1 } else { 0 };
+        streak = if best_ratio <= DEGENERATE_STEP { streak + 1 } else { 0 };
         pivot(tab, pivot_row, rows + 2, width, row, col);
         basis[row] = col;
     }

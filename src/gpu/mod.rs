@@ -3,6 +3,7 @@
 //! on it (`interior2d`), so tests and the CLI reuse one device.
 
 pub mod interior2d;
+pub mod interior_nd;
 
 use serde::Serialize;
 use std::sync::{Arc, Mutex};

@@ -3,6 +3,19 @@
 
 pub mod oracle;
 
+/// One test body, every backend: `body(&Backend)` becomes `cpu::body` and `gpu::body`.
+#[allow(unused_macros)]
+macro_rules! on_every_backend {
+    ($($body:ident),*) => {
+        mod cpu {
+            $(#[test] fn $body() { super::$body(&gridmap::backend::Backend::Cpu); })*
+        }
+        mod gpu {
+            $(#[test] fn $body() { if let Some(b) = crate::common::gpu() { super::$body(&b); } })*
+        }
+    };
+}
+
 use gridmap::backend::Backend;
 use gridmap::grid::Grid;
 use gridmap::model::ModeSet;
@@ -50,4 +63,25 @@ pub fn refuses(args: &[&str], needle: &str) {
     assert!(err.contains(needle), "{args:?}: {err} lacks {needle}");
     assert!(!png.exists(), "{args:?} wrote output");
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "{args:?} left files");
+}
+
+/// The GPU backend shared by a test binary's GPU instances, or `None` with a SKIPPED line
+/// (a failure under GRIDMAP_REQUIRE_GPU=1).
+pub fn gpu() -> Option<Backend> {
+    static GPU: std::sync::OnceLock<Option<Backend>> = std::sync::OnceLock::new();
+    GPU.get_or_init(|| match gridmap::backend::GpuBackend::open(None, true) {
+        Ok(g) => Some(Backend::Gpu(std::sync::Arc::new(g))),
+        Err(why) => {
+            if std::env::var("GRIDMAP_REQUIRE_GPU").as_deref() == Ok("1") {
+                panic!("GRIDMAP_REQUIRE_GPU=1 but no GPU adapter opens: {why}");
+            }
+            {
+                use std::io::Write;
+                // Straight to stderr: the test harness captures eprintln!, and a skip must show.
+                let _ = writeln!(std::io::stderr(), "SKIPPED: GPU tests, no adapter: {why}");
+            }
+            None
+        }
+    })
+    .clone()
 }

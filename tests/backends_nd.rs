@@ -1,0 +1,167 @@
+//! The n-dimensional kernel on a GPU adapter (lavapipe in CI) against its CPU body: the same
+//! samples through both, classes and margins compared, counts on whole grids, a negative
+//! control, and the refusal of sizes a software adapter cannot run.
+
+#[macro_use]
+mod common;
+use common::gpu;
+use gridmap::backend::Backend;
+use gridmap::class::{Class, Hull};
+use gridmap::cpu::interior_nd::{INPUT_GRID, INPUT_VECTORS};
+use gridmap::fullgrid::{NdVisit, run_full_grid};
+use gridmap::grid::{AxisTable, Grid};
+use gridmap::model::ModeSet;
+use gridmap::sampling::{continuous_point, continuous_vectors, gaussian_vectors, grid_point};
+use gridmap::sweep::nd_params;
+use gridmap::units::Length;
+
+fn grid(spacing: &str, dims: usize) -> Grid {
+    Grid::new(Length::parse(spacing).unwrap(), Length::parse("800um").unwrap(), dims).unwrap()
+}
+
+/// Classes and margins of `m` samples on `backend`.
+fn run(
+    backend: &Backend,
+    dims: usize,
+    n: usize,
+    m: usize,
+    input: u32,
+    data: &[f64],
+    idx: &[u32],
+) -> (Vec<u32>, Vec<f64>) {
+    let params = nd_params(dims, n, m, input, false, n as u32, n as u32, Hull::Strict);
+    let (mut codes, mut margins) = (vec![0u32; 2 * m], vec![0.0; m]);
+    backend
+        .interior_nd(&params, data, idx, &mut codes, &mut margins)
+        .unwrap();
+    (codes, margins)
+}
+
+/// Samples whose class differs between the two runs, and those among them whose CPU margin
+/// lies outside the band `tol` around 0 (a disagreement there is a bug, not rounding).
+fn compare(cpu: &(Vec<u32>, Vec<f64>), gpu: &(Vec<u32>, Vec<f64>), tol: f64) -> (usize, usize) {
+    let m = cpu.1.len();
+    let differ: Vec<usize> = (0..m).filter(|&s| cpu.0[2 * s] != gpu.0[2 * s]).collect();
+    let outside_band = differ.iter().filter(|&&s| cpu.1[s].abs() > tol).count();
+    (differ.len(), outside_band)
+}
+
+/// One configuration: (what, dims, n, input, data, indices).
+type Configuration = (String, usize, usize, u32, Vec<f64>, Vec<u32>);
+
+fn configurations() -> Vec<Configuration> {
+    let mut out = Vec::new();
+    let m = 2000;
+    for (p, n) in [(2usize, 5usize), (3, 8), (5, 12), (10, 20), (16, 34), (6, 13)] {
+        let mut v = vec![0.0; m * n * p];
+        for s in 0..m {
+            gaussian_vectors(3, p, n, s as u64, &mut v[s * n * p..(s + 1) * n * p]);
+        }
+        out.push((format!("gaussian p={p} N={n}"), p, n, INPUT_VECTORS, v, Vec::new()));
+    }
+    let g = grid("5um", 2);
+    let axis = AxisTable::new(&g, &ModeSet::first(20).unwrap());
+    for p in [2usize, 3, 6, 10] {
+        let mut idx = vec![0u32; m * p];
+        let mut k = vec![0u64; p];
+        for s in 0..m {
+            grid_point(8, p, s as u64, g.points, &mut k);
+            for i in 0..p {
+                idx[s * p + i] = k[i] as u32;
+            }
+        }
+        out.push((format!("grid p={p} N=20"), p, 20, INPUT_GRID, axis.values.clone(), idx));
+    }
+    let (p, n) = (6usize, 20usize);
+    let mut v = vec![0.0; m * n * p];
+    let mut x = vec![0.0; p];
+    for s in 0..m {
+        continuous_point(5, p, s as u64, &mut x);
+        continuous_vectors(&x, n, &mut v[s * n * p..(s + 1) * n * p]);
+    }
+    out.push((format!("continuous p={p} N={n}"), p, n, INPUT_VECTORS, v, Vec::new()));
+    out
+}
+
+#[test]
+fn gpu_nd_classes_agree_with_the_cpu_body() {
+    let Some(gpu) = gpu() else { return };
+    let tol = gpu.margin_tol();
+    for (what, p, n, input, data, idx) in configurations() {
+        let m = 2000;
+        let cpu = run(&Backend::Cpu, p, n, m, input, &data, &idx);
+        let got = run(&gpu, p, n, m, input, &data, &idx);
+        let (differ, outside_band) = compare(&cpu, &got, tol);
+        assert!(differ * 1000 <= m, "{what}: {differ} of {m} classes differ");
+        assert_eq!(
+            outside_band, 0,
+            "{what}: {outside_band} disagreements outside the margin band {tol:e}"
+        );
+        // The vectors' classes are not all one kind (the comparison has something to see).
+        let kinds = (0..4).filter(|&c| cpu.0.chunks(2).any(|x| x[0] == c)).count();
+        assert!(kinds >= 2, "{what}: only one class");
+    }
+}
+
+#[test]
+fn gpu_nd_counts_equal_on_the_2d_and_3d_grids() {
+    let Some(gpu) = gpu() else { return };
+    for (spacing, dims, modes) in [("5um", 2usize, vec![3u32, 5, 10, 20]), ("20um", 3, vec![3, 5, 9])] {
+        let g = grid(spacing, dims);
+        for n in modes {
+            let m = ModeSet::first(n).unwrap();
+            let a = run_full_grid(&Backend::Cpu, &g, &m, NdVisit::Counts { fold: false }, &|_| {}).unwrap();
+            let b = run_full_grid(&gpu, &g, &m, NdVisit::Counts { fold: false }, &|_| {}).unwrap();
+            assert_eq!(a.counts, b.counts, "{spacing} p={dims} N={n}");
+        }
+    }
+    // The 2-D counts through the n-D kernel are the paper's.
+    let g = grid("5um", 2);
+    let b = run_full_grid(
+        &gpu,
+        &g,
+        &ModeSet::first(5).unwrap(),
+        NdVisit::Counts { fold: true },
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(
+        (b.counts.get(Class::Interior), b.counts.controllable(Hull::Closed)),
+        (14_696, 14_768)
+    );
+}
+
+#[test]
+fn negative_control_gpu_comparison_catches_a_perturbed_input() {
+    let Some(gpu) = gpu() else { return };
+    let (what, p, n, input, data, idx) = configurations().swap_remove(2);
+    let m = 2000;
+    let cpu = run(&Backend::Cpu, p, n, m, input, &data, &idx);
+    // The GPU sees every sample's first vector reversed.
+    let mut flipped = data.clone();
+    for s in 0..m {
+        for i in 0..p {
+            flipped[s * n * p + i] = -flipped[s * n * p + i];
+        }
+    }
+    let got = run(&gpu, p, n, m, input, &flipped, &idx);
+    let (differ, outside_band) = compare(&cpu, &got, gpu.margin_tol());
+    assert!(differ > 100 && outside_band > 100, "{what}: only {differ} differ");
+}
+
+#[test]
+fn software_adapters_refuse_tests_past_their_loop_limit() {
+    let Some(gpu) = gpu() else { return };
+    let Backend::Gpu(g) = &gpu else { unreachable!() };
+    if !g.ctx.software {
+        return;
+    }
+    let err = gpu.nd_fits(30, 64).unwrap_err();
+    assert!(err.contains("65,535"), "{err}");
+    assert!(gpu.nd_fits(10, 20).is_ok());
+    // And the run itself refuses rather than returning wrong verdicts.
+    let v = vec![1.0; 30 * 64];
+    let params = nd_params(30, 64, 1, INPUT_VECTORS, false, 64, 64, Hull::Strict);
+    let (mut c, mut mg) = (vec![0u32; 2], vec![0.0; 1]);
+    assert!(gpu.interior_nd(&params, &v, &[], &mut c, &mut mg).is_err());
+}
