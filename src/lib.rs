@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod app;
+pub mod authority;
 pub mod backend;
 pub mod class;
 pub mod cpu;

@@ -46,6 +46,19 @@ pub enum Command {
     Bench(BenchArgs),
     /// Lists every GPU adapter found (name, backend, device type, the limits that matter).
     Adapters(AdaptersArgs),
+    /// Simulates a schedule of modes from a start state in closed form: the state at each
+    /// switch, the regions of attraction passed, the final state; PNG and CSV of the path.
+    Trajectory(super::global::TrajectoryArgs),
+    /// The controllability graph over the assignable stable equilibria E^N, its strongly
+    /// connected components, and regions checked against it (section III of the paper).
+    Graph(super::global::GraphArgs),
+    /// The Gorkov potential of two particles under one mode, with the equilibria marked.
+    Potential(super::global::PotentialArgs),
+    /// The mode vectors f_u(x) and their convex hull at one state, for several mode counts.
+    Hull(super::global::HullArgs),
+    /// Control authority over the two-particle grid: the speed (um/s) mode mixing can give in
+    /// the worst direction (0 where not locally controllable).
+    Authority(super::global::AuthorityArgs),
 }
 
 /// Grid geometry, shared by every command.
@@ -157,18 +170,18 @@ pub struct AdaptersArgs {
 #[derive(Clone, Debug)]
 pub struct LengthList(pub Vec<Length>);
 
-fn length(s: &str) -> Result<Length, String> {
+pub(super) fn length(s: &str) -> Result<Length, String> {
     Length::parse(s)
 }
 
-fn length_list(s: &str) -> Result<LengthList, String> {
+pub(super) fn length_list(s: &str) -> Result<LengthList, String> {
     s.split(',')
         .map(Length::parse)
         .collect::<Result<Vec<_>, _>>()
         .map(LengthList)
 }
 
-fn mode_count(s: &str) -> Result<u32, String> {
+pub(super) fn mode_count(s: &str) -> Result<u32, String> {
     match s.trim().parse::<i64>() {
         Ok(n) if (1..=MAX_MODE as i64).contains(&n) => Ok(n as u32),
         Ok(n) if n < 1 => Err(format!("needs a whole number of modes from 1 to {MAX_MODE}, got {n}")),
@@ -190,7 +203,7 @@ fn percent(s: &str) -> Result<f64, String> {
     }
 }
 
-fn viscosity(s: &str) -> Result<f64, String> {
+pub(super) fn viscosity(s: &str) -> Result<f64, String> {
     let v = parse_with_units(s, "Pa s", &[("Pas", 1.0), ("mPas", 1e-3), ("cP", 1e-3), ("P", 0.1)])?;
     if v > 0.0 {
         Ok(v)

@@ -4,6 +4,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod global;
 
 use crate::analysis::{MapSummary, ModesSummary, Visit, memory_needed, run_map, run_mode_counts};
 use crate::backend::{Backend, GpuBackend};
@@ -114,6 +115,11 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
         Some(Command::Modes(args)) => modes_command(&args, &choice),
         Some(Command::Bench(args)) => bench::bench_command(&args, &choice),
         Some(Command::Adapters(args)) => adapters_command(&args),
+        Some(Command::Trajectory(args)) => global::trajectory_command(&args),
+        Some(Command::Graph(args)) => global::graph_command(&args),
+        Some(Command::Potential(args)) => global::potential_command(&args),
+        Some(Command::Hull(args)) => global::hull_command(&args),
+        Some(Command::Authority(args)) => global::authority_command(&args),
     }
 }
 
@@ -302,19 +308,24 @@ struct MapOptions {
     hull: Hull,
 }
 
-fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
-    let grid = grid_from(&args.grid)?;
-    let modes = match &args.mode_set {
-        Some(set) => set.clone(),
-        None => ModeSet::first(args.modes).map_err(|why| usage("--modes", args.modes, why))?,
-    };
-    let radii = &args.radii.0;
+/// The device of eq. (4) from the physics options, validated: one radius per particle,
+/// contrast factors (one or one per particle, nonzero), mode energies (one or one per mode,
+/// positive).
+fn physics_from(
+    radii: &[crate::units::Length],
+    contrast: &str,
+    energy: &str,
+    viscosity: f64,
+    height: crate::units::Length,
+    particles: usize,
+    n_modes: usize,
+) -> Result<Physics, AppError> {
     let list = |v: &[crate::units::Length]| v.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(",");
-    if radii.len() != 2 {
+    if radii.len() != particles {
         return Err(usage(
             "--radii",
             list(radii),
-            format!("needs one radius per particle (2), got {}", radii.len()),
+            format!("needs one radius per particle ({particles}), got {}", radii.len()),
         ));
     }
     if let Some(bad) = radii.iter().find(|r| !r.is_positive()) {
@@ -324,32 +335,49 @@ fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
             format!("radii must be positive, got {bad}"),
         ));
     }
-    let contrast = number_list(&args.contrast, 2, "particle", |v| {
+    let contrast_factors = number_list(contrast, particles, "particle", |v| {
         if v == 0.0 {
             Err("a contrast factor of 0 means the particle does not move; give a nonzero value".into())
         } else {
             Ok(())
         }
     })
-    .map_err(|why| usage("--contrast", &args.contrast, why))?;
-    let energy = number_list(&args.energy, modes.len(), "mode", |v| {
+    .map_err(|why| usage("--contrast", contrast, why))?;
+    let energies = number_list(energy, n_modes, "mode", |v| {
         if v > 0.0 {
             Ok(())
         } else {
             Err(format!("acoustic energy densities must be positive, got {v}"))
         }
     })
-    .map_err(|why| usage("--energy", &args.energy, why))?;
-    let physics = Physics {
-        height: args.grid.height,
-        viscosity: args.viscosity,
+    .map_err(|why| usage("--energy", energy, why))?;
+    Ok(Physics {
+        height,
+        viscosity,
         particles: radii
             .iter()
-            .zip(&contrast)
+            .zip(&contrast_factors)
             .map(|(&radius, &contrast)| Particle { radius, contrast })
             .collect(),
-        energy,
+        energy: energies,
+    })
+}
+
+fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
+    let grid = grid_from(&args.grid)?;
+    let modes = match &args.mode_set {
+        Some(set) => set.clone(),
+        None => ModeSet::first(args.modes).map_err(|why| usage("--modes", args.modes, why))?,
     };
+    let physics = physics_from(
+        &args.radii.0,
+        &args.contrast,
+        &args.energy,
+        args.viscosity,
+        args.grid.height,
+        2,
+        modes.len(),
+    )?;
     check_output("--output", &args.output)?;
     check_output("--csv", &args.csv)?;
     let keep = args.output.is_some() || args.csv.is_some();

@@ -3,4 +3,9 @@
 pub mod atomic;
 pub mod csv;
 pub mod figure;
+pub mod graph_png;
+pub mod heatmap;
+pub mod hull_png;
 pub mod map_png;
+pub mod plot2d;
+pub mod trajectory_png;

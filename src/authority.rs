@@ -1,0 +1,201 @@
+//! Control authority, beyond the paper: how fast mode mixing can move a two-particle state in
+//! its worst direction. Under mixing, `dx/dt` ranges over `co F(x)` (eq. (16)); the speed
+//! available in every direction is the radius of the largest disc about 0 inside `co F(x)`,
+//! i.e. the distance from 0 to the hull's boundary. It is positive exactly where `x` is
+//! locally controllable (eq. (13)) and is 0 elsewhere. In physical units: the vectors are
+//! `H A_{i,u} u sin(2 pi u x_i)`, micrometres per second.
+
+use crate::class::Class;
+use crate::cpu::interior2d::classify_vectors;
+use crate::grid::{AxisTable, Grid};
+use crate::model::{ModeSet, Physics};
+use glam::DVec2;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// The convex hull of `points`, counter-clockwise, without repeated or collinear points
+/// (Andrew's monotone chain). Fewer than three points come back as they are (deduplicated).
+pub fn convex_hull(points: &[DVec2]) -> Vec<DVec2> {
+    let mut p: Vec<DVec2> = points.to_vec();
+    p.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    p.dedup();
+    if p.len() < 3 {
+        return p;
+    }
+    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<DVec2> = Vec::with_capacity(2 * p.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &DVec2>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in iter {
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// The distance from 0 to the boundary of `co(vectors)` when 0 is in its interior (the
+/// verdict of `classify_vectors`, exact on the degenerate lines), else 0.
+pub fn authority(vectors: &[DVec2]) -> f64 {
+    if classify_vectors(vectors.iter().copied()) != Class::Interior {
+        return 0.0;
+    }
+    let hull = convex_hull(vectors);
+    (0..hull.len())
+        .map(|i| {
+            let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
+            // 0 is inside, so the distance to the edge's line is a.perp_dot(b) / |b - a| >= 0.
+            a.perp_dot(b).abs() / (b - a).length()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The physical mode vectors at a point, um/s: `f_u(x) = H A_{i,u} u sin(2 pi u x_i)`, one
+/// per mode of the set, from the sines `sines[j][i] = sin(2 pi u_j x_i)`.
+pub fn physical_vectors(physics: &Physics, modes: &ModeSet, sines: &[[f64; 2]]) -> Vec<DVec2> {
+    let h_um = physics.height.micrometers();
+    modes
+        .modes()
+        .iter()
+        .enumerate()
+        .map(|(j, &u)| {
+            let v = physics.velocity(j, u, &sines[j]);
+            DVec2::new(v[0], v[1]) * h_um
+        })
+        .collect()
+}
+
+/// The authority at every cell of the two-particle grid, um/s, `i1 * points + i2`.
+pub fn authority_map(grid: &Grid, modes: &ModeSet, physics: &Physics) -> Vec<f64> {
+    let table = AxisTable::new(grid, modes);
+    let p = grid.points as usize;
+    let n = modes.len();
+    (0..p)
+        .into_par_iter()
+        .flat_map_iter(|i1| {
+            let a = table.row(i1 as u64 + 1).to_vec();
+            let table = &table;
+            (0..p).map(move |i2| {
+                let b = table.row(i2 as u64 + 1);
+                let sines: Vec<[f64; 2]> = (0..n).map(|j| [a[j], b[j]]).collect();
+                authority(&physical_vectors(physics, modes, &sines))
+            })
+        })
+        .collect()
+}
+
+/// The distribution of the authority over a grid.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AuthoritySummary {
+    pub points: usize,
+    /// Cells with a positive authority (locally controllable, strict hull).
+    pub controllable: usize,
+    pub percent_controllable: f64,
+    /// Over the controllable cells, um/s.
+    pub max_um_per_s: f64,
+    pub mean_um_per_s: f64,
+    pub median_um_per_s: f64,
+    pub p10_um_per_s: f64,
+    pub p90_um_per_s: f64,
+    /// Where the largest value is, um.
+    pub argmax_um: [f64; 2],
+    /// Counts of controllable cells per bin of width `max / bins`, from 0 up.
+    pub histogram: Vec<usize>,
+    pub histogram_bin_um_per_s: f64,
+}
+
+pub fn summarise(grid: &Grid, values: &[f64], bins: usize) -> AuthoritySummary {
+    let mut pos: Vec<f64> = values.iter().copied().filter(|&v| v > 0.0).collect();
+    pos.sort_by(f64::total_cmp);
+    let quantile = |q: f64| {
+        if pos.is_empty() {
+            0.0
+        } else {
+            pos[((pos.len() - 1) as f64 * q).round() as usize]
+        }
+    };
+    let max = pos.last().copied().unwrap_or(0.0);
+    let arg = values
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |(i, _)| i);
+    let p = grid.points as usize;
+    let bin = if max > 0.0 { max / bins as f64 } else { 0.0 };
+    let mut histogram = vec![0usize; bins];
+    for &v in &pos {
+        histogram[((v / bin) as usize).min(bins - 1)] += 1;
+    }
+    AuthoritySummary {
+        points: values.len(),
+        controllable: pos.len(),
+        percent_controllable: 100.0 * pos.len() as f64 / values.len().max(1) as f64,
+        max_um_per_s: max,
+        mean_um_per_s: if pos.is_empty() {
+            0.0
+        } else {
+            pos.iter().sum::<f64>() / pos.len() as f64
+        },
+        median_um_per_s: quantile(0.5),
+        p10_um_per_s: quantile(0.1),
+        p90_um_per_s: quantile(0.9),
+        argmax_um: [
+            grid.position_um((arg / p) as u64 + 1),
+            grid.position_um((arg % p) as u64 + 1),
+        ],
+        histogram,
+        histogram_bin_um_per_s: bin,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(x: f64, y: f64) -> DVec2 {
+        DVec2::new(x, y)
+    }
+
+    #[test]
+    fn hull_drops_inner_and_collinear_points() {
+        let h = convex_hull(&[
+            v(0.0, 0.0),
+            v(1.0, 0.0),
+            v(0.5, 0.0),
+            v(1.0, 1.0),
+            v(0.0, 1.0),
+            v(0.5, 0.5),
+        ]);
+        assert_eq!(h, vec![v(0.0, 0.0), v(1.0, 0.0), v(1.0, 1.0), v(0.0, 1.0)]);
+    }
+
+    #[test]
+    fn authority_is_the_inscribed_radius_about_zero() {
+        // The square [-1,1]^2: 1 in every direction.
+        let sq = [v(1.0, 1.0), v(-1.0, 1.0), v(-1.0, -1.0), v(1.0, -1.0)];
+        assert!((authority(&sq) - 1.0).abs() < 1e-15);
+        // Shifted right by 0.5: the nearest side is at 0.5.
+        let shifted: Vec<DVec2> = sq.iter().map(|p| *p + v(0.5, 0.0)).collect();
+        assert!((authority(&shifted) - 0.5).abs() < 1e-15);
+        // 0 on the boundary, outside, or a flat hull: no authority.
+        assert_eq!(authority(&[v(0.0, 1.0), v(1.0, 0.0), v(-1.0, 0.0)]), 0.0);
+        assert_eq!(authority(&[v(1.0, 1.0), v(2.0, 1.0), v(1.0, 2.0)]), 0.0);
+        assert_eq!(authority(&[v(1.0, 1.0), v(-1.0, -1.0)]), 0.0);
+        // A triangle about 0: the distance to its nearest side.
+        let tri = [v(1.0, 0.0), v(-1.0, 1.0), v(-1.0, -1.0)];
+        // Its nearest sides are x + 2y = 1 and x - 2y = 1, at 1/sqrt(5) (x = -1 is at 1).
+        assert!(
+            (authority(&tri) - 1.0 / 5f64.sqrt()).abs() < 1e-12,
+            "{}",
+            authority(&tri)
+        );
+    }
+}
