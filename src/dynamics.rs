@@ -144,6 +144,13 @@ impl Coord {
     }
 }
 
+/// `min(y, 1 - y)` with `y = u x - cell`, rounded once from the exact value, so that mirrored
+/// points (`x` and `1 - x`) get bit-identical distances and hence crossing times.
+fn border_distance(x: Fraction, mode: u32, cell: i64) -> f64 {
+    let y = x * Fraction::from_integer(mode as i64) - Fraction::from_integer(cell);
+    to_f64(y.min(Fraction::from_integer(1) - y))
+}
+
 /// One coordinate under one mode, `A > 0`: where it starts, which cell it is in, and the
 /// equilibrium it settles at.
 #[derive(Clone, Copy, Debug)]
@@ -172,13 +179,19 @@ impl Motion {
                 y == 0.0 || y == 0.5
             }
         };
-        let y0 = Self::cell_position(start, mode, cell);
+        let d0 = match start.exact {
+            Some(r) => border_distance(r, mode, cell),
+            None => {
+                let y0 = Self::cell_position(start, mode, cell);
+                y0.min(1.0 - y0)
+            }
+        };
         Motion {
             start,
             mode,
             a,
             cell,
-            d0: y0.min(1.0 - y0),
+            d0,
             target: (!stays).then(|| frac(2 * cell + 1, 2 * mode as i64)),
         }
     }
@@ -227,8 +240,7 @@ impl Motion {
     /// The time (s) at which the coordinate is at `x`, for `x` strictly between the start and
     /// the target: `t = (ln tan(pi d_x) - ln tan(pi d_0)) / (2 pi A u^2)`.
     pub fn time_to(&self, x: Fraction) -> f64 {
-        let y = to_f64(x * Fraction::from_integer(self.mode as i64) - Fraction::from_integer(self.cell));
-        let d = y.min(1.0 - y);
+        let d = border_distance(x, self.mode, self.cell);
         ((ln_tan_pi(d) - ln_tan_pi(self.d0)) / self.rate()).max(0.0)
     }
 

@@ -203,3 +203,26 @@ fn print_graph_numbers() {
         }
     }
 }
+
+#[test]
+fn the_papers_four_edges_join_the_diagonal_to_one_triangle_only() {
+    // The paper: with E_3(1,1) -> E_3(1,2), E_3(1,2) -> E_1(1,1), E_6(3,3) -> E_6(3,2) and
+    // E_6(3,2) -> E_2(1,1) added, "the graph becomes strongly connected" in ]0,1/2[^2. By
+    // computation it does not: E_3(1,2) = (1/6, 1/2) lies on the invariant line x2 = 1/2, so
+    // only the E_6 pair links the diagonal, and only to the lower triangle.
+    let g = build(9, &[1, 2], false, true);
+    let quarter = region_report(&g, "quarter");
+    assert_eq!((quarter.vertices, quarter.sccs), (58, 2), "{quarter:?}");
+    assert!(region_report(&g, "0<x1<1/2, 0<x2, x2<=x1").one_scc);
+    assert!(region_report(&g, "0<x2<1/2, 0<x1, x1<x2").one_scc);
+    assert!(!region_report(&g, "0<x2<1/2, 0<x1, x1<=x2").one_scc);
+    // With every switching edge the quarter is one SCC, and G_9 falls into 9 SCCs: the four
+    // open quarters, the four half-lines x_i = 1/2 and the centre.
+    let s = build(9, &[1, 2], true, false);
+    assert!(region_report(&s, "quarter").one_scc);
+    let sizes: Vec<usize> = s.sccs().components.iter().map(Vec::len).collect();
+    assert_eq!(sizes, [58, 58, 58, 58, 9, 9, 9, 9, 1]);
+    for half in ["x1-half", "x2-half"] {
+        assert_eq!(region_report(&s, half).sccs, 3); // two half-lines and the centre
+    }
+}
