@@ -465,12 +465,13 @@ pub fn graph_command(args: &GraphArgs) -> Result<(), AppError> {
         switching: args.switching,
         paper_edges: args.paper_edges,
     };
-    let flag = if args.paper_edges && (n != 2 || args.modes < 6) {
-        "--paper-edges"
-    } else {
-        "--modes"
-    };
-    spec.check_size().map_err(|why| usage(flag, args.modes, why))?;
+    spec.check_size().map_err(|why| {
+        if args.paper_edges && (n != 2 || args.modes < 6) {
+            usage("--paper-edges", format!("with --modes {} --particles {n}", args.modes), why)
+        } else {
+            usage("--modes", args.modes, why)
+        }
+    })?;
     let regions = args
         .region
         .iter()
@@ -548,10 +549,14 @@ pub fn graph_command(args: &GraphArgs) -> Result<(), AppError> {
         );
     }
     for r in &reports {
+        let definition = if r.definition == r.region {
+            String::new()
+        } else {
+            format!(" ({})", r.definition)
+        };
         println!(
-            "  region {} ({}): {} vertices in {} SCC{}{}, largest {}; {} edges leave it{}",
+            "  region {}{definition}: {} vertices in {} SCC{}{}, largest {}; {} edges leave it{}",
             r.region,
-            r.definition,
             r.vertices,
             r.sccs,
             if r.sccs == 1 { "" } else { "s" },
