@@ -40,15 +40,6 @@ fn rk45(f: impl Fn(f64) -> f64, x0: f64, t: f64, rtol: f64) -> f64 {
             11.0 / 84.0,
         ],
     ];
-    const B5: [f64; 7] = [
-        35.0 / 384.0,
-        0.0,
-        500.0 / 1113.0,
-        125.0 / 192.0,
-        -2187.0 / 6784.0,
-        11.0 / 84.0,
-        0.0,
-    ];
     const B4: [f64; 7] = [
         5179.0 / 57600.0,
         0.0,
@@ -66,7 +57,8 @@ fn rk45(f: impl Fn(f64) -> f64, x0: f64, t: f64, rtol: f64) -> f64 {
             let xi = x + h * (0..i).map(|j| A[i][j] * k[j]).sum::<f64>();
             k[i] = f(xi);
         }
-        let x5 = x + h * (0..7).map(|i| B5[i] * k[i]).sum::<f64>();
+        // First same as last: the fifth-order weights are the last stage's row.
+        let x5 = x + h * (0..6).map(|i| A[6][i] * k[i]).sum::<f64>();
         let x4 = x + h * (0..7).map(|i| B4[i] * k[i]).sum::<f64>();
         let err = (x5 - x4).abs();
         let tol = rtol * x5.abs().max(1e-3);

@@ -2,18 +2,10 @@
 //! line and exit code 2 before any output is written; the machine-readable outputs keep their
 //! keys; the figures are written.
 
-use assert_cmd::Command;
+mod common;
+
+use common::{gridmap_bin as gridmap, gridmap_json as json};
 use std::fs;
-
-fn gridmap() -> Command {
-    Command::cargo_bin("gridmap").unwrap()
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let out = gridmap().args(args).arg("--json").output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).unwrap()
-}
 
 fn is_png(path: &std::path::Path) -> bool {
     fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 10_000)
@@ -25,25 +17,80 @@ fn bad_input_is_one_line_exit_2_and_no_file() {
     let png = dir.path().join("out.png");
     let p = png.to_str().unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["trajectory", "--from", "0.2,0.3", "--schedule", "0:1s", "-o", p], "unknown mode '0'"),
-        (vec!["trajectory", "--from", "0.2,0.3", "--schedule", "x:1s", "-o", p], "unknown mode 'x'"),
-        (vec!["trajectory", "--from", "0.2,0.3", "--schedule", "2000:1s", "-o", p], "unknown mode"),
-        (vec!["trajectory", "--from", "0.2,0.3", "--schedule", "1:-2s", "-o", p], "negative duration"),
-        (vec!["trajectory", "--from", "0.2,0.3", "--schedule", "1:2parsecs", "-o", p], "unknown unit"),
-        (vec!["trajectory", "--from", "0.2,0.3", "--schedule", "1", "-o", p], "MODE:DURATION"),
-        (vec!["trajectory", "--from", "0,0.5", "--schedule", "1:1s", "-o", p], "]0, 1["),
-        (vec!["trajectory", "--from", "1.2,0.3", "--schedule", "1:1s", "-o", p], "]0, 1["),
-        (vec!["trajectory", "--from", "900um,0.3", "--schedule", "1:1s", "-o", p], "]0, 1["),
-        (vec!["trajectory", "--from", "0.2,a", "--schedule", "1:1s", "-o", p], "not a number or fraction"),
-        (vec!["trajectory", "--from", "0.2,0.3", "--schedule", "1:1s", "--contrast", "-0.1", "-o", p], "--contrast"),
+        (
+            vec!["trajectory", "--from", "0.2,0.3", "--schedule", "0:1s", "-o", p],
+            "unknown mode '0'",
+        ),
+        (
+            vec!["trajectory", "--from", "0.2,0.3", "--schedule", "x:1s", "-o", p],
+            "unknown mode 'x'",
+        ),
+        (
+            vec!["trajectory", "--from", "0.2,0.3", "--schedule", "2000:1s", "-o", p],
+            "unknown mode",
+        ),
+        (
+            vec!["trajectory", "--from", "0.2,0.3", "--schedule", "1:-2s", "-o", p],
+            "negative duration",
+        ),
+        (
+            vec!["trajectory", "--from", "0.2,0.3", "--schedule", "1:2parsecs", "-o", p],
+            "unknown unit",
+        ),
+        (
+            vec!["trajectory", "--from", "0.2,0.3", "--schedule", "1", "-o", p],
+            "MODE:DURATION",
+        ),
+        (
+            vec!["trajectory", "--from", "0,0.5", "--schedule", "1:1s", "-o", p],
+            "]0, 1[",
+        ),
+        (
+            vec!["trajectory", "--from", "1.2,0.3", "--schedule", "1:1s", "-o", p],
+            "]0, 1[",
+        ),
+        (
+            vec!["trajectory", "--from", "900um,0.3", "--schedule", "1:1s", "-o", p],
+            "]0, 1[",
+        ),
+        (
+            vec!["trajectory", "--from", "0.2,a", "--schedule", "1:1s", "-o", p],
+            "not a number or fraction",
+        ),
+        (
+            vec![
+                "trajectory",
+                "--from",
+                "0.2,0.3",
+                "--schedule",
+                "1:1s",
+                "--contrast",
+                "-0.1",
+                "-o",
+                p,
+            ],
+            "--contrast",
+        ),
         (vec!["graph", "--modes", "0", "-o", p], "--modes"),
-        (vec!["graph", "--modes", "300", "--particles", "3", "-o", p], "2038522500 vertices"),
-        (vec!["graph", "--modes", "9", "--region", "0<x1<", "-o", p], "--region '0<x1<'"),
+        (
+            vec!["graph", "--modes", "300", "--particles", "3", "-o", p],
+            "2038522500 vertices",
+        ),
+        (
+            vec!["graph", "--modes", "9", "--region", "0<x1<", "-o", p],
+            "--region '0<x1<'",
+        ),
         (vec!["graph", "--modes", "9", "--region", "x1 x2", "-o", p], "--region"),
         (vec!["graph", "--modes", "5", "--paper-edges", "-o", p], "--paper-edges"),
-        (vec!["graph", "--modes", "5", "--particles", "4", "-o", p], "--particles"),
+        (
+            vec!["graph", "--modes", "5", "--particles", "4", "-o", p],
+            "--particles",
+        ),
         (vec!["graph", "--modes", "5", "--radii", "1um", "-o", p], "--radii"),
-        (vec!["graph", "--modes", "5", "--particles", "3", "-o", p], "two particles"),
+        (
+            vec!["graph", "--modes", "5", "--particles", "3", "-o", p],
+            "two particles",
+        ),
         (vec!["potential", "--mode", "0", "-o", p], "--mode"),
         (vec!["hull", "--at", "0.5", "--modes", "3,4", "-o", p], "--at"),
         (vec!["hull", "--at", "0.3,0.2", "--modes", "3,0", "-o", p], "--modes"),
@@ -80,7 +127,10 @@ fn graph_json_has_the_promised_keys_and_the_papers_sizes() {
     }
     assert_eq!(v["vertex_count"], 613);
     assert_eq!(v["vertices"].as_array().unwrap().len(), 613);
-    assert_eq!(v["edges"].as_array().unwrap().len() as u64, v["edge_count"].as_u64().unwrap());
+    assert_eq!(
+        v["edges"].as_array().unwrap().len() as u64,
+        v["edge_count"].as_u64().unwrap()
+    );
     let sccs = v["sccs"].as_array().unwrap();
     let members: u64 = sccs.iter().map(|s| s["members"].as_array().unwrap().len() as u64).sum();
     assert_eq!(members, 613);
@@ -101,9 +151,20 @@ fn graph_json_has_the_promised_keys_and_the_papers_sizes() {
 #[test]
 fn trajectory_reaches_e3_1_2_when_switched_inside_r3_1_2() {
     // fig:u1,N3: find the window from the command's own report, then switch inside it.
-    let v = json(&["trajectory", "--from", "1/6,1/6", "--schedule", "1:until-settled", "--through", "3"]);
+    let v = json(&[
+        "trajectory",
+        "--from",
+        "1/6,1/6",
+        "--schedule",
+        "1:until-settled",
+        "--through",
+        "3",
+    ]);
     let passages = v["trajectories"][0]["segments"][0]["passages"].as_array().unwrap();
-    let w = passages.iter().find(|p| p["region"] == "R3(1,2)").expect("passes R3(1,2)");
+    let w = passages
+        .iter()
+        .find(|p| p["region"] == "R3(1,2)")
+        .expect("passes R3(1,2)");
     let (a, b) = (w["enter_s"].as_f64().unwrap(), w["exit_s"].as_f64().unwrap());
     assert!(0.0 < a && a < b);
     let schedule = format!("1:{}s,3:until-settled", 0.5 * (a + b));
@@ -121,13 +182,29 @@ fn trajectory_csv_and_figures_are_written() {
     let csv = dir.path().join("t.csv");
     let png = dir.path().join("t.png");
     let out = gridmap()
-        .args(["trajectory", "--from", "1/6,5/6", "--schedule", "2:until-settled,3:until-settled"])
-        .args(["--samples", "50", "--csv", csv.to_str().unwrap(), "-o", png.to_str().unwrap()])
+        .args([
+            "trajectory",
+            "--from",
+            "1/6,5/6",
+            "--schedule",
+            "2:until-settled,3:until-settled",
+        ])
+        .args([
+            "--samples",
+            "50",
+            "--csv",
+            csv.to_str().unwrap(),
+            "-o",
+            png.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(text.contains("E2(1,2)") && text.contains("final state") && text.contains("E3(1,3)"), "{text}");
+    assert!(
+        text.contains("E2(1,2)") && text.contains("final state") && text.contains("E3(1,3)"),
+        "{text}"
+    );
     let body = fs::read_to_string(&csv).unwrap();
     let mut lines = body.lines();
     assert_eq!(lines.next(), Some("trajectory,segment,mode,t_s,x1,x2,x1_um,x2_um"));
@@ -160,7 +237,12 @@ fn hull_and_authority_agree_with_the_map() {
     let m = json(&["--modes", "5"]);
     assert_eq!(a["controllable"], m["interior"]);
     assert_eq!(a["points"], 25_281);
-    let hist: u64 = a["histogram"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).sum();
+    let hist: u64 = a["histogram"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
     assert_eq!(hist, a["controllable"].as_u64().unwrap());
     assert!(a["max_um_per_s"].as_f64().unwrap() >= a["p90_um_per_s"].as_f64().unwrap());
 }

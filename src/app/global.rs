@@ -198,6 +198,10 @@ pub struct TrajectoryArgs {
     /// List the regions of attraction R_k passed, for k = 1..K [default: the largest mode of the schedules].
     #[arg(long, value_name = "K", value_parser = mode_count, allow_hyphen_values = true)]
     pub through: Option<u32>,
+    /// Also draw the equilibria and region borders of these modes in the figure (e.g. 6)
+    /// [default: only the modes played].
+    #[arg(long, value_name = "LIST", value_parser = ModeSet::parse_list)]
+    pub draw_modes: Option<ModeSet>,
     #[command(flatten)]
     pub physics: PhysicsArgs,
     /// Samples per step in the CSV and the figure.
@@ -338,6 +342,7 @@ pub fn trajectory_command(args: &TrajectoryArgs) -> Result<(), AppError> {
             })
             .collect();
         let mut modes: Vec<u32> = runs.iter().flatten().map(|s| s.mode).collect();
+        modes.extend(args.draw_modes.iter().flat_map(|m| m.modes().iter().copied()));
         modes.sort_unstable();
         modes.dedup();
         let img = trajectory_png::figure(&paths, &modes, h_um).map_err(|e| AppError::Failed(e.to_string()))?;
@@ -467,7 +472,11 @@ pub fn graph_command(args: &GraphArgs) -> Result<(), AppError> {
     };
     spec.check_size().map_err(|why| {
         if args.paper_edges && (n != 2 || args.modes < 6) {
-            usage("--paper-edges", format!("with --modes {} --particles {n}", args.modes), why)
+            usage(
+                "--paper-edges",
+                format!("with --modes {} --particles {n}", args.modes),
+                why,
+            )
         } else {
             usage("--modes", args.modes, why)
         }

@@ -71,7 +71,15 @@ pub fn figure(graph: &ControllabilityGraph, sccs: &Sccs) -> io::Result<RgbImage>
         let rest = sccs.components.len() - coloured;
         if rest > 0 {
             let n: usize = sccs.components[coloured..].iter().map(Vec::len).sum();
-            entries.push((OTHER, format!("{rest} other SCCs: {n} vertices")));
+            let plural = |k: usize, one: &str, many: &str| format!("{k} {}", if k == 1 { one } else { many });
+            entries.push((
+                OTHER,
+                format!(
+                    "{} of {}",
+                    plural(rest, "other SCC", "other SCCs"),
+                    plural(n, "vertex", "vertices")
+                ),
+            ));
         }
         let count = |f: fn(&Witness) -> bool| graph.edges.iter().filter(|e| f(&e.witness)).count();
         let notes = vec![

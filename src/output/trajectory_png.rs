@@ -25,10 +25,11 @@ pub fn figure(paths: &[Path], modes: &[u32], h_um: f64) -> io::Result<RgbImage> 
         let (left, right) = root.split_horizontally(850);
         let axes = ("x\u{2081} = X\u{2081}/H", "x\u{2082} = X\u{2082}/H");
         let list: Vec<String> = modes.iter().map(|u| u.to_string()).collect();
-        let caption = format!("Trajectories under modes {}", list.join(", "));
+        let caption = format!("Trajectories over E_k and R_k, k = {}", list.join(", "));
         let mut c = chart(&left, &caption, 0.0..1.0, 0.0..1.0, axes)?;
         let mut entries = Vec::new();
-        for (m, &k) in modes.iter().enumerate() {
+        // Higher modes first, with smaller dots, so that the coarser grids stay visible on top.
+        for (m, &k) in modes.iter().enumerate().rev() {
             let shade = MODE_SHADES[m % MODE_SHADES.len()];
             let style = rgb(shade).stroke_width(1);
             // Borders j/k of the regions of attraction R_k.
@@ -45,9 +46,10 @@ pub fn figure(paths: &[Path], modes: &[u32], h_um: f64) -> io::Result<RgbImage> 
                     (1..=k).map(move |j| ((2 * i - 1) as f64 / (2 * k) as f64, (2 * j - 1) as f64 / (2 * k) as f64))
                 })
                 .collect();
-            c.draw_series(stable.into_iter().map(|p| Circle::new(p, 5, rgb(shade).filled())))
+            let radius = 4 + 2 * (modes.len() - 1 - m) as i32;
+            c.draw_series(stable.into_iter().map(|p| Circle::new(p, radius, rgb(shade).filled())))
                 .map_err(plot_error)?;
-            entries.push((shade, format!("E_{k} (dots), borders of R_{k} (lines)")));
+            entries.insert(0, (shade, format!("E_{k} (dots), borders of R_{k} (lines)")));
         }
         for (i, path) in paths.iter().enumerate() {
             let colour = rgb(PALETTE[i % PALETTE.len()]);

@@ -29,3 +29,19 @@ pub fn on_degenerate_line(grid: &Grid, k1: u64, k2: u64) -> bool {
     let (a, b) = (k1 * s, k2 * s);
     2 * a == m || 2 * b == m || a == b || a + b == m
 }
+
+/// The real binary.
+pub fn gridmap_bin() -> assert_cmd::Command {
+    assert_cmd::Command::cargo_bin("gridmap").unwrap()
+}
+
+/// Runs the binary with `args` and `--json`, expecting success; the parsed output.
+pub fn gridmap_json(args: &[&str]) -> serde_json::Value {
+    let out = gridmap_bin().args(args).arg("--json").output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
