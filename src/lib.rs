@@ -8,14 +8,19 @@
 
 pub mod analysis;
 pub mod app;
+pub mod authority;
 pub mod backend;
 pub mod class;
 pub mod cpu;
+pub mod dynamics;
+pub mod equilibria;
 pub mod fullgrid;
 pub mod gpu;
+pub mod graph;
 pub mod grid;
 pub mod model;
 pub mod output;
+pub mod region;
 pub mod sampling;
 pub mod statistics;
 pub mod sweep;

@@ -7,17 +7,11 @@ use std::fs;
 use std::path::Path;
 
 fn gridmap() -> Command {
-    Command::cargo_bin("gridmap").unwrap()
+    common::gridmap_bin()
 }
 
 fn json(args: &[&str]) -> serde_json::Value {
-    let out = gridmap().args(args).arg("--json").output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    common::gridmap_json(args)
 }
 
 #[test]

@@ -4,6 +4,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod global;
 pub mod ndmap;
 pub mod sweep;
 
@@ -119,6 +120,11 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
         Some(Command::Sweep(args)) => sweep::sweep_command(&args, &choice),
         Some(Command::Merge(args)) => sweep::merge_command(&args),
         Some(Command::Wendel(args)) => sweep::wendel_command(&args, &choice),
+        Some(Command::Trajectory(args)) => global::trajectory_command(&args),
+        Some(Command::Graph(args)) => global::graph_command(&args),
+        Some(Command::Potential(args)) => global::potential_command(&args),
+        Some(Command::Hull(args)) => global::hull_command(&args),
+        Some(Command::Authority(args)) => global::authority_command(&args),
     }
 }
 
@@ -311,6 +317,72 @@ pub(crate) struct MapOptions {
     pub(crate) hull: Hull,
 }
 
+/// The device of eq. (4) from the physics options, validated: one radius per particle,
+/// contrast factors (one or one per particle, nonzero), mode energies (one or one per mode,
+/// positive).
+fn physics_from(
+    radii: &[crate::units::Length],
+    contrast: &str,
+    energy: &str,
+    viscosity: f64,
+    height: crate::units::Length,
+    particles: usize,
+    n_modes: usize,
+) -> Result<Physics, AppError> {
+    let list = |v: &[crate::units::Length]| v.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(",");
+    if radii.len() != particles {
+        return Err(usage(
+            "--radii",
+            list(radii),
+            format!("needs one radius per particle ({particles}), got {}", radii.len()),
+        ));
+    }
+    if let Some(bad) = radii.iter().find(|r| !r.is_positive()) {
+        return Err(usage(
+            "--radii",
+            list(radii),
+            format!("radii must be positive, got {bad}"),
+        ));
+    }
+    let contrast_factors = number_list(contrast, particles, "particle", |v| {
+        if v == 0.0 {
+            Err("a contrast factor of 0 means the particle does not move; give a nonzero value".into())
+        } else {
+            Ok(())
+        }
+    })
+    .map_err(|why| usage("--contrast", contrast, why))?;
+    let energies = number_list(energy, n_modes, "mode", |v| {
+        if v > 0.0 {
+            Ok(())
+        } else {
+            Err(format!("acoustic energy densities must be positive, got {v}"))
+        }
+    })
+    .map_err(|why| usage("--energy", energy, why))?;
+    Ok(Physics {
+        height,
+        viscosity,
+        particles: radii
+            .iter()
+            .zip(&contrast_factors)
+            .map(|(&radius, &contrast)| Particle { radius, contrast })
+            .collect(),
+        energy: energies,
+    })
+}
+
+/// The default radii of `particles` particles: 1 um and 2 um, then 1.5 um.
+fn default_radii(particles: usize) -> Vec<crate::units::Length> {
+    (0..particles)
+        .map(|i| match i {
+            0 => crate::units::Length::from_um(1),
+            1 => crate::units::Length::from_um(2),
+            _ => crate::units::Length::parse("1.5um").expect("a valid length"),
+        })
+        .collect()
+}
+
 fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
     let grid = if args.particles == 2 {
         grid_from(&args.grid)?
@@ -322,61 +394,19 @@ fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
         None => ModeSet::first(args.modes).map_err(|why| usage("--modes", args.modes, why))?,
     };
     let dims = args.particles as usize;
-    let default_radii: Vec<crate::units::Length>;
     let radii = match &args.radii {
-        Some(list) => &list.0,
-        None => {
-            default_radii = (0..dims)
-                .map(|i| match i {
-                    0 => crate::units::Length::from_um(1),
-                    1 => crate::units::Length::from_um(2),
-                    _ => crate::units::Length::parse("1.5um").expect("a valid length"),
-                })
-                .collect();
-            &default_radii
-        }
+        Some(list) => list.0.clone(),
+        None => default_radii(dims),
     };
-    let list = |v: &[crate::units::Length]| v.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(",");
-    if radii.len() != dims {
-        return Err(usage(
-            "--radii",
-            list(radii),
-            format!("needs one radius per particle ({dims}), got {}", radii.len()),
-        ));
-    }
-    if let Some(bad) = radii.iter().find(|r| !r.is_positive()) {
-        return Err(usage(
-            "--radii",
-            list(radii),
-            format!("radii must be positive, got {bad}"),
-        ));
-    }
-    let contrast = number_list(&args.contrast, dims, "particle", |v| {
-        if v == 0.0 {
-            Err("a contrast factor of 0 means the particle does not move; give a nonzero value".into())
-        } else {
-            Ok(())
-        }
-    })
-    .map_err(|why| usage("--contrast", &args.contrast, why))?;
-    let energy = number_list(&args.energy, modes.len(), "mode", |v| {
-        if v > 0.0 {
-            Ok(())
-        } else {
-            Err(format!("acoustic energy densities must be positive, got {v}"))
-        }
-    })
-    .map_err(|why| usage("--energy", &args.energy, why))?;
-    let physics = Physics {
-        height: args.grid.height,
-        viscosity: args.viscosity,
-        particles: radii
-            .iter()
-            .zip(&contrast)
-            .map(|(&radius, &contrast)| Particle { radius, contrast })
-            .collect(),
-        energy,
-    };
+    let physics = physics_from(
+        &radii,
+        &args.contrast,
+        &args.energy,
+        args.viscosity,
+        args.grid.height,
+        dims,
+        modes.len(),
+    )?;
     check_output("--output", &args.output)?;
     check_output("--csv", &args.csv)?;
     let keep = args.output.is_some() || args.csv.is_some();

@@ -49,7 +49,7 @@ pub fn on_degenerate_line(grid: &Grid, k1: u64, k2: u64) -> bool {
 pub fn refuses(args: &[&str], needle: &str) {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("map.png");
-    let mut cmd = assert_cmd::Command::cargo_bin("gridmap").unwrap();
+    let mut cmd = gridmap_bin();
     cmd.args(args);
     // `wendel` writes no file; everything else is given one to (not) write.
     if args.first() != Some(&"wendel") {
@@ -84,4 +84,20 @@ pub fn gpu() -> Option<Backend> {
         }
     })
     .clone()
+}
+
+/// The real binary.
+pub fn gridmap_bin() -> assert_cmd::Command {
+    assert_cmd::Command::cargo_bin("gridmap").unwrap()
+}
+
+/// Runs the binary with `args` and `--json`, expecting success; the parsed output.
+pub fn gridmap_json(args: &[&str]) -> serde_json::Value {
+    let out = gridmap_bin().args(args).arg("--json").output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
 }
