@@ -57,6 +57,9 @@ pub enum Command {
     /// Checks the n-dimensional test against Wendel's theorem: the share of N Gaussian vectors
     /// in R^P that positively span, measured, with its Wilson interval and the exact value.
     Wendel(WendelArgs),
+    /// Regenerates every figure of the paper that has data behind it and writes REPORT.md and
+    /// report.json: each number the paper states beside gridmap's, and whether they agree.
+    Reproduce(ReproduceArgs),
     /// Simulates a schedule of modes from a start state in closed form: the state at each
     /// switch, the regions of attraction passed, the final state; PNG and CSV of the path.
     Trajectory(super::global::TrajectoryArgs),
@@ -274,6 +277,18 @@ pub struct WendelArgs {
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Folder for the figures, REPORT.md and report.json.
+    #[arg(short, long, value_name = "DIR", default_value = "out")]
+    pub output: PathBuf,
+    /// Fewer samples (300 per (p, N) instead of the paper's 3,000): seconds instead of a minute.
+    #[arg(long)]
+    pub quick: bool,
+    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
+    pub seed: u64,
 }
 
 /// The most particles a sampled command takes (the tableau of one test grows as p N).

@@ -6,6 +6,7 @@ pub mod args;
 pub mod bench;
 pub mod global;
 pub mod ndmap;
+pub mod reproduce;
 pub mod sweep;
 
 use crate::analysis::{MapSummary, ModesSummary, Visit, memory_needed, run_map, run_mode_counts};
@@ -120,6 +121,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
         Some(Command::Sweep(args)) => sweep::sweep_command(&args, &choice),
         Some(Command::Merge(args)) => sweep::merge_command(&args),
         Some(Command::Wendel(args)) => sweep::wendel_command(&args, &choice),
+        Some(Command::Reproduce(args)) => reproduce::reproduce_command(&args, &choice),
         Some(Command::Trajectory(args)) => global::trajectory_command(&args),
         Some(Command::Graph(args)) => global::graph_command(&args),
         Some(Command::Potential(args)) => global::potential_command(&args),

@@ -1,0 +1,96 @@
+//! `gridmap reproduce --quick`: every figure file and the report are produced, and the numbers
+//! with an exact value (the grid counts, the graph's components) are the ones the commands
+//! compute on their own.
+
+mod common;
+use common::gridmap_bin;
+
+#[test]
+fn quick_reproduce_writes_every_figure_and_exact_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = gridmap_bin()
+        .args(["--backend", "cpu", "reproduce", "--quick", "-o"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("report.json")).unwrap()).unwrap();
+    let figures = report["figures"].as_array().unwrap();
+    let labels: Vec<&str> = figures.iter().map(|f| f["figure"].as_str().unwrap()).collect();
+    for want in [
+        "fig:pattern:k3",
+        "fig:steady_switch",
+        "fig:u1,N3",
+        "fig:noDiag",
+        "fig:with-diag N9",
+        "fig:example_cvxhull",
+        "fig:grid",
+        "fig:multiple_part",
+    ] {
+        assert!(labels.contains(&want), "no {want} in {labels:?}");
+    }
+    let md = std::fs::read_to_string(dir.path().join("REPORT.md")).unwrap();
+    for f in figures {
+        let file = f["file"].as_str().unwrap();
+        let img = image::open(dir.path().join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(
+            img.width() >= 400 && img.height() >= 300,
+            "{file} is {}x{}",
+            img.width(),
+            img.height()
+        );
+        assert!(md.contains(&format!("]({file})")), "REPORT.md does not embed {file}");
+        assert!(f["seconds"].as_f64().unwrap() >= 0.0);
+    }
+    for key in ["version", "backend", "seed", "elapsed_s", "rows"] {
+        assert!(report.get(key).is_some(), "report.json lacks {key}");
+    }
+    let rows = report["rows"].as_array().unwrap();
+    let row = |figure: &str, claim_part: &str| -> &serde_json::Value {
+        rows.iter()
+            .find(|r| r["figure"] == figure && r["claim"].as_str().unwrap().contains(claim_part))
+            .unwrap_or_else(|| panic!("no row {figure} / {claim_part}"))
+    };
+    // Exact values, as the map and the graph commands compute them (tests/cli.rs, tests/graph.rs).
+    let n5 = row("fig:grid", "N = 5");
+    assert_eq!(n5["strict"], "58.13 % (14696 cells)");
+    assert_eq!(n5["closed"], "58.42 % (14768 cells)");
+    assert_eq!(n5["agrees"], true);
+    let n10 = row("fig:grid", "N = 10");
+    assert_eq!(
+        (n10["strict"].as_str(), n10["closed"].as_str()),
+        (Some("78.19 %"), Some("78.48 %"))
+    );
+    assert_eq!(
+        row("fig:noDiag", "mutually reachable")["gridmap"],
+        "20 vertices in 1 SCC(s)"
+    );
+    assert_eq!(row("fig:noDiag", "invariant")["agrees"], true);
+    let four = row("fig:with-diag N9", "four extra edges");
+    assert_eq!(four["agrees"], false);
+    assert!(
+        four["gridmap"].as_str().unwrap().starts_with("58 vertices in 2 SCCs"),
+        "{four}"
+    );
+    // Sampled values: inside their own Wilson interval, and the disagreements say why.
+    for r in rows {
+        if r["agrees"] == false {
+            assert!(!r["note"].as_str().unwrap().is_empty(), "{r} disagrees without a note");
+        }
+    }
+}
+
+#[test]
+fn reproduce_refuses_an_unwritable_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let out = gridmap_bin()
+        .args(["reproduce", "--quick", "-o"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: -o"));
+}
