@@ -85,15 +85,95 @@ fn machine() -> String {
     )
 }
 
+/// One measured workload on one engine, for the summary table.
+struct Entry {
+    /// "cpu", "gpu <adapter>", or "peer".
+    engine: String,
+    what: String,
+    seconds: f64,
+    rate: f64,
+    unit: &'static str,
+}
+
+/// Splits "engine: what" as the rows are named.
+fn entries_of<'a>(rows: impl Iterator<Item = (&'a str, f64, f64)>, unit: &'static str) -> Vec<Entry> {
+    rows.map(|(name, seconds, rate)| {
+        let (engine, what) = name.split_once(": ").unwrap_or(("cpu", name));
+        let engine = if engine == "process" { "cpu" } else { engine };
+        Entry {
+            engine: engine.to_string(),
+            what: what.to_string(),
+            seconds,
+            rate,
+            unit,
+        }
+    })
+    .collect()
+}
+
 pub fn bench_command(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
     use super::args::BenchSuite;
+    let mut entries = Vec::new();
     if args.suite != BenchSuite::Grid {
-        sweep_bench(args, request)?;
+        entries.extend(sweep_bench(args, request)?);
     }
-    if args.suite == BenchSuite::Sweep {
-        return Ok(());
+    if args.suite != BenchSuite::Sweep {
+        entries.extend(grid_bench(args, request)?);
     }
-    grid_bench(args, request)
+    if !args.json {
+        print_summary(&entries);
+    }
+    Ok(())
+}
+
+fn short_time(s: f64) -> String {
+    if s < 1.0 {
+        format!("{:.2} ms", s * 1e3)
+    } else {
+        format!("{s:.2} s")
+    }
+}
+
+/// One table: every workload, each engine's time and rate, and the ratios, all from this run.
+fn print_summary(entries: &[Entry]) {
+    let mut whats: Vec<&str> = Vec::new();
+    for e in entries {
+        if !whats.contains(&e.what.as_str()) {
+            whats.push(&e.what);
+        }
+    }
+    let gpu = entries
+        .iter()
+        .find(|e| e.engine.starts_with("gpu"))
+        .map(|e| e.engine.clone());
+    let find = |engine: &str, what: &str| entries.iter().find(|e| e.engine == engine && e.what == what);
+    println!();
+    println!(
+        "summary (one run): workload | cpu | {} | python peer | gpu/cpu | cpu/peer (rates)",
+        gpu.as_deref().unwrap_or("gpu: none opened")
+    );
+    let width = whats.iter().map(|w| w.len()).max().unwrap_or(30);
+    for what in whats {
+        let cell = |e: Option<&Entry>| {
+            e.map(|e| format!("{} ({:.2e} {}/s)", short_time(e.seconds), e.rate, e.unit))
+                .unwrap_or_else(|| "-".into())
+        };
+        let cpu = find("cpu", what);
+        let g = gpu.as_deref().and_then(|g| find(g, what));
+        let peer = find("peer", what);
+        let ratio = |a: Option<&Entry>, b: Option<&Entry>| match (a, b) {
+            (Some(a), Some(b)) => format!("{:.2}", a.rate / b.rate),
+            _ => "-".into(),
+        };
+        println!(
+            "{what:<width$} | {:>26} | {:>26} | {:>26} | {:>7} | {:>8}",
+            cell(cpu),
+            cell(g),
+            cell(peer),
+            ratio(g, cpu),
+            ratio(cpu, peer)
+        );
+    }
 }
 
 /// The CPU path always; a GPU adapter too when one opens (software ones included: the point
@@ -115,7 +195,7 @@ fn bench_backends(request: &super::BackendRequest) -> Result<Vec<(String, Backen
     Ok(backends)
 }
 
-fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
+fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<Entry>, AppError> {
     let h = Length::from_um(800);
     let paper = Grid::new(Length::from_um(5), h, 2).map_err(AppError::Failed)?;
     let large = Grid::new(args.large_spacing, h, 2)
@@ -238,9 +318,25 @@ fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), A
         peak_rss_mb: peak_rss_mb(),
         peer,
     };
+    let mut entries = entries_of(
+        report
+            .rows
+            .iter()
+            .map(|r| (r.workload.as_str(), r.median_s, r.cells_per_s)),
+        "cells",
+    );
+    if let Some(p) = &report.peer {
+        entries.push(Entry {
+            engine: "peer".into(),
+            what: "paper grid 159^2, N=5, counts, all cells".into(),
+            seconds: p.seconds,
+            rate: (paper.points * paper.points) as f64 / p.seconds,
+            unit: "cells",
+        });
+    }
     if args.json {
         println!("{}", serde_json::to_string(&report).expect("report serialises"));
-        return Ok(());
+        return Ok(entries);
     }
     println!("gridmap bench on {} ({} threads)", report.machine, report.threads);
     let width = report.rows.iter().map(|r| r.workload.len()).max().unwrap_or(40);
@@ -271,7 +367,7 @@ fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), A
             p.speedup
         );
     }
-    Ok(())
+    Ok(entries)
 }
 
 fn run_peer(args: &BenchArgs, ours: u64, ours_s: f64) -> Result<PeerResult, AppError> {
@@ -332,7 +428,7 @@ struct SweepPeer {
     full_sweep_s: f64,
 }
 
-fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
+fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<Entry>, AppError> {
     use crate::sampling::Positions;
     use crate::sweep::{Method, SweepSpec, run_sweep, run_wendel};
     let grid = Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(AppError::Failed)?;
@@ -357,6 +453,10 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), 
     let mut paper_rate = f64::NAN;
     for (name, backend) in &backends {
         let mut sweep_row = |what: &str, spec: &SweepSpec, method: Method, repeat: u32| -> Result<f64, AppError> {
+            if let Err(why) = backend.nd_fits(spec.particles.1, spec.modes.1) {
+                super::note(&format!("skipping {what} on {name}: {why}"));
+                return Ok(f64::NAN);
+            }
             let mut failed = None;
             let (t, counts) = time(repeat, || {
                 run_sweep(backend, spec, (0, spec.samples), method, &|_| {}).unwrap_or_else(|e| {
@@ -393,6 +493,10 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), 
             args.repeat.min(3),
         )?;
         sweep_row("p=60, N=600, 1000 continuous samples", &large, Method::Direct, 1)?;
+        if let Err(why) = backend.nd_fits(30, 64) {
+            super::note(&format!("skipping wendel p=30, N=64 on {name}: {why}"));
+            continue;
+        }
         let (t, counts) = time(1, || run_wendel(backend, 30, 64, 100_000, 1, &|_| {}));
         let counts = counts.map_err(|e| AppError::Failed(format!("benchmark on {name} failed: {e}")))?;
         rows.push(SweepRow {
@@ -455,9 +559,25 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), 
         rows,
         peer,
     };
+    let mut entries = entries_of(
+        report
+            .rows
+            .iter()
+            .map(|r| (r.workload.as_str(), r.seconds, r.tests_per_s)),
+        "tests",
+    );
+    if let Some(p) = &report.peer {
+        entries.push(Entry {
+            engine: "peer".into(),
+            what: "paper sweep p=2..10, N=2..20, 3000 grid samples (threshold search)".into(),
+            seconds: p.full_sweep_s,
+            rate: p.tests_per_s,
+            unit: "tests",
+        });
+    }
     if args.json {
         println!("{}", serde_json::to_string(&report).expect("report serialises"));
-        return Ok(());
+        return Ok(entries);
     }
     println!(
         "gridmap bench --suite sweep on {} ({} threads)",
@@ -481,5 +601,5 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), 
             p.samples_per_cell, p.tests, p.seconds, p.tests_per_s, p.full_sweep_s, p.speedup
         );
     }
-    Ok(())
+    Ok(entries)
 }
