@@ -224,22 +224,8 @@ impl Interior2dKernel {
             ctx.queue.submit([enc.finish()]);
             let read_len = 16 + if classes.is_some() { rows * row_bytes } else { 0 };
             let slice = staging.slice(0..read_len);
-            let (tx, rx) = std::sync::mpsc::channel();
-            slice.map_async(wgpu::MapMode::Read, move |r| {
-                let _ = tx.send(r);
-            });
-            dev.poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| format!("waiting for the GPU failed: {}", one_line(e)))?;
-            if let Some(f) = ctx.failure() {
-                return Err(format!("the GPU reported: {f}"));
-            }
-            rx.recv()
-                .map_err(|_| "the GPU readback was dropped".to_string())?
-                .map_err(|e| format!("reading back from the GPU failed: {e}"))?;
             {
-                let view = slice
-                    .get_mapped_range()
-                    .map_err(|e| format!("reading back from the GPU failed: {e}"))?;
+                let view = ctx.read_back(&slice)?;
                 let c: &[u32] = bytemuck::cast_slice(&view[..16]);
                 total = total.merge(ClassCounts([c[0] as u64, c[1] as u64, c[2] as u64, c[3] as u64]));
                 if let Some(out) = classes.as_deref_mut() {

@@ -271,22 +271,8 @@ impl InteriorNdKernel {
             enc.copy_buffer_to_buffer(&margins_buf, 0, &staging, codes_bytes, n * real);
             ctx.queue.submit([enc.finish()]);
             let slice = staging.slice(..);
-            let (tx, rx) = std::sync::mpsc::channel();
-            slice.map_async(wgpu::MapMode::Read, move |r| {
-                let _ = tx.send(r);
-            });
-            dev.poll(wgpu::PollType::wait_indefinitely())
-                .map_err(|e| format!("waiting for the GPU failed: {}", one_line(e)))?;
-            if let Some(f) = ctx.failure() {
-                return Err(format!("the GPU reported: {f}"));
-            }
-            rx.recv()
-                .map_err(|_| "the GPU readback was dropped".to_string())?
-                .map_err(|e| format!("reading back from the GPU failed: {e}"))?;
             {
-                let view = slice
-                    .get_mapped_range()
-                    .map_err(|e| format!("reading back from the GPU failed: {e}"))?;
+                let view = ctx.read_back(&slice)?;
                 let (s, e) = (start as usize, (start + n) as usize);
                 codes[2 * s..2 * e].copy_from_slice(bytemuck::cast_slice(&view[..(n * 8) as usize]));
                 let m = &view[codes_bytes as usize..(codes_bytes + n * real) as usize];

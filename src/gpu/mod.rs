@@ -163,6 +163,27 @@ impl GpuContext {
         })
     }
 
+    /// Maps `slice` of a staging buffer after the submitted work, waiting for the device and
+    /// turning a device loss, a validation error or a failed mapping into one message.
+    pub fn read_back<'a>(&self, slice: &wgpu::BufferSlice<'a>) -> Result<wgpu::BufferView, String> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| format!("waiting for the GPU failed: {}", one_line(e)))?;
+        if let Some(f) = self.failure() {
+            return Err(format!("the GPU reported: {f}"));
+        }
+        rx.recv()
+            .map_err(|_| "the GPU readback was dropped".to_string())?
+            .map_err(|e| format!("reading back from the GPU failed: {e}"))?;
+        slice
+            .get_mapped_range()
+            .map_err(|e| format!("reading back from the GPU failed: {e}"))
+    }
+
     /// The first error the device reported, if any.
     pub fn failure(&self) -> Option<String> {
         self.failure.lock().unwrap().clone()

@@ -1,7 +1,8 @@
 //! The p-particle map (p > 2) as a picture: over (x1, x2), the share of cells that are locally
 //! controllable across the other coordinates x3..xp, as a heat map with a colour bar.
 
-use super::figure::{BACKGROUND, FONT, ensure_font, plot_error, thousands};
+use super::figure::{FONT, ensure_font, plot_error, thousands};
+use super::map_png::{paint_cells, state_axes};
 use crate::class::{ClassCounts, Hull};
 use crate::grid::Grid;
 use image::RgbImage;
@@ -59,25 +60,7 @@ pub fn fraction_map(grid: &Grid, plane: &[ClassCounts], labels: &FractionLabels)
             hull.name(),
             labels.counts.percent(hull)
         );
-        let mut chart = ChartBuilder::on(&left)
-            .caption(title, (FONT, 22))
-            .margin(16)
-            .x_label_area_size(50)
-            .y_label_area_size(64)
-            .build_cartesian_2d(0f64..h_um, 0f64..h_um)
-            .map_err(plot_error)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .y_label_formatter(&|v| format!("{v:.0}"))
-            .x_desc("x\u{2081} (\u{b5}m)")
-            .y_desc("x\u{2082} (\u{b5}m)")
-            .label_style((FONT, 15))
-            .axis_desc_style((FONT, 17))
-            .draw()
-            .map_err(plot_error)?;
-        plot_px = chart.plotting_area().get_pixel_range();
+        plot_px = state_axes(&left, title, h_um)?;
         // Colour bar: 0 % at the bottom, 100 % at the top.
         let mut bar = ChartBuilder::on(&right)
             .margin_top(56)
@@ -125,28 +108,10 @@ pub fn fraction_map(grid: &Grid, plane: &[ClassCounts], labels: &FractionLabels)
             buf[o..o + 3].copy_from_slice(&ramp(share));
         }
     }
-    let (xr, yr) = plot_px;
-    let (x0, x1, y0, y1) = (xr.start, xr.end, yr.start, yr.end);
-    let sp = grid.spacing.micrometers();
-    let pts = grid.points as i64;
-    let index = |um: f64| -> Option<usize> {
-        let k = (um / sp).round() as i64;
-        (1..=pts).contains(&k).then(|| (k - 1) as usize)
-    };
-    for py in y0..y1 {
-        let x2 = h_um * (1.0 - (py - y0) as f64 / (y1 - y0) as f64) - 0.5 * h_um / (y1 - y0) as f64;
-        for px in x0..x1 {
-            let x1_um = h_um * ((px - x0) as f64 + 0.5) / (x1 - x0) as f64;
-            let rgb = match (index(x1_um), index(x2)) {
-                (Some(i1), Some(i2)) => {
-                    let c = &plane[i1 * pts as usize + i2];
-                    ramp(c.controllable(hull) as f64 / c.total().max(1) as f64)
-                }
-                _ => BACKGROUND,
-            };
-            let o = ((py as u32 * w + px as u32) * 3) as usize;
-            buf[o..o + 3].copy_from_slice(&rgb);
-        }
-    }
+    let pts = grid.points as usize;
+    paint_cells(&mut buf, w, plot_px, grid, |i1, i2| {
+        let c = &plane[i1 * pts + i2];
+        ramp(c.controllable(hull) as f64 / c.total().max(1) as f64)
+    });
     Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
 }

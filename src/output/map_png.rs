@@ -53,25 +53,7 @@ pub fn figure_map(grid: &Grid, classes: &[u8], labels: &MapLabels) -> io::Result
             hull.name(),
             labels.counts.percent(hull)
         );
-        let mut chart = ChartBuilder::on(&left)
-            .caption(title, (FONT, 22))
-            .margin(16)
-            .x_label_area_size(50)
-            .y_label_area_size(64)
-            .build_cartesian_2d(0f64..h_um, 0f64..h_um)
-            .map_err(plot_error)?;
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .y_label_formatter(&|v| format!("{v:.0}"))
-            .x_desc("x\u{2081} (\u{b5}m)")
-            .y_desc("x\u{2082} (\u{b5}m)")
-            .label_style((FONT, 15))
-            .axis_desc_style((FONT, 17))
-            .draw()
-            .map_err(plot_error)?;
-        plot_px = chart.plotting_area().get_pixel_range();
+        plot_px = state_axes(&left, title, h_um)?;
 
         let under = if hull == Hull::Strict {
             "boundary counts as not controllable"
@@ -131,9 +113,57 @@ pub fn figure_map(grid: &Grid, classes: &[u8], labels: &MapLabels) -> io::Result
         }
         root.present().map_err(plot_error)?;
     }
-    // The cells, painted into the plotting area by nearest sampling of each pixel's centre.
+    let p = grid.points as usize;
+    paint_cells(&mut buf, w, plot_px, grid, |i1, i2| {
+        cell_colour(Class::from_code(classes[i1 * p + i2]), hull)
+    });
+    Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
+}
+
+/// Pixel ranges (x, y) of a plotting area.
+pub type PlotPixels = (std::ops::Range<i32>, std::ops::Range<i32>);
+
+/// The axes of a picture over the two-particle state space: x1 and x2 in micrometres from 0
+/// to the channel height, with a title. Returns the plotting area's pixel range.
+pub fn state_axes(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    title: String,
+    h_um: f64,
+) -> io::Result<PlotPixels> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 22))
+        .margin(16)
+        .x_label_area_size(50)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0f64..h_um, 0f64..h_um)
+        .map_err(plot_error)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v:.0}"))
+        .x_desc("x\u{2081} (\u{b5}m)")
+        .y_desc("x\u{2082} (\u{b5}m)")
+        .label_style((FONT, 15))
+        .axis_desc_style((FONT, 17))
+        .draw()
+        .map_err(plot_error)?;
+    Ok(chart.plotting_area().get_pixel_range())
+}
+
+/// Paints every pixel of the plotting area `plot_px` of an RGB buffer `width` pixels wide with
+/// `colour(i1, i2)` of the grid cell nearest the pixel's centre (0-based indices), and the
+/// background between the last cell and the wall.
+pub fn paint_cells(
+    buf: &mut [u8],
+    width: u32,
+    plot_px: PlotPixels,
+    grid: &Grid,
+    colour: impl Fn(usize, usize) -> [u8; 3],
+) {
     let (xr, yr) = plot_px;
     let (x0, x1, y0, y1) = (xr.start, xr.end, yr.start, yr.end);
+    let h_um = grid.height.micrometers();
     let sp = grid.spacing.micrometers();
     let p = grid.points as i64;
     let index = |um: f64| -> Option<usize> {
@@ -145,12 +175,11 @@ pub fn figure_map(grid: &Grid, classes: &[u8], labels: &MapLabels) -> io::Result
         for px in x0..x1 {
             let x1_um = h_um * ((px - x0) as f64 + 0.5) / (x1 - x0) as f64;
             let rgb = match (index(x1_um), index(x2)) {
-                (Some(i1), Some(i2)) => cell_colour(Class::from_code(classes[i1 * p as usize + i2]), hull),
+                (Some(i1), Some(i2)) => colour(i1, i2),
                 _ => BACKGROUND,
             };
-            let o = ((py as u32 * w + px as u32) * 3) as usize;
+            let o = ((py as u32 * width + px as u32) * 3) as usize;
             buf[o..o + 3].copy_from_slice(&rgb);
         }
     }
-    Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
 }
