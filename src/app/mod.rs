@@ -415,7 +415,7 @@ fn map_options(args: &MapArgs) -> Result<MapOptions, AppError> {
     if args.particles == 2 {
         check_memory(&grid, modes.len(), keep, args.raw)?;
     } else {
-        ndmap::check_nd(&grid, modes.len(), args)?;
+        ndmap::check_nd(&grid, args)?;
     }
     Ok(MapOptions {
         grid,

@@ -65,7 +65,7 @@ pub fn nd_grid(args: &MapArgs) -> Result<Grid, AppError> {
 }
 
 /// Memory of a p-dimensional run: one byte per cell for a table, per-(x1, x2) counts.
-pub fn check_nd(grid: &Grid, _n_modes: usize, args: &MapArgs) -> Result<(), AppError> {
+pub fn check_nd(grid: &Grid, args: &MapArgs) -> Result<(), AppError> {
     if args.raw {
         return Err(usage(
             "--raw",
