@@ -10,7 +10,8 @@ use std::path::PathBuf;
 
 const ABOUT: &str = "Which configurations of particles can multi-modal acoustic actuation steer? \
 Maps local controllability (0 in the interior of the convex hull of the mode vectors, eq. (13) of the paper) \
-over the two-particle state space of a 1-D standing-wave channel.";
+over the state space of p particles in a 1-D standing-wave channel (two by default), samples it for many \
+particles, and builds the global controllability graph of section III.";
 
 #[derive(Parser, Debug)]
 #[command(name = "gridmap", version, about = ABOUT, subcommand_negates_reqs = true)]
@@ -41,9 +42,9 @@ pub enum Command {
     /// The controllable percentage for N = FROM..TO (modes 1..N) on one grid, and the smallest
     /// N reaching the target (the paper: about 10 for 80 %).
     Modes(ModesArgs),
-    /// Times the paper grid and a 64 M-cell grid (counts only) and prints cells per second,
-    /// on the CPU path and on a GPU adapter when one opens; with --peer, runs the Python way
-    /// of doing it beside.
+    /// Times the paper grid and a 64 M-cell grid (--suite grid), the paper's sweep, p = 60 /
+    /// N = 600 and Wendel (--suite sweep), or both, on the CPU path and on a GPU adapter when
+    /// one opens, with one summary table; with --peer, runs the Python way of doing it beside.
     Bench(BenchArgs),
     /// Lists every GPU adapter found (name, backend, device type, the limits that matter).
     Adapters(AdaptersArgs),
