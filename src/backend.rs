@@ -86,9 +86,13 @@ pub struct BackendInfo {
     pub adapter: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub device_type: Option<String>,
-    /// Floating-point precision of the kernels and the cross-product tolerance used with it.
+    /// Floating-point precision of the kernels and the cross-product tolerance of the
+    /// two-particle kernel used with it.
     pub precision: &'static str,
     pub cross_rel_tol: f64,
+    /// The margin band of the n-dimensional kernel, for runs that used it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub margin_tol: Option<f64>,
 }
 
 /// Rows per CPU dispatch: enough work per task to amortise scheduling, small enough to
@@ -105,6 +109,7 @@ impl Backend {
                 device_type: None,
                 precision: "f64",
                 cross_rel_tol: crate::cpu::interior2d::CROSS_REL_TOL,
+                margin_tol: None,
             },
             Backend::Gpu(g) => {
                 let (precision, cross_rel_tol) = g.ctx.precision();
@@ -115,6 +120,7 @@ impl Backend {
                     device_type: Some(g.ctx.adapter.device_type.clone()),
                     precision,
                     cross_rel_tol,
+                    margin_tol: None,
                 }
             }
         }
@@ -138,6 +144,14 @@ impl Backend {
             Backend::Gpu(g) => g
                 .interior_nd_kernel()?
                 .run(&g.ctx, params, vectors, indices, codes, margins),
+        }
+    }
+
+    /// `info` for a run of the n-dimensional kernel: with its margin band.
+    pub fn info_nd(&self) -> BackendInfo {
+        BackendInfo {
+            margin_tol: Some(self.margin_tol()),
+            ..self.info()
         }
     }
 

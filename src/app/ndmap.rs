@@ -121,7 +121,7 @@ pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, request: &Backen
         &opts.modes,
         &opts.physics,
         opts.hull,
-        backend.info(),
+        backend.info_nd(),
         visit.folds(grid),
         &outcome,
     );

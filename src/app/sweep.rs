@@ -274,7 +274,7 @@ pub fn wendel_command(args: &WendelArgs, request: &BackendRequest) -> Result<(),
         within: lo <= exact && exact <= hi,
         elapsed_ms: elapsed.as_secs_f64() * 1e3,
         tests_per_second: args.samples as f64 / elapsed.as_secs_f64().max(1e-9),
-        backend: backend.info(),
+        backend: backend.info_nd(),
         margin_tol: backend.margin_tol(),
     };
     if args.json {
