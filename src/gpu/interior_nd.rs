@@ -51,8 +51,9 @@ pub fn margin_tol(f64: bool) -> f64 {
     }
 }
 
-/// Loop iterations one test may need on a software adapter. Mesa's llvmpipe (lavapipe) stops
-/// a shader's loops after 65,535 iterations (its guard against endless loops), so a large
+/// Loop iterations one test may need on a software adapter. Mesa's llvmpipe (lavapipe) ends a
+/// shader's loops after `LP_MAX_TGSI_LOOP_ITERATIONS` = 65,535 iterations, a budget shared by
+/// every loop of a shader function (gallivm's guard against endless loops), so a large
 /// test would end early with a wrong verdict; measured on lavapipe (Mesa 22.3): bit-identical
 /// to the CPU body up to p = 16 (N = 34), p = 8 (N = 60), p = 4 (N = 100), and wrong from
 /// p = 18 (N = 38) on. The estimate below (elimination plus ~2p pivots of the tableau) stays
