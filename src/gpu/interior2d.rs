@@ -2,7 +2,7 @@
 //! table, dispatches the grid in chunks that respect the adapter's limits, reduces the counts
 //! on the device and reads the per-cell classes back only when asked.
 
-use super::{GpuContext, one_line};
+use super::GpuContext;
 use crate::class::ClassCounts;
 use crate::cpu::interior2d::{CROSS_REL_TOL, Interior2dParams};
 use crate::grid::AxisTable;
@@ -46,36 +46,19 @@ pub struct Interior2dKernel {
 
 impl Interior2dKernel {
     pub fn new(ctx: &GpuContext) -> Result<Interior2dKernel, String> {
-        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let desc = wgpu::ShaderModuleDescriptor {
-            label: Some("interior2d"),
-            source: wgpu::ShaderSource::Wgsl(source(ctx.f64).into()),
-        };
-        // SAFETY: every index the kernel forms is in bounds by construction: `i1, i2 < points`
-        // and `j < n_modes` index the `points * n_modes` axis table (checked against
-        // `params` on the host before each dispatch), `r * words + word` the class buffer of
-        // `rows * words` words, `lid < 4` the counters. The loop over `n_modes` ends.
-        // Without the bounds checks wgpu would insert, the kernel runs markedly faster on
-        // software adapters.
-        let module = unsafe {
-            ctx.device
-                .create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked())
-        };
-        let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("interior2d"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(format!(
-                "the interior2d kernel does not build on {}: {}",
-                ctx.adapter.name,
-                one_line(e)
-            ));
-        }
+        let pipeline = ctx.compute_pipeline("interior2d", |device| {
+            let desc = wgpu::ShaderModuleDescriptor {
+                label: Some("interior2d"),
+                source: wgpu::ShaderSource::Wgsl(source(ctx.f64).into()),
+            };
+            // SAFETY: every index the kernel forms is in bounds by construction: `i1, i2 < points`
+            // and `j < n_modes` index the `points * n_modes` axis table (checked against
+            // `params` on the host before each dispatch), `r * words + word` the class buffer of
+            // `rows * words` words, `lid < 4` the counters. The loop over `n_modes` ends.
+            // Without the bounds checks wgpu would insert, the kernel runs markedly faster on
+            // software adapters.
+            unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
+        })?;
         Ok(Interior2dKernel { pipeline })
     }
 

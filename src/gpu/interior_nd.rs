@@ -3,7 +3,7 @@
 //! from the adapter's limits and capped in bytes, since software adapters abort on
 //! out-of-memory rather than fail.
 
-use super::{GpuContext, one_line};
+use super::GpuContext;
 use crate::cpu::interior_nd::{INFEASIBLE_MARGIN, INPUT_GRID, InteriorNdParams};
 use wgpu::util::DeviceExt;
 
@@ -94,27 +94,13 @@ fn storage(dev: &wgpu::Device, label: &str, size: u64, extra: wgpu::BufferUsages
 
 impl InteriorNdKernel {
     pub fn new(ctx: &GpuContext) -> Result<InteriorNdKernel, String> {
-        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         // Checked (bounds checks on): the indices depend on sizes the host passes in.
-        let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("interior_nd"),
-            source: wgpu::ShaderSource::Wgsl(source(ctx.f64).into()),
-        });
-        let pipeline = ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("interior_nd"),
-            layout: None,
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(format!(
-                "the interior_nd kernel does not build on {}: {}",
-                ctx.adapter.name,
-                one_line(e)
-            ));
-        }
+        let pipeline = ctx.compute_pipeline("interior_nd", |device| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("interior_nd"),
+                source: wgpu::ShaderSource::Wgsl(source(ctx.f64).into()),
+            })
+        })?;
         Ok(InteriorNdKernel { pipeline })
     }
 

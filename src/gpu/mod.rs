@@ -163,6 +163,33 @@ impl GpuContext {
         })
     }
 
+    /// The compute pipeline of kernel `name` (entry point `main`) from the module `make`
+    /// builds, or the validation error that stopped it, on one line.
+    pub fn compute_pipeline(
+        &self,
+        name: &str,
+        make: impl FnOnce(&wgpu::Device) -> wgpu::ShaderModule,
+    ) -> Result<wgpu::ComputePipeline, String> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = make(&self.device);
+        let pipeline = self.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(name),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(format!(
+                "the {name} kernel does not build on {}: {}",
+                self.adapter.name,
+                one_line(e)
+            ));
+        }
+        Ok(pipeline)
+    }
+
     /// Maps `slice` of a staging buffer after the submitted work, waiting for the device and
     /// turning a device loss, a validation error or a failed mapping into one message.
     pub fn read_back<'a>(&self, slice: &wgpu::BufferSlice<'a>) -> Result<wgpu::BufferView, String> {
