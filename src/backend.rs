@@ -6,7 +6,7 @@ use crate::class::ClassCounts;
 use crate::cpu::interior_nd::{InteriorNdParams, interior_nd};
 use crate::cpu::interior2d::{Interior2dParams, interior2d, interior2d_counts, interior2d_prefixes};
 use crate::gpu::GpuContext;
-use crate::gpu::interior_nd::InteriorNdKernel;
+use crate::gpu::interior_nd::{InteriorNdKernel, NdLayout};
 use crate::gpu::interior2d::{Dispatch, Interior2dKernel};
 use crate::grid::AxisTable;
 use rayon::prelude::*;
@@ -17,8 +17,10 @@ use std::sync::Arc;
 pub struct GpuBackend {
     pub ctx: GpuContext,
     interior2d: Interior2dKernel,
-    /// Built on first use: the two-particle runs do not need it.
-    interior_nd: std::sync::OnceLock<Result<InteriorNdKernel, String>>,
+    /// Its pipelines are built on first use: the two-particle runs do not need them.
+    interior_nd: InteriorNdKernel,
+    /// Which layout of the n-dimensional kernel runs (`--nd-layout`).
+    pub nd_layout: NdLayout,
 }
 
 impl GpuBackend {
@@ -27,15 +29,15 @@ impl GpuBackend {
         Ok(GpuBackend {
             ctx,
             interior2d,
-            interior_nd: std::sync::OnceLock::new(),
+            interior_nd: InteriorNdKernel::new(),
+            nd_layout: NdLayout::Auto,
         })
     }
 
-    fn interior_nd_kernel(&self) -> Result<&InteriorNdKernel, String> {
-        self.interior_nd
-            .get_or_init(|| InteriorNdKernel::new(&self.ctx))
-            .as_ref()
-            .map_err(Clone::clone)
+    /// The same device with the n-dimensional kernel's layout forced to `layout`.
+    pub fn with_nd_layout(mut self, layout: NdLayout) -> GpuBackend {
+        self.nd_layout = layout;
+        self
     }
 
     /// The first adapter matching `filter` (software adapters only with `allow_software`).
@@ -142,8 +144,8 @@ impl Backend {
                 Ok(())
             }
             Backend::Gpu(g) => g
-                .interior_nd_kernel()?
-                .run(&g.ctx, params, vectors, indices, codes, margins),
+                .interior_nd
+                .run(&g.ctx, g.nd_layout, params, vectors, indices, codes, margins),
         }
     }
 
@@ -159,7 +161,16 @@ impl Backend {
     pub fn nd_fits(&self, dims: u32, n: u32) -> Result<(), String> {
         match self {
             Backend::Cpu => Ok(()),
-            Backend::Gpu(g) => crate::gpu::interior_nd::fits(&g.ctx, dims, n),
+            Backend::Gpu(g) => crate::gpu::interior_nd::fits(&g.ctx, g.nd_layout, dims, n),
+        }
+    }
+
+    /// The layout of the n-dimensional kernel that runs `n` vectors in R^dims here (`None` on
+    /// the CPU or where none fits).
+    pub fn nd_layout(&self, dims: u32, n: u32) -> Option<NdLayout> {
+        match self {
+            Backend::Cpu => None,
+            Backend::Gpu(g) => crate::gpu::interior_nd::layout_for(&g.ctx, g.nd_layout, dims, n).ok(),
         }
     }
 

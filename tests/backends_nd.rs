@@ -1,10 +1,12 @@
-//! The n-dimensional kernel on a GPU adapter (lavapipe in CI) against its CPU body: the same
+//! The n-dimensional kernels on a GPU adapter (lavapipe in CI) against their CPU body: the same
 //! samples through both, classes and margins compared, counts on whole grids, a negative
-//! control, and the refusal of sizes a software adapter cannot run.
+//! control, and the refusal of sizes a software adapter cannot run. Each check runs on the
+//! layout `auto` picks (one invocation per sample at these sizes) and on the workgroup layout;
+//! large p and N, past what one invocation can do on a software adapter, on both.
 
 #[macro_use]
 mod common;
-use common::gpu;
+use common::{gpu, gpu_workgroup};
 use gridmap::backend::Backend;
 use gridmap::class::{Class, Hull};
 use gridmap::cpu::interior_nd::{INPUT_GRID, INPUT_VECTORS};
@@ -83,14 +85,16 @@ fn configurations() -> Vec<Configuration> {
     out
 }
 
-#[test]
-fn gpu_nd_classes_agree_with_the_cpu_body() {
-    let Some(gpu) = gpu() else { return };
+fn classes_agree_with_the_cpu_body(gpu: &Backend, configurations: Vec<Configuration>) {
     let tol = gpu.margin_tol();
-    for (what, p, n, input, data, idx) in configurations() {
-        let m = 2000;
+    for (what, p, n, input, data, idx) in configurations {
+        let m = if input == INPUT_GRID {
+            idx.len() / p
+        } else {
+            data.len() / (n * p)
+        };
         let cpu = run(&Backend::Cpu, p, n, m, input, &data, &idx);
-        let got = run(&gpu, p, n, m, input, &data, &idx);
+        let got = run(gpu, p, n, m, input, &data, &idx);
         let (differ, outside_band) = compare(&cpu, &got, tol);
         assert!(differ * 1000 <= m, "{what}: {differ} of {m} classes differ");
         assert_eq!(
@@ -100,9 +104,99 @@ fn gpu_nd_classes_agree_with_the_cpu_body() {
         // The vectors' classes are not all one kind (the comparison has something to see).
         let kinds = (0..4).filter(|&c| cpu.0.chunks(2).any(|x| x[0] == c)).count();
         assert!(kinds >= 2, "{what}: only one class");
+        // Margins agree within the band where both are finite.
+        for s in 0..m {
+            let (a, b) = (cpu.1[s], got.1[s]);
+            if a.is_finite() || b.is_finite() {
+                assert!(
+                    (a - b).abs() <= tol,
+                    "{what}: sample {s}: margin {a} on the CPU, {b} on the GPU"
+                );
+            }
+        }
     }
 }
 
+#[test]
+fn gpu_nd_classes_agree_with_the_cpu_body() {
+    let Some(gpu) = gpu() else { return };
+    classes_agree_with_the_cpu_body(&gpu, configurations());
+}
+
+#[test]
+fn gpu_nd_workgroup_layout_classes_agree_with_the_cpu_body() {
+    let Some(gpu) = gpu_workgroup() else { return };
+    classes_agree_with_the_cpu_body(&gpu, configurations());
+}
+
+/// Sizes past what one invocation can run on a software adapter: Gaussian, continuous
+/// positions (with the threshold search's probes) and grid points.
+fn large_configurations() -> Vec<Configuration> {
+    let mut out = Vec::new();
+    for (p, n, m, kind) in [
+        (18usize, 38usize, 200usize, "gaussian"),
+        (24, 60, 100, "gaussian"),
+        (40, 100, 40, "continuous"),
+        (60, 200, 12, "continuous"),
+    ] {
+        let mut v = vec![0.0; m * n * p];
+        let mut x = vec![0.0; p];
+        for s in 0..m {
+            let own = &mut v[s * n * p..(s + 1) * n * p];
+            if kind == "gaussian" {
+                gaussian_vectors(9, p, n, s as u64, own);
+            } else {
+                continuous_point(9, p, s as u64, &mut x);
+                continuous_vectors(&x, n, own);
+            }
+        }
+        out.push((format!("{kind} p={p} N={n}"), p, n, INPUT_VECTORS, v, Vec::new()));
+    }
+    let g = grid("5um", 2);
+    let axis = AxisTable::new(&g, &ModeSet::first(60).unwrap());
+    let (p, m) = (20usize, 60usize);
+    let mut idx = vec![0u32; m * p];
+    let mut k = vec![0u64; p];
+    for s in 0..m {
+        grid_point(8, p, s as u64, g.points, &mut k);
+        for i in 0..p {
+            idx[s * p + i] = k[i] as u32;
+        }
+    }
+    out.push((format!("grid p={p} N=60"), p, 60, INPUT_GRID, axis.values.clone(), idx));
+    out
+}
+
+#[test]
+fn gpu_nd_large_tests_agree_with_the_cpu_body_on_both_layouts() {
+    let Some(auto) = gpu() else { return };
+    let wg = gpu_workgroup().unwrap();
+    // Under auto these go to the workgroup layout where one invocation cannot run them.
+    classes_agree_with_the_cpu_body(&auto, large_configurations());
+    classes_agree_with_the_cpu_body(&wg, large_configurations()[..2].to_vec());
+}
+
+#[test]
+fn gpu_nd_workgroup_layout_search_matches_the_cpu_body() {
+    // The threshold search: every probe is a classification of its own, resumed across
+    // dispatches; the smallest controllable N must come out as on the CPU.
+    let Some(wg) = gpu_workgroup() else { return };
+    let (what, p, n, input, data, idx) = large_configurations().swap_remove(2);
+    let m = data.len() / (n * p);
+    let params = nd_params(p, n, m, input, true, p as u32 + 1, n as u32, Hull::Strict);
+    let mut out = Vec::new();
+    for b in [&Backend::Cpu, &wg] {
+        let (mut codes, mut margins) = (vec![0u32; 2 * m], vec![0.0; m]);
+        b.interior_nd(&params, &data, &idx, &mut codes, &mut margins).unwrap();
+        out.push(codes);
+    }
+    assert_eq!(out[0], out[1], "{what}");
+    let found: Vec<u32> = out[0].chunks(2).map(|c| c[1]).filter(|&f| f > 0).collect();
+    assert!(
+        found.len() >= 3 && found.iter().any(|&f| f != found[0]),
+        "{what}: {found:?}"
+    );
+}
 #[test]
 fn gpu_nd_counts_equal_on_the_2d_and_3d_grids() {
     let Some(gpu) = gpu() else { return };
@@ -132,8 +226,18 @@ fn gpu_nd_counts_equal_on_the_2d_and_3d_grids() {
 }
 
 #[test]
-fn negative_control_gpu_comparison_catches_a_perturbed_input() {
-    let Some(gpu) = gpu() else { return };
+fn gpu_nd_workgroup_layout_counts_equal_on_the_2d_and_3d_grids() {
+    let Some(wg) = gpu_workgroup() else { return };
+    for (spacing, dims, n) in [("5um", 2usize, 5u32), ("5um", 2, 20), ("20um", 3, 5)] {
+        let g = grid(spacing, dims);
+        let m = ModeSet::first(n).unwrap();
+        let a = run_full_grid(&Backend::Cpu, &g, &m, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
+        let b = run_full_grid(&wg, &g, &m, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
+        assert_eq!(a.counts, b.counts, "{spacing} p={dims} N={n}");
+    }
+}
+
+fn negative_control(gpu: &Backend) {
     let (what, p, n, input, data, idx) = configurations().swap_remove(2);
     let m = 2000;
     let cpu = run(&Backend::Cpu, p, n, m, input, &data, &idx);
@@ -144,9 +248,21 @@ fn negative_control_gpu_comparison_catches_a_perturbed_input() {
             flipped[s * n * p + i] = -flipped[s * n * p + i];
         }
     }
-    let got = run(&gpu, p, n, m, input, &flipped, &idx);
+    let got = run(gpu, p, n, m, input, &flipped, &idx);
     let (differ, outside_band) = compare(&cpu, &got, gpu.margin_tol());
     assert!(differ > 100 && outside_band > 100, "{what}: only {differ} differ");
+}
+
+#[test]
+fn negative_control_gpu_comparison_catches_a_perturbed_input() {
+    let Some(gpu) = gpu() else { return };
+    negative_control(&gpu);
+}
+
+#[test]
+fn negative_control_workgroup_layout_comparison_catches_a_perturbed_input() {
+    let Some(gpu) = gpu_workgroup() else { return };
+    negative_control(&gpu);
 }
 
 #[test]
@@ -156,12 +272,21 @@ fn software_adapters_refuse_tests_past_their_loop_limit() {
     if !g.ctx.software {
         return;
     }
-    let err = gpu.nd_fits(30, 64).unwrap_err();
+    use gridmap::gpu::interior_nd::{NdLayout, WG_MAX_DIMS, fits, layout_for};
+    // One invocation cannot run p = 30, N = 64 here; the workgroup layout can, and auto takes it.
+    let err = fits(&g.ctx, NdLayout::Invocation, 30, 64).unwrap_err();
     assert!(err.contains("65,535"), "{err}");
-    assert!(gpu.nd_fits(10, 20).is_ok());
+    assert_eq!(layout_for(&g.ctx, NdLayout::Auto, 30, 64), Ok(NdLayout::Workgroup));
+    assert_eq!(layout_for(&g.ctx, NdLayout::Auto, 10, 20), Ok(NdLayout::Invocation));
+    assert!(gpu.nd_fits(30, 64).is_ok());
+    // Past both: more particles than the workgroup layout holds.
+    let p = WG_MAX_DIMS + 2;
+    let err = gpu.nd_fits(p, 2 * p).unwrap_err();
+    assert!(err.contains("at most 128 particles"), "{err}");
     // And the run itself refuses rather than returning wrong verdicts.
-    let v = vec![1.0; 30 * 64];
-    let params = nd_params(30, 64, 1, INPUT_VECTORS, false, 64, 64, Hull::Strict);
+    let (p, n) = (p as usize, 2 * p as usize);
+    let v = vec![1.0; p * n];
+    let params = nd_params(p, n, 1, INPUT_VECTORS, false, n as u32, n as u32, Hull::Strict);
     let (mut c, mut mg) = (vec![0u32; 2], vec![0.0; 1]);
     assert!(gpu.interior_nd(&params, &v, &[], &mut c, &mut mg).is_err());
 }

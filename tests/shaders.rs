@@ -85,31 +85,65 @@ fn interior2d_keeps_the_cpu_constants() {
 }
 
 #[test]
-fn interior_nd_builds_in_both_precisions_and_keeps_the_cpu_constants() {
+fn interior_nd_kernels_build_in_both_precisions_and_keep_the_cpu_constants() {
+    use gridmap::gpu::interior_nd::{F32_TOLERANCES, SOURCE, WG_LANES, WG_MAX_DIMS, WG_SOURCE, source, wg_source};
+    type Build = fn(bool) -> String;
+    let kernels: [(&str, &str, Build); 2] = [
+        ("interior_nd", SOURCE, source),
+        ("interior_nd_wg", WG_SOURCE, wg_source),
+    ];
+    for (name, nd, build) in kernels {
+        interior_nd_kernel_keeps_the_cpu_constants(name, nd, build, &F32_TOLERANCES);
+    }
+    // The workgroup layout's sizes as the host assumes them.
+    let constant = |name: &str| -> u64 {
+        let prefix = format!("const {name}: u32 = ");
+        let line = WG_SOURCE.lines().find(|l| l.starts_with(&prefix)).unwrap();
+        line[prefix.len()..]
+            .trim_end_matches(';')
+            .trim_end_matches('u')
+            .parse()
+            .unwrap()
+    };
+    assert_eq!(constant("WG"), WG_LANES);
+    assert_eq!(constant("GROUP") * constant("GROUP"), WG_LANES);
+    assert_eq!(constant("MAX_ROWS"), WG_MAX_DIMS as u64 + 2);
+    assert!(WG_SOURCE.contains("@compute @workgroup_size(64)"));
+    // The state block is as many words as the host allocates per sample (12).
+    let block = &WG_SOURCE[WG_SOURCE.find("struct State {").unwrap()..];
+    let block = &block[..block.find('}').unwrap()];
+    assert_eq!(block.matches(": u32,").count(), 12);
+}
+
+fn interior_nd_kernel_keeps_the_cpu_constants(
+    name: &str,
+    nd: &str,
+    build: fn(bool) -> String,
+    f32_tolerances: &[(&str, f32)],
+) {
     use gridmap::cpu::interior_nd as cpu;
-    use gridmap::gpu::interior_nd::{F32_TOLERANCES, SOURCE as ND, source as nd_source};
-    validate("interior_nd f64", &nd_source(true), Capabilities::FLOAT64).unwrap();
-    let f32_build = nd_source(false);
-    assert!(!f32_build.contains("f64"), "the f32 build still names f64");
-    validate("interior_nd f32", &f32_build, Capabilities::empty()).unwrap();
+    validate(&format!("{name} f64"), &build(true), Capabilities::FLOAT64).unwrap();
+    let f32_build = build(false);
+    assert!(!f32_build.contains("f64"), "{name}: the f32 build still names f64");
+    validate(&format!("{name} f32"), &f32_build, Capabilities::empty()).unwrap();
     assert!(
         validate(
-            "interior_nd f64 without FLOAT64",
-            &nd_source(true),
+            &format!("{name} f64 without FLOAT64"),
+            &build(true),
             Capabilities::empty()
         )
         .is_err()
     );
-    let constant = |wgsl: &str, name: &str| -> f64 {
-        let prefix = format!("const {name}: ");
+    let constant = |wgsl: &str, c: &str| -> f64 {
+        let prefix = format!("const {c}: ");
         let line = wgsl
             .lines()
             .find(|l| l.starts_with(&prefix))
-            .unwrap_or_else(|| panic!("no {name}"));
+            .unwrap_or_else(|| panic!("{name}: no {c}"));
         let v = line.trim_end_matches(';').rsplit('=').next().unwrap().trim();
         v.trim_end_matches('u').parse().unwrap()
     };
-    for (name, value) in [
+    for (c, value) in [
         ("RANK_REL_TOL", cpu::RANK_REL_TOL),
         ("MARGIN_TOL", cpu::MARGIN_TOL),
         ("PIVOT_TOL", cpu::PIVOT_TOL),
@@ -121,14 +155,14 @@ fn interior_nd_builds_in_both_precisions_and_keeps_the_cpu_constants() {
         ("INFEASIBLE_MARGIN", cpu::INFEASIBLE_MARGIN),
         ("INPUT_GRID", cpu::INPUT_GRID as f64),
     ] {
-        assert_eq!(constant(ND, name), value, "{name}");
+        assert_eq!(constant(nd, c), value, "{name}: {c}");
     }
-    for (name, value) in F32_TOLERANCES {
-        assert_eq!(constant(&f32_build, name) as f32, value, "f32 {name}");
+    for &(c, value) in f32_tolerances {
+        assert_eq!(constant(&f32_build, c) as f32, value, "{name}: f32 {c}");
     }
     // The uniform block matches the Rust struct field for field.
     assert_eq!(std::mem::size_of::<cpu::InteriorNdParams>(), 48);
-    let block = &ND[ND.find("struct InteriorNdParams {").unwrap()..];
+    let block = &nd[nd.find("struct InteriorNdParams {").unwrap()..];
     let block = &block[..block.find('}').unwrap()];
     let fields: Vec<&str> = block.lines().skip(1).map(str::trim).filter(|l| !l.is_empty()).collect();
     assert_eq!(
@@ -146,6 +180,18 @@ fn interior_nd_builds_in_both_precisions_and_keeps_the_cpu_constants() {
             "_pad0: u32,",
             "_pad1: u32,",
             "_pad2: u32,"
-        ]
+        ],
+        "{name}"
     );
+    // Bindings 0..6 in the CPU mirror's order.
+    for (i, var) in ["params", "vectors", "indices", "scratch", "basis", "codes", "margins"]
+        .iter()
+        .enumerate()
+    {
+        let decl = nd
+            .lines()
+            .find(|l| l.starts_with(&format!("@group(0) @binding({i})")))
+            .unwrap_or_else(|| panic!("{name}: no binding {i}"));
+        assert!(decl.contains(&format!(" {var}: ")), "{name}: binding {i} is {decl}");
+    }
 }

@@ -2,6 +2,7 @@
 //! what is wrong with the value; clap adds the flag.
 
 use crate::class::Hull;
+use crate::gpu::interior_nd::NdLayout;
 use crate::model::{MAX_MODE, ModeSet, defaults};
 use crate::sampling::Positions;
 use crate::units::{Length, parse_number, parse_with_units};
@@ -28,6 +29,11 @@ pub struct Cli {
     /// Use the adapter whose name contains NAME (any case); see `gridmap adapters`.
     #[arg(long, value_name = "NAME", global = true)]
     pub adapter: Option<String>,
+    /// Layout of the n-dimensional GPU kernel (p-particle grids, sweep, wendel). auto: one
+    /// invocation per sample for small tests (tableau up to 1024 entries), one workgroup of
+    /// 64 lanes per sample for larger ones or where one invocation cannot run them.
+    #[arg(long, value_enum, default_value_t = NdLayout::Auto, global = true)]
+    pub nd_layout: NdLayout,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -184,7 +184,7 @@ fn bench_backends(request: &super::BackendRequest) -> Result<Vec<(String, Backen
         match crate::backend::GpuBackend::open(request.adapter.as_deref(), true) {
             Ok(g) => backends.push((
                 format!("gpu {}", g.ctx.adapter.name.split(' ').next().unwrap_or("")),
-                Backend::Gpu(std::sync::Arc::new(g)),
+                Backend::Gpu(std::sync::Arc::new(g.with_nd_layout(request.nd_layout))),
             )),
             Err(why) if request.choice == super::args::BackendChoice::Gpu => {
                 return Err(AppError::Failed(format!("--backend gpu: {why}")));
@@ -399,6 +399,9 @@ fn run_peer(args: &BenchArgs, ours: u64, ours_s: f64) -> Result<PeerResult, AppE
 #[derive(Serialize)]
 struct SweepRow {
     workload: String,
+    /// The n-dimensional GPU kernel's layout for this workload (GPU rows).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    layout: Option<crate::gpu::interior_nd::NdLayout>,
     /// Verdicts produced: (sample, p, N) triples.
     tests: u64,
     seconds: f64,
@@ -427,6 +430,31 @@ struct SweepPeer {
     /// The peer's time scaled to the whole paper sweep.
     full_sweep_s: f64,
 }
+
+/// Samples a workload runs with on `backend`: all of them, except on the workgroup layout of a
+/// software adapter, which is slower than the CPU by orders of magnitude (each of its many
+/// barriers switches every lane's coroutine), so it gets one in `SOFTWARE_WORKGROUP_SHARE`;
+/// rates stay comparable per test, and a note says so.
+fn software_share(
+    backend: &Backend,
+    layout: Option<crate::gpu::interior_nd::NdLayout>,
+    samples: u64,
+    name: &str,
+    what: &str,
+) -> u64 {
+    let software = matches!(backend, Backend::Gpu(g) if g.ctx.software);
+    if software && layout == Some(crate::gpu::interior_nd::NdLayout::Workgroup) {
+        let share = (samples / SOFTWARE_WORKGROUP_SHARE).max(1);
+        super::note(&format!(
+            "{what} on {name}: workgroup layout on a software adapter, {share} of {samples} samples"
+        ));
+        share
+    } else {
+        samples
+    }
+}
+
+const SOFTWARE_WORKGROUP_SHARE: u64 = 100;
 
 fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<Entry>, AppError> {
     use crate::sampling::Positions;
@@ -457,6 +485,11 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<
                 super::note(&format!("skipping {what} on {name}: {why}"));
                 return Ok(f64::NAN);
             }
+            let layout = backend.nd_layout(spec.particles.1, spec.modes.1);
+            let spec = &SweepSpec {
+                samples: software_share(backend, layout, spec.samples, name, what),
+                ..spec.clone()
+            };
             let mut failed = None;
             let (t, counts) = time(repeat, || {
                 run_sweep(backend, spec, (0, spec.samples), method, &|_| {}).unwrap_or_else(|e| {
@@ -470,6 +503,7 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<
             let tests = counts.iter().map(|c| c.samples).sum::<u64>();
             rows.push(SweepRow {
                 workload: format!("{name}: {what}"),
+                layout,
                 tests,
                 seconds: t.as_secs_f64(),
                 tests_per_s: tests as f64 / t.as_secs_f64(),
@@ -497,13 +531,17 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<
             super::note(&format!("skipping wendel p=30, N=64 on {name}: {why}"));
             continue;
         }
-        let (t, counts) = time(1, || run_wendel(backend, 30, 64, 100_000, 1, &|_| {}));
+        let what = "wendel p=30, N=64, 10^5 sets";
+        let layout = backend.nd_layout(30, 64);
+        let sets = software_share(backend, layout, 100_000, name, what);
+        let (t, counts) = time(1, || run_wendel(backend, 30, 64, sets, 1, &|_| {}));
         let counts = counts.map_err(|e| AppError::Failed(format!("benchmark on {name} failed: {e}")))?;
         rows.push(SweepRow {
-            workload: format!("{name}: wendel p=30, N=64, 10^5 sets"),
-            tests: 100_000,
+            workload: format!("{name}: {what}"),
+            layout,
+            tests: sets,
             seconds: t.as_secs_f64(),
-            tests_per_s: 1e5 / t.as_secs_f64(),
+            tests_per_s: sets as f64 / t.as_secs_f64(),
             controllable: counts.get(crate::class::Class::Interior),
         });
     }
@@ -585,13 +623,18 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<
     );
     let width = report.rows.iter().map(|r| r.workload.len()).max().unwrap_or(40);
     println!(
-        "{:<width$} {:>10} {:>10} {:>12} {:>12}",
-        "workload", "tests", "seconds", "tests/s", "controllable"
+        "{:<width$} {:>10} {:>10} {:>12} {:>12} {:>10}",
+        "workload", "tests", "seconds", "tests/s", "controllable", "layout"
     );
     for r in &report.rows {
         println!(
-            "{:<width$} {:>10} {:>10.3} {:>12.3e} {:>12}",
-            r.workload, r.tests, r.seconds, r.tests_per_s, r.controllable
+            "{:<width$} {:>10} {:>10.3} {:>12.3e} {:>12} {:>10}",
+            r.workload,
+            r.tests,
+            r.seconds,
+            r.tests_per_s,
+            r.controllable,
+            r.layout.map_or("-", |l| l.name())
         );
     }
     if let Some(p) = &report.peer {

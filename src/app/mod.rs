@@ -112,6 +112,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
     let choice = BackendRequest {
         choice: cli.backend,
         adapter: cli.adapter.clone(),
+        nd_layout: cli.nd_layout,
     };
     match cli.command {
         None => map_command(&cli.map, &choice),
@@ -130,10 +131,11 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
     }
 }
 
-/// The global `--backend` and `--adapter` options.
+/// The global `--backend`, `--adapter` and `--nd-layout` options.
 pub struct BackendRequest {
     pub choice: BackendChoice,
     pub adapter: Option<String>,
+    pub nd_layout: crate::gpu::interior_nd::NdLayout,
 }
 
 /// Below this many cell-modes, `auto` does not open a GPU: the work is done on the CPU
@@ -151,7 +153,7 @@ impl BackendRequest {
         match self.choice {
             BackendChoice::Cpu => Ok(Backend::Cpu),
             BackendChoice::Gpu => GpuBackend::open(adapter, true)
-                .map(|g| Backend::Gpu(Arc::new(g)))
+                .map(|g| Backend::Gpu(Arc::new(g.with_nd_layout(self.nd_layout))))
                 .map_err(|why| AppError::Failed(format!("--backend gpu: {why}"))),
             BackendChoice::Auto => {
                 if adapter.is_none() && work < AUTO_GPU_MIN_WORK {
@@ -165,7 +167,7 @@ impl BackendRequest {
                             "backend gpu: {} ({}, {precision})",
                             g.ctx.adapter.name, g.ctx.adapter.device_type
                         ));
-                        Ok(Backend::Gpu(Arc::new(g)))
+                        Ok(Backend::Gpu(Arc::new(g.with_nd_layout(self.nd_layout))))
                     }
                     Err(why) => {
                         note(&format!("backend cpu (auto: {why})"));

@@ -1,10 +1,17 @@
-//! Host side of `shaders/interior_nd.wgsl` (mirror: `src/cpu/interior_nd.rs`): one invocation
-//! per sample, each with its own scratch (tableau) in a storage buffer. Batches are sized
-//! from the adapter's limits and capped in bytes, since software adapters abort on
-//! out-of-memory rather than fail.
+//! Host side of the n-dimensional kernels (mirror of both: `src/cpu/interior_nd.rs`), in two
+//! layouts by size:
+//! - `shaders/interior_nd.wgsl`: one invocation per sample, each with its own scratch
+//!   (tableau) in a storage buffer; for small p and N.
+//! - `shaders/interior_nd_wg.wgsl`: one workgroup per sample, its lanes sharing every
+//!   elimination column and pivot (tableau in storage), resumable across dispatches; for large
+//!   p and N, up to `WG_MAX_DIMS` particles.
+//!
+//! Batches are sized from the adapter's limits and capped in bytes, since software adapters
+//! abort on out-of-memory rather than fail.
 
 use super::GpuContext;
-use crate::cpu::interior_nd::{INFEASIBLE_MARGIN, INPUT_GRID, InteriorNdParams};
+use crate::cpu::interior_nd::{INFEASIBLE_MARGIN, INPUT_GRID, InteriorNdParams, PIVOT_CAP_FACTOR};
+use std::sync::OnceLock;
 use wgpu::util::DeviceExt;
 
 /// The WGSL source, as shipped.
@@ -26,12 +33,51 @@ const WORKGROUP: u32 = 64;
 /// The largest scratch buffer one batch allocates.
 const SCRATCH_BYTES: u64 = 256 << 20;
 
-/// The shader for the device's precision.
-pub fn source(f64: bool) -> String {
-    if f64 {
-        return SOURCE.to_string();
+/// The WGSL source of the workgroup-per-sample layout, as shipped.
+pub const WG_SOURCE: &str = include_str!("../../shaders/interior_nd_wg.wgsl");
+
+/// `WG` of `interior_nd_wg.wgsl`: lanes per sample.
+pub const WG_LANES: u64 = 64;
+/// The most particles the workgroup layout takes (`MAX_ROWS - 2` in its WGSL).
+pub const WG_MAX_DIMS: u32 = 128;
+/// u32 words of `struct State` per sample.
+const WG_STATE_WORDS: u64 = 12;
+/// Steps per dispatch of the workgroup layout on hardware adapters (a software adapter gets
+/// as many as its loop budget allows, `wg_steps`).
+const WG_HARDWARE_STEPS: u64 = 512;
+/// Tableaux of more reals than this go to the workgroup layout under `NdLayout::Auto`: one
+/// invocation then has too much serial work and too much scratch for good occupancy.
+pub const INVOCATION_MAX_TABLEAU: u64 = 1024;
+
+/// Which kernel layout runs the n-dimensional test.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NdLayout {
+    /// By size: one invocation per sample for small tableaux, a workgroup per sample beyond.
+    #[default]
+    Auto,
+    /// One invocation per sample (`interior_nd.wgsl`).
+    Invocation,
+    /// One workgroup per sample (`interior_nd_wg.wgsl`).
+    Workgroup,
+}
+
+impl NdLayout {
+    pub fn name(self) -> &'static str {
+        match self {
+            NdLayout::Auto => "auto",
+            NdLayout::Invocation => "invocation",
+            NdLayout::Workgroup => "workgroup",
+        }
     }
-    let mut s = SOURCE.replace("alias real = f64;", "alias real = f32;");
+}
+
+/// `src` for the device's precision: f64 as written, or f32 with `F32_TOLERANCES`.
+fn specialise(src: &str, f64: bool) -> String {
+    if f64 {
+        return src.to_string();
+    }
+    let mut s = src.replace("alias real = f64;", "alias real = f32;");
     for (name, value) in F32_TOLERANCES {
         let prefix = format!("const {name}: real = ");
         if let Some(at) = s.find(&prefix) {
@@ -40,6 +86,16 @@ pub fn source(f64: bool) -> String {
         }
     }
     s
+}
+
+/// The invocation-per-sample shader for the device's precision.
+pub fn source(f64: bool) -> String {
+    specialise(SOURCE, f64)
+}
+
+/// The workgroup-per-sample shader for the device's precision.
+pub fn wg_source(f64: bool) -> String {
+    specialise(WG_SOURCE, f64)
 }
 
 /// The margin tolerance the kernel runs with on this device.
@@ -65,22 +121,90 @@ pub fn loop_iterations(dims: u64, n: u64) -> u64 {
     n * dims * dims.min(n) + 2 * dims * (dims + 2) * (n + dims + 1)
 }
 
-/// Whether the kernel can run a test of this size on this adapter (`Err` says why not).
-pub fn fits(ctx: &GpuContext, dims: u32, n: u32) -> Result<(), String> {
-    let need = loop_iterations(dims as u64, n as u64);
-    if ctx.software && need > SOFTWARE_LOOP_BUDGET {
-        return Err(format!(
-            "{} stops shader loops after 65,535 iterations, and a test of {n} vectors in R^{dims} needs about {need}; \
-             the n-dimensional GPU kernel runs such sizes on hardware adapters only (use --backend cpu)",
-            ctx.adapter.name
-        ));
-    }
-    Ok(())
+/// Loop iterations one lane of the workgroup layout runs in its costliest step for `n`
+/// vectors in R^dims (the steps of `interior_nd_wg.wgsl`, each loop bound divided among the
+/// lanes, plus the reductions).
+pub fn wg_step_iterations(dims: u64, n: u64) -> u64 {
+    let per = |x: u64| x.div_ceil(WG_LANES);
+    let (width, rows) = (n + dims + 1, dims + 2);
+    // Each reduction: two scans of GROUP = 8 entries, four barriers.
+    let reduce = 2 * 20;
+    let start = per(n) * (2 * dims + 2);
+    let rank = per(n) * (dims + 1) + per(dims) + reduce;
+    let setup = per(rows * width) + per(dims) * (2 * n + 1) + per(n) * (dims + 1) + dims;
+    let pivot = per(n) + per(dims) + reduce + per(rows) + per(width) * (rows + 1);
+    start.max(rank).max(setup).max(pivot) + 4
 }
 
-/// The compiled kernel on one device.
+/// Steps per dispatch of the workgroup layout on this adapter.
+fn wg_steps(ctx: &GpuContext, dims: u32, n: u32) -> u64 {
+    if ctx.software {
+        (SOFTWARE_LOOP_BUDGET / wg_step_iterations(dims as u64, n as u64)).max(1)
+    } else {
+        WG_HARDWARE_STEPS
+    }
+}
+
+/// The layout that runs tests of `n` vectors in R^dims under `request` on this adapter, or why
+/// none can.
+pub fn layout_for(ctx: &GpuContext, request: NdLayout, dims: u32, n: u32) -> Result<NdLayout, String> {
+    let invocation = || -> Result<(), String> {
+        let need = loop_iterations(dims as u64, n as u64);
+        if ctx.software && need > SOFTWARE_LOOP_BUDGET {
+            return Err(format!(
+                "{} stops shader loops after 65,535 iterations, and one invocation testing {n} vectors in R^{dims} needs about {need}",
+                ctx.adapter.name
+            ));
+        }
+        Ok(())
+    };
+    let workgroup = || -> Result<(), String> {
+        if dims > WG_MAX_DIMS {
+            return Err(format!(
+                "the workgroup layout takes at most {WG_MAX_DIMS} particles, not {dims}"
+            ));
+        }
+        if ctx.limits.max_compute_invocations_per_workgroup < WG_LANES as u32 {
+            return Err(format!(
+                "{} runs at most {} invocations per workgroup; the workgroup layout needs {WG_LANES}",
+                ctx.adapter.name, ctx.limits.max_compute_invocations_per_workgroup
+            ));
+        }
+        let need = wg_step_iterations(dims as u64, n as u64);
+        if ctx.software && need > SOFTWARE_LOOP_BUDGET {
+            return Err(format!(
+                "{} stops shader loops after 65,535 iterations, and one step of the workgroup layout for {n} vectors in R^{dims} needs about {need}",
+                ctx.adapter.name
+            ));
+        }
+        Ok(())
+    };
+    let suffix = " (use --backend cpu)";
+    match request {
+        NdLayout::Invocation => invocation().map(|_| NdLayout::Invocation).map_err(|e| e + suffix),
+        NdLayout::Workgroup => workgroup().map(|_| NdLayout::Workgroup).map_err(|e| e + suffix),
+        NdLayout::Auto => {
+            let tableau = (dims as u64 + 2) * (n as u64 + dims as u64 + 1);
+            let small = tableau <= INVOCATION_MAX_TABLEAU;
+            match (small, invocation(), workgroup()) {
+                (true, Ok(()), _) | (false, Ok(()), Err(_)) => Ok(NdLayout::Invocation),
+                (_, _, Ok(())) => Ok(NdLayout::Workgroup),
+                (_, Err(a), Err(b)) => Err(format!("{a}; {b}{suffix}")),
+            }
+        }
+    }
+}
+
+/// Whether a layout can run a test of this size on this adapter (`Err` says why not).
+pub fn fits(ctx: &GpuContext, request: NdLayout, dims: u32, n: u32) -> Result<(), String> {
+    layout_for(ctx, request, dims, n).map(|_| ())
+}
+
+/// The compiled kernels on one device (each built on first use).
+#[derive(Default)]
 pub struct InteriorNdKernel {
-    pipeline: wgpu::ComputePipeline,
+    invocation: OnceLock<Result<wgpu::ComputePipeline, String>>,
+    workgroup: OnceLock<Result<wgpu::ComputePipeline, String>>,
 }
 
 fn storage(dev: &wgpu::Device, label: &str, size: u64, extra: wgpu::BufferUsages) -> wgpu::Buffer {
@@ -92,20 +216,46 @@ fn storage(dev: &wgpu::Device, label: &str, size: u64, extra: wgpu::BufferUsages
     })
 }
 
+/// The buffers of one run, bound in the order of the CPU mirror (0..6), then the workgroup
+/// layout's own (7..9).
+struct Buffers {
+    params: wgpu::Buffer,
+    vectors: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    scratch: wgpu::Buffer,
+    basis: wgpu::Buffer,
+    codes: wgpu::Buffer,
+    margins: wgpu::Buffer,
+    staging: wgpu::Buffer,
+    /// Workgroup layout: per-sample state, the finished counter and the steps per dispatch.
+    state: Option<(wgpu::Buffer, wgpu::Buffer, wgpu::Buffer)>,
+}
+
 impl InteriorNdKernel {
-    pub fn new(ctx: &GpuContext) -> Result<InteriorNdKernel, String> {
-        // Checked (bounds checks on): the indices depend on sizes the host passes in.
-        let pipeline = ctx.compute_pipeline("interior_nd", |device| {
-            device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("interior_nd"),
-                source: wgpu::ShaderSource::Wgsl(source(ctx.f64).into()),
-            })
-        })?;
-        Ok(InteriorNdKernel { pipeline })
+    pub fn new() -> InteriorNdKernel {
+        InteriorNdKernel::default()
     }
 
-    /// Samples per dispatch on this device for these sizes (at least 1).
-    pub fn batch_samples(ctx: &GpuContext, params: &InteriorNdParams) -> u64 {
+    fn pipeline(&self, ctx: &GpuContext, layout: NdLayout) -> Result<&wgpu::ComputePipeline, String> {
+        let (cell, name, src) = match layout {
+            NdLayout::Workgroup => (&self.workgroup, "interior_nd_wg", wg_source(ctx.f64)),
+            _ => (&self.invocation, "interior_nd", source(ctx.f64)),
+        };
+        cell.get_or_init(|| {
+            // Checked (bounds checks on): the indices depend on sizes the host passes in.
+            ctx.compute_pipeline(name, |device| {
+                device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(name),
+                    source: wgpu::ShaderSource::Wgsl(src.into()),
+                })
+            })
+        })
+        .as_ref()
+        .map_err(Clone::clone)
+    }
+
+    /// Samples per dispatch on this device for these sizes and layout (at least 1).
+    pub fn batch_samples(ctx: &GpuContext, params: &InteriorNdParams, layout: NdLayout) -> u64 {
         let real = if ctx.f64 { 8 } else { 4 };
         let limits = &ctx.limits;
         let binding = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
@@ -115,26 +265,34 @@ impl InteriorNdKernel {
         } else {
             params.stride as u64 * params.dims as u64 * real
         };
-        let per_binding = [scratch, input, params.dims as u64 * 4, 8, real];
+        let per_binding = [scratch, input, params.dims as u64 * 4, 8, real, WG_STATE_WORDS * 4];
         let mut batch = SCRATCH_BYTES.min(binding) / scratch.max(1);
         for b in per_binding {
             batch = batch.min(binding / b.max(1));
         }
-        batch = batch.min(limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64);
+        let groups = limits.max_compute_workgroups_per_dimension as u64;
+        batch = batch.min(match layout {
+            NdLayout::Workgroup => groups,
+            _ => groups * WORKGROUP as u64,
+        });
         batch.max(1)
     }
 
-    /// Runs `params.samples` samples (bindings as in the CPU mirror), in batches.
+    /// Runs `params.samples` samples (bindings as in the CPU mirror), in batches, on the
+    /// layout `request` resolves to for these sizes.
+    #[allow(clippy::too_many_arguments)]
     pub fn run(
         &self,
         ctx: &GpuContext,
+        request: NdLayout,
         params: &InteriorNdParams,
         vectors: &[f64],
         indices: &[u32],
         codes: &mut [u32],
         margins: &mut [f64],
     ) -> Result<(), String> {
-        fits(ctx, params.dims, params.n_hi)?;
+        let layout = layout_for(ctx, request, params.dims, params.n_hi)?;
+        let pipeline = self.pipeline(ctx, layout)?;
         let dev = &ctx.device;
         let real = if ctx.f64 { 8u64 } else { 4 };
         let to_bytes = |v: &[f64]| -> Vec<u8> {
@@ -146,86 +304,37 @@ impl InteriorNdKernel {
             }
         };
         let total = params.samples as u64;
-        let batch = Self::batch_samples(ctx, params).min(total.max(1));
+        let batch = Self::batch_samples(ctx, params, layout).min(total.max(1));
         let dims = params.dims as u64;
         let grid = params.input == INPUT_GRID;
         let per_sample_input = params.stride as u64 * dims;
-        let binding = ctx
-            .limits
-            .max_storage_buffer_binding_size
-            .min(ctx.limits.max_buffer_size);
-        // The axis table goes up once; per-sample vectors batch by batch.
-        let vectors_buf = if grid {
-            let bytes = to_bytes(vectors);
-            if bytes.len() as u64 > binding {
-                return Err(format!(
-                    "the axis table ({} bytes) exceeds the adapter's storage binding limit ({binding} bytes)",
-                    bytes.len()
-                ));
-            }
-            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("interior_nd axis"),
-                contents: &bytes,
-                usage: wgpu::BufferUsages::STORAGE,
+        let bufs = Self::buffers(ctx, params, layout, batch, vectors, &to_bytes)?;
+        let mut entries = vec![
+            &bufs.params,
+            &bufs.vectors,
+            &bufs.indices,
+            &bufs.scratch,
+            &bufs.basis,
+            &bufs.codes,
+            &bufs.margins,
+        ];
+        if let Some((state, finished, rounds)) = &bufs.state {
+            entries.extend([state, finished, rounds]);
+        }
+        let entries: Vec<wgpu::BindGroupEntry> = entries
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
             })
-        } else {
-            storage(
-                dev,
-                "interior_nd vectors",
-                batch * per_sample_input * real,
-                wgpu::BufferUsages::COPY_DST,
-            )
-        };
-        let params_buf = dev.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("interior_nd params"),
-            size: std::mem::size_of::<InteriorNdParams>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let indices_buf = storage(
-            dev,
-            "interior_nd indices",
-            if grid { batch * dims * 4 } else { 4 },
-            wgpu::BufferUsages::COPY_DST,
-        );
-        let scratch_buf = storage(
-            dev,
-            "interior_nd scratch",
-            batch * params.scratch_stride as u64 * real,
-            wgpu::BufferUsages::empty(),
-        );
-        let basis_buf = storage(dev, "interior_nd basis", batch * dims * 4, wgpu::BufferUsages::empty());
-        let codes_bytes = batch * 8;
-        let margins_bytes = batch * real;
-        let codes_buf = storage(dev, "interior_nd codes", codes_bytes, wgpu::BufferUsages::COPY_SRC);
-        let margins_buf = storage(dev, "interior_nd margins", margins_bytes, wgpu::BufferUsages::COPY_SRC);
-        let staging = dev.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("interior_nd readback"),
-            size: codes_bytes + margins_bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let entries: Vec<wgpu::BindGroupEntry> = [
-            &params_buf,
-            &vectors_buf,
-            &indices_buf,
-            &scratch_buf,
-            &basis_buf,
-            &codes_buf,
-            &margins_buf,
-        ]
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: b.as_entire_binding(),
-        })
-        .collect();
+            .collect();
         let bind = dev.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("interior_nd"),
-            layout: &self.pipeline.get_bind_group_layout(0),
+            layout: &pipeline.get_bind_group_layout(0),
             entries: &entries,
         });
+        let (codes_bytes, margins_bytes) = (batch * 8, batch * real);
         let mut start = 0u64;
         while start < total {
             let n = batch.min(total - start);
@@ -233,31 +342,35 @@ impl InteriorNdKernel {
                 samples: n as u32,
                 ..*params
             };
-            ctx.queue.write_buffer(&params_buf, 0, bytemuck::bytes_of(&p));
+            ctx.queue.write_buffer(&bufs.params, 0, bytemuck::bytes_of(&p));
             if grid {
                 let s = (start * dims) as usize..((start + n) * dims) as usize;
                 ctx.queue
-                    .write_buffer(&indices_buf, 0, bytemuck::cast_slice(&indices[s]));
+                    .write_buffer(&bufs.indices, 0, bytemuck::cast_slice(&indices[s]));
             } else {
                 let s = (start * per_sample_input) as usize..((start + n) * per_sample_input) as usize;
-                ctx.queue.write_buffer(&vectors_buf, 0, &to_bytes(&vectors[s]));
+                ctx.queue.write_buffer(&bufs.vectors, 0, &to_bytes(&vectors[s]));
             }
-            let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("interior_nd"),
-            });
-            {
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("interior_nd"),
-                    timestamp_writes: None,
-                });
-                pass.set_pipeline(&self.pipeline);
-                pass.set_bind_group(0, &bind, &[]);
-                pass.dispatch_workgroups(n.div_ceil(WORKGROUP as u64) as u32, 1, 1);
+            match &bufs.state {
+                None => {
+                    let mut enc = dev.create_command_encoder(&Default::default());
+                    {
+                        let mut pass = enc.begin_compute_pass(&Default::default());
+                        pass.set_pipeline(pipeline);
+                        pass.set_bind_group(0, &bind, &[]);
+                        pass.dispatch_workgroups(n.div_ceil(WORKGROUP as u64) as u32, 1, 1);
+                    }
+                    ctx.queue.submit([enc.finish()]);
+                }
+                Some((state, finished, _)) => {
+                    Self::run_to_completion(ctx, pipeline, &bind, &bufs.staging, state, finished, &p)?
+                }
             }
-            enc.copy_buffer_to_buffer(&codes_buf, 0, &staging, 0, n * 8);
-            enc.copy_buffer_to_buffer(&margins_buf, 0, &staging, codes_bytes, n * real);
+            let mut enc = dev.create_command_encoder(&Default::default());
+            enc.copy_buffer_to_buffer(&bufs.codes, 0, &bufs.staging, 0, n * 8);
+            enc.copy_buffer_to_buffer(&bufs.margins, 0, &bufs.staging, codes_bytes, n * real);
             ctx.queue.submit([enc.finish()]);
-            let slice = staging.slice(..);
+            let slice = bufs.staging.slice(..codes_bytes + margins_bytes);
             {
                 let view = ctx.read_back(&slice)?;
                 let (s, e) = (start as usize, (start + n) as usize);
@@ -274,9 +387,167 @@ impl InteriorNdKernel {
                     }
                 }
             }
-            staging.unmap();
+            bufs.staging.unmap();
             start += n;
         }
         Ok(())
+    }
+
+    fn buffers(
+        ctx: &GpuContext,
+        params: &InteriorNdParams,
+        layout: NdLayout,
+        batch: u64,
+        vectors: &[f64],
+        to_bytes: &dyn Fn(&[f64]) -> Vec<u8>,
+    ) -> Result<Buffers, String> {
+        let dev = &ctx.device;
+        let real = if ctx.f64 { 8u64 } else { 4 };
+        let dims = params.dims as u64;
+        let grid = params.input == INPUT_GRID;
+        let binding = ctx
+            .limits
+            .max_storage_buffer_binding_size
+            .min(ctx.limits.max_buffer_size);
+        // The axis table goes up once; per-sample vectors batch by batch.
+        let vectors = if grid {
+            let bytes = to_bytes(vectors);
+            if bytes.len() as u64 > binding {
+                return Err(format!(
+                    "the axis table ({} bytes) exceeds the adapter's storage binding limit ({binding} bytes)",
+                    bytes.len()
+                ));
+            }
+            dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("interior_nd axis"),
+                contents: &bytes,
+                usage: wgpu::BufferUsages::STORAGE,
+            })
+        } else {
+            storage(
+                dev,
+                "interior_nd vectors",
+                batch * params.stride as u64 * dims * real,
+                wgpu::BufferUsages::COPY_DST,
+            )
+        };
+        let uniform = |label: &str, size: u64| {
+            dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let state = (layout == NdLayout::Workgroup).then(|| {
+            let state = storage(
+                dev,
+                "interior_nd_wg state",
+                batch * WG_STATE_WORDS * 4,
+                wgpu::BufferUsages::COPY_DST,
+            );
+            let finished = storage(
+                dev,
+                "interior_nd_wg finished",
+                4,
+                wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+            );
+            let rounds = uniform("interior_nd_wg rounds", 16);
+            let steps = wg_steps(ctx, params.dims, params.n_hi) as u32;
+            ctx.queue
+                .write_buffer(&rounds, 0, bytemuck::cast_slice(&[steps, 0u32, 0, 0]));
+            (state, finished, rounds)
+        });
+        let (codes_bytes, margins_bytes) = (batch * 8, batch * real);
+        Ok(Buffers {
+            params: uniform("interior_nd params", std::mem::size_of::<InteriorNdParams>() as u64),
+            vectors,
+            indices: storage(
+                dev,
+                "interior_nd indices",
+                if grid { batch * dims * 4 } else { 4 },
+                wgpu::BufferUsages::COPY_DST,
+            ),
+            scratch: storage(
+                dev,
+                "interior_nd scratch",
+                batch * params.scratch_stride as u64 * real,
+                wgpu::BufferUsages::empty(),
+            ),
+            basis: storage(dev, "interior_nd basis", batch * dims * 4, wgpu::BufferUsages::empty()),
+            codes: storage(dev, "interior_nd codes", codes_bytes, wgpu::BufferUsages::COPY_SRC),
+            margins: storage(dev, "interior_nd margins", margins_bytes, wgpu::BufferUsages::COPY_SRC),
+            staging: dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("interior_nd readback"),
+                size: codes_bytes + margins_bytes,
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            state,
+        })
+    }
+
+    /// Workgroup layout: dispatches one batch until every sample is done, reading back only
+    /// the finished counter between rounds of dispatches.
+    #[allow(clippy::too_many_arguments)]
+    fn run_to_completion(
+        ctx: &GpuContext,
+        pipeline: &wgpu::ComputePipeline,
+        bind: &wgpu::BindGroup,
+        staging: &wgpu::Buffer,
+        state: &wgpu::Buffer,
+        finished: &wgpu::Buffer,
+        params: &InteriorNdParams,
+    ) -> Result<(), String> {
+        let dev = &ctx.device;
+        let n = params.samples as u64;
+        let (dims, n_hi) = (params.dims as u64, params.n_hi as u64);
+        let steps = wg_steps(ctx, params.dims, params.n_hi);
+        // Steps of one sample: a classification is 2 + p elimination columns + a set-up + p
+        // drives + its pivots (at most the cap per phase), repeated once per search probe.
+        let classify = 4 + 2 * dims + 2 * (PIVOT_CAP_FACTOR as u64 * (dims + n_hi) + 1);
+        let probes = if params.search != 0 {
+            2 + (64 - n_hi.leading_zeros() as u64)
+        } else {
+            1
+        };
+        let most = (classify * probes).div_ceil(steps) + 1;
+        // A first guess from a typical run (about 3p pivots a classification), then doubling.
+        let typical = (3 + 5 * dims) * probes;
+        let mut round = typical.div_ceil(steps).max(1);
+        let mut dispatched = 0u64;
+        let mut enc = dev.create_command_encoder(&Default::default());
+        enc.clear_buffer(state, 0, Some(n * WG_STATE_WORDS * 4));
+        enc.clear_buffer(finished, 0, None);
+        loop {
+            {
+                let mut pass = enc.begin_compute_pass(&Default::default());
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, bind, &[]);
+                for _ in 0..round {
+                    pass.dispatch_workgroups(n as u32, 1, 1);
+                }
+            }
+            dispatched += round;
+            enc.copy_buffer_to_buffer(finished, 0, staging, 0, 4);
+            ctx.queue.submit([enc.finish()]);
+            let slice = staging.slice(..4);
+            let done = {
+                let view = ctx.read_back(&slice)?;
+                bytemuck::cast_slice::<u8, u32>(&view[..4])[0] as u64
+            };
+            staging.unmap();
+            if done >= n {
+                return Ok(());
+            }
+            if dispatched >= most {
+                return Err(format!(
+                    "the workgroup kernel left {} of {n} samples unfinished after {dispatched} dispatches of {steps} steps",
+                    n - done
+                ));
+            }
+            round = (round * 2).min(most - dispatched).max(1);
+            enc = dev.create_command_encoder(&Default::default());
+        }
     }
 }

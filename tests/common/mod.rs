@@ -16,6 +16,17 @@ macro_rules! on_every_backend {
     };
 }
 
+/// Test bodies again on the GPU with the n-dimensional kernel forced to one workgroup per
+/// sample (`gpu_workgroup`), for bodies small enough for a software adapter at that layout.
+#[allow(unused_macros)]
+macro_rules! on_the_workgroup_layout {
+    ($($body:ident),*) => {
+        mod gpu_workgroup {
+            $(#[test] fn $body() { if let Some(b) = crate::common::gpu_workgroup() { super::$body(&b); } })*
+        }
+    };
+}
+
 use gridmap::backend::Backend;
 use gridmap::grid::Grid;
 use gridmap::model::ModeSet;
@@ -82,6 +93,20 @@ pub fn gpu() -> Option<Backend> {
             }
             None
         }
+    })
+    .clone()
+}
+
+/// The GPU backend with the n-dimensional kernel forced to one workgroup per sample (a
+/// second device on the same adapter), or `None` as for `gpu()`.
+pub fn gpu_workgroup() -> Option<Backend> {
+    static GPU: std::sync::OnceLock<Option<Backend>> = std::sync::OnceLock::new();
+    GPU.get_or_init(|| {
+        gpu()?;
+        let g = gridmap::backend::GpuBackend::open(None, true).expect("opened once already");
+        Some(Backend::Gpu(std::sync::Arc::new(
+            g.with_nd_layout(gridmap::gpu::interior_nd::NdLayout::Workgroup),
+        )))
     })
     .clone()
 }
