@@ -257,6 +257,56 @@ fn sweep_json_records_have_the_promised_keys() {
 }
 
 #[test]
+fn large_p_sweep_on_the_workgroup_layout_equals_the_cpu_path() {
+    // The command line's --nd-layout reaches the kernel: a sweep past what one invocation can
+    // run on a software adapter gives the CPU path's numbers, and `invocation` is refused there.
+    if common::gpu().is_none() {
+        return;
+    }
+    let args = [
+        "sweep",
+        "--particles",
+        "20",
+        "--modes",
+        "40-44",
+        "--samples",
+        "30",
+        "--positions",
+        "continuous",
+        "--seed",
+        "3",
+        "--json",
+    ];
+    let records = |extra: &[&str]| -> Vec<(u64, u64)> {
+        let mut all: Vec<&str> = args.to_vec();
+        all.extend_from_slice(extra);
+        let v: serde_json::Value = serde_json::from_str(&stdout_of(&all)).unwrap();
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|r| (r["modes"].as_u64().unwrap(), r["controllable"].as_u64().unwrap()))
+            .collect()
+    };
+    let cpu = records(&["--backend", "cpu"]);
+    let gpu = records(&["--backend", "gpu", "--nd-layout", "workgroup"]);
+    assert_eq!(cpu, gpu);
+    assert!(cpu.iter().any(|&(_, c)| c > 0) && cpu.iter().any(|&(_, c)| c < 30), "{cpu:?}");
+    let software = match common::gpu() {
+        Some(Backend::Gpu(g)) => g.ctx.software,
+        _ => false,
+    };
+    if software {
+        let out = gridmap()
+            .args(args)
+            .args(["--backend", "gpu", "--nd-layout", "invocation"])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        assert!(String::from_utf8_lossy(&out.stderr).contains("65,535"));
+    }
+}
+
+#[test]
 fn merged_shards_equal_the_unsharded_sweep() {
     let dir = tempfile::tempdir().unwrap();
     let base = [

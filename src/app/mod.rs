@@ -60,7 +60,7 @@ fn parse() -> Result<Cli, clap::Error> {
     if let Some((sub, _)) = matches.subcommand() {
         for id in matches.ids() {
             let id = id.as_str();
-            if !matches!(id, "backend" | "adapter")
+            if !matches!(id, "backend" | "adapter" | "nd_layout")
                 && matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
             {
                 let flag = id.replace('_', "-");

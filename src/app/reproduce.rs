@@ -101,6 +101,7 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendRequest) -> Resu
     if let Some(a) = &request.adapter {
         global.extend(["--adapter".to_string(), a.clone()]);
     }
+    global.extend(["--nd-layout".to_string(), request.nd_layout.name().to_string()]);
     let samples = if args.quick { 300 } else { 3000 };
     let seed = args.seed;
     let file = |name: &str| dir.join(name).display().to_string();
