@@ -6,13 +6,22 @@
 // Each invocation classifies 4 consecutive cells of one row (x1 index) and writes them as one
 // u32, one byte per cell (little-endian: cell i2 = 4 * word + c in byte c), so the class
 // buffer reads back as one byte per cell with a row stride of `words = ceil(points / 4)` words.
-// Counts are reduced per workgroup, then added to the global counters once per workgroup.
+// Counts are reduced per workgroup, then added to the global counters once per workgroup
+// (REDUCE_IN_WORKGROUP; software adapters add per invocation instead).
 //
 // The host substitutes the `alias real` line and CROSS_REL_TOL for an f32 build where the
 // adapter has no SHADER_F64 (see src/gpu/interior2d.rs).
 
 alias real = f64;
 const CROSS_REL_TOL: real = 1e-12;
+
+// How the counts are gathered. true: in workgroup memory, then one atomic per class and
+// workgroup into the global counters (for GPUs). false: every invocation adds its counts to
+// the global counters, with no barrier at all. The host builds a software adapter's kernel
+// with false: llvmpipe runs a kernel that has barriers as one coroutine per SIMD group,
+// switching at each barrier, which costs it more than the atomics (measured: the 64 M-cell
+// grid in 0.7x the time without barriers).
+const REDUCE_IN_WORKGROUP: bool = true;
 
 // WGSL struct Interior2dParams == Rust struct cpu::interior2d::Interior2dParams.
 struct Interior2dParams {
@@ -83,35 +92,88 @@ fn sweep_class(c: ConeSweep) -> u32 {
     return OUTSIDE;
 }
 
-// One cell: rows i1 (x1) and i2 (x2) of the axis table.
-fn interior2d_cell(i1: u32, i2: u32) -> u32 {
+// Adds vector v to the sweep (the loop body of the CPU body's ConeSweep::add).
+fn add(c: ptr<function, ConeSweep>, v: vec2<real>) {
+    if v.x == 0.0 && v.y == 0.0 {
+        (*c).has_zero = true;
+    } else if !(*c).has_w {
+        (*c).w = v;
+        (*c).left = v;
+        (*c).right = v;
+        (*c).has_w = true;
+    } else {
+        let s = side((*c).w, v);
+        let into_left = s > 0 && side((*c).left, v) > 0;
+        let into_right = s < 0 && side(v, (*c).right) > 0;
+        (*c).left = select((*c).left, v, into_left);
+        (*c).right = select((*c).right, v, into_right);
+        (*c).has_left = (*c).has_left || s > 0;
+        (*c).has_right = (*c).has_right || s < 0;
+        (*c).opposite = (*c).opposite || (s == 0 && dot((*c).w, v) < 0.0);
+    }
+}
+
+// Four cells at once, (i1[c], i2[c]) for the lanes c with live[c], interleaved mode by mode
+// so that one pass over the modes serves all four; each cell's sweep is the CPU body's, with
+// its early exit once the cell is interior. Returns the four classes (dead cells: DEGENERATE,
+// never counted by the caller).
+fn interior2d_cells(ia: u32, ib: u32, on_b: vec4<bool>, i2: vec4<u32>, live: vec4<bool>) -> vec4<u32> {
     let n = params.n_modes;
     let zero = vec2<real>(0.0, 0.0);
-    var c = ConeSweep(zero, zero, zero, false, false, false, false, false);
-    for (var j = 0u; j < n; j++) {
-        let v = vec2<real>(axis[i1 * n + j], axis[i2 * n + j]);
-        if v.x == 0.0 && v.y == 0.0 {
-            c.has_zero = true;
-        } else if !c.has_w {
-            c.w = v;
-            c.left = v;
-            c.right = v;
-            c.has_w = true;
-        } else {
-            let s = side(c.w, v);
-            let into_left = s > 0 && side(c.left, v) > 0;
-            let into_right = s < 0 && side(v, c.right) > 0;
-            c.left = select(c.left, v, into_left);
-            c.right = select(c.right, v, into_right);
-            c.has_left = c.has_left || s > 0;
-            c.has_right = c.has_right || s < 0;
-            c.opposite = c.opposite || (s == 0 && dot(c.w, v) < 0.0);
+    let empty = ConeSweep(zero, zero, zero, false, false, false, false, false);
+    var c0 = empty;
+    var c1 = empty;
+    var c2 = empty;
+    var c3 = empty;
+    var open = live;
+    var verdict = vec4<u32>(DEGENERATE);
+    for (var j = 0u; j < n && any(open); j++) {
+        // x1 of the four cells: row ia or row ib (the same for every lane of a workgroup).
+        let xa = axis[ia * n + j];
+        let xb = axis[ib * n + j];
+        let x1 = select(vec4<real>(xa), vec4<real>(xb), on_b);
+        if open.x {
+            add(&c0, vec2<real>(x1.x, axis[i2.x * n + j]));
+            if is_plane(c0) {
+                open.x = false;
+                verdict.x = INTERIOR;
+            }
         }
-        if is_plane(c) {
-            return INTERIOR;
+        if open.y {
+            add(&c1, vec2<real>(x1.y, axis[i2.y * n + j]));
+            if is_plane(c1) {
+                open.y = false;
+                verdict.y = INTERIOR;
+            }
+        }
+        if open.z {
+            add(&c2, vec2<real>(x1.z, axis[i2.z * n + j]));
+            if is_plane(c2) {
+                open.z = false;
+                verdict.z = INTERIOR;
+            }
+        }
+        if open.w {
+            add(&c3, vec2<real>(x1.w, axis[i2.w * n + j]));
+            if is_plane(c3) {
+                open.w = false;
+                verdict.w = INTERIOR;
+            }
         }
     }
-    return sweep_class(c);
+    if open.x {
+        verdict.x = sweep_class(c0);
+    }
+    if open.y {
+        verdict.y = sweep_class(c1);
+    }
+    if open.z {
+        verdict.z = sweep_class(c2);
+    }
+    if open.w {
+        verdict.w = sweep_class(c3);
+    }
+    return verdict;
 }
 
 // Cells of the grid one cell of the fundamental domain stands for (see for_each_cell).
@@ -147,10 +209,12 @@ fn fold_cell(r: u32, c: u32) -> vec3<u32> {
 
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    if lid < 4u {
-        atomicStore(&wg_counts[lid], 0u);
+    if REDUCE_IN_WORKGROUP {
+        if lid < 4u {
+            atomicStore(&wg_counts[lid], 0u);
+        }
+        workgroupBarrier();
     }
-    workgroupBarrier();
     let words = (params.points + 3u) / 4u;
     let word = gid.x;
     let r = gid.y;
@@ -161,35 +225,53 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(local_invocation
         // Per-invocation counts, added to the workgroup's once.
         var local = vec4<u32>(0u, 0u, 0u, 0u);
         var packed = 0u;
+        // The folded row r covers grid row r, then grid row half - 1 - r (fold_cell).
+        var ib = i1;
+        if params.folded != 0u {
+            ib = (params.points + 1u) / 2u - 1u - i1;
+        }
+        var on_b = vec4<bool>(false);
+        var b = vec4<u32>(0u);
+        var weight = vec4<u32>(0u);
         for (var c = 0u; c < 4u; c++) {
             let i2 = word * 4u + c;
             if params.folded == 0u {
-                if i2 < params.points {
-                    let verdict = interior2d_cell(i1, i2);
-                    local[verdict] += 1u;
-                    packed |= verdict << (8u * c);
-                }
+                b[c] = i2;
+                weight[c] = select(0u, 1u, i2 < params.points);
             } else {
                 let cell = fold_cell(i1, i2);
-                if cell.z > 0u {
-                    local[interior2d_cell(cell.x, cell.y)] += cell.z;
-                }
+                on_b[c] = cell.x != i1;
+                b[c] = cell.y;
+                weight[c] = cell.z;
+            }
+        }
+        let verdict = interior2d_cells(i1, ib, on_b, b, weight > vec4<u32>(0u));
+        for (var c = 0u; c < 4u; c++) {
+            if weight[c] > 0u {
+                local[verdict[c]] += weight[c];
+                packed |= verdict[c] << (8u * c);
             }
         }
         for (var k = 0u; k < 4u; k++) {
             if local[k] > 0u {
-                atomicAdd(&wg_counts[k], local[k]);
+                if REDUCE_IN_WORKGROUP {
+                    atomicAdd(&wg_counts[k], local[k]);
+                } else {
+                    atomicAdd(&counts[k], local[k]);
+                }
             }
         }
         if params.write_classes != 0u {
             classes[r * words + word] = packed;
         }
     }
-    workgroupBarrier();
-    if lid < 4u {
-        let c = atomicLoad(&wg_counts[lid]);
-        if c > 0u {
-            atomicAdd(&counts[lid], c);
+    if REDUCE_IN_WORKGROUP {
+        workgroupBarrier();
+        if lid < 4u {
+            let c = atomicLoad(&wg_counts[lid]);
+            if c > 0u {
+                atomicAdd(&counts[lid], c);
+            }
         }
     }
 }

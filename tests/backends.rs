@@ -19,6 +19,41 @@ fn classes(backend: &Backend, g: &Grid, n: u32) -> Vec<u8> {
         .unwrap()
 }
 
+#[test]
+fn both_count_reductions_give_the_cpu_counts() {
+    // The kernel's two ways of gathering counts (in workgroup memory for GPUs, per invocation
+    // for software adapters), each built on whatever adapter is here, folded and not.
+    let Some(Backend::Gpu(g)) = gpu() else { return };
+    use gridmap::gpu::interior2d::{Dispatch, Interior2dKernel};
+    for reduce in [true, false] {
+        let kernel = Interior2dKernel::with_reduction(&g.ctx, reduce).unwrap();
+        for (spacing, n) in [("5um", 5u32), ("4um", 20), ("7um", 3)] {
+            let gr = grid(spacing);
+            let axis = AxisTable::new(&gr, &ModeSet::first(n).unwrap());
+            let want = run_map(
+                &Backend::Cpu,
+                &gr,
+                &ModeSet::first(n).unwrap(),
+                Visit::Counts { fold: false },
+                &|_| {},
+            )
+            .unwrap()
+            .counts;
+            // Folding needs a symmetric grid (7 um is not: 800 / 7 is no integer).
+            for fold in [false, true].into_iter().filter(|&f| !f || gr.is_symmetric()) {
+                let how = Dispatch {
+                    fold,
+                    max_chunk_rows: Some(37),
+                };
+                let got = kernel
+                    .run(&g.ctx, gr.points as usize, &axis, None, how, &|_| {})
+                    .unwrap();
+                assert_eq!(got, want, "{spacing} N={n} fold={fold} workgroup reduction={reduce}");
+            }
+        }
+    }
+}
+
 // ---- bodies -------------------------------------------------------------------------------
 
 fn body_degenerate_lines_are_exact(backend: &Backend) {

@@ -3,7 +3,7 @@
 //! adapters without SHADER_F64; and each kernel keeps its CPU mirror's constants.
 
 use gridmap::cpu::interior2d::CROSS_REL_TOL;
-use gridmap::gpu::interior2d::{CROSS_REL_TOL_F32, SOURCE, source};
+use gridmap::gpu::interior2d::{CROSS_REL_TOL_F32, SOURCE, source, source_for};
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use std::path::PathBuf;
 
@@ -41,6 +41,20 @@ fn interior2d_builds_in_both_precisions() {
     validate("interior2d f32", &f32_build, Capabilities::empty()).unwrap();
     // Negative control: the f64 build needs the FLOAT64 capability.
     assert!(validate("interior2d f64 without FLOAT64", &source(true), Capabilities::empty()).is_err());
+    // The software adapters' build: valid, with the workgroup reduction (and its barriers)
+    // switched off; the hardware build keeps it.
+    for f64 in [true, false] {
+        let caps = if f64 {
+            Capabilities::FLOAT64
+        } else {
+            Capabilities::empty()
+        };
+        let soft = source_for(f64, true);
+        assert!(soft.contains("const REDUCE_IN_WORKGROUP: bool = false;"));
+        validate("interior2d software", &soft, caps).unwrap();
+        assert_eq!(source_for(f64, false), source(f64));
+        assert!(source(f64).contains("const REDUCE_IN_WORKGROUP: bool = true;"));
+    }
     // And a broken shader does fail.
     assert!(validate("broken", &SOURCE.replace("fn side(", "fn side(("), Capabilities::all()).is_err());
 }

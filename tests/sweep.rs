@@ -290,7 +290,10 @@ fn large_p_sweep_on_the_workgroup_layout_equals_the_cpu_path() {
     let cpu = records(&["--backend", "cpu"]);
     let gpu = records(&["--backend", "gpu", "--nd-layout", "workgroup"]);
     assert_eq!(cpu, gpu);
-    assert!(cpu.iter().any(|&(_, c)| c > 0) && cpu.iter().any(|&(_, c)| c < 30), "{cpu:?}");
+    assert!(
+        cpu.iter().any(|&(_, c)| c > 0) && cpu.iter().any(|&(_, c)| c < 30),
+        "{cpu:?}"
+    );
     let software = match common::gpu() {
         Some(Backend::Gpu(g)) => g.ctx.software,
         _ => false,

@@ -32,6 +32,19 @@ pub fn source(f64: bool) -> String {
     )
 }
 
+/// `source(f64)` for an adapter: on a software adapter, with the counts added per invocation
+/// and no barrier (`REDUCE_IN_WORKGROUP` in the WGSL says why).
+pub fn source_for(f64: bool, software: bool) -> String {
+    let s = source(f64);
+    if !software {
+        return s;
+    }
+    s.replace(
+        "const REDUCE_IN_WORKGROUP: bool = true;",
+        "const REDUCE_IN_WORKGROUP: bool = false;",
+    )
+}
+
 /// How to cover the grid: folded (counts only), and an optional cap on rows per dispatch.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Dispatch {
@@ -45,14 +58,22 @@ pub struct Interior2dKernel {
 }
 
 impl Interior2dKernel {
+    /// The kernel built for this adapter (`source_for`).
     pub fn new(ctx: &GpuContext) -> Result<Interior2dKernel, String> {
+        Interior2dKernel::with_reduction(ctx, !ctx.software)
+    }
+
+    /// The kernel with the counts reduced in workgroup memory or not, whatever the adapter
+    /// (tests run the hardware build on a software adapter with it).
+    pub fn with_reduction(ctx: &GpuContext, reduce_in_workgroup: bool) -> Result<Interior2dKernel, String> {
         let pipeline = ctx.compute_pipeline("interior2d", |device| {
             let desc = wgpu::ShaderModuleDescriptor {
                 label: Some("interior2d"),
-                source: wgpu::ShaderSource::Wgsl(source(ctx.f64).into()),
+                source: wgpu::ShaderSource::Wgsl(source_for(ctx.f64, !reduce_in_workgroup).into()),
             };
-            // SAFETY: every index the kernel forms is in bounds by construction: `i1, i2 < points`
-            // and `j < n_modes` index the `points * n_modes` axis table (checked against
+            // SAFETY: every index the kernel forms is in bounds by construction: rows `i1`, its
+            // folded partner `half - 1 - i1`, and `i2 < points` (loaded for live cells only), with
+            // `j < n_modes`, index the `points * n_modes` axis table (checked against
             // `params` on the host before each dispatch), `r * words + word` the class buffer of
             // `rows * words` words, `lid < 4` the counters. The loop over `n_modes` ends.
             // Without the bounds checks wgpu would insert, the kernel runs markedly faster on
