@@ -174,6 +174,24 @@ fn gpu_nd_large_tests_agree_with_the_cpu_body_on_both_layouts() {
     // Under auto these go to the workgroup layout where one invocation cannot run them.
     classes_agree_with_the_cpu_body(&auto, large_configurations());
     classes_agree_with_the_cpu_body(&wg, large_configurations()[..2].to_vec());
+    // The largest size the issue names, p = 64, N = 1024 (every lane busy, steps per dispatch
+    // at their fewest on a software adapter): the same verdicts and margins.
+    let (p, n, m) = (64usize, 1024usize, 2usize);
+    let mut v = vec![0.0; m * n * p];
+    let mut x = vec![0.0; p];
+    for s in 0..m {
+        continuous_point(21, p, s as u64, &mut x);
+        continuous_vectors(&x, n, &mut v[s * n * p..(s + 1) * n * p]);
+    }
+    let cpu = run(&Backend::Cpu, p, n, m, INPUT_VECTORS, &v, &[]);
+    let got = run(&auto, p, n, m, INPUT_VECTORS, &v, &[]);
+    assert_eq!(cpu.0, got.0, "p=64 N=1024 codes");
+    for s in 0..m {
+        assert!(
+            cpu.1[s] > 0.0 && (cpu.1[s] - got.1[s]).abs() <= auto.margin_tol(),
+            "p=64 N=1024 margins {cpu:?} {got:?}"
+        );
+    }
 }
 
 #[test]

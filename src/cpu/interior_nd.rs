@@ -24,7 +24,11 @@
 //!
 //! These are the classes of the two-particle kernel `interior2d`, cell for cell (a test).
 //!
-//! Mirror: `shaders/interior_nd.wgsl` (same steps, constants, bindings; change both together).
+//! Mirrors (same steps, constants, bindings 0..6; change all three together):
+//! `shaders/interior_nd.wgsl` (one invocation per sample) and `shaders/interior_nd_wg.wgsl`
+//! (one workgroup per sample: the loops over rows and columns shared among 64 lanes, the
+//! scans for pivots and entering/leaving variables as reductions with the same tie-breaks,
+//! resumable across dispatches through a state buffer, bindings 7..9).
 //! The dispatch entry `interior_nd` classifies a batch of samples, each by one invocation:
 //!
 //! Bindings:
