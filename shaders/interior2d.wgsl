@@ -113,7 +113,12 @@ fn add(c: ptr<function, ConeSweep>, v: vec2<real>) {
     }
 }
 
-// Four cells at once, (i1[c], i2[c]) for the lanes c with live[c], interleaved mode by mode
+// Written out for the four cells: the same code as a loop over `array<ConeSweep, 4>` with
+// `add(&cs[c], ...)` passes naga's validation but panics its SPIR-V writer (naga 30.0.2,
+// "Expression [57] is not cached"), so it stays unrolled.
+//
+// Four cells at once: cell c is (row ib if on_b[c] else ia, column i2[c]), for the c with
+// live[c]. They are interleaved mode by mode
 // so that one pass over the modes serves all four; each cell's sweep is the CPU body's, with
 // its early exit once the cell is interior. Returns the four classes (dead cells: DEGENERATE,
 // never counted by the caller).

@@ -51,6 +51,21 @@ fn compare(cpu: &(Vec<u32>, Vec<f64>), gpu: &(Vec<u32>, Vec<f64>), tol: f64) -> 
 /// One configuration: (what, dims, n, input, data, indices).
 type Configuration = (String, usize, usize, u32, Vec<f64>, Vec<u32>);
 
+/// `m` points of the 5 um grid for p particles, with the axis table of modes 1..n.
+fn grid_configuration(p: usize, n: u32, m: usize) -> Configuration {
+    let g = grid("5um", 2);
+    let axis = AxisTable::new(&g, &ModeSet::first(n).unwrap());
+    let mut idx = vec![0u32; m * p];
+    let mut k = vec![0u64; p];
+    for s in 0..m {
+        grid_point(8, p, s as u64, g.points, &mut k);
+        for i in 0..p {
+            idx[s * p + i] = k[i] as u32;
+        }
+    }
+    (format!("grid p={p} N={n}"), p, n as usize, INPUT_GRID, axis.values, idx)
+}
+
 fn configurations() -> Vec<Configuration> {
     let mut out = Vec::new();
     let m = 2000;
@@ -61,18 +76,8 @@ fn configurations() -> Vec<Configuration> {
         }
         out.push((format!("gaussian p={p} N={n}"), p, n, INPUT_VECTORS, v, Vec::new()));
     }
-    let g = grid("5um", 2);
-    let axis = AxisTable::new(&g, &ModeSet::first(20).unwrap());
     for p in [2usize, 3, 6, 10] {
-        let mut idx = vec![0u32; m * p];
-        let mut k = vec![0u64; p];
-        for s in 0..m {
-            grid_point(8, p, s as u64, g.points, &mut k);
-            for i in 0..p {
-                idx[s * p + i] = k[i] as u32;
-            }
-        }
-        out.push((format!("grid p={p} N=20"), p, 20, INPUT_GRID, axis.values.clone(), idx));
+        out.push(grid_configuration(p, 20, m));
     }
     let (p, n) = (6usize, 20usize);
     let mut v = vec![0.0; m * n * p];
@@ -152,18 +157,7 @@ fn large_configurations() -> Vec<Configuration> {
         }
         out.push((format!("{kind} p={p} N={n}"), p, n, INPUT_VECTORS, v, Vec::new()));
     }
-    let g = grid("5um", 2);
-    let axis = AxisTable::new(&g, &ModeSet::first(60).unwrap());
-    let (p, m) = (20usize, 60usize);
-    let mut idx = vec![0u32; m * p];
-    let mut k = vec![0u64; p];
-    for s in 0..m {
-        grid_point(8, p, s as u64, g.points, &mut k);
-        for i in 0..p {
-            idx[s * p + i] = k[i] as u32;
-        }
-    }
-    out.push((format!("grid p={p} N=60"), p, 60, INPUT_GRID, axis.values.clone(), idx));
+    out.push(grid_configuration(20, 60, 60));
     out
 }
 

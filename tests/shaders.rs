@@ -1,6 +1,7 @@
-//! Every shader in shaders/ parses and validates with naga (so a broken shader fails
-//! `cargo test`, not a user's run), in the f64 build and in the f32 build the host makes for
-//! adapters without SHADER_F64; and each kernel keeps its CPU mirror's constants.
+//! Every shader in shaders/ parses, validates and translates to SPIR-V with naga (so a broken
+//! shader fails `cargo test`, not a user's run, even where no GPU adapter is), in the f64
+//! build and in the f32 build the host makes for adapters without SHADER_F64; and each kernel
+//! keeps its CPU mirror's constants.
 
 use gridmap::cpu::interior2d::CROSS_REL_TOL;
 use gridmap::gpu::interior2d::{CROSS_REL_TOL_F32, SOURCE, source, source_for};
@@ -9,10 +10,14 @@ use std::path::PathBuf;
 
 fn validate(name: &str, wgsl: &str, caps: Capabilities) -> Result<(), String> {
     let module = naga::front::wgsl::parse_str(wgsl).map_err(|e| format!("{name}: {}", e.emit_to_string(wgsl)))?;
-    Validator::new(ValidationFlags::all(), caps)
+    let info = Validator::new(ValidationFlags::all(), caps)
         .validate(&module)
+        .map_err(|e| format!("{name}: {}", e.emit_to_string(wgsl)))?;
+    // And the SPIR-V that wgpu hands to Vulkan drivers can be written: naga's writer can
+    // reject (or panic on) a module its validator accepts.
+    naga::back::spv::write_vec(&module, &info, &naga::back::spv::Options::default(), None)
         .map(|_| ())
-        .map_err(|e| format!("{name}: {}", e.emit_to_string(wgsl)))
+        .map_err(|e| format!("{name}: SPIR-V: {e}"))
 }
 
 #[test]

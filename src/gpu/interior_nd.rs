@@ -148,16 +148,17 @@ fn wg_steps(ctx: &GpuContext, dims: u32, n: u32) -> u64 {
 /// The layout that runs tests of `n` vectors in R^dims under `request` on this adapter, or why
 /// none can.
 pub fn layout_for(ctx: &GpuContext, request: NdLayout, dims: u32, n: u32) -> Result<NdLayout, String> {
-    let invocation = || -> Result<(), String> {
-        let need = loop_iterations(dims as u64, n as u64);
+    // A software adapter's loop limit against the estimate `need` for `what`.
+    let loop_limit = |need: u64, what: &str| -> Result<(), String> {
         if ctx.software && need > SOFTWARE_LOOP_BUDGET {
             return Err(format!(
-                "{} stops shader loops after 65,535 iterations, and one invocation testing {n} vectors in R^{dims} needs about {need}",
+                "{} stops shader loops after 65,535 iterations, and {what} for {n} vectors in R^{dims} needs about {need}",
                 ctx.adapter.name
             ));
         }
         Ok(())
     };
+    let invocation = || loop_limit(loop_iterations(dims as u64, n as u64), "one invocation");
     let workgroup = || -> Result<(), String> {
         if dims > WG_MAX_DIMS {
             return Err(format!(
@@ -170,14 +171,10 @@ pub fn layout_for(ctx: &GpuContext, request: NdLayout, dims: u32, n: u32) -> Res
                 ctx.adapter.name, ctx.limits.max_compute_invocations_per_workgroup
             ));
         }
-        let need = wg_step_iterations(dims as u64, n as u64);
-        if ctx.software && need > SOFTWARE_LOOP_BUDGET {
-            return Err(format!(
-                "{} stops shader loops after 65,535 iterations, and one step of the workgroup layout for {n} vectors in R^{dims} needs about {need}",
-                ctx.adapter.name
-            ));
-        }
-        Ok(())
+        loop_limit(
+            wg_step_iterations(dims as u64, n as u64),
+            "one step of the workgroup layout",
+        )
     };
     let suffix = " (use --backend cpu)";
     match request {
