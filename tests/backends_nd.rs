@@ -278,6 +278,35 @@ fn negative_control_workgroup_layout_comparison_catches_a_perturbed_input() {
 }
 
 #[test]
+fn gpu_nd_refuses_bindings_that_do_not_match_the_params() {
+    // The kernels run without bounds checks, so the host checks what they will index.
+    let Some(gpu) = gpu() else { return };
+    let (_, p, n, input, data, mut idx) = grid_configuration(3, 20, 10);
+    let params = nd_params(p, n, 10, input, false, n as u32, n as u32, Hull::Strict);
+    let (mut codes, mut margins) = (vec![0u32; 20], vec![0.0; 10]);
+    assert!(gpu.interior_nd(&params, &data, &idx, &mut codes, &mut margins).is_ok());
+    let points = (data.len() / n) as u32;
+    for bad in [0, points + 1] {
+        idx[7] = bad;
+        let err = gpu
+            .interior_nd(&params, &data, &idx, &mut codes, &mut margins)
+            .unwrap_err();
+        assert!(err.contains(&format!("grid index {bad}")), "{err}");
+    }
+    let short = nd_params(p, n, 10, INPUT_VECTORS, false, n as u32, n as u32, Hull::Strict);
+    let err = gpu
+        .interior_nd(&short, &data[..100], &[], &mut codes, &mut margins)
+        .unwrap_err();
+    assert!(err.contains("values for 10 samples"), "{err}");
+    let mut thin = params;
+    thin.scratch_stride -= 1;
+    let err = gpu
+        .interior_nd(&thin, &data, &idx, &mut codes, &mut margins)
+        .unwrap_err();
+    assert!(err.contains("scratch stride"), "{err}");
+}
+
+#[test]
 fn software_adapters_refuse_tests_past_their_loop_limit() {
     let Some(gpu) = gpu() else { return };
     let Backend::Gpu(g) = &gpu else { unreachable!() };

@@ -11,7 +11,8 @@
 
 use super::GpuContext;
 use crate::cpu::interior_nd::{INFEASIBLE_MARGIN, INPUT_GRID, InteriorNdParams, PIVOT_CAP_FACTOR};
-use std::sync::OnceLock;
+use std::collections::HashMap;
+use std::sync::{Mutex, OnceLock};
 use wgpu::util::DeviceExt;
 
 /// The WGSL source, as shipped.
@@ -197,20 +198,112 @@ pub fn fits(ctx: &GpuContext, request: NdLayout, dims: u32, n: u32) -> Result<()
     layout_for(ctx, request, dims, n).map(|_| ())
 }
 
-/// The compiled kernels on one device (each built on first use).
+/// The compiled kernels on one device (each built on first use), and the buffers they ran
+/// with last.
 #[derive(Default)]
 pub struct InteriorNdKernel {
     invocation: OnceLock<Result<wgpu::ComputePipeline, String>>,
     workgroup: OnceLock<Result<wgpu::ComputePipeline, String>>,
+    /// Held for the whole of a run, so that runs from several threads take turns.
+    pool: Mutex<Pool>,
 }
 
-fn storage(dev: &wgpu::Device, label: &str, size: u64, extra: wgpu::BufferUsages) -> wgpu::Buffer {
-    dev.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: size.max(16),
-        usage: wgpu::BufferUsages::STORAGE | extra,
-        mapped_at_creation: false,
-    })
+/// Buffers kept from one run to the next, by label, and grown when a run needs more: a sweep
+/// calls the kernel once per host batch (per (p, N) with `--direct`), and allocating afresh
+/// each time cost a software adapter time and, through the allocator's fragmentation, peak
+/// memory (1.8 GB over the whole bench).
+#[derive(Default)]
+struct Pool(HashMap<&'static str, wgpu::Buffer>);
+
+impl Pool {
+    /// A buffer of at least `size` bytes for `label`.
+    fn get(&mut self, ctx: &GpuContext, label: &'static str, size: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
+        let size = size.max(16);
+        if let Some(b) = self.0.get(label).filter(|b| b.size() >= size) {
+            return b.clone();
+        }
+        // The next power of two within the adapter's limits, so that a sweep over growing N
+        // reallocates a few times rather than once per call.
+        let limit = ctx
+            .limits
+            .max_storage_buffer_binding_size
+            .min(ctx.limits.max_buffer_size);
+        let grown = size.checked_next_power_of_two().unwrap_or(size).min(limit).max(size);
+        let b = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: grown,
+            usage,
+            mapped_at_creation: false,
+        });
+        self.0.insert(label, b.clone());
+        b
+    }
+
+    fn storage(&mut self, ctx: &GpuContext, label: &'static str, size: u64, extra: wgpu::BufferUsages) -> wgpu::Buffer {
+        self.get(ctx, label, size, wgpu::BufferUsages::STORAGE | extra)
+    }
+}
+
+/// Whether the bindings hold what `params` makes the kernels read and write: the condition
+/// under which they run without bounds checks.
+fn check_bindings(
+    params: &InteriorNdParams,
+    vectors: &[f64],
+    indices: &[u32],
+    codes: &[u32],
+    margins: &[f64],
+) -> Result<(), String> {
+    let (samples, dims, stride) = (params.samples as usize, params.dims as usize, params.stride as usize);
+    let n = params.n_hi as usize;
+    let bad = |what: String| Err(format!("interior_nd: {what}"));
+    if dims == 0 || n > stride || params.n_lo > params.n_hi {
+        return bad(format!(
+            "inconsistent sizes (p = {dims}, N = {}..{n}, stride {stride})",
+            params.n_lo
+        ));
+    }
+    if (params.scratch_stride as usize) < crate::cpu::interior_nd::scratch_len(dims, n) {
+        return bad(format!(
+            "scratch stride {} below what N = {n} in R^{dims} needs",
+            params.scratch_stride
+        ));
+    }
+    if codes.len() < 2 * samples || margins.len() < samples {
+        return bad(format!("outputs shorter than {samples} samples"));
+    }
+    if params.input == INPUT_GRID {
+        let points = vectors.len() / stride.max(1);
+        if indices.len() < samples * dims {
+            return bad(format!(
+                "{} grid indices for {samples} samples in R^{dims}",
+                indices.len()
+            ));
+        }
+        if let Some(k) = indices[..samples * dims]
+            .iter()
+            .find(|&&k| k == 0 || k as usize > points)
+        {
+            return bad(format!("grid index {k} outside 1..={points}"));
+        }
+    } else if vectors.len() < samples * stride * dims {
+        return bad(format!(
+            "{} values for {samples} samples of {stride} vectors in R^{dims}",
+            vectors.len()
+        ));
+    }
+    Ok(())
+}
+
+/// What one round of the workgroup layout dispatches and reads.
+#[derive(Clone, Copy)]
+struct Round<'a> {
+    pipeline: &'a wgpu::ComputePipeline,
+    bind: &'a wgpu::BindGroup,
+    staging: &'a wgpu::Buffer,
+    /// Where in `staging` the finished counter goes (after the codes and margins).
+    counter_at: u64,
+    state: &'a wgpu::Buffer,
+    finished: &'a wgpu::Buffer,
 }
 
 /// The buffers of one run, bound in the order of the CPU mirror (0..6), then the workgroup
@@ -239,12 +332,20 @@ impl InteriorNdKernel {
             _ => (&self.invocation, "interior_nd", source(ctx.f64)),
         };
         cell.get_or_init(|| {
-            // Checked (bounds checks on): the indices depend on sizes the host passes in.
             ctx.compute_pipeline(name, |device| {
-                device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                let desc = wgpu::ShaderModuleDescriptor {
                     label: Some(name),
                     source: wgpu::ShaderSource::Wgsl(src.into()),
-                })
+                };
+                // SAFETY: every index the kernels form is in bounds once `check_bindings` has
+                // passed (run calls it before any dispatch): sample offsets come from
+                // `scratch_stride >= scratch_len(dims, n_hi)` and buffers sized from the same
+                // params, grid indices are checked to lie in 1..=points, vectors and indices
+                // hold every sample's data; every loop ends (fixed bounds, the pivot cap, a
+                // binary search, `rounds.steps`). Without the checks wgpu would insert, a
+                // dispatch costs lavapipe about a third of the time (measured: 36 ms -> 11 ms
+                // for one sample, p = 2, N = 10).
+                unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
             })
         })
         .as_ref()
@@ -288,8 +389,32 @@ impl InteriorNdKernel {
         codes: &mut [u32],
         margins: &mut [f64],
     ) -> Result<(), String> {
+        check_bindings(params, vectors, indices, codes, margins)?;
         let layout = layout_for(ctx, request, params.dims, params.n_hi)?;
         let pipeline = self.pipeline(ctx, layout)?;
+        let mut pool = self.pool.lock().unwrap_or_else(|e| e.into_inner());
+        let result = Self::run_with(
+            ctx, &mut pool, pipeline, layout, params, vectors, indices, codes, margins,
+        );
+        if result.is_err() {
+            // A failed run may leave a buffer mapped or in use: start afresh next time.
+            pool.0.clear();
+        }
+        result
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run_with(
+        ctx: &GpuContext,
+        pool: &mut Pool,
+        pipeline: &wgpu::ComputePipeline,
+        layout: NdLayout,
+        params: &InteriorNdParams,
+        vectors: &[f64],
+        indices: &[u32],
+        codes: &mut [u32],
+        margins: &mut [f64],
+    ) -> Result<(), String> {
         let dev = &ctx.device;
         let real = if ctx.f64 { 8u64 } else { 4 };
         let to_bytes = |v: &[f64]| -> Vec<u8> {
@@ -305,7 +430,7 @@ impl InteriorNdKernel {
         let dims = params.dims as u64;
         let grid = params.input == INPUT_GRID;
         let per_sample_input = params.stride as u64 * dims;
-        let bufs = Self::buffers(ctx, params, layout, batch, vectors, &to_bytes)?;
+        let bufs = Self::buffers(ctx, pool, params, layout, batch, vectors, &to_bytes)?;
         let mut entries = vec![
             &bufs.params,
             &bufs.vectors,
@@ -348,6 +473,12 @@ impl InteriorNdKernel {
                 let s = (start * per_sample_input) as usize..((start + n) * per_sample_input) as usize;
                 ctx.queue.write_buffer(&bufs.vectors, 0, &to_bytes(&vectors[s]));
             }
+            // The results go to the staging buffer in the same submission as the dispatches
+            // (a second submission costs a software adapter tens of milliseconds).
+            let results = |enc: &mut wgpu::CommandEncoder| {
+                enc.copy_buffer_to_buffer(&bufs.codes, 0, &bufs.staging, 0, n * 8);
+                enc.copy_buffer_to_buffer(&bufs.margins, 0, &bufs.staging, codes_bytes, n * real);
+            };
             match &bufs.state {
                 None => {
                     let mut enc = dev.create_command_encoder(&Default::default());
@@ -357,16 +488,23 @@ impl InteriorNdKernel {
                         pass.set_bind_group(0, &bind, &[]);
                         pass.dispatch_workgroups(n.div_ceil(WORKGROUP as u64) as u32, 1, 1);
                     }
+                    results(&mut enc);
                     ctx.queue.submit([enc.finish()]);
                 }
                 Some((state, finished, _)) => {
-                    Self::run_to_completion(ctx, pipeline, &bind, &bufs.staging, state, finished, &p)?
+                    // Mapped on its own: at a multiple of wgpu's map alignment (8).
+                    let counter_at = (codes_bytes + margins_bytes).next_multiple_of(8);
+                    let run = Round {
+                        pipeline,
+                        bind: &bind,
+                        staging: &bufs.staging,
+                        counter_at,
+                        state,
+                        finished,
+                    };
+                    Self::run_to_completion(ctx, &run, &p, &results)?
                 }
             }
-            let mut enc = dev.create_command_encoder(&Default::default());
-            enc.copy_buffer_to_buffer(&bufs.codes, 0, &bufs.staging, 0, n * 8);
-            enc.copy_buffer_to_buffer(&bufs.margins, 0, &bufs.staging, codes_bytes, n * real);
-            ctx.queue.submit([enc.finish()]);
             let slice = bufs.staging.slice(..codes_bytes + margins_bytes);
             {
                 let view = ctx.read_back(&slice)?;
@@ -392,6 +530,7 @@ impl InteriorNdKernel {
 
     fn buffers(
         ctx: &GpuContext,
+        pool: &mut Pool,
         params: &InteriorNdParams,
         layout: NdLayout,
         batch: u64,
@@ -421,35 +560,28 @@ impl InteriorNdKernel {
                 usage: wgpu::BufferUsages::STORAGE,
             })
         } else {
-            storage(
-                dev,
+            pool.storage(
+                ctx,
                 "interior_nd vectors",
                 batch * params.stride as u64 * dims * real,
                 wgpu::BufferUsages::COPY_DST,
             )
         };
-        let uniform = |label: &str, size: u64| {
-            dev.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            })
-        };
+        let uniform = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
         let state = (layout == NdLayout::Workgroup).then(|| {
-            let state = storage(
-                dev,
+            let state = pool.storage(
+                ctx,
                 "interior_nd_wg state",
                 batch * WG_STATE_WORDS * 4,
                 wgpu::BufferUsages::COPY_DST,
             );
-            let finished = storage(
-                dev,
+            let finished = pool.storage(
+                ctx,
                 "interior_nd_wg finished",
                 4,
                 wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
             );
-            let rounds = uniform("interior_nd_wg rounds", 16);
+            let rounds = pool.get(ctx, "interior_nd_wg rounds", 16, uniform);
             let steps = wg_steps(ctx, params.dims, params.n_hi) as u32;
             ctx.queue
                 .write_buffer(&rounds, 0, bytemuck::cast_slice(&[steps, 0u32, 0, 0]));
@@ -457,45 +589,55 @@ impl InteriorNdKernel {
         });
         let (codes_bytes, margins_bytes) = (batch * 8, batch * real);
         Ok(Buffers {
-            params: uniform("interior_nd params", std::mem::size_of::<InteriorNdParams>() as u64),
+            params: pool.get(
+                ctx,
+                "interior_nd params",
+                std::mem::size_of::<InteriorNdParams>() as u64,
+                uniform,
+            ),
             vectors,
-            indices: storage(
-                dev,
+            indices: pool.storage(
+                ctx,
                 "interior_nd indices",
                 if grid { batch * dims * 4 } else { 4 },
                 wgpu::BufferUsages::COPY_DST,
             ),
-            scratch: storage(
-                dev,
+            scratch: pool.storage(
+                ctx,
                 "interior_nd scratch",
                 batch * params.scratch_stride as u64 * real,
                 wgpu::BufferUsages::empty(),
             ),
-            basis: storage(dev, "interior_nd basis", batch * dims * 4, wgpu::BufferUsages::empty()),
-            codes: storage(dev, "interior_nd codes", codes_bytes, wgpu::BufferUsages::COPY_SRC),
-            margins: storage(dev, "interior_nd margins", margins_bytes, wgpu::BufferUsages::COPY_SRC),
-            staging: dev.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("interior_nd readback"),
-                size: codes_bytes + margins_bytes,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            }),
+            basis: pool.storage(ctx, "interior_nd basis", batch * dims * 4, wgpu::BufferUsages::empty()),
+            codes: pool.storage(ctx, "interior_nd codes", codes_bytes, wgpu::BufferUsages::COPY_SRC),
+            margins: pool.storage(ctx, "interior_nd margins", margins_bytes, wgpu::BufferUsages::COPY_SRC),
+            staging: pool.get(
+                ctx,
+                "interior_nd readback",
+                (codes_bytes + margins_bytes).next_multiple_of(8) + 8,
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            ),
             state,
         })
     }
 
     /// Workgroup layout: dispatches one batch until every sample is done, reading back only
-    /// the finished counter between rounds of dispatches.
-    #[allow(clippy::too_many_arguments)]
+    /// the finished counter between rounds of dispatches; every round also copies the
+    /// `results`, so the last one leaves them in the staging buffer.
     fn run_to_completion(
         ctx: &GpuContext,
-        pipeline: &wgpu::ComputePipeline,
-        bind: &wgpu::BindGroup,
-        staging: &wgpu::Buffer,
-        state: &wgpu::Buffer,
-        finished: &wgpu::Buffer,
+        run: &Round,
         params: &InteriorNdParams,
+        results: &dyn Fn(&mut wgpu::CommandEncoder),
     ) -> Result<(), String> {
+        let Round {
+            pipeline,
+            bind,
+            staging,
+            counter_at,
+            state,
+            finished,
+        } = *run;
         let dev = &ctx.device;
         let n = params.samples as u64;
         let (dims, n_hi) = (params.dims as u64, params.n_hi as u64);
@@ -526,9 +668,10 @@ impl InteriorNdKernel {
                 }
             }
             dispatched += round;
-            enc.copy_buffer_to_buffer(finished, 0, staging, 0, 4);
+            enc.copy_buffer_to_buffer(finished, 0, staging, counter_at, 4);
+            results(&mut enc);
             ctx.queue.submit([enc.finish()]);
-            let slice = staging.slice(..4);
+            let slice = staging.slice(counter_at..counter_at + 4);
             let done = {
                 let view = ctx.read_back(&slice)?;
                 bytemuck::cast_slice::<u8, u32>(&view[..4])[0] as u64
