@@ -245,7 +245,7 @@ impl Pool {
 }
 
 /// Whether the bindings hold what `params` makes the kernels read and write: the condition
-/// under which they run without bounds checks.
+/// under which the invocation kernel runs without bounds checks (and a clear error otherwise).
 fn check_bindings(
     params: &InteriorNdParams,
     vectors: &[f64],
@@ -337,14 +337,20 @@ impl InteriorNdKernel {
                     label: Some(name),
                     source: wgpu::ShaderSource::Wgsl(src.into()),
                 };
-                // SAFETY: every index the kernels form is in bounds once `check_bindings` has
-                // passed (run calls it before any dispatch): sample offsets come from
-                // `scratch_stride >= scratch_len(dims, n_hi)` and buffers sized from the same
-                // params, grid indices are checked to lie in 1..=points, vectors and indices
-                // hold every sample's data; every loop ends (fixed bounds, the pivot cap, a
-                // binary search, `rounds.steps`). Without the checks wgpu would insert, a
-                // dispatch costs lavapipe about a third of the time (measured: 36 ms -> 11 ms
-                // for one sample, p = 2, N = 10).
+                // The workgroup layout keeps wgpu's runtime checks: without them lavapipe ran
+                // it slower, not faster (wendel p = 30, N = 64, 1,000 sets: 6.5-8.0 s checked,
+                // 11.7-13.4 s unchecked, alternating runs).
+                if layout == NdLayout::Workgroup {
+                    return device.create_shader_module(desc);
+                }
+                // SAFETY: every index the invocation kernel forms is in bounds once
+                // `check_bindings` has passed (run calls it before any dispatch): sample offsets
+                // come from `scratch_stride >= scratch_len(dims, n_hi)` and buffers sized from
+                // the same params, grid indices are checked to lie in 1..=points, vectors and
+                // indices hold every sample's data; every loop ends (fixed bounds, the pivot
+                // cap, a binary search). Without the checks wgpu would insert, lavapipe runs the
+                // `--direct` paper sweep in 9.5 s instead of 21.6 s, and a one-sample dispatch
+                // in 11 ms instead of 36 ms.
                 unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) }
             })
         })
