@@ -209,9 +209,8 @@ pub struct InteriorNdKernel {
 }
 
 /// Buffers kept from one run to the next, by label, and grown when a run needs more: a sweep
-/// calls the kernel once per host batch (per (p, N) with `--direct`), and allocating afresh
-/// each time cost a software adapter time and, through the allocator's fragmentation, peak
-/// memory (1.8 GB over the whole bench).
+/// calls the kernel once per host batch (per (p, N) with `--direct`), and each fresh buffer
+/// costs an allocation and wgpu's zeroing before first use.
 #[derive(Default)]
 struct Pool(HashMap<&'static str, wgpu::Buffer>);
 
