@@ -103,7 +103,8 @@ struct Pick {
 @group(0) @binding(0) var<uniform> params: InteriorNdParams;
 @group(0) @binding(1) var<storage, read> vectors: array<real>;
 @group(0) @binding(2) var<storage, read> indices: array<u32>;
-// Per sample: unit vectors, elimination copy, tableau, pivot row (as interior_nd.wgsl).
+// Per sample: unit vectors, elimination copy, tableau, pivot row (as interior_nd.wgsl; the
+// pivot row goes unused here, see pivot).
 @group(0) @binding(3) var<storage, read_write> scratch: array<real>;
 @group(0) @binding(4) var<storage, read_write> basis: array<u32>;
 @group(0) @binding(5) var<storage, read_write> codes: array<u32>;
@@ -127,7 +128,6 @@ var<private> sample: u32;
 var<private> unit_at: u32;
 var<private> elim_at: u32;
 var<private> tab_at: u32;
-var<private> prow_at: u32;
 var<private> basis_at: u32;
 
 fn sync() {
@@ -563,7 +563,6 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     unit_at = sample * params.scratch_stride;
     elim_at = unit_at + n_max * dims;
     tab_at = elim_at + n_max * dims;
-    prow_at = tab_at + (dims + 2u) * (n_max + dims + 1u);
     basis_at = sample * dims;
     if (lid == 0u) {
         st = state[sample];

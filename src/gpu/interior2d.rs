@@ -106,7 +106,7 @@ impl Interior2dKernel {
             let v: Vec<f32> = axis.values.iter().map(|&x| x as f32).collect();
             bytemuck::cast_slice(&v).to_vec()
         };
-        let max_binding = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        let max_binding = ctx.max_binding();
         if axis_bytes.len() as u64 > max_binding {
             return Err(format!(
                 "the axis table ({} bytes) exceeds the adapter's storage binding limit ({max_binding} bytes)",

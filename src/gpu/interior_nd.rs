@@ -223,10 +223,7 @@ impl Pool {
         }
         // The next power of two within the adapter's limits, so that a sweep over growing N
         // reallocates a few times rather than once per call.
-        let limit = ctx
-            .limits
-            .max_storage_buffer_binding_size
-            .min(ctx.limits.max_buffer_size);
+        let limit = ctx.max_binding();
         let grown = size.checked_next_power_of_two().unwrap_or(size).min(limit).max(size);
         let b = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
@@ -361,7 +358,7 @@ impl InteriorNdKernel {
     pub fn batch_samples(ctx: &GpuContext, params: &InteriorNdParams, layout: NdLayout) -> u64 {
         let real = if ctx.f64 { 8 } else { 4 };
         let limits = &ctx.limits;
-        let binding = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
+        let binding = ctx.max_binding();
         let scratch = params.scratch_stride as u64 * real;
         let input = if params.input == INPUT_GRID {
             params.dims as u64 * 4
@@ -546,10 +543,7 @@ impl InteriorNdKernel {
         let real = if ctx.f64 { 8u64 } else { 4 };
         let dims = params.dims as u64;
         let grid = params.input == INPUT_GRID;
-        let binding = ctx
-            .limits
-            .max_storage_buffer_binding_size
-            .min(ctx.limits.max_buffer_size);
+        let binding = ctx.max_binding();
         // The axis table goes up once; per-sample vectors batch by batch.
         let vectors = if grid {
             let bytes = to_bytes(vectors);

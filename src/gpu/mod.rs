@@ -211,6 +211,13 @@ impl GpuContext {
             .map_err(|e| format!("reading back from the GPU failed: {e}"))
     }
 
+    /// The largest buffer a kernel can bind as storage on this device, in bytes.
+    pub fn max_binding(&self) -> u64 {
+        self.limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size)
+    }
+
     /// The first error the device reported, if any.
     pub fn failure(&self) -> Option<String> {
         self.failure.lock().unwrap().clone()
