@@ -121,6 +121,16 @@ pub struct MapSummary {
 }
 
 impl MapSummary {
+    /// The cells of one class.
+    pub fn count(&self, class: Class) -> u64 {
+        match class {
+            Class::Interior => self.interior,
+            Class::Boundary => self.boundary,
+            Class::Outside => self.outside,
+            Class::Degenerate => self.degenerate,
+        }
+    }
+
     pub fn new(
         grid: &Grid,
         modes: &ModeSet,

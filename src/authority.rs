@@ -7,7 +7,8 @@
 
 use crate::class::Class;
 use crate::cpu::interior2d::classify_vectors;
-use crate::grid::{AxisTable, Grid};
+use crate::equilibria::{Fraction, to_f64};
+use crate::grid::{AxisTable, Grid, exact_sine_at};
 use crate::model::{ModeSet, Physics};
 use glam::DVec2;
 use rayon::prelude::*;
@@ -105,8 +106,8 @@ pub struct AuthoritySummary {
     pub median_um_per_s: f64,
     pub p10_um_per_s: f64,
     pub p90_um_per_s: f64,
-    /// Where the largest value is, um.
-    pub argmax_um: [f64; 2],
+    /// Where the largest value is, um; none where no cell is controllable.
+    pub argmax_um: Option<[f64; 2]>,
     /// Counts of controllable cells per bin of width `max / bins`, from 0 up.
     pub histogram: Vec<usize>,
     pub histogram_bin_um_per_s: f64,
@@ -147,10 +148,12 @@ pub fn summarise(grid: &Grid, values: &[f64], bins: usize) -> AuthoritySummary {
         median_um_per_s: quantile(0.5),
         p10_um_per_s: quantile(0.1),
         p90_um_per_s: quantile(0.9),
-        argmax_um: [
-            grid.position_um((arg / p) as u64 + 1),
-            grid.position_um((arg % p) as u64 + 1),
-        ],
+        argmax_um: (!pos.is_empty()).then(|| {
+            [
+                grid.position_um((arg / p) as u64 + 1),
+                grid.position_um((arg % p) as u64 + 1),
+            ]
+        }),
         histogram,
         histogram_bin_um_per_s: bin,
     }
@@ -198,4 +201,112 @@ mod tests {
             authority(&tri)
         );
     }
+}
+
+/// The mode vectors and their hull at one two-particle state for modes `1..=modes`
+/// (`gridmap hull`, the paper's fig:example_cvxhull).
+#[derive(Clone, Debug)]
+pub struct HullPanel {
+    pub modes: u32,
+    /// f_u(x), um/s, u = 1..modes.
+    pub vectors: Vec<DVec2>,
+    /// co F(x), counter-clockwise.
+    pub hull: Vec<DVec2>,
+    pub class: Class,
+    /// um/s.
+    pub authority: f64,
+}
+
+/// One panel per mode count at the exact state `x` (two coordinates in `]0, 1[`); `physics`
+/// holds an energy per mode `1..=max(counts)`.
+///
+/// ```
+/// use gridmap::authority::hull_panels;
+/// use gridmap::equilibria::frac;
+/// use gridmap::model::Physics;
+/// let physics = Physics::with_defaults(2, 4).unwrap();
+/// let panels = hull_panels(&[frac(305, 800), frac(120, 800)], &[3, 4], &physics);
+/// assert_eq!(panels[0].authority, 0.0);
+/// assert!(panels[1].authority > 0.0);
+/// ```
+pub fn hull_panels(x: &[Fraction], counts: &[u32], physics: &Physics) -> Vec<HullPanel> {
+    counts
+        .iter()
+        .filter_map(|&n| {
+            let modes = ModeSet::first(n).ok()?;
+            let sines: Vec<[f64; 2]> = (1..=n)
+                .map(|u| [0, 1].map(|i| exact_sine_at(*x[i].numer(), *x[i].denom(), u)))
+                .collect();
+            let vectors = physical_vectors(physics, &modes, &sines);
+            Some(HullPanel {
+                modes: n,
+                hull: convex_hull(&vectors),
+                authority: authority(&vectors),
+                class: classify_vectors(vectors.iter().copied()),
+                vectors,
+            })
+        })
+        .collect()
+}
+
+/// What a program reads (`gridmap hull --json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct HullReport {
+    pub at: Vec<f64>,
+    pub at_um: Vec<f64>,
+    pub panels: Vec<HullPanelReport>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct HullPanelReport {
+    pub modes: u32,
+    pub class: Class,
+    pub locally_controllable: bool,
+    pub authority_um_per_s: f64,
+    pub vectors_um_per_s: Vec<[f64; 2]>,
+}
+
+impl HullReport {
+    pub fn new(x: &[Fraction], height_um: f64, panels: &[HullPanel]) -> HullReport {
+        let at: Vec<f64> = x.iter().map(|f| to_f64(*f)).collect();
+        HullReport {
+            at_um: at.iter().map(|v| v * height_um).collect(),
+            at,
+            panels: panels
+                .iter()
+                .map(|p| HullPanelReport {
+                    modes: p.modes,
+                    class: p.class,
+                    locally_controllable: p.class == Class::Interior,
+                    authority_um_per_s: p.authority,
+                    vectors_um_per_s: p.vectors.iter().map(|v| [v.x, v.y]).collect(),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// `gridmap authority --json`: the distribution, with the modes and the grid.
+#[derive(Clone, Debug, Serialize)]
+pub struct AuthorityReport {
+    #[serde(flatten)]
+    pub summary: AuthoritySummary,
+    pub modes: Vec<u32>,
+    pub grid: [u64; 2],
+    pub elapsed_ms: f64,
+}
+
+/// The authority over the two-particle grid, its distribution (`bins` histogram bins) and
+/// the time it took.
+pub fn authority_report(grid: &Grid, modes: &ModeSet, physics: &Physics, bins: usize) -> (Vec<f64>, AuthorityReport) {
+    let started = std::time::Instant::now();
+    let values = authority_map(grid, modes, physics);
+    let summary = summarise(grid, &values, bins);
+    let report = AuthorityReport {
+        summary,
+        modes: modes.modes().to_vec(),
+        grid: [grid.points, grid.points],
+        elapsed_ms: started.elapsed().as_secs_f64() * 1e3,
+    };
+    (values, report)
 }

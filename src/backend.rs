@@ -294,3 +294,90 @@ impl Backend {
             .collect()
     }
 }
+
+/// Where the user asked the kernels to run (`--backend`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendChoice {
+    Auto,
+    Gpu,
+    Cpu,
+}
+
+impl BackendChoice {
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendChoice::Auto => "auto",
+            BackendChoice::Gpu => "gpu",
+            BackendChoice::Cpu => "cpu",
+        }
+    }
+}
+
+/// Below this many cell-modes, `auto` does not open a GPU: the work is done on the CPU
+/// sooner than a device opens (about a tenth of a second of CPU work).
+pub const AUTO_GPU_MIN_WORK: f64 = 2e7;
+
+/// The backend policy: which backend a job of a given size runs on, and what happens when a
+/// GPU run fails. Each decision comes with a one-line note saying which and why, for the
+/// caller to show.
+#[derive(Clone, Debug)]
+pub struct BackendPolicy {
+    pub choice: BackendChoice,
+    /// A substring of the adapter's name (`--adapter`).
+    pub adapter: Option<String>,
+    pub nd_layout: NdLayout,
+}
+
+/// A backend that was asked for and did not open.
+#[derive(Debug, thiserror::Error)]
+#[error("--backend gpu: {0}")]
+pub struct NoGpu(pub String);
+
+impl BackendPolicy {
+    /// The backend for a job of `work` cell-modes, with the note saying which and why
+    /// (`None` where the user named the backend and got it).
+    pub fn open(&self, work: f64) -> Result<(Backend, Option<String>), NoGpu> {
+        let adapter = self.adapter.as_deref();
+        let gpu = |g: GpuBackend| Backend::Gpu(Arc::new(g.with_nd_layout(self.nd_layout)));
+        match self.choice {
+            BackendChoice::Cpu => Ok((Backend::Cpu, None)),
+            BackendChoice::Gpu => GpuBackend::open(adapter, true).map(|g| (gpu(g), None)).map_err(NoGpu),
+            BackendChoice::Auto => {
+                if adapter.is_none() && work < AUTO_GPU_MIN_WORK {
+                    let note = "backend cpu (auto: a job this small finishes on the CPU before a GPU device opens)";
+                    return Ok((Backend::Cpu, Some(note.to_string())));
+                }
+                Ok(match GpuBackend::open(adapter, adapter.is_some()) {
+                    Ok(g) => {
+                        let (precision, _) = g.ctx.precision();
+                        let note = format!(
+                            "backend gpu: {} ({}, {precision})",
+                            g.ctx.adapter.name, g.ctx.adapter.device_type
+                        );
+                        (gpu(g), Some(note))
+                    }
+                    Err(why) => (Backend::Cpu, Some(format!("backend cpu (auto: {why})"))),
+                })
+            }
+        }
+    }
+
+    /// Runs `job` on `backend`; under `auto` a GPU failure reruns it on the CPU path, and the
+    /// note says so. Returns the result, the backend that produced it, and the note.
+    pub fn run<T, E: std::fmt::Display>(
+        &self,
+        backend: Backend,
+        job: impl Fn(&Backend) -> Result<T, E>,
+    ) -> Result<(T, Backend, Option<String>), E> {
+        match job(&backend) {
+            Ok(v) => Ok((v, backend, None)),
+            Err(why) if self.choice == BackendChoice::Auto && matches!(backend, Backend::Gpu(_)) => {
+                let note = format!("the GPU run failed ({why}); finishing on the CPU path");
+                let cpu = Backend::Cpu;
+                job(&cpu).map(|v| (v, cpu, Some(note)))
+            }
+            Err(why) => Err(why),
+        }
+    }
+}

@@ -93,7 +93,7 @@ impl Equilibrium {
             if d % 2 != 0 {
                 return None;
             }
-            k = num_integer_lcm(k, d / 2);
+            k = num_integer::lcm(k, d / 2);
         }
         let cells: Option<Vec<u32>> = self
             .0
@@ -131,14 +131,6 @@ impl fmt::Display for Equilibrium {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "({})", self.exact().join(", "))
     }
-}
-
-fn num_integer_lcm(a: i64, b: i64) -> i64 {
-    let (mut x, mut y) = (a, b);
-    while y != 0 {
-        (x, y) = (y, x % y);
-    }
-    a / x * b
 }
 
 /// `R_k(i_1, ..., i_n)`: the open cube `prod ](i_j - 1)/k, i_j/k[`, the region of attraction

@@ -58,30 +58,51 @@ pub struct GraphSpec {
 
 impl GraphSpec {
     /// Refuses a graph too large to build, naming its size.
-    pub fn check_size(&self) -> Result<u128, String> {
+    pub fn check_size(&self) -> Result<u128, GraphError> {
         let bound = equilibria_bound(self.modes, self.particles).unwrap_or(u128::MAX);
         if bound > MAX_VERTICES {
-            return Err(format!(
-                "the graph for {} particles and {} modes has up to {bound} vertices (sum of k^{} for k <= {}), more than the {MAX_VERTICES} a run may build",
-                self.particles, self.modes, self.particles, self.modes
-            ));
+            return Err(GraphError::TooManyVertices {
+                particles: self.particles,
+                modes: self.modes,
+                bound,
+            });
         }
         let n = self.modes as u128;
         let work = bound * n * n * self.particles as u128 * n;
         if self.switching && work > MAX_SWITCH_WORK {
-            return Err(format!(
-                "switching edges for {} particles and {} modes take about {work} border crossings, more than the {MAX_SWITCH_WORK} a run may compute",
-                self.particles, self.modes
-            ));
+            return Err(GraphError::TooMuchSwitching {
+                particles: self.particles,
+                modes: self.modes,
+                work,
+            });
         }
         if self.paper_edges && (self.particles != 2 || self.modes < 6) {
-            return Err(format!(
-                "the paper's four edges join E_3 and E_6 points of two particles: they need 2 particles and 6 modes or more, got {} and {}",
-                self.particles, self.modes
-            ));
+            return Err(GraphError::PaperEdges {
+                particles: self.particles,
+                modes: self.modes,
+            });
         }
         Ok(bound)
     }
+}
+
+/// Why a graph is not built.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum GraphError {
+    #[error(
+        "the graph for {particles} particles and {modes} modes has up to {bound} vertices (sum of k^{particles} for k <= {modes}), more than the {MAX_VERTICES} a run may build"
+    )]
+    TooManyVertices { particles: usize, modes: u32, bound: u128 },
+    #[error(
+        "switching edges for {particles} particles and {modes} modes take about {work} border crossings, more than the {MAX_SWITCH_WORK} a run may compute"
+    )]
+    TooMuchSwitching { particles: usize, modes: u32, work: u128 },
+    #[error(
+        "the paper's four edges join E_3 and E_6 points of two particles: they need 2 particles and 6 modes or more, got {particles} and {modes}"
+    )]
+    PaperEdges { particles: usize, modes: u32 },
+    #[error("switching edges need the coefficients A_i of modes 1..{0}")]
+    MissingCoefficients(u32),
 }
 
 /// The paper's four extra edges: E_3(1,1) -> E_3(1,2), E_3(1,2) -> E_1(1,1),
@@ -117,7 +138,7 @@ fn flat(cells: &[u32], k: u32) -> usize {
 
 impl ControllabilityGraph {
     /// Builds `G_N`; `coefficients` (modes `1..=N`) are needed for switching edges only.
-    pub fn build(spec: GraphSpec, coefficients: Option<&Coefficients>) -> Result<ControllabilityGraph, String> {
+    pub fn build(spec: GraphSpec, coefficients: Option<&Coefficients>) -> Result<ControllabilityGraph, GraphError> {
         spec.check_size()?;
         let vertices = assignable_equilibria(spec.modes, spec.particles);
         let index: HashMap<Equilibrium, usize> = vertices.iter().cloned().zip(0..).collect();
@@ -152,7 +173,7 @@ impl ControllabilityGraph {
             }
         }
         if spec.switching {
-            let a = coefficients.ok_or("switching edges need the particles' coefficients")?;
+            let a = coefficients.ok_or(GraphError::MissingCoefficients(spec.modes))?;
             g.add_switching(&mut seen, a);
         }
         if spec.paper_edges {

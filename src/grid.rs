@@ -15,6 +15,19 @@ use std::f64::consts::PI;
 /// 1 pm), small enough that `u * k * s` never overflows 128-bit arithmetic.
 pub const MAX_PERIOD: u128 = 1 << 48;
 
+/// Why a grid is refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum GridError {
+    #[error("the channel height must be positive, got {0}")]
+    HeightNotPositive(Length),
+    #[error("the grid spacing must be positive, got {0}")]
+    SpacingNotPositive(Length),
+    #[error("spacing {spacing} over height {height} is too fine a fraction to evaluate exactly")]
+    TooFine { spacing: Length, height: Length },
+    #[error("spacing {spacing} is not inside the channel (height {height}): no grid point")]
+    NoPoint { spacing: Length, height: Length },
+}
+
 /// A regular grid on `]0, H[^dims`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grid {
@@ -30,24 +43,28 @@ pub struct Grid {
 }
 
 impl Grid {
-    /// The grid, or a message naming the bad length (the caller adds the flag).
-    pub fn new(spacing: Length, height: Length, dims: usize) -> Result<Grid, String> {
+    /// The grid, or why not (the caller adds the flag): both lengths must be positive, the
+    /// spacing inside the channel, their ratio an exact fraction small enough to evaluate.
+    ///
+    /// ```
+    /// use gridmap::grid::Grid;
+    /// use gridmap::units::Length;
+    /// let g = Grid::new(Length::from_um(5), Length::from_um(800), 2).unwrap();
+    /// assert_eq!((g.points, g.step, g.period), (159, 1, 160));
+    /// ```
+    pub fn new(spacing: Length, height: Length, dims: usize) -> Result<Grid, GridError> {
         if !height.is_positive() {
-            return Err(format!("channel height must be positive, got {height}"));
+            return Err(GridError::HeightNotPositive(height));
         }
         if !spacing.is_positive() {
-            return Err(format!("grid spacing must be positive, got {spacing}"));
+            return Err(GridError::SpacingNotPositive(spacing));
         }
         let (step, period) = spacing
             .ratio(&height)
             .filter(|&(_, m)| m <= MAX_PERIOD)
-            .ok_or_else(|| {
-                format!("spacing {spacing} over height {height} is too fine a fraction to evaluate exactly")
-            })?;
+            .ok_or(GridError::TooFine { spacing, height })?;
         if step >= period {
-            return Err(format!(
-                "spacing {spacing} is not inside the channel (height {height}): no grid point"
-            ));
+            return Err(GridError::NoPoint { spacing, height });
         }
         let points = (period - 1) / step;
         Ok(Grid {
@@ -79,6 +96,13 @@ impl Grid {
     pub fn residue(&self, mode: u32, k: u64) -> u64 {
         ((mode as u128 * k as u128 * self.step as u128) % self.period as u128) as u64
     }
+}
+
+/// `sin(2 pi u x)` at an exact `x = num / den` (`den > 0`): the exact sine of the integer
+/// residue `u num mod den`, so the same symmetries hold bit for bit as on a grid.
+pub fn exact_sine_at(num: i64, den: i64, mode: u32) -> f64 {
+    let r = (num as i128 * mode as i128).rem_euclid(den as i128);
+    exact_sine(r as u64, den as u64)
 }
 
 /// `sin(2 pi r / m)` for `0 <= r < m`, evaluated at a canonical representative so that every
@@ -171,11 +195,22 @@ mod tests {
         assert!(
             Grid::new(um(900), um(800), 2)
                 .unwrap_err()
+                .to_string()
                 .contains("not inside the channel")
         );
         assert!(Grid::new(um(800), um(800), 2).is_err());
-        assert!(Grid::new(um(0), um(800), 2).unwrap_err().contains("positive"));
-        assert!(Grid::new(um(5), um(-800), 2).unwrap_err().contains("positive"));
+        assert!(
+            Grid::new(um(0), um(800), 2)
+                .unwrap_err()
+                .to_string()
+                .contains("positive")
+        );
+        assert!(
+            Grid::new(um(5), um(-800), 2)
+                .unwrap_err()
+                .to_string()
+                .contains("positive")
+        );
     }
 
     #[test]

@@ -295,6 +295,21 @@ impl SweepKey {
             height: spec.grid.height.to_string(),
         }
     }
+
+    /// The spec the key was written from, its grid rebuilt from the exact lengths.
+    pub fn spec(&self) -> Result<SweepSpec, String> {
+        let spacing = crate::units::Length::parse(&self.spacing)?;
+        let height = crate::units::Length::parse(&self.height)?;
+        Ok(SweepSpec {
+            particles: self.particles,
+            modes: self.modes,
+            samples: self.samples,
+            seed: self.seed,
+            positions: self.positions,
+            hull: self.hull,
+            grid: Grid::new(spacing, height, 2).map_err(|e| e.to_string())?,
+        })
+    }
 }
 
 /// Part `shard.0` of `shard.1` of a sweep: the file `--shard K/M -o` writes.
@@ -386,4 +401,67 @@ pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<Sweep
         return Err(format!("part {}/{m} is missing", missing + 1));
     }
     Ok((first.sweep.clone(), total))
+}
+
+/// `gridmap wendel --json`: the measured share of positively spanning sets beside Wendel's
+/// exact probability (keys `measured`, `wilson_low`, `wilson_high`, `exact`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct WendelReport {
+    pub particles: u32,
+    pub modes: u32,
+    pub samples: u64,
+    pub seed: u64,
+    pub interior: u64,
+    pub boundary: u64,
+    pub outside: u64,
+    pub degenerate: u64,
+    /// Share of the sets whose vectors positively span R^p (interior), in [0, 1].
+    pub measured: f64,
+    pub wilson_low: f64,
+    pub wilson_high: f64,
+    /// Wendel's exact probability.
+    pub exact: f64,
+    /// Whether the exact value lies in the 95 % interval.
+    pub within: bool,
+    pub elapsed_ms: f64,
+    pub tests_per_second: f64,
+    pub backend: crate::backend::BackendInfo,
+    /// The margin band of the boundary class on that backend.
+    pub margin_tol: f64,
+}
+
+impl WendelReport {
+    /// The report of `samples` sets of `modes` vectors in R^particles classified as `counts`
+    /// on `backend` in `elapsed`.
+    pub fn new(
+        (particles, modes): (u32, u32),
+        (samples, seed): (u64, u64),
+        counts: &ClassCounts,
+        backend: &Backend,
+        elapsed: std::time::Duration,
+    ) -> WendelReport {
+        use crate::statistics::{Z_95, wendel_probability, wilson_interval};
+        let hits = counts.get(Class::Interior);
+        let (lo, hi) = wilson_interval(hits, samples, Z_95);
+        let exact = wendel_probability(particles, modes);
+        WendelReport {
+            particles,
+            modes,
+            samples,
+            seed,
+            interior: hits,
+            boundary: counts.get(Class::Boundary),
+            outside: counts.get(Class::Outside),
+            degenerate: counts.get(Class::Degenerate),
+            measured: hits as f64 / samples as f64,
+            wilson_low: lo,
+            wilson_high: hi,
+            exact,
+            within: lo <= exact && exact <= hi,
+            elapsed_ms: elapsed.as_secs_f64() * 1e3,
+            tests_per_second: samples as f64 / elapsed.as_secs_f64().max(1e-9),
+            backend: backend.info_nd(),
+            margin_tol: backend.margin_tol(),
+        }
+    }
 }

@@ -75,7 +75,7 @@ impl Length {
         } else {
             den = den.checked_mul(scale)?;
         }
-        let g = gcd(num, den);
+        let g = num_integer::gcd(num, den);
         Some((num / g, den / g))
     }
 
@@ -229,13 +229,6 @@ pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f
                 names.join(", ")
             )
         })
-}
-
-pub fn gcd(mut a: u128, mut b: u128) -> u128 {
-    while b != 0 {
-        (a, b) = (b, a % b);
-    }
-    a
 }
 
 #[cfg(test)]

@@ -169,7 +169,7 @@ fn sizes_and_refusals() {
         switching: false,
         paper_edges: false,
     };
-    assert!(spec.check_size().unwrap_err().contains("404010000"));
+    assert!(spec.check_size().unwrap_err().to_string().contains("404010000"));
     let spec = GraphSpec {
         modes: 5,
         particles: 2,

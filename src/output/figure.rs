@@ -43,15 +43,7 @@ pub fn plot_error<E: std::fmt::Display>(e: E) -> io::Error {
     io::Error::other(format!("drawing the figure failed: {e}"))
 }
 
-/// `12345` as `12,345`.
+/// `12345` as `12,345` (indicatif's `HumanCount`).
 pub fn thousands(n: u64) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i).is_multiple_of(3) {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
+    indicatif::HumanCount(n).to_string()
 }

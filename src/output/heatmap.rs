@@ -143,10 +143,10 @@ pub fn authority_figure(grid: &Grid, values: &[f64], s: &AuthoritySummary, modes
                 grid.spacing.micrometers_exact()
             ),
             format!("controllable {:.1} % of cells", s.percent_controllable),
-            format!(
-                "max {:.4} \u{b5}m/s at ({:.0}, {:.0}) \u{b5}m",
-                s.max_um_per_s, s.argmax_um[0], s.argmax_um[1]
-            ),
+            match s.argmax_um {
+                Some([x1, x2]) => format!("max {:.4} \u{b5}m/s at ({x1:.0}, {x2:.0}) \u{b5}m", s.max_um_per_s),
+                None => "no controllable cell".into(),
+            },
             format!("median {:.4}, p90 {:.4} \u{b5}m/s", s.median_um_per_s, s.p90_um_per_s),
             "distance from 0 to the boundary of co F(x)".into(),
         ],

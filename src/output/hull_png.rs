@@ -4,22 +4,11 @@
 use super::figure::{FONT, ensure_font, plot_error};
 use super::plot2d::{PALETTE, chart, rgb};
 use crate::class::Class;
-use glam::DVec2;
 use image::RgbImage;
 use plotters::prelude::*;
 use std::io;
 
-/// One panel: modes 1..modes at the state.
-pub struct Panel {
-    pub modes: u32,
-    /// f_u(x), um/s, u = 1..modes.
-    pub vectors: Vec<DVec2>,
-    /// co F(x), counter-clockwise.
-    pub hull: Vec<DVec2>,
-    pub class: Class,
-    /// um/s.
-    pub authority: f64,
-}
+pub use crate::authority::HullPanel as Panel;
 
 pub fn figure(panels: &[Panel], x: &[f64], h_um: f64) -> io::Result<RgbImage> {
     ensure_font();

@@ -3,6 +3,9 @@
 
 use super::figure::{ensure_font, plot_error};
 use super::plot2d::{PALETTE, chart, legend, rgb};
+use crate::equilibria::Equilibrium;
+use crate::model::ModeSet;
+use crate::trajectory::{Trajectories, sample};
 use image::RgbImage;
 use plotters::prelude::*;
 use std::io;
@@ -11,6 +14,45 @@ use std::io;
 pub struct Path {
     pub label: String,
     pub segments: Vec<(u32, Vec<(f64, f64)>)>,
+}
+
+impl Path {
+    /// The paths of every run, `samples` points per step, labelled by start and modes.
+    pub fn of_runs(t: &Trajectories, samples: usize) -> Vec<Path> {
+        t.runs
+            .iter()
+            .map(|run| Path {
+                label: format!(
+                    "from {} ({})",
+                    Equilibrium(run.from.clone()).label(),
+                    run.segments
+                        .iter()
+                        .map(|s| format!("u={}", s.mode))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                segments: run
+                    .segments
+                    .iter()
+                    .map(|seg| {
+                        (
+                            seg.mode,
+                            sample(seg, samples).into_iter().map(|(_, x)| (x[0], x[1])).collect(),
+                        )
+                    })
+                    .collect(),
+            })
+            .collect()
+    }
+}
+
+/// The modes whose equilibria and borders are drawn: those played, and `extra`.
+pub fn modes_drawn(t: &Trajectories, extra: Option<&ModeSet>) -> Vec<u32> {
+    let mut modes: Vec<u32> = t.runs.iter().flat_map(|r| r.segments.iter().map(|s| s.mode)).collect();
+    modes.extend(extra.iter().flat_map(|m| m.modes().iter().copied()));
+    modes.sort_unstable();
+    modes.dedup();
+    modes
 }
 
 /// Light colours for the cell borders and equilibria of each mode played.

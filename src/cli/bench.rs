@@ -2,14 +2,15 @@
 //! one run, and optionally the Python peer (`shared/peers/paper_method.py`, scipy Delaunay)
 //! on the paper grid. Medians of repeated runs; ratios are within this one run.
 
-use super::AppError;
 use super::args::BenchArgs;
-use crate::analysis::{Visit, run_map};
-use crate::backend::Backend;
-use crate::class::Hull;
-use crate::grid::Grid;
-use crate::model::ModeSet;
-use crate::units::Length;
+use super::error::AppError;
+use super::say;
+use gridmap::analysis::{Visit, run_map};
+use gridmap::backend::Backend;
+use gridmap::class::Hull;
+use gridmap::grid::Grid;
+use gridmap::model::ModeSet;
+use gridmap::units::Length;
 use serde::Serialize;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -111,8 +112,15 @@ fn entries_of<'a>(rows: impl Iterator<Item = (&'a str, f64, f64)>, unit: &'stati
     .collect()
 }
 
-pub fn bench_command(args: &BenchArgs, request: &super::BackendRequest) -> Result<(), AppError> {
+pub fn bench_command(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> Result<(), AppError> {
     use super::args::BenchSuite;
+    if args.peer && !args.peer_path.is_file() {
+        return Err(super::error::usage(
+            "--peer-path",
+            args.peer_path.display(),
+            "no such file: --peer runs this Python script (../shared/peers/paper_method.py from the project's root)",
+        ));
+    }
     let mut entries = Vec::new();
     if args.suite != BenchSuite::Grid {
         entries.extend(sweep_bench(args, request)?);
@@ -121,7 +129,7 @@ pub fn bench_command(args: &BenchArgs, request: &super::BackendRequest) -> Resul
         entries.extend(grid_bench(args, request)?);
     }
     if !args.json {
-        print_summary(&entries);
+        print_summary(&entries)?;
     }
     Ok(())
 }
@@ -135,7 +143,7 @@ fn short_time(s: f64) -> String {
 }
 
 /// One table: every workload, each engine's time and rate, and the ratios, all from this run.
-fn print_summary(entries: &[Entry]) {
+fn print_summary(entries: &[Entry]) -> Result<(), AppError> {
     let mut whats: Vec<&str> = Vec::new();
     for e in entries {
         if !whats.contains(&e.what.as_str()) {
@@ -147,8 +155,8 @@ fn print_summary(entries: &[Entry]) {
         .find(|e| e.engine.starts_with("gpu"))
         .map(|e| e.engine.clone());
     let find = |engine: &str, what: &str| entries.iter().find(|e| e.engine == engine && e.what == what);
-    println!();
-    println!(
+    say!("");
+    say!(
         "summary (one run): workload | cpu | {} | python peer | gpu/cpu | cpu/peer (rates)",
         gpu.as_deref().unwrap_or("gpu: none opened")
     );
@@ -165,7 +173,7 @@ fn print_summary(entries: &[Entry]) {
             (Some(a), Some(b)) => format!("{:.2}", a.rate / b.rate),
             _ => "-".into(),
         };
-        println!(
+        say!(
             "{what:<width$} | {:>26} | {:>26} | {:>26} | {:>7} | {:>8}",
             cell(cpu),
             cell(g),
@@ -174,19 +182,20 @@ fn print_summary(entries: &[Entry]) {
             ratio(cpu, peer)
         );
     }
+    Ok(())
 }
 
 /// The CPU path always; a GPU adapter too when one opens (software ones included: the point
 /// is to measure them), unless --backend cpu.
-fn bench_backends(request: &super::BackendRequest) -> Result<Vec<(String, Backend)>, AppError> {
+fn bench_backends(request: &gridmap::backend::BackendPolicy) -> Result<Vec<(String, Backend)>, AppError> {
     let mut backends = vec![("cpu".to_string(), Backend::Cpu)];
-    if request.choice != super::args::BackendChoice::Cpu {
-        match crate::backend::GpuBackend::open(request.adapter.as_deref(), true) {
+    if request.choice != gridmap::backend::BackendChoice::Cpu {
+        match gridmap::backend::GpuBackend::open(request.adapter.as_deref(), true) {
             Ok(g) => backends.push((
                 format!("gpu {}", g.ctx.adapter.name.split(' ').next().unwrap_or("")),
                 Backend::Gpu(std::sync::Arc::new(g.with_nd_layout(request.nd_layout))),
             )),
-            Err(why) if request.choice == super::args::BackendChoice::Gpu => {
+            Err(why) if request.choice == gridmap::backend::BackendChoice::Gpu => {
                 return Err(AppError::Failed(format!("--backend gpu: {why}")));
             }
             Err(why) => super::note(&format!("benchmarking the CPU path only: {why}")),
@@ -195,9 +204,9 @@ fn bench_backends(request: &super::BackendRequest) -> Result<Vec<(String, Backen
     Ok(backends)
 }
 
-fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<Entry>, AppError> {
+fn grid_bench(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> Result<Vec<Entry>, AppError> {
     let h = Length::from_um(800);
-    let paper = Grid::new(Length::from_um(5), h, 2).map_err(AppError::Failed)?;
+    let paper = Grid::new(Length::from_um(5), h, 2).map_err(super::error::failed)?;
     let large = Grid::new(args.large_spacing, h, 2)
         .map_err(|why| AppError::Usage(format!("--large-spacing {}: {why}", args.large_spacing)))?;
     if large.points > 20_000 {
@@ -207,105 +216,9 @@ fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<E
         )));
     }
     let backends = bench_backends(request)?;
-    let mut rows = Vec::new();
-    let mut run = |name: String, backend: &Backend, grid: &Grid, n: u32, visit: Visit, repeat: u32| -> f64 {
-        let modes = ModeSet::first(n).expect("valid mode count");
-        let (t, out) = time(repeat, || {
-            run_map(backend, grid, &modes, visit, &|_| {}).expect("benchmark run")
-        });
-        let cells = out.counts.total();
-        rows.push(Row {
-            workload: name,
-            cells,
-            median_s: t.as_secs_f64(),
-            cells_per_s: cells as f64 / t.as_secs_f64(),
-            closed: out.counts.controllable(Hull::Closed),
-        });
-        t.as_secs_f64()
-    };
     let small_repeat = args.repeat.max(5) * 20;
-    let mut paper_s = f64::NAN;
-    let p = large.points;
-    for (name, backend) in &backends {
-        let all = Visit::Counts { fold: false };
-        let fold = Visit::Counts { fold: true };
-        let s = run(
-            format!("{name}: paper grid 159^2, N=5, counts, all cells"),
-            backend,
-            &paper,
-            5,
-            all,
-            small_repeat,
-        );
-        if name == "cpu" {
-            paper_s = s;
-        }
-        run(
-            format!("{name}: paper grid 159^2, N=5, counts, 8-fold"),
-            backend,
-            &paper,
-            5,
-            fold,
-            small_repeat,
-        );
-        run(
-            format!("{name}: paper grid 159^2, N=5, per-cell classes"),
-            backend,
-            &paper,
-            5,
-            Visit::Classes,
-            small_repeat,
-        );
-        for n in [5u32, 20] {
-            run(
-                format!("{name}: {p}^2 grid, N={n}, counts, all cells"),
-                backend,
-                &large,
-                n,
-                all,
-                args.repeat,
-            );
-            if large.is_symmetric() {
-                run(
-                    format!("{name}: {p}^2 grid, N={n}, counts, 8-fold"),
-                    backend,
-                    &large,
-                    n,
-                    fold,
-                    args.repeat,
-                );
-            }
-        }
-    }
-    // The whole process, as a user runs it.
-    let exe = std::env::current_exe().map_err(|e| AppError::Failed(format!("cannot find the gridmap binary: {e}")))?;
-    for (name, extra) in [
-        ("process: gridmap --modes 5 --json", vec![]),
-        ("process: ... -o map.png", vec!["-o".to_string()]),
-    ] {
-        let dir = std::env::temp_dir().join(format!("gridmap-bench-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        let png = dir.join("map.png");
-        let (t, ok) = time(small_repeat / 4, || {
-            let mut cmd = Command::new(&exe);
-            cmd.args(["--modes", "5", "--json", "--backend", "cpu"]);
-            if !extra.is_empty() {
-                cmd.arg("-o").arg(&png);
-            }
-            cmd.output().map(|o| o.status.success()).unwrap_or(false)
-        });
-        let _ = std::fs::remove_dir_all(&dir);
-        if !ok {
-            return Err(AppError::Failed(format!("benchmark run of {} failed", exe.display())));
-        }
-        rows.push(Row {
-            workload: name.into(),
-            cells: paper.points * paper.points,
-            median_s: t.as_secs_f64(),
-            cells_per_s: (paper.points * paper.points) as f64 / t.as_secs_f64(),
-            closed: rows[0].closed,
-        });
-    }
+    let (mut rows, paper_s) = time_grids(&backends, &paper, &large, small_repeat, args.repeat);
+    rows.extend(time_process(&paper, small_repeat / 4, rows[0].closed)?);
     let peer = if args.peer {
         Some(run_peer(args, rows[0].closed, paper_s)?)
     } else {
@@ -335,17 +248,140 @@ fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<E
         });
     }
     if args.json {
-        println!("{}", serde_json::to_string(&report).expect("report serialises"));
-        return Ok(entries);
+        super::print_json(&report)?;
+    } else {
+        print_grid_report(&report)?;
     }
-    println!("gridmap bench on {} ({} threads)", report.machine, report.threads);
+    Ok(entries)
+}
+
+/// The grid workloads on every backend; the CPU's time of the paper grid comes back too.
+fn time_grids(
+    backends: &[(String, Backend)],
+    paper: &Grid,
+    large: &Grid,
+    small_repeat: u32,
+    repeat: u32,
+) -> (Vec<Row>, f64) {
+    let mut rows = Vec::new();
+    let mut run = |name: String, backend: &Backend, grid: &Grid, n: u32, visit: Visit, repeat: u32| -> f64 {
+        let modes = ModeSet::first(n).expect("5 and 20 are valid mode counts");
+        let (t, out) = time(repeat, || {
+            run_map(backend, grid, &modes, visit, &|_| {}).expect("benchmark run")
+        });
+        let cells = out.counts.total();
+        rows.push(Row {
+            workload: name,
+            cells,
+            median_s: t.as_secs_f64(),
+            cells_per_s: cells as f64 / t.as_secs_f64(),
+            closed: out.counts.controllable(Hull::Closed),
+        });
+        t.as_secs_f64()
+    };
+    let mut paper_s = f64::NAN;
+    let p = large.points;
+    let (all, fold) = (Visit::Counts { fold: false }, Visit::Counts { fold: true });
+    for (name, backend) in backends {
+        let s = run(
+            format!("{name}: paper grid 159^2, N=5, counts, all cells"),
+            backend,
+            paper,
+            5,
+            all,
+            small_repeat,
+        );
+        if name == "cpu" {
+            paper_s = s;
+        }
+        run(
+            format!("{name}: paper grid 159^2, N=5, counts, 8-fold"),
+            backend,
+            paper,
+            5,
+            fold,
+            small_repeat,
+        );
+        let classes = Visit::Classes;
+        run(
+            format!("{name}: paper grid 159^2, N=5, per-cell classes"),
+            backend,
+            paper,
+            5,
+            classes,
+            small_repeat,
+        );
+        for n in [5u32, 20] {
+            run(
+                format!("{name}: {p}^2 grid, N={n}, counts, all cells"),
+                backend,
+                large,
+                n,
+                all,
+                repeat,
+            );
+            if large.is_symmetric() {
+                run(
+                    format!("{name}: {p}^2 grid, N={n}, counts, 8-fold"),
+                    backend,
+                    large,
+                    n,
+                    fold,
+                    repeat,
+                );
+            }
+        }
+    }
+    (rows, paper_s)
+}
+
+/// The whole process on the paper grid, as a user runs it.
+fn time_process(paper: &Grid, repeat: u32, closed: u64) -> Result<Vec<Row>, AppError> {
+    let exe = std::env::current_exe().map_err(|e| AppError::Failed(format!("cannot find the gridmap binary: {e}")))?;
+    let mut rows = Vec::new();
+    for (name, picture) in [
+        ("process: gridmap --modes 5 --json", false),
+        ("process: ... -o map.png", true),
+    ] {
+        let dir = std::env::temp_dir().join(format!("gridmap-bench-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        let png = dir.join("map.png");
+        let (t, ok) = time(repeat, || {
+            let mut cmd = Command::new(&exe);
+            cmd.args(["--modes", "5", "--json", "--backend", "cpu"]);
+            if picture {
+                cmd.arg("-o").arg(&png);
+            }
+            cmd.output().map(|o| o.status.success()).unwrap_or(false)
+        });
+        let _ = std::fs::remove_dir_all(&dir);
+        if !ok {
+            return Err(AppError::Failed(format!("benchmark run of {} failed", exe.display())));
+        }
+        let cells = paper.points * paper.points;
+        rows.push(Row {
+            workload: name.into(),
+            cells,
+            median_s: t.as_secs_f64(),
+            cells_per_s: cells as f64 / t.as_secs_f64(),
+            closed,
+        });
+    }
+    Ok(rows)
+}
+
+fn print_grid_report(report: &Report) -> Result<(), AppError> {
+    say!("gridmap bench on {} ({} threads)", report.machine, report.threads);
     let width = report.rows.iter().map(|r| r.workload.len()).max().unwrap_or(40);
-    println!(
+    say!(
         "{:<width$} {:>12} {:>12} {:>14}",
-        "workload", "cells", "median", "cells/s"
+        "workload",
+        "cells",
+        "median",
+        "cells/s"
     );
     for r in &report.rows {
-        println!(
+        say!(
             "{:<width$} {:>12} {:>10.3}ms {:>14.3e}",
             r.workload,
             r.cells,
@@ -353,9 +389,9 @@ fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<E
             r.cells_per_s
         );
     }
-    println!("peak resident memory: {:.1} MB", report.peak_rss_mb);
+    say!("peak resident memory: {:.1} MB", report.peak_rss_mb);
     if let Some(p) = &report.peer {
-        println!(
+        say!(
             "python peer (scipy Delaunay, paper grid N=5): {:.3} s, {} controllable ({}); gridmap is {:.0}x faster on the same grid",
             p.seconds,
             p.controllable,
@@ -367,7 +403,7 @@ fn grid_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<E
             p.speedup
         );
     }
-    Ok(entries)
+    Ok(())
 }
 
 fn run_peer(args: &BenchArgs, ours: u64, ours_s: f64) -> Result<PeerResult, AppError> {
@@ -401,7 +437,7 @@ struct SweepRow {
     workload: String,
     /// The n-dimensional GPU kernel's layout for this workload (GPU rows).
     #[serde(skip_serializing_if = "Option::is_none")]
-    layout: Option<crate::gpu::interior_nd::NdLayout>,
+    layout: Option<gridmap::gpu::interior_nd::NdLayout>,
     /// Verdicts produced: (sample, p, N) triples.
     tests: u64,
     seconds: f64,
@@ -437,13 +473,13 @@ struct SweepPeer {
 /// rates stay comparable per test, and a note says so.
 fn software_share(
     backend: &Backend,
-    layout: Option<crate::gpu::interior_nd::NdLayout>,
+    layout: Option<gridmap::gpu::interior_nd::NdLayout>,
     samples: u64,
     name: &str,
     what: &str,
 ) -> u64 {
     let software = matches!(backend, Backend::Gpu(g) if g.ctx.software);
-    if software && layout == Some(crate::gpu::interior_nd::NdLayout::Workgroup) {
+    if software && layout == Some(gridmap::gpu::interior_nd::NdLayout::Workgroup) {
         let share = (samples / SOFTWARE_WORKGROUP_SHARE).max(1);
         super::note(&format!(
             "{what} on {name}: workgroup layout on a software adapter, {share} of {samples} samples"
@@ -456,10 +492,131 @@ fn software_share(
 
 const SOFTWARE_WORKGROUP_SHARE: u64 = 100;
 
-fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<Entry>, AppError> {
-    use crate::sampling::Positions;
-    use crate::sweep::{Method, SweepSpec, run_sweep, run_wendel};
-    let grid = Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(AppError::Failed)?;
+/// The sampled workloads on one backend, their rows pushed onto `rows`; returns the paper
+/// sweep's tests per second.
+fn time_sweeps(
+    name: &str,
+    backend: &Backend,
+    paper: &gridmap::sweep::SweepSpec,
+    large: &gridmap::sweep::SweepSpec,
+    repeat: u32,
+    rows: &mut Vec<SweepRow>,
+) -> Result<f64, AppError> {
+    use gridmap::sweep::{Method, SweepSpec, run_sweep, run_wendel};
+    let mut sweep_row = |what: &str, spec: &SweepSpec, method: Method, repeat: u32| -> Result<f64, AppError> {
+        if let Err(why) = backend.nd_fits(spec.particles.1, spec.modes.1) {
+            super::note(&format!("skipping {what} on {name}: {why}"));
+            return Ok(f64::NAN);
+        }
+        let layout = backend.nd_layout(spec.particles.1, spec.modes.1);
+        let spec = &SweepSpec {
+            samples: software_share(backend, layout, spec.samples, name, what),
+            ..spec.clone()
+        };
+        let mut failed = None;
+        let (t, counts) = time(repeat, || {
+            run_sweep(backend, spec, (0, spec.samples), method, &|_| {}).unwrap_or_else(|e| {
+                failed = Some(e);
+                Vec::new()
+            })
+        });
+        if let Some(e) = failed {
+            return Err(AppError::Failed(format!("benchmark on {name} failed: {e}")));
+        }
+        let tests = counts.iter().map(|c| c.samples).sum::<u64>();
+        rows.push(SweepRow {
+            workload: format!("{name}: {what}"),
+            layout,
+            tests,
+            seconds: t.as_secs_f64(),
+            tests_per_s: tests as f64 / t.as_secs_f64(),
+            controllable: counts.iter().map(|c| c.controllable).sum(),
+        });
+        Ok(tests as f64 / t.as_secs_f64())
+    };
+    let rate = sweep_row(
+        "paper sweep p=2..10, N=2..20, 3000 grid samples (threshold search)",
+        paper,
+        Method::Threshold,
+        repeat,
+    )?;
+    sweep_row(
+        "paper sweep, one LP per test (--direct)",
+        paper,
+        Method::Direct,
+        repeat.min(3),
+    )?;
+    sweep_row("p=60, N=600, 1000 continuous samples", large, Method::Direct, 1)?;
+    if let Err(why) = backend.nd_fits(30, 64) {
+        super::note(&format!("skipping wendel p=30, N=64 on {name}: {why}"));
+        return Ok(rate);
+    }
+    let what = "wendel p=30, N=64, 10^5 sets";
+    let layout = backend.nd_layout(30, 64);
+    let sets = software_share(backend, layout, 100_000, name, what);
+    let (t, counts) = time(1, || run_wendel(backend, 30, 64, sets, 1, &|_| {}));
+    let counts = counts.map_err(|e| AppError::Failed(format!("benchmark on {name} failed: {e}")))?;
+    rows.push(SweepRow {
+        workload: format!("{name}: {what}"),
+        layout,
+        tests: sets,
+        seconds: t.as_secs_f64(),
+        tests_per_s: sets as f64 / t.as_secs_f64(),
+        controllable: counts.get(gridmap::class::Class::Interior),
+    });
+    Ok(rate)
+}
+
+/// The Python peer's sweep on `args.peer_samples` samples per (p, N), beside gridmap's rate.
+fn run_sweep_peer(args: &BenchArgs, paper_rate: f64) -> Result<SweepPeer, AppError> {
+    let s = args.peer_samples;
+    let out = Command::new("python3")
+        .arg(&args.peer_path)
+        .args([
+            "sweep",
+            "--particles",
+            "2",
+            "10",
+            "--modes",
+            "2",
+            "20",
+            "--samples",
+            &s.to_string(),
+            "--seed",
+            "1",
+        ])
+        .output()
+        .map_err(|e| AppError::Failed(format!("--peer: cannot run python3: {e}")))?;
+    if !out.status.success() {
+        return Err(AppError::Failed(format!(
+            "--peer: {} sweep failed: {}",
+            args.peer_path.display(),
+            String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")
+        )));
+    }
+    let mut seconds = 0.0;
+    let mut tests = 0;
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        let v: serde_json::Value =
+            serde_json::from_str(line).map_err(|e| AppError::Failed(format!("--peer: unreadable output: {e}")))?;
+        seconds += v["seconds"].as_f64().unwrap_or(f64::NAN);
+        tests += v["samples"].as_u64().unwrap_or(0);
+    }
+    let rate = tests as f64 / seconds;
+    Ok(SweepPeer {
+        samples_per_cell: s,
+        tests,
+        seconds,
+        tests_per_s: rate,
+        speedup: paper_rate / rate,
+        full_sweep_s: 513_000.0 / rate,
+    })
+}
+
+fn sweep_bench(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> Result<Vec<Entry>, AppError> {
+    use gridmap::sampling::Positions;
+    use gridmap::sweep::SweepSpec;
+    let grid = Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(super::error::failed)?;
     let paper = SweepSpec {
         particles: (2, 10),
         modes: (2, 20),
@@ -480,114 +637,13 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<
     let mut rows = Vec::new();
     let mut paper_rate = f64::NAN;
     for (name, backend) in &backends {
-        let mut sweep_row = |what: &str, spec: &SweepSpec, method: Method, repeat: u32| -> Result<f64, AppError> {
-            if let Err(why) = backend.nd_fits(spec.particles.1, spec.modes.1) {
-                super::note(&format!("skipping {what} on {name}: {why}"));
-                return Ok(f64::NAN);
-            }
-            let layout = backend.nd_layout(spec.particles.1, spec.modes.1);
-            let spec = &SweepSpec {
-                samples: software_share(backend, layout, spec.samples, name, what),
-                ..spec.clone()
-            };
-            let mut failed = None;
-            let (t, counts) = time(repeat, || {
-                run_sweep(backend, spec, (0, spec.samples), method, &|_| {}).unwrap_or_else(|e| {
-                    failed = Some(e);
-                    Vec::new()
-                })
-            });
-            if let Some(e) = failed {
-                return Err(AppError::Failed(format!("benchmark on {name} failed: {e}")));
-            }
-            let tests = counts.iter().map(|c| c.samples).sum::<u64>();
-            rows.push(SweepRow {
-                workload: format!("{name}: {what}"),
-                layout,
-                tests,
-                seconds: t.as_secs_f64(),
-                tests_per_s: tests as f64 / t.as_secs_f64(),
-                controllable: counts.iter().map(|c| c.controllable).sum(),
-            });
-            Ok(tests as f64 / t.as_secs_f64())
-        };
-        let rate = sweep_row(
-            "paper sweep p=2..10, N=2..20, 3000 grid samples (threshold search)",
-            &paper,
-            Method::Threshold,
-            args.repeat,
-        )?;
+        let rate = time_sweeps(name, backend, &paper, &large, args.repeat, &mut rows)?;
         if name == "cpu" {
             paper_rate = rate;
         }
-        sweep_row(
-            "paper sweep, one LP per test (--direct)",
-            &paper,
-            Method::Direct,
-            args.repeat.min(3),
-        )?;
-        sweep_row("p=60, N=600, 1000 continuous samples", &large, Method::Direct, 1)?;
-        if let Err(why) = backend.nd_fits(30, 64) {
-            super::note(&format!("skipping wendel p=30, N=64 on {name}: {why}"));
-            continue;
-        }
-        let what = "wendel p=30, N=64, 10^5 sets";
-        let layout = backend.nd_layout(30, 64);
-        let sets = software_share(backend, layout, 100_000, name, what);
-        let (t, counts) = time(1, || run_wendel(backend, 30, 64, sets, 1, &|_| {}));
-        let counts = counts.map_err(|e| AppError::Failed(format!("benchmark on {name} failed: {e}")))?;
-        rows.push(SweepRow {
-            workload: format!("{name}: {what}"),
-            layout,
-            tests: sets,
-            seconds: t.as_secs_f64(),
-            tests_per_s: sets as f64 / t.as_secs_f64(),
-            controllable: counts.get(crate::class::Class::Interior),
-        });
     }
     let peer = if args.peer {
-        let s = args.peer_samples;
-        let out = Command::new("python3")
-            .arg(&args.peer_path)
-            .args([
-                "sweep",
-                "--particles",
-                "2",
-                "10",
-                "--modes",
-                "2",
-                "20",
-                "--samples",
-                &s.to_string(),
-                "--seed",
-                "1",
-            ])
-            .output()
-            .map_err(|e| AppError::Failed(format!("--peer: cannot run python3: {e}")))?;
-        if !out.status.success() {
-            return Err(AppError::Failed(format!(
-                "--peer: {} sweep failed: {}",
-                args.peer_path.display(),
-                String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")
-            )));
-        }
-        let mut seconds = 0.0;
-        let mut tests = 0;
-        for line in String::from_utf8_lossy(&out.stdout).lines() {
-            let v: serde_json::Value =
-                serde_json::from_str(line).map_err(|e| AppError::Failed(format!("--peer: unreadable output: {e}")))?;
-            seconds += v["seconds"].as_f64().unwrap_or(f64::NAN);
-            tests += v["samples"].as_u64().unwrap_or(0);
-        }
-        let rate = tests as f64 / seconds;
-        Some(SweepPeer {
-            samples_per_cell: s,
-            tests,
-            seconds,
-            tests_per_s: rate,
-            speedup: paper_rate / rate,
-            full_sweep_s: 513_000.0 / rate,
-        })
+        Some(run_sweep_peer(args, paper_rate)?)
     } else {
         None
     };
@@ -614,20 +670,31 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<
         });
     }
     if args.json {
-        println!("{}", serde_json::to_string(&report).expect("report serialises"));
-        return Ok(entries);
+        super::print_json(&report)?;
+    } else {
+        print_sweep_report(&report)?;
     }
-    println!(
+    Ok(entries)
+}
+
+fn print_sweep_report(report: &SweepReport) -> Result<(), AppError> {
+    say!(
         "gridmap bench --suite sweep on {} ({} threads)",
-        report.machine, report.threads
+        report.machine,
+        report.threads
     );
     let width = report.rows.iter().map(|r| r.workload.len()).max().unwrap_or(40);
-    println!(
+    say!(
         "{:<width$} {:>10} {:>10} {:>12} {:>12} {:>10}",
-        "workload", "tests", "seconds", "tests/s", "controllable", "layout"
+        "workload",
+        "tests",
+        "seconds",
+        "tests/s",
+        "controllable",
+        "layout"
     );
     for r in &report.rows {
-        println!(
+        say!(
             "{:<width$} {:>10} {:>10.3} {:>12.3e} {:>12} {:>10}",
             r.workload,
             r.tests,
@@ -638,11 +705,16 @@ fn sweep_bench(args: &BenchArgs, request: &super::BackendRequest) -> Result<Vec<
         );
     }
     if let Some(p) = &report.peer {
-        println!(
+        say!(
             "python peer (scipy HiGHS per test, paper sweep with {} samples per (p, N)): {} tests in {:.2} s = {:.3e} tests/s; \
              the whole sweep would take it {:.0} s; gridmap's threshold search is {:.0}x its tests per second",
-            p.samples_per_cell, p.tests, p.seconds, p.tests_per_s, p.full_sweep_s, p.speedup
+            p.samples_per_cell,
+            p.tests,
+            p.seconds,
+            p.tests_per_s,
+            p.full_sweep_s,
+            p.speedup
         );
     }
-    Ok(entries)
+    Ok(())
 }

@@ -1,12 +1,15 @@
 //! The command line, parsed into typed values by clap (derive). Every value parser names
 //! what is wrong with the value; clap adds the flag.
 
-use crate::class::Hull;
-use crate::gpu::interior_nd::NdLayout;
-use crate::model::{MAX_MODE, ModeSet, defaults};
-use crate::sampling::Positions;
-use crate::units::{Length, parse_number, parse_with_units};
 use clap::{Args, Parser, Subcommand};
+use gridmap::backend::BackendChoice;
+use gridmap::class::Hull;
+use gridmap::dynamics::{Hold, Step};
+use gridmap::equilibria::{Fraction, parse_fraction};
+use gridmap::gpu::interior_nd::NdLayout;
+use gridmap::model::{MAX_MODE, ModeSet, defaults};
+use gridmap::sampling::Positions;
+use gridmap::units::{Length, parse_number, parse_with_units};
 use std::path::PathBuf;
 
 const ABOUT: &str = "Which configurations of particles can multi-modal acoustic actuation steer? \
@@ -36,13 +39,6 @@ pub struct Cli {
     pub nd_layout: NdLayout,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum BackendChoice {
-    Auto,
-    Gpu,
-    Cpu,
-}
-
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// The controllable percentage for N = FROM..TO (modes 1..N) on one grid, and the smallest
@@ -69,29 +65,41 @@ pub enum Command {
     Reproduce(ReproduceArgs),
     /// Simulates a schedule of modes from a start state in closed form: the state at each
     /// switch, the regions of attraction passed, the final state; PNG and CSV of the path.
-    Trajectory(super::global::TrajectoryArgs),
+    Trajectory(TrajectoryArgs),
     /// The controllability graph over the assignable stable equilibria E^N, its strongly
     /// connected components, and regions checked against it (section III of the paper).
-    Graph(super::global::GraphArgs),
+    Graph(GraphArgs),
     /// The Gorkov potential of two particles under one mode, with the equilibria marked.
-    Potential(super::global::PotentialArgs),
+    Potential(PotentialArgs),
     /// The mode vectors f_u(x) and their convex hull at one state, for several mode counts.
-    Hull(super::global::HullArgs),
+    Hull(HullArgs),
     /// Control authority over the two-particle grid: the speed (um/s) mode mixing can give in
     /// the worst direction (0 where not locally controllable).
-    Authority(super::global::AuthorityArgs),
+    Authority(AuthorityArgs),
 }
 
-/// Grid geometry, shared by every command.
+/// The channel, shared by every command.
+#[derive(Args, Debug, Clone)]
+pub struct ChannelArgs {
+    /// Channel height H (the wall-to-wall distance of the standing wave).
+    #[arg(long, value_name = "LEN", default_value_t = defaults::height(), value_parser = length, allow_hyphen_values = true)]
+    pub height: Length,
+}
+
+/// The grid spacing, shared by every gridded command.
+#[derive(Args, Debug, Clone)]
+pub struct SpacingArg {
+    /// Grid spacing: points at SPACING, 2 SPACING, ... below the channel height, on every axis.
+    /// A length with its unit: 5um, 5µm, 0.005mm, 5e-6m.
+    #[arg(long, value_name = "LEN", default_value_t = Length::from_um(defaults::SPACING_UM), value_parser = length, allow_hyphen_values = true)]
+    pub spacing: Length,
+}
+
+/// Grid geometry and verdict counting, shared by the counting commands.
 #[derive(Args, Debug, Clone)]
 pub struct GridArgs {
-    /// Grid spacing: points at SPACING, 2 SPACING, ... below the channel height, on both axes.
-    /// A length with its unit: 5um, 5µm, 0.005mm, 5e-6m.
-    #[arg(long, value_name = "LEN", default_value = "5um", value_parser = length, allow_hyphen_values = true)]
-    pub spacing: Length,
-    /// Channel height H (the wall-to-wall distance of the standing wave).
-    #[arg(long, value_name = "LEN", default_value = "800um", value_parser = length, allow_hyphen_values = true)]
-    pub height: Length,
+    #[command(flatten)]
+    pub spacing: SpacingArg,
     /// Which points count as controllable. strict: 0 in the interior of co F(x), the paper's
     /// definition; closed: also the boundary, what a Delaunay point-in-hull test reports (the
     /// paper's 58.4 % for N = 5).
@@ -100,6 +108,30 @@ pub struct GridArgs {
     /// Print one JSON object on stdout instead of the human summary.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The device of eq. (4), shared by every command that computes speeds, times or the graph.
+/// Defaults come from `model::defaults`.
+#[derive(Args, Debug, Clone)]
+pub struct PhysicsArgs {
+    /// Particle radii a_i, one per particle [default: 1um,2um, and 1.5um for every further
+    /// particle]. Radii change speeds, not which states are controllable.
+    #[arg(long, value_name = "LEN,...", value_parser = length_list, allow_hyphen_values = true)]
+    pub radii: Option<LengthList>,
+    /// Acoustic contrast factors Phi_i (dimensionless, nonzero): one for all particles or one
+    /// per particle. Default: polystyrene-like in water. The graph and trajectories need
+    /// positive ones (particles gather at the pressure nodes, as E_k assumes).
+    #[arg(long, value_name = "PHI[,PHI]", default_value_t = defaults::CONTRAST.to_string(), allow_hyphen_values = true)]
+    pub contrast: String,
+    /// Acoustic energy density E_ac of the modes in J/m^3 (positive): one for all modes or
+    /// one per mode played.
+    #[arg(long, value_name = "E[,E...]", default_value_t = defaults::ENERGY.to_string(), allow_hyphen_values = true)]
+    pub energy: String,
+    /// Dynamic viscosity eta of the fluid in Pa s (or with a unit: 0.89mPa.s). Default: water.
+    #[arg(long, value_name = "ETA", default_value = defaults::VISCOSITY_TEXT, value_parser = viscosity, allow_hyphen_values = true)]
+    pub viscosity: f64,
+    #[command(flatten)]
+    pub channel: ChannelArgs,
 }
 
 /// Shared by the counting commands.
@@ -122,21 +154,8 @@ pub struct MapArgs {
     /// coordinates.
     #[arg(long, value_name = "P", default_value = "2", value_parser = map_particles, allow_hyphen_values = true)]
     pub particles: u32,
-    /// Particle radii a_i, one per particle. Default: 1 um and 2 um, and 1.5 um for every
-    /// further particle. Radii change speeds, not which states are controllable.
-    #[arg(long, value_name = "LEN,...", value_parser = length_list, allow_hyphen_values = true)]
-    pub radii: Option<LengthList>,
-    /// Acoustic contrast factors Phi_i (dimensionless, nonzero, either sign): one for all
-    /// particles or one per particle. Default: polystyrene-like in water.
-    #[arg(long, value_name = "PHI[,PHI]", default_value_t = defaults::CONTRAST.to_string(), allow_hyphen_values = true)]
-    pub contrast: String,
-    /// Acoustic energy density E_ac of the modes in J/m^3 (positive): one for all modes or
-    /// one per mode of the set.
-    #[arg(long, value_name = "E[,E...]", default_value_t = defaults::ENERGY.to_string(), allow_hyphen_values = true)]
-    pub energy: String,
-    /// Dynamic viscosity eta of the fluid in Pa s (or with a unit: 0.89mPa.s). Default: water.
-    #[arg(long, value_name = "ETA", default_value = "0.89mPa.s", value_parser = viscosity, allow_hyphen_values = true)]
-    pub viscosity: f64,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
     /// Write the map as PNG (axes in µm, legend). Without it only the counts are computed.
     #[arg(short, long, value_name = "PATH")]
     pub output: Option<PathBuf>,
@@ -163,6 +182,8 @@ pub struct ModesArgs {
     pub target: f64,
     #[command(flatten)]
     pub grid: GridArgs,
+    #[command(flatten)]
+    pub channel: ChannelArgs,
     #[arg(long, help = NO_FOLD_HELP)]
     pub no_fold: bool,
 }
@@ -236,6 +257,8 @@ pub struct SweepArgs {
     pub positions: Positions,
     #[command(flatten)]
     pub grid: GridArgs,
+    #[command(flatten)]
+    pub channel: ChannelArgs,
     /// Write the plot (percentage against N, one line per p, Wilson bounds dashed) as PNG;
     /// with --shard, write this part's counts as JSON instead (for `gridmap merge`).
     #[arg(short, long, value_name = "PATH")]
@@ -375,7 +398,7 @@ fn sample_count(s: &str) -> Result<u64, String> {
     if n > MAX_SAMPLES {
         return Err(format!(
             "more than {} samples per count; at about 10^6 tests per second that is days of work",
-            crate::output::figure::thousands(MAX_SAMPLES)
+            gridmap::output::figure::thousands(MAX_SAMPLES)
         ));
     }
     Ok(n)
@@ -397,19 +420,23 @@ fn shard(s: &str) -> Result<(u64, u64), String> {
     Ok((k, m))
 }
 
-/// A comma-separated list of lengths.
+/// A comma-separated list of lengths, with the text as typed (errors echo it).
 #[derive(Clone, Debug)]
-pub struct LengthList(pub Vec<Length>);
+pub struct LengthList {
+    pub text: String,
+    pub values: Vec<Length>,
+}
 
 pub(super) fn length(s: &str) -> Result<Length, String> {
     Length::parse(s)
 }
 
 pub(super) fn length_list(s: &str) -> Result<LengthList, String> {
-    s.split(',')
-        .map(Length::parse)
-        .collect::<Result<Vec<_>, _>>()
-        .map(LengthList)
+    let values = s.split(',').map(Length::parse).collect::<Result<Vec<_>, _>>()?;
+    Ok(LengthList {
+        text: s.to_string(),
+        values,
+    })
 }
 
 pub(super) fn mode_count(s: &str) -> Result<u32, String> {
@@ -443,23 +470,196 @@ pub(super) fn viscosity(s: &str) -> Result<f64, String> {
     }
 }
 
-/// One value for all, or exactly `count` values; each checked by `check`.
-pub fn number_list(
-    text: &str,
-    count: usize,
-    what: &str,
-    check: impl Fn(f64) -> Result<(), String>,
-) -> Result<Vec<f64>, String> {
-    let values = text
-        .split(',')
-        .map(parse_number)
-        .collect::<Result<Vec<f64>, String>>()?;
-    for &v in &values {
-        check(v)?;
+/// A coordinate as given: scaled (`1/6`, `0.25`) or a length (`200um`), resolved against H.
+#[derive(Clone, Debug)]
+pub enum Position {
+    Scaled(Fraction),
+    Physical(Length),
+}
+
+/// A state as typed: its coordinates, and the text (errors echo it).
+#[derive(Clone, Debug)]
+pub struct PositionList {
+    pub text: String,
+    pub items: Vec<Position>,
+}
+
+fn position_list(s: &str) -> Result<PositionList, String> {
+    s.split(',')
+        .map(|part| {
+            let t = part.trim();
+            if t.ends_with('m') {
+                Length::parse(t).map(Position::Physical)
+            } else {
+                parse_fraction(t).map(Position::Scaled)
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map(|items| PositionList {
+            text: s.to_string(),
+            items,
+        })
+}
+
+/// `1:2.0s,3:until-settled`.
+#[derive(Clone, Debug)]
+pub struct Schedule {
+    pub text: String,
+    pub steps: Vec<Step>,
+}
+
+/// The longest a step may hold its mode: a year, far past any settling time.
+pub const MAX_HOLD_S: f64 = 3.15e7;
+
+fn schedule(s: &str) -> Result<Schedule, String> {
+    let mut steps = Vec::new();
+    for part in s.split(',') {
+        let part = part.trim();
+        let (mode, hold) = part
+            .split_once(':')
+            .ok_or_else(|| format!("'{part}' is not MODE:DURATION (like 1:2.5s or 3:until-settled)"))?;
+        let mode = match mode.trim().parse::<i64>() {
+            Ok(u) if (1..=MAX_MODE as i64).contains(&u) => u as u32,
+            _ => {
+                return Err(format!(
+                    "unknown mode '{}' in '{part}': modes run from 1 to {MAX_MODE}",
+                    mode.trim()
+                ));
+            }
+        };
+        let hold = match hold.trim() {
+            "until-settled" | "settle" => Hold::UntilSettled,
+            d => {
+                let v = parse_with_units(d, "s", &[("s", 1.0), ("ms", 1e-3), ("min", 60.0), ("h", 3600.0)])?;
+                if v < 0.0 {
+                    return Err(format!("negative duration '{d}' in '{part}'"));
+                }
+                if v > MAX_HOLD_S {
+                    return Err(format!(
+                        "duration '{d}' in '{part}' is longer than a year ({MAX_HOLD_S:.3e} s); use until-settled to wait for the equilibrium"
+                    ));
+                }
+                Hold::For(v)
+            }
+        };
+        steps.push(Step { mode, hold });
     }
-    match values.len() {
-        1 => Ok(vec![values[0]; count]),
-        n if n == count => Ok(values),
-        n => Err(format!("needs one value or one per {what} ({count}), got {n}")),
-    }
+    Ok(Schedule {
+        text: s.to_string(),
+        steps,
+    })
+}
+
+#[derive(Args, Debug)]
+pub struct TrajectoryArgs {
+    /// Start state X1,X2[,...]: scaled coordinates in ]0,1[ (0.25, 1/6) or lengths (200um).
+    /// Repeat --from with --schedule to draw several trajectories in one figure.
+    #[arg(long, value_name = "X1,X2", required = true, value_parser = position_list, allow_hyphen_values = true)]
+    pub from: Vec<PositionList>,
+    /// Modes and how long each is held: MODE:DURATION,... with DURATION in s (or ms, min, h)
+    /// or 'until-settled' (every coordinate within 1e-6 H of its equilibrium, which the state
+    /// then is, exactly). One per --from, or one for all.
+    #[arg(long, value_name = "U:T,...", required = true, value_parser = schedule, allow_hyphen_values = true)]
+    pub schedule: Vec<Schedule>,
+    /// List the regions of attraction R_k passed, for k = 1..K [default: the largest mode of the schedules].
+    #[arg(long, value_name = "K", value_parser = mode_count, allow_hyphen_values = true)]
+    pub through: Option<u32>,
+    /// Also draw the equilibria and region borders of these modes in the figure (e.g. 6)
+    /// [default: only the modes played].
+    #[arg(long, value_name = "LIST", value_parser = ModeSet::parse_list)]
+    pub draw_modes: Option<ModeSet>,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Samples per step in the CSV and the figure.
+    #[arg(long, value_name = "N", default_value = "400", value_parser = clap::value_parser!(u32).range(2..=100_000))]
+    pub samples: u32,
+    /// Write the path in the (x1, x2) plane as PNG (two particles).
+    #[arg(short, long, value_name = "PATH")]
+    pub output: Option<PathBuf>,
+    /// Write time samples: trajectory,segment,mode,t_s,x1..xn,x1_um..xn_um.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+    /// Print one JSON object instead of the text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct GraphArgs {
+    /// Modes 1..N: the vertices are E^N, the union of E_1..E_N.
+    #[arg(long, value_name = "N", default_value = "9", value_parser = mode_count, allow_hyphen_values = true)]
+    pub modes: u32,
+    /// Number of particles (the dimension of the state).
+    #[arg(long, value_name = "2|3", default_value = "2", value_parser = clap::value_parser!(u32).range(2..=3))]
+    pub particles: u32,
+    /// Add every one-switch edge: from p play mode u, and wherever the trajectory passes
+    /// through an open cube R_k(q), switching to k reaches q. Depends on the particles' A_i.
+    #[arg(long)]
+    pub switching: bool,
+    /// Add the paper's four hand-picked edges (fig:with-diag N9; two particles, N >= 6).
+    #[arg(long)]
+    pub paper_edges: bool,
+    /// Report how many vertices lie in a region and in how many SCCs, and whether an edge leaves
+    /// it: constraints like "0<x1<1/2, x2<x1", or triangle, quarter, diagonal, anti-diagonal,
+    /// x1-half, x2-half, x3-half. Repeatable.
+    #[arg(long, value_name = "REGION", allow_hyphen_values = true)]
+    pub region: Vec<String>,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Write the vertices in the unit square coloured by SCC as PNG (two particles).
+    #[arg(short, long, value_name = "PATH")]
+    pub output: Option<PathBuf>,
+    /// Print one JSON object (vertices, edges, sccs, regions) instead of the text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct PotentialArgs {
+    /// The mode u whose Gorkov potential is drawn.
+    #[arg(long, value_name = "U", default_value = "3", value_parser = mode_count, allow_hyphen_values = true)]
+    pub mode: u32,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Pixels per side of the map.
+    #[arg(long, value_name = "PX", default_value = "600", value_parser = clap::value_parser!(u32).range(16..=4000))]
+    pub pixels: u32,
+    /// The PNG to write.
+    #[arg(short, long, value_name = "PATH", required = true)]
+    pub output: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct HullArgs {
+    /// The state x: X1,X2 scaled in ]0,1[ (0.3, 1/6) or lengths (240um).
+    #[arg(long, value_name = "X1,X2", required = true, value_parser = position_list, allow_hyphen_values = true)]
+    pub at: PositionList,
+    /// Mode counts N to compare, one panel each (modes 1..N), e.g. 3,4.
+    #[arg(long, value_name = "N,...", default_value = "3,4", value_delimiter = ',', value_parser = mode_count, allow_hyphen_values = true)]
+    pub modes: Vec<u32>,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Write the vectors f_u(x) and their convex hull, one panel per N, as PNG.
+    #[arg(short, long, value_name = "PATH")]
+    pub output: Option<PathBuf>,
+    /// Print one JSON object instead of the text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct AuthorityArgs {
+    /// Play modes 1..N.
+    #[arg(long, value_name = "N", default_value = "5", value_parser = mode_count, allow_hyphen_values = true)]
+    pub modes: u32,
+    #[command(flatten)]
+    pub spacing: SpacingArg,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Write the authority map with a colour bar (um/s) as PNG.
+    #[arg(short, long, value_name = "PATH")]
+    pub output: Option<PathBuf>,
+    /// Print the JSON summary (distribution) instead of the text.
+    #[arg(long)]
+    pub json: bool,
 }

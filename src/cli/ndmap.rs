@@ -3,15 +3,17 @@
 //! a table, every cell.
 
 use super::args::MapArgs;
-use super::{
-    AppError, BackendRequest, MapOptions, check_output, human_bytes, memory_budget, print_map_summary, progress_bar,
-    usage, write_file,
-};
-use crate::analysis::{MapOutcome, MapSummary};
-use crate::fullgrid::{NdVisit, cells_visited, progress_steps, run_full_grid};
-use crate::grid::Grid;
-use crate::output::figure::{thousands, write_png};
-use crate::output::{csv, fraction_png};
+use super::error::{AppError, usage};
+use super::map::{MapOptions, print_map_summary};
+use super::options::grid as grid_of;
+use super::write_file;
+use super::{Progress, check_output, human_bytes, memory_budget, open_backend, print_json, run_job, say, write_figure};
+use gridmap::analysis::{MapOutcome, MapSummary};
+use gridmap::backend::BackendPolicy;
+use gridmap::fullgrid::{NdVisit, cells_visited, progress_steps, run_full_grid};
+use gridmap::grid::Grid;
+use gridmap::output::figure::thousands;
+use gridmap::output::{csv, fraction_png};
 
 /// The most cells a p-dimensional run classifies: about ten minutes on two cores at the
 /// ~10^6 small tests per second the CPU body manages.
@@ -29,15 +31,9 @@ fn visit_of(args: &MapArgs) -> NdVisit {
 
 /// The p-dimensional grid of the main command, refused when too large to finish.
 pub fn nd_grid(args: &MapArgs) -> Result<Grid, AppError> {
-    let g = &args.grid;
-    if !g.height.is_positive() {
-        return Err(usage("--height", g.height, "the channel height must be positive"));
-    }
-    if !g.spacing.is_positive() {
-        return Err(usage("--spacing", g.spacing, "the grid spacing must be positive"));
-    }
+    let spacing = args.grid.spacing.spacing;
     let dims = args.particles as usize;
-    let grid = Grid::new(g.spacing, g.height, dims).map_err(|why| usage("--spacing", g.spacing, why))?;
+    let grid = grid_of(&args.grid.spacing, &args.physics.channel, dims)?;
     let visit = visit_of(args);
     let size = match grid.cells() {
         Some(c) => thousands(c),
@@ -50,7 +46,7 @@ pub fn nd_grid(args: &MapArgs) -> Result<Grid, AppError> {
             args.particles,
             format!(
                 "with --spacing {} the grid has {}^{dims} = {size} cells; a run would classify {}, more than the {} it may take; use a coarser spacing, fewer particles{}, or `gridmap sweep` to sample",
-                g.spacing,
+                spacing,
                 grid.points,
                 visited.map(thousands).unwrap_or_else(|| "too many".into()),
                 thousands(MAX_ND_VISITS),
@@ -69,7 +65,7 @@ pub fn check_nd(grid: &Grid, args: &MapArgs) -> Result<(), AppError> {
     if args.raw {
         return Err(usage(
             "--raw",
-            "",
+            format!("with --particles {}", args.particles),
             "the bare one-pixel-per-cell map is for two particles; for p > 2 the picture shows shares",
         ));
     }
@@ -93,23 +89,14 @@ pub fn check_nd(grid: &Grid, args: &MapArgs) -> Result<(), AppError> {
     check_output("--csv", &args.csv)
 }
 
-pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, request: &BackendRequest) -> Result<(), AppError> {
+pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, policy: &BackendPolicy) -> Result<(), AppError> {
     let visit = visit_of(args);
     let grid = &opts.grid;
     let work = cells_visited(grid, visit).unwrap_or(u64::MAX) as f64 * opts.modes.len() as f64 * 20.0;
-    let backend = request.open(work)?;
-    let (out, backend) = request.run(backend, |b| {
-        let bar = progress_bar(progress_steps(grid, visit), work, "classifying");
-        let tick = |n: u64| {
-            if let Some(b) = &bar {
-                b.inc(n)
-            }
-        };
-        let out = run_full_grid(b, grid, &opts.modes, visit, &tick);
-        if let Some(b) = &bar {
-            b.finish_and_clear();
-        }
-        out
+    let backend = open_backend(policy, work)?;
+    let (out, backend) = run_job(policy, backend, |b| {
+        let bar = Progress::new(progress_steps(grid, visit), work, "classifying");
+        run_full_grid(b, grid, &opts.modes, visit, &|n| bar.tick(n))
     })?;
     let outcome = MapOutcome {
         counts: out.counts,
@@ -131,19 +118,17 @@ pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, request: &Backen
             hull: opts.hull,
             counts: out.counts,
         };
-        let img = fraction_png::fraction_map(grid, plane, &labels).map_err(|e| AppError::Failed(e.to_string()))?;
-        write_file(path, |w| write_png(&img, w))?;
+        write_figure(path, fraction_png::fraction_map(grid, plane, &labels))?;
     }
     if let (Some(path), Some(classes)) = (&args.csv, &out.classes) {
         write_file(path, |w| csv::write_cells(grid, classes, w))?;
     }
     if args.grid.json {
-        println!("{}", serde_json::to_string(&summary).expect("summary serialises"));
-    } else {
-        print_map_summary(&summary, opts, args);
-        if visit.folds(grid) {
-            println!("  visited {} cells (one per symmetry orbit)", thousands(out.visited));
-        }
+        return print_json(&summary);
+    }
+    print_map_summary(&summary, opts, args)?;
+    if visit.folds(grid) {
+        say!("  visited {} cells (one per symmetry orbit)", thousands(out.visited));
     }
     Ok(())
 }

@@ -1,0 +1,331 @@
+//! The commands of global controllability and the paper's remaining figures: `trajectory`,
+//! `graph`, `potential`, `hull` and `authority`. Each validates every option before any work
+//! (usage errors exit 2 and write nothing), calls the library, and writes its outputs.
+
+use super::args::{AuthorityArgs, GraphArgs, HullArgs, PotentialArgs, TrajectoryArgs};
+use super::error::{AppError, failed, usage};
+use super::options::{Contrast, first_modes, graph_spec, grid, state};
+use super::{check_output, print_json, say, write_figure, write_file};
+use gridmap::authority::{HullReport, authority_report, hull_panels};
+use gridmap::class::Class;
+use gridmap::graph::GraphSpec;
+use gridmap::graph_report::GraphAnalysis;
+use gridmap::output::{csv, graph_png, heatmap, hull_png, trajectory_png};
+use gridmap::region::Region;
+use gridmap::trajectory::{Run, Trajectories};
+
+fn fmt_state(x: &[f64], h_um: f64) -> String {
+    let s: Vec<String> = x.iter().map(|v| format!("{v:.6}")).collect();
+    let um: Vec<String> = x.iter().map(|v| format!("{:.2}", v * h_um)).collect();
+    format!("({}) = ({}) um", s.join(", "), um.join(", "))
+}
+
+pub fn trajectory_command(args: &TrajectoryArgs) -> Result<(), AppError> {
+    if args.schedule.len() != 1 && args.schedule.len() != args.from.len() {
+        return Err(usage(
+            "--schedule",
+            args.schedule
+                .iter()
+                .map(|s| s.text.as_str())
+                .collect::<Vec<_>>()
+                .join(" "),
+            format!(
+                "give one --schedule for all or one per --from ({}), not {}",
+                args.from.len(),
+                args.schedule.len()
+            ),
+        ));
+    }
+    let height = args.physics.channel.height;
+    let n = args.from[0].items.len();
+    let mut starts = Vec::new();
+    for f in &args.from {
+        let x = state("--from", f, height)?;
+        if x.len() != n {
+            return Err(usage(
+                "--from",
+                &f.text,
+                format!(
+                    "every start needs the same number of coordinates ({n}), this one has {}",
+                    x.len()
+                ),
+            ));
+        }
+        starts.push(x);
+    }
+    let schedules: Vec<_> = args.schedule.iter().map(|s| s.steps.clone()).collect();
+    let max_mode = schedules.iter().flatten().map(|st| st.mode).max().unwrap_or(1);
+    let through = args.through.unwrap_or(max_mode);
+    let physics = args
+        .physics
+        .physics(n, max_mode.max(through) as usize, Contrast::Positive)?;
+    if args.output.is_some() && n != 2 {
+        return Err(usage(
+            "--output",
+            args.output
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            format!("the picture is of the (x1, x2) plane: it needs two particles, got {n}"),
+        ));
+    }
+    check_output("--output", &args.output)?;
+    check_output("--csv", &args.csv)?;
+
+    let t = Trajectories::simulate(&starts, &schedules, &physics, through);
+    let samples = args.samples as usize;
+    if let Some(path) = &args.csv {
+        write_file(path, |w| csv::write_trajectories(&t, samples, w))?;
+    }
+    if let Some(path) = &args.output {
+        let paths = trajectory_png::Path::of_runs(&t, samples);
+        let modes = trajectory_png::modes_drawn(&t, args.draw_modes.as_ref());
+        write_figure(path, trajectory_png::figure(&paths, &modes, t.height_um))?;
+    }
+    if args.json {
+        return print_json(&t.report());
+    }
+    for (r, run) in t.runs.iter().enumerate() {
+        print_run(r + 1, run, t.height_um)?;
+    }
+    for path in [&args.output, &args.csv].into_iter().flatten() {
+        say!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn print_run(number: usize, run: &Run, h_um: f64) -> Result<(), AppError> {
+    let start = gridmap::equilibria::Equilibrium(run.from.clone());
+    say!("trajectory {number} from {start} {}", fmt_state(&start.as_f64(), h_um));
+    for seg in &run.segments {
+        let at: Vec<f64> = seg.motions.iter().map(|m| m.start.value).collect();
+        say!(
+            "  t = {:.3} s: mode {} on at {}",
+            seg.t0,
+            seg.mode,
+            fmt_state(&at, h_um)
+        );
+        for p in &seg.passages {
+            let exit = if p.exit.is_finite() {
+                format!("{:.3} s", seg.t0 + p.exit)
+            } else {
+                "on".to_string()
+            };
+            say!(
+                "      in {} from {:.3} s to {exit}: switching to mode {} there reaches {}",
+                p.region.label(),
+                seg.t0 + p.enter,
+                p.region.mode,
+                p.region.equilibrium().label()
+            );
+        }
+    }
+    if let Some(last) = run.segments.last() {
+        let end: Vec<f64> = last.end.iter().map(|c| c.value).collect();
+        let exact = run
+            .end_exact()
+            .map(|e| format!(" = {} {}", e.label(), e))
+            .unwrap_or_default();
+        say!("  t = {:.3} s: final state {}{exact}", last.t1, fmt_state(&end, h_um));
+    }
+    Ok(())
+}
+
+pub fn graph_command(args: &GraphArgs) -> Result<(), AppError> {
+    let n = args.particles as usize;
+    let spec = graph_spec(GraphSpec {
+        modes: args.modes,
+        particles: n,
+        switching: args.switching,
+        paper_edges: args.paper_edges,
+    })?;
+    let regions = args
+        .region
+        .iter()
+        .map(|r| Region::parse(r, n).map_err(|why| usage("--region", format!("'{r}'"), why)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let physics = args.physics.physics(n, args.modes as usize, Contrast::Positive)?;
+    if let Some(path) = &args.output
+        && n != 2
+    {
+        return Err(usage(
+            "--output",
+            path.display(),
+            format!("the picture is of the unit square: it needs two particles, got {n} (use --json)"),
+        ));
+    }
+    check_output("--output", &args.output)?;
+
+    let g = GraphAnalysis::run(spec, &physics, &regions).map_err(failed)?;
+    if let Some(path) = &args.output {
+        write_figure(path, graph_png::figure(&g.graph, &g.sccs))?;
+    }
+    if args.json {
+        return print_json(&g.report());
+    }
+    print_graph(&g)?;
+    if let Some(path) = &args.output {
+        say!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn print_graph(g: &GraphAnalysis) -> Result<(), AppError> {
+    let spec = &g.graph.spec;
+    let e = g.edge_counts();
+    say!(
+        "controllability graph G_{}: {} particles, {} vertices, {} edges ({} step 1, {} switching, {} paper), {} SCCs, largest {}",
+        spec.modes,
+        spec.particles,
+        g.graph.vertices.len(),
+        g.graph.edges.len(),
+        e.step1,
+        e.switching,
+        e.paper,
+        g.sccs.components.len(),
+        g.sccs.largest()
+    );
+    if spec.paper_edges && e.paper < 4 {
+        say!(
+            "  {} of the paper's four edges were already there (added by step 1 or switching)",
+            4 - e.paper
+        );
+    }
+    if g.graph.near_ties > 0 {
+        say!(
+            "  {} near-simultaneous border crossings merged (cubes held for no usable time)",
+            g.graph.near_ties
+        );
+    }
+    for r in &g.regions {
+        let definition = if r.definition == r.region {
+            String::new()
+        } else {
+            format!(" ({})", r.definition)
+        };
+        say!(
+            "  region {}{definition}: {} vertices in {} SCC{}{}, largest {}; {} edges leave it{}",
+            r.region,
+            r.vertices,
+            r.sccs,
+            if r.sccs == 1 { "" } else { "s" },
+            if r.one_scc { " (mutually reachable)" } else { "" },
+            r.largest,
+            r.edges_leaving,
+            if r.invariant { " (invariant)" } else { "" }
+        );
+    }
+    say!("  built in {:.1} ms (graph and SCCs)", g.elapsed_ms);
+    Ok(())
+}
+
+pub fn potential_command(args: &PotentialArgs) -> Result<(), AppError> {
+    let physics = args.physics.physics(2, args.mode as usize, Contrast::AnySign)?;
+    check_output("--output", &Some(args.output.clone()))?;
+    write_figure(
+        &args.output,
+        heatmap::potential_figure(&physics, args.mode, args.pixels),
+    )?;
+    say!("wrote {}", args.output.display());
+    Ok(())
+}
+
+pub fn hull_command(args: &HullArgs) -> Result<(), AppError> {
+    let x = state("--at", &args.at, args.physics.channel.height)?;
+    if x.len() != 2 {
+        return Err(usage(
+            "--at",
+            &args.at.text,
+            format!(
+                "the hull is drawn for two particles: give X1,X2 (got {} coordinates)",
+                x.len()
+            ),
+        ));
+    }
+    let max = args.modes.iter().copied().max().unwrap_or(1);
+    let physics = args.physics.physics(2, max as usize, Contrast::AnySign)?;
+    check_output("--output", &args.output)?;
+    let panels = hull_panels(&x, &args.modes, &physics);
+    let report = HullReport::new(&x, physics.height.micrometers(), &panels);
+    if let Some(path) = &args.output {
+        write_figure(
+            path,
+            hull_png::figure(&panels, &report.at, physics.height.micrometers()),
+        )?;
+    }
+    if args.json {
+        return print_json(&report);
+    }
+    say!("x = {}", fmt_state(&report.at, physics.height.micrometers()));
+    for p in &panels {
+        say!(
+            "  modes 1..{}: {}{}, authority {:.4} um/s",
+            p.modes,
+            p.class.name(),
+            if p.class == Class::Interior {
+                " (locally controllable)"
+            } else {
+                " (not locally controllable)"
+            },
+            p.authority
+        );
+    }
+    if let Some(path) = &args.output {
+        say!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// The largest authority grid: a 2000 x 2000 grid takes a few seconds per mode.
+const MAX_AUTHORITY_CELLS: u64 = 4_000_000;
+
+pub fn authority_command(args: &AuthorityArgs) -> Result<(), AppError> {
+    let modes = first_modes("--modes", args.modes)?;
+    let physics = args.physics.physics(2, args.modes as usize, Contrast::AnySign)?;
+    let grid = grid(&args.spacing, &args.physics.channel, 2)?;
+    if grid.cells().is_none_or(|c| c > MAX_AUTHORITY_CELLS) {
+        return Err(usage(
+            "--spacing",
+            args.spacing.spacing,
+            format!(
+                "gives a {} x {} grid, more than the {MAX_AUTHORITY_CELLS} cells the authority map may take",
+                grid.points, grid.points
+            ),
+        ));
+    }
+    check_output("--output", &args.output)?;
+    let (values, report) = authority_report(&grid, &modes, &physics, 20);
+    let s = &report.summary;
+    if let Some(path) = &args.output {
+        write_figure(path, heatmap::authority_figure(&grid, &values, s, &modes.describe()))?;
+    }
+    if args.json {
+        return print_json(&report);
+    }
+    say!(
+        "control authority, modes {} on a {} x {} grid: {} of {} cells controllable ({:.1} %)",
+        modes.describe(),
+        grid.points,
+        grid.points,
+        s.controllable,
+        s.points,
+        s.percent_controllable
+    );
+    if let Some([x1, x2]) = s.argmax_um {
+        say!(
+            "  over them, um/s: max {:.4} at ({x1:.0}, {x2:.0}) um, mean {:.4}, median {:.4}, p10 {:.4}, p90 {:.4}",
+            s.max_um_per_s,
+            s.mean_um_per_s,
+            s.median_um_per_s,
+            s.p10_um_per_s,
+            s.p90_um_per_s
+        );
+    } else {
+        say!("  no cell is locally controllable: no authority anywhere");
+    }
+    say!("  {:.1} ms", report.elapsed_ms);
+    if let Some(path) = &args.output {
+        say!("wrote {}", path.display());
+    }
+    Ok(())
+}

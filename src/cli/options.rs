@@ -1,0 +1,155 @@
+//! Validated options, the high layer over `args` (what was typed, barely checked). Each
+//! builder checks its flags once, before any work, and turns a library error into a usage
+//! error naming the flag and the value as typed. The library's own checks (`Grid::new`,
+//! `Physics::new`, `GraphSpec::check_size`) are the only ones; this layer only names them.
+
+use super::args::{ChannelArgs, PhysicsArgs, Position, PositionList, SpacingArg};
+use super::error::{AppError, usage};
+use gridmap::equilibria::Fraction;
+use gridmap::graph::{GraphError, GraphSpec};
+use gridmap::grid::{Grid, GridError};
+use gridmap::model::{ModeSet, Physics, PhysicsError, Quantity, defaults};
+use gridmap::units::{Length, parse_number};
+
+/// The grid of `dims` particles, its errors under `--height` or `--spacing`.
+pub fn grid(spacing: &SpacingArg, channel: &ChannelArgs, dims: usize) -> Result<Grid, AppError> {
+    Grid::new(spacing.spacing, channel.height, dims).map_err(|e| match e {
+        GridError::HeightNotPositive(h) => usage("--height", h, e),
+        _ => usage("--spacing", spacing.spacing, e),
+    })
+}
+
+/// The modes of `--modes N`.
+pub fn first_modes(flag: &str, n: u32) -> Result<ModeSet, AppError> {
+    ModeSet::first(n).map_err(|why| usage(flag, n, why))
+}
+
+/// Which contrast factors a command accepts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Contrast {
+    /// Either sign: maps and speeds (the verdict does not depend on it).
+    AnySign,
+    /// Positive: the equilibria E_k and regions R_k of the paper assume pressure nodes.
+    Positive,
+}
+
+impl PhysicsArgs {
+    /// The radii as given, or the defaults for `particles` (1 um, 2 um, then 1.5 um): the
+    /// same for every command and every particle count.
+    pub fn radii(&self, particles: usize) -> Vec<Length> {
+        match &self.radii {
+            Some(list) => list.values.clone(),
+            None => defaults::radii(particles),
+        }
+    }
+
+    /// The device of `particles` particles under `modes` modes (one energy each).
+    pub fn physics(&self, particles: usize, modes: usize, contrast: Contrast) -> Result<Physics, AppError> {
+        let factors = number_list(&self.contrast).map_err(|why| usage("--contrast", &self.contrast, why))?;
+        let energy = number_list(&self.energy).map_err(|why| usage("--energy", &self.energy, why))?;
+        let radii = self.radii(particles);
+        if radii.len() != particles {
+            return Err(self.physics_error(PhysicsError::RadiusCount {
+                particles,
+                given: radii.len(),
+            }));
+        }
+        let physics = Physics::new(self.channel.height, self.viscosity, &radii, &factors, &energy, modes)
+            .map_err(|e| self.physics_error(e))?;
+        if contrast == Contrast::Positive
+            && let Some(p) = physics.particles.iter().find(|p| p.contrast < 0.0)
+        {
+            return Err(usage(
+                "--contrast",
+                &self.contrast,
+                format!(
+                    "a negative contrast factor ({}) sends particles to the pressure antinodes; the equilibria E_k and regions R_k of the paper assume positive ones",
+                    p.contrast
+                ),
+            ));
+        }
+        Ok(physics)
+    }
+
+    /// The flag and the value as typed for each way the device can be refused.
+    fn physics_error(&self, e: PhysicsError) -> AppError {
+        let radii = || match &self.radii {
+            Some(list) => list.text.clone(),
+            None => "(the default radii)".to_string(),
+        };
+        match e {
+            PhysicsError::RadiusCount { .. } | PhysicsError::RadiusNotPositive(_) => usage("--radii", radii(), e),
+            PhysicsError::ContrastCount { .. } | PhysicsError::ContrastZero => usage("--contrast", &self.contrast, e),
+            PhysicsError::EnergyCount { .. } | PhysicsError::EnergyNotPositive(_) => usage("--energy", &self.energy, e),
+            PhysicsError::ViscosityNotPositive(v) => usage("--viscosity", v, e),
+            PhysicsError::OutOfRange { quantity, .. } => {
+                let (flag, text) = match quantity {
+                    Quantity::Viscosity => ("--viscosity", format!("{}", self.viscosity)),
+                    Quantity::Radius => ("--radii", radii()),
+                    Quantity::Contrast => ("--contrast", self.contrast.clone()),
+                    Quantity::Energy => ("--energy", self.energy.clone()),
+                };
+                usage(flag, text, e)
+            }
+            PhysicsError::HeightNotPositive(h) => usage("--height", h, e),
+        }
+    }
+}
+
+/// Comma-separated numbers.
+fn number_list(text: &str) -> Result<Vec<f64>, String> {
+    text.split(',').map(parse_number).collect()
+}
+
+/// The graph's size and edge options, named.
+pub fn graph_spec(spec: GraphSpec) -> Result<GraphSpec, AppError> {
+    spec.check_size().map_err(|e| match e {
+        GraphError::PaperEdges { particles, modes } => usage(
+            "--paper-edges",
+            format!("with --modes {modes} --particles {particles}"),
+            e,
+        ),
+        _ => usage("--modes", spec.modes, e),
+    })?;
+    Ok(spec)
+}
+
+/// The exact scaled state of `--from`/`--at`, each coordinate in `]0, 1[`.
+pub fn state(flag: &str, given: &PositionList, height: Length) -> Result<Vec<Fraction>, AppError> {
+    let mut out = Vec::new();
+    for p in &given.items {
+        let x = match p {
+            Position::Scaled(f) => *f,
+            Position::Physical(l) => match l.ratio(&height) {
+                Some((n, d)) if n <= i64::MAX as u128 && d <= i64::MAX as u128 => Fraction::new(n as i64, d as i64),
+                _ => {
+                    return Err(usage(
+                        flag,
+                        &given.text,
+                        format!("{l} is not a position inside the channel (height {height})"),
+                    ));
+                }
+            },
+        };
+        if x <= Fraction::from_integer(0) || x >= Fraction::from_integer(1) {
+            return Err(usage(
+                flag,
+                &given.text,
+                format!("every coordinate must lie strictly inside ]0, 1[ (between the walls), got {x}"),
+            ));
+        }
+        out.push(x);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_viscosity_default_text_is_the_default_value() {
+        let parsed = super::super::args::viscosity(defaults::VISCOSITY_TEXT).unwrap();
+        assert!((parsed - defaults::VISCOSITY).abs() <= 1e-18, "{parsed}");
+    }
+}

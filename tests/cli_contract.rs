@@ -1,0 +1,306 @@
+//! The command line's contract under bad input (issue 13): every refusal is exit 2 with one
+//! `error:` line that names the flag and echoes the value as typed, written before any work,
+//! and options a command cannot honour are refused, not ignored.
+
+mod common;
+
+use common::{gridmap_bin as gridmap, gridmap_json as json};
+use std::fs;
+
+/// Runs `args`, expects exit 2 and one `error:` line starting with `prefix`; returns it.
+fn refused(args: &[&str], prefix: &str) -> String {
+    let out = gridmap().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    assert!(err.starts_with(prefix), "{args:?}: wanted '{prefix}...', got {err}");
+    assert!(
+        out.stdout.is_empty(),
+        "{args:?} printed {:?}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    err
+}
+
+#[test]
+fn missing_required_arguments_are_named_with_the_usage_line() {
+    for (args, missing) in [
+        (vec!["trajectory"], "--from"),
+        (vec!["potential"], "--output"),
+        (vec!["hull"], "--at"),
+        (vec!["merge", "a.json"], "--output"),
+        (vec!["sweep", "--shard", "1/3"], "--output"),
+        (vec!["--raw"], "--output"),
+    ] {
+        let out = gridmap().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(missing), "{args:?}: {missing} not named in {err}");
+        assert!(err.contains("Usage:"), "{args:?}: no usage line in {err}");
+    }
+}
+
+#[test]
+fn the_flag_named_is_the_flag_at_fault() {
+    // The height, not the spacing, is negative.
+    refused(&["sweep", "--height", "-1um"], "error: --height -1um:");
+    refused(&["--height", "-800um"], "error: --height -800um:");
+    refused(&["modes", "--height", "0um"], "error: --height 0um:");
+    // Negative control: a bad spacing is still the spacing's.
+    refused(&["sweep", "--spacing", "-5um"], "error: --spacing -5um:");
+}
+
+#[test]
+fn the_value_echoed_is_the_value_typed() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("t.png");
+    let p = png.to_str().unwrap();
+    let err = refused(
+        &["trajectory", "--from", "1/6,1/6,1/3", "--schedule", "1:1s", "-o", p],
+        "error: --output ",
+    );
+    assert!(err.contains(p) && err.contains("got 3"), "{err}");
+    let err = refused(&["hull", "--at", "0.3"], "error: --at 0.3:");
+    assert!(err.contains("got 1 coordinates"), "{err}");
+    refused(
+        &[
+            "trajectory",
+            "--from",
+            "0.2,0.3",
+            "--from",
+            "0.1,0.2,0.3",
+            "--schedule",
+            "1:1s",
+        ],
+        "error: --from 0.1,0.2,0.3:",
+    );
+    refused(
+        &[
+            "trajectory",
+            "--from",
+            "0.2,0.3",
+            "--from",
+            "0.1,0.2",
+            "--from",
+            "0.4,0.4",
+            "--schedule",
+            "1:1s",
+            "--schedule",
+            "2:1s",
+        ],
+        "error: --schedule 1:1s 2:1s:",
+    );
+    let err = refused(
+        &["--particles", "3", "--spacing", "100um", "-o", p, "--raw"],
+        "error: --raw with --particles 3:",
+    );
+    assert!(!png.exists(), "{err}");
+}
+
+#[test]
+fn options_a_command_cannot_honour_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let part = dir.path().join("p.json");
+    let csv = dir.path().join("p.csv");
+    let (part_s, csv_s) = (part.to_str().unwrap(), csv.to_str().unwrap());
+    let base = [
+        "sweep",
+        "--particles",
+        "2",
+        "--modes",
+        "3",
+        "--samples",
+        "30",
+        "--shard",
+        "1/3",
+        "-o",
+        part_s,
+    ];
+    let mut with_csv = base.to_vec();
+    with_csv.extend(["--csv", csv_s]);
+    refused(&with_csv, "error: --csv with --shard 1/3:");
+    let mut with_json = base.to_vec();
+    with_json.push("--json");
+    refused(&with_json, "error: --json with --shard 1/3:");
+    assert!(!part.exists() && !csv.exists());
+    // Negative control: the part alone is written.
+    let out = gridmap().args(base).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(part.exists());
+
+    for cmd in [
+        vec!["authority", "--modes", "3", "--spacing", "100um"],
+        vec!["graph", "--modes", "3"],
+        vec!["modes", "--to", "3"],
+        vec!["hull", "--at", "0.3,0.2"],
+        vec!["potential", "-o", csv_s],
+        vec!["trajectory", "--from", "0.2,0.3", "--schedule", "1:1s"],
+    ] {
+        let mut args = vec!["--backend", "gpu"];
+        args.extend(&cmd);
+        let err = refused(&args, "error: --backend gpu:");
+        assert!(err.contains("no GPU kernel"), "{err}");
+    }
+    let err = refused(
+        &["--adapter", "nvidia", "graph", "--modes", "3"],
+        "error: --adapter nvidia:",
+    );
+    assert!(err.contains("no GPU kernel"), "{err}");
+    // Negative control: the same commands run on the CPU when asked to.
+    let v = json(&["--backend", "cpu", "graph", "--modes", "3"]);
+    assert!(v["vertex_count"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn extreme_constants_are_refused_naming_the_range() {
+    for (flag, value) in [
+        ("--viscosity", "1e-200"),
+        ("--viscosity", "1e9"),
+        ("--energy", "1e-200"),
+        ("--energy", "1e12"),
+        ("--contrast", "1e-9"),
+        ("--radii", "0.5nm,2um"),
+    ] {
+        let err = refused(
+            &["authority", "--modes", "5", "--spacing", "100um", flag, value],
+            &format!("error: {flag} "),
+        );
+        assert!(err.contains("physical range"), "{flag} {value}: {err}");
+    }
+    refused(
+        &["hull", "--at", "0.3,0.2", "--viscosity", "1e-300"],
+        "error: --viscosity ",
+    );
+    // Inside the range the verdict does not move (the invariance of DESIGN.md section 2):
+    // the strict count is the map's whatever the constants.
+    let base = json(&["authority", "--modes", "5"]);
+    for (flag, value) in [("--viscosity", "1e-6"), ("--viscosity", "1e3"), ("--energy", "1e6")] {
+        let v = json(&["authority", "--modes", "5", flag, value]);
+        assert_eq!(v["controllable"], base["controllable"], "{flag} {value}");
+        assert!(v["max_um_per_s"].as_f64().unwrap().is_finite(), "{flag} {value}");
+    }
+    assert_eq!(base["controllable"], 14_696);
+}
+
+#[test]
+fn durations_are_capped_and_nothing_controllable_has_no_location() {
+    // A value parser's refusal: clap's line names the flag and the value.
+    let err = refused(
+        &["trajectory", "--from", "0.2,0.3", "--schedule", "1:1e300s"],
+        "error: ",
+    );
+    assert!(
+        err.contains("--schedule") && err.contains("1:1e300s") && err.contains("longer than a year"),
+        "{err}"
+    );
+    let v = json(&["authority", "--modes", "2", "--spacing", "20um"]);
+    assert_eq!(v["controllable"], 0);
+    assert!(v["argmax_um"].is_null(), "{v}");
+    let out = gridmap()
+        .args(["authority", "--modes", "2", "--spacing", "20um"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("no cell is locally controllable") && !text.contains(" at ("),
+        "{text}"
+    );
+}
+
+#[test]
+fn messages_say_what_they_mean() {
+    let out = gridmap()
+        .args(["modes", "--from", "6", "--to", "12", "--target", "50"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("(of N = 6..12)"), "{text}");
+    let out = gridmap()
+        .args(["graph", "--modes", "9", "--paper-edges"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("2 paper") && text.contains("2 of the paper's four edges were already there"),
+        "{text}"
+    );
+}
+
+#[test]
+fn merge_says_what_it_wrote() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    for k in 1..=2 {
+        let out = gridmap()
+            .args(["sweep", "--particles", "2", "--modes", "3", "--samples", "20"])
+            .args(["--shard", &format!("{k}/2"), "-o", &path(&format!("p{k}.json"))])
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+    }
+    let out = gridmap()
+        .args(["merge", &path("p1.json"), &path("p2.json"), "-o", &path("m.json")])
+        .args(["--csv", &path("m.csv"), "--plot", &path("m.png")])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for f in ["m.json", "m.csv", "m.png"] {
+        assert!(text.contains(&format!("wrote {}", path(f))), "{f}: {text}");
+        assert!(fs::metadata(path(f)).is_ok(), "{f}");
+    }
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    use std::io::{BufRead, BufReader};
+    use std::process::{Command, Stdio};
+    for args in [
+        vec!["sweep", "--particles", "2-4", "--modes", "2-20", "--samples", "200"],
+        vec!["graph", "--json", "--switching", "--modes", "12"],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_gridmap"))
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Read a little, as `head -c 50` does, then close the pipe.
+        let mut first = Vec::new();
+        let mut reader = BufReader::new(child.stdout.take().unwrap());
+        reader.read_until(b',', &mut first).unwrap();
+        drop(reader);
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(!first.is_empty());
+    }
+}
+
+#[test]
+fn a_full_stdout_is_one_error_line() {
+    // A device node of our own with /dev/full's numbers (1, 7), in the test's folder: the
+    // real /dev is not touched. Needs root (CI runs as root); elsewhere this says so.
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full");
+    let made = std::process::Command::new("mknod")
+        .arg(&full)
+        .args(["c", "1", "7"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !made {
+        eprintln!("SKIPPED: cannot make a device node here (not root)");
+        return;
+    }
+    let sink = fs::OpenOptions::new().write(true).open(&full).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridmap"))
+        .args(["--modes", "5"])
+        .stdout(sink)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: writing to standard output failed"), "{err}");
+}
