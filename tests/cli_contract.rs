@@ -90,6 +90,8 @@ fn the_value_echoed_is_the_value_typed() {
         ],
         "error: --schedule 1:1s 2:1s:",
     );
+    refused(&["--spacing", "1e-30m"], "error: --spacing 1e-30m:");
+    refused(&["sweep", "--height", "-0.8mm"], "error: --height -0.8mm:");
     let err = refused(
         &["--particles", "3", "--spacing", "100um", "-o", p, "--raw"],
         "error: --raw with --particles 3:",

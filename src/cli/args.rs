@@ -82,8 +82,8 @@ pub enum Command {
 #[derive(Args, Debug, Clone)]
 pub struct ChannelArgs {
     /// Channel height H (the wall-to-wall distance of the standing wave).
-    #[arg(long, value_name = "LEN", default_value_t = defaults::height(), value_parser = length, allow_hyphen_values = true)]
-    pub height: Length,
+    #[arg(long, value_name = "LEN", default_value_t = LengthArg::from(defaults::height()), value_parser = length_arg, allow_hyphen_values = true)]
+    pub height: LengthArg,
 }
 
 /// The grid spacing, shared by every gridded command.
@@ -91,8 +91,8 @@ pub struct ChannelArgs {
 pub struct SpacingArg {
     /// Grid spacing: points at SPACING, 2 SPACING, ... below the channel height, on every axis.
     /// A length with its unit: 5um, 5µm, 0.005mm, 5e-6m.
-    #[arg(long, value_name = "LEN", default_value_t = Length::from_um(defaults::SPACING_UM), value_parser = length, allow_hyphen_values = true)]
-    pub spacing: Length,
+    #[arg(long, value_name = "LEN", default_value_t = LengthArg::from(Length::from_um(defaults::SPACING_UM)), value_parser = length_arg, allow_hyphen_values = true)]
+    pub spacing: LengthArg,
 }
 
 /// Grid geometry and verdict counting, shared by the counting commands.
@@ -114,8 +114,8 @@ pub struct GridArgs {
 /// Defaults come from `model::defaults`.
 #[derive(Args, Debug, Clone)]
 pub struct PhysicsArgs {
-    /// Particle radii a_i, one per particle [default: 1um,2um, and 1.5um for every further
-    /// particle]. Radii change speeds, not which states are controllable.
+    /// Particle radii a_i, one per particle. Default: 1 um and 2 um, and 1.5 um for every
+    /// further particle. Radii change speeds, not which states are controllable.
     #[arg(long, value_name = "LEN,...", value_parser = length_list, allow_hyphen_values = true)]
     pub radii: Option<LengthList>,
     /// Acoustic contrast factors Phi_i (dimensionless, nonzero): one for all particles or one
@@ -418,6 +418,35 @@ fn shard(s: &str) -> Result<(u64, u64), String> {
         return Err(format!("part {k} of {m} does not exist: K runs from 1 to M"));
     }
     Ok((k, m))
+}
+
+/// A length as typed and its exact value: errors echo the text, not the normalised value.
+#[derive(Clone, Debug)]
+pub struct LengthArg {
+    pub text: String,
+    pub value: Length,
+}
+
+impl From<Length> for LengthArg {
+    fn from(value: Length) -> LengthArg {
+        LengthArg {
+            text: value.to_string(),
+            value,
+        }
+    }
+}
+
+impl std::fmt::Display for LengthArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+fn length_arg(s: &str) -> Result<LengthArg, String> {
+    Ok(LengthArg {
+        text: s.to_string(),
+        value: Length::parse(s)?,
+    })
 }
 
 /// A comma-separated list of lengths, with the text as typed (errors echo it).

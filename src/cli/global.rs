@@ -36,7 +36,7 @@ pub fn trajectory_command(args: &TrajectoryArgs) -> Result<(), AppError> {
             ),
         ));
     }
-    let height = args.physics.channel.height;
+    let height = args.physics.channel.height.value;
     let n = args.from[0].items.len();
     let mut starts = Vec::new();
     for f in &args.from {
@@ -231,7 +231,7 @@ pub fn potential_command(args: &PotentialArgs) -> Result<(), AppError> {
 }
 
 pub fn hull_command(args: &HullArgs) -> Result<(), AppError> {
-    let x = state("--at", &args.at, args.physics.channel.height)?;
+    let x = state("--at", &args.at, args.physics.channel.height.value)?;
     if x.len() != 2 {
         return Err(usage(
             "--at",
@@ -286,7 +286,7 @@ pub fn authority_command(args: &AuthorityArgs) -> Result<(), AppError> {
     if grid.cells().is_none_or(|c| c > MAX_AUTHORITY_CELLS) {
         return Err(usage(
             "--spacing",
-            args.spacing.spacing,
+            &args.spacing.spacing,
             format!(
                 "gives a {} x {} grid, more than the {MAX_AUTHORITY_CELLS} cells the authority map may take",
                 grid.points, grid.points

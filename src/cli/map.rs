@@ -62,10 +62,10 @@ impl TryFrom<&MapArgs> for MapOptions {
 /// The two-particle grid, refused past `MAX_CELLS`.
 fn two_particle_grid(args: &MapArgs) -> Result<Grid, AppError> {
     let g = grid(&args.grid.spacing, &args.physics.channel, 2)?;
-    check_cells(&g, args.grid.spacing.spacing)
+    check_cells(&g, &args.grid.spacing.spacing)
 }
 
-fn check_cells(grid: &Grid, spacing: gridmap::units::Length) -> Result<Grid, AppError> {
+fn check_cells(grid: &Grid, spacing: &super::args::LengthArg) -> Result<Grid, AppError> {
     match grid.cells() {
         Some(c) if c <= MAX_CELLS => Ok(grid.clone()),
         _ => Err(usage(
@@ -213,7 +213,7 @@ pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<
             "gridmap modes has no GPU kernel for the per-N counts yet: it runs on the CPU (drop --backend gpu)",
         ));
     }
-    let grid = check_cells(&grid(&args.grid.spacing, &args.channel, 2)?, args.grid.spacing.spacing)?;
+    let grid = check_cells(&grid(&args.grid.spacing, &args.channel, 2)?, &args.grid.spacing.spacing)?;
     check_memory(&grid, args.to as usize, false, false)?;
     let backend = Backend::Cpu;
     let start = Instant::now();

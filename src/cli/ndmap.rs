@@ -31,7 +31,7 @@ fn visit_of(args: &MapArgs) -> NdVisit {
 
 /// The p-dimensional grid of the main command, refused when too large to finish.
 pub fn nd_grid(args: &MapArgs) -> Result<Grid, AppError> {
-    let spacing = args.grid.spacing.spacing;
+    let spacing = &args.grid.spacing.spacing;
     let dims = args.particles as usize;
     let grid = grid_of(&args.grid.spacing, &args.physics.channel, dims)?;
     let visit = visit_of(args);

@@ -13,9 +13,9 @@ use gridmap::units::{Length, parse_number};
 
 /// The grid of `dims` particles, its errors under `--height` or `--spacing`.
 pub fn grid(spacing: &SpacingArg, channel: &ChannelArgs, dims: usize) -> Result<Grid, AppError> {
-    Grid::new(spacing.spacing, channel.height, dims).map_err(|e| match e {
-        GridError::HeightNotPositive(h) => usage("--height", h, e),
-        _ => usage("--spacing", spacing.spacing, e),
+    Grid::new(spacing.spacing.value, channel.height.value, dims).map_err(|e| match e {
+        GridError::HeightNotPositive(_) => usage("--height", &channel.height, e),
+        _ => usage("--spacing", &spacing.spacing, e),
     })
 }
 
@@ -54,8 +54,15 @@ impl PhysicsArgs {
                 given: radii.len(),
             }));
         }
-        let physics = Physics::new(self.channel.height, self.viscosity, &radii, &factors, &energy, modes)
-            .map_err(|e| self.physics_error(e))?;
+        let physics = Physics::new(
+            self.channel.height.value,
+            self.viscosity,
+            &radii,
+            &factors,
+            &energy,
+            modes,
+        )
+        .map_err(|e| self.physics_error(e))?;
         if contrast == Contrast::Positive
             && let Some(p) = physics.particles.iter().find(|p| p.contrast < 0.0)
         {
@@ -91,7 +98,7 @@ impl PhysicsArgs {
                 };
                 usage(flag, text, e)
             }
-            PhysicsError::HeightNotPositive(h) => usage("--height", h, e),
+            PhysicsError::HeightNotPositive(_) => usage("--height", &self.channel.height, e),
         }
     }
 }
