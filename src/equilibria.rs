@@ -21,6 +21,55 @@ pub fn to_f64(x: Fraction) -> f64 {
     *x.numer() as f64 / *x.denom() as f64
 }
 
+/// `n / d` reduced, with a positive denominator, or `None` when it does not fit in `i64`
+/// (or `d` is 0).
+fn reduced(n: i128, d: i128) -> Option<Fraction> {
+    if d == 0 {
+        return None;
+    }
+    let g = crate::units::gcd(n.unsigned_abs(), d.unsigned_abs()) as i128;
+    // g >= 1 (d != 0); g <= |d| < 2^127, so the casts and negations stay in range.
+    let (mut n, mut d) = (n / g, d / g);
+    if d < 0 {
+        (n, d) = (-n, -d);
+    }
+    Some(Ratio::new_raw(i64::try_from(n).ok()?, i64::try_from(d).ok()?))
+}
+
+/// `a + b` exactly, `None` past 64 bits (`Ratio`'s own `+` panics or wraps there).
+pub fn checked_add(a: Fraction, b: Fraction) -> Option<Fraction> {
+    // |numer * denom| < 2^126 each, so the sum fits in i128.
+    let (an, ad, bn, bd) = (
+        *a.numer() as i128,
+        *a.denom() as i128,
+        *b.numer() as i128,
+        *b.denom() as i128,
+    );
+    reduced(an * bd + bn * ad, ad * bd)
+}
+
+/// `a * b` exactly, `None` past 64 bits.
+pub fn checked_mul(a: Fraction, b: Fraction) -> Option<Fraction> {
+    let (an, ad, bn, bd) = (
+        *a.numer() as i128,
+        *a.denom() as i128,
+        *b.numer() as i128,
+        *b.denom() as i128,
+    );
+    reduced(an * bn, ad * bd)
+}
+
+/// `a / b` exactly, `None` past 64 bits or when `b` is 0.
+pub fn checked_div(a: Fraction, b: Fraction) -> Option<Fraction> {
+    let (an, ad, bn, bd) = (
+        *a.numer() as i128,
+        *a.denom() as i128,
+        *b.numer() as i128,
+        *b.denom() as i128,
+    );
+    reduced(an * bd, ad * bn)
+}
+
 /// `3/8`, `0.375`, `-1/2`: an exact fraction, or a message saying what is wrong.
 pub fn parse_fraction(text: &str) -> Result<Fraction, String> {
     let t = text.trim();
@@ -45,7 +94,7 @@ pub fn parse_fraction(text: &str) -> Result<Fraction, String> {
             if *d.numer() == 0 {
                 return Err(format!("'{t}' divides by zero"));
             }
-            Ok(n / d)
+            checked_div(n, d).ok_or_else(|| format!("'{t}' has too many digits to hold exactly"))
         }
         None => decimal(t),
     }
@@ -219,6 +268,13 @@ mod tests {
         assert!(parse_fraction("1/0").unwrap_err().contains("zero"));
         assert!(parse_fraction("a").is_err());
         assert!(parse_fraction("1/2/3").is_err());
+        // `Ratio`'s own division negates i64::MIN here (a panic before).
+        assert!(
+            parse_fraction("1/-9223372036854775808")
+                .unwrap_err()
+                .contains("too many digits")
+        );
+        assert_eq!(parse_fraction("-9223372036854775808/2").unwrap(), frac(-(1 << 62), 1));
     }
 
     #[test]

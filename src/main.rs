@@ -4,5 +4,7 @@ fn main() {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
     }
+    // Before any other thread starts: SIGINT/SIGTERM remove the temporary files and exit 130/143.
+    gridmap::output::atomic::install_interrupt_cleanup();
     std::process::exit(gridmap::app::main());
 }

@@ -3,7 +3,7 @@
 //! `x1+x2=1`, or a name. They let the paper's claims be checked by computation: how many
 //! vertices a region holds, in how many SCCs, and whether any edge leaves it.
 
-use crate::equilibria::{Fraction, parse_fraction};
+use crate::equilibria::{Fraction, checked_add, checked_mul, parse_fraction, to_f64};
 use crate::graph::{ControllabilityGraph, Sccs};
 use serde::Serialize;
 
@@ -62,20 +62,30 @@ impl Linear {
         self.coeffs.iter().all(|c| *c.numer() == 0)
     }
 
-    fn scale(mut self, f: Fraction) -> Linear {
-        self.coeffs.iter_mut().for_each(|c| *c *= f);
-        self.constant *= f;
-        self
+    /// `f` times the form, exactly; the forms' numbers are checked, as they come from the
+    /// user and `Ratio`'s own operators panic past 64 bits.
+    fn scale(mut self, f: Fraction) -> Result<Linear, String> {
+        for c in self.coeffs.iter_mut().chain(std::iter::once(&mut self.constant)) {
+            *c = checked_mul(*c, f).ok_or_else(too_large)?;
+        }
+        Ok(self)
     }
 
-    fn add(mut self, other: &Linear, sign: i64) -> Linear {
+    /// The form plus `sign` times `other`.
+    fn add(mut self, other: &Linear, sign: i64) -> Result<Linear, String> {
         let s = Fraction::from_integer(sign);
-        for (c, o) in self.coeffs.iter_mut().zip(&other.coeffs) {
-            *c += *o * s;
+        let terms = self.coeffs.iter_mut().zip(&other.coeffs);
+        for (c, o) in terms.chain(std::iter::once((&mut self.constant, &other.constant))) {
+            *c = checked_mul(*o, s)
+                .and_then(|o| checked_add(*c, o))
+                .ok_or_else(too_large)?;
         }
-        self.constant += other.constant * s;
-        self
+        Ok(self)
     }
+}
+
+fn too_large() -> String {
+    "its numbers grow too large to compute exactly (past 64-bit fractions)".into()
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -163,11 +173,11 @@ impl Parser<'_> {
             self.pos += 1;
             sign = -1;
         }
-        let mut acc = self.term()?.scale(Fraction::from_integer(sign));
+        let mut acc = self.term()?.scale(Fraction::from_integer(sign))?;
         while let Some(s @ ("+" | "-")) = self.peek_sym() {
             self.pos += 1;
             let t = self.term()?;
-            acc = acc.add(&t, if s == "+" { 1 } else { -1 });
+            acc = acc.add(&t, if s == "+" { 1 } else { -1 })?;
         }
         Ok(acc)
     }
@@ -188,7 +198,9 @@ impl Parser<'_> {
                 if !f.is_constant() || *f.constant.numer() == 0 {
                     return Err("can only divide by a nonzero number".into());
                 }
-                acc = acc.scale(f.constant.recip());
+                acc = acc.scale(
+                    crate::equilibria::checked_div(Fraction::from_integer(1), f.constant).ok_or_else(too_large)?,
+                )?;
             } else {
                 acc = Self::product(acc, f)?;
             }
@@ -197,9 +209,9 @@ impl Parser<'_> {
 
     fn product(a: Linear, b: Linear) -> Result<Linear, String> {
         if a.is_constant() {
-            Ok(b.scale(a.constant))
+            b.scale(a.constant)
         } else if b.is_constant() {
-            Ok(a.scale(b.constant))
+            a.scale(b.constant)
         } else {
             Err("a product of two coordinates is not linear".into())
         }
@@ -263,11 +275,11 @@ impl Region {
                 let right = p.expr()?;
                 // left op right  ->  (left - right) op' 0 with op' in {<, <=, =}
                 let (form, op) = match op {
-                    "<" => (left.clone().add(&right, -1), Op::Less),
-                    "<=" => (left.clone().add(&right, -1), Op::LessEq),
-                    ">" => (right.clone().add(&left, -1), Op::Less),
-                    ">=" => (right.clone().add(&left, -1), Op::LessEq),
-                    _ => (left.clone().add(&right, -1), Op::Equal),
+                    "<" => (left.clone().add(&right, -1)?, Op::Less),
+                    "<=" => (left.clone().add(&right, -1)?, Op::LessEq),
+                    ">" => (right.clone().add(&left, -1)?, Op::Less),
+                    ">=" => (right.clone().add(&left, -1)?, Op::LessEq),
+                    _ => (left.clone().add(&right, -1)?, Op::Equal),
                 };
                 constraints.push(Constraint {
                     coeffs: form.coeffs,
@@ -293,14 +305,31 @@ impl Region {
         })
     }
 
+    /// Whether `x` satisfies every constraint, exactly. Should a value not fit in 64-bit
+    /// fractions (coefficients of 19 digits against fine coordinates), that constraint is
+    /// evaluated in floating point instead of panicking.
     pub fn contains(&self, x: &[Fraction]) -> bool {
         self.constraints.iter().all(|c| {
-            let v = c.coeffs.iter().zip(x).fold(c.constant, |acc, (a, b)| acc + *a * *b);
-            let zero = Fraction::from_integer(0);
+            let exact = c
+                .coeffs
+                .iter()
+                .zip(x)
+                .try_fold(c.constant, |acc, (a, b)| checked_add(acc, checked_mul(*a, *b)?));
+            let sign = match exact {
+                Some(v) => v.numer().signum() as f64,
+                None => {
+                    let v = c
+                        .coeffs
+                        .iter()
+                        .zip(x)
+                        .fold(to_f64(c.constant), |acc, (a, b)| acc + to_f64(*a) * to_f64(*b));
+                    if v == 0.0 { 0.0 } else { v.signum() }
+                }
+            };
             match c.op {
-                Op::Less => v < zero,
-                Op::LessEq => v <= zero,
-                Op::Equal => v == zero,
+                Op::Less => sign < 0.0,
+                Op::LessEq => sign <= 0.0,
+                Op::Equal => sign == 0.0,
             }
         })
     }
@@ -384,6 +413,10 @@ mod tests {
             ("x1/x2<1", "divide"),
             ("", "empty"),
             ("(x1<1", "expected ')'"),
+            // Each overflowed a 64-bit `Ratio` operator (a panic before).
+            ("9223372036854775807x1 + 9223372036854775807x1 < 0", "too large"),
+            ("x1 < 4611686018427387904 * 4", "too large"),
+            ("x1 / 0.000000000000000001 * 10 < 1", "too large"),
         ] {
             let e = Region::parse(bad, 2).unwrap_err();
             assert!(e.contains(why), "{bad}: {e}");

@@ -68,7 +68,7 @@ impl Length {
             return None;
         }
         let (mut num, mut den) = (self.mantissa as u128, other.mantissa as u128);
-        let shift = self.exp10 - other.exp10;
+        let shift = self.exp10.checked_sub(other.exp10)?;
         let scale = 10u128.checked_pow(shift.unsigned_abs())?;
         if shift >= 0 {
             num = num.checked_mul(scale)?;
@@ -99,7 +99,10 @@ impl Length {
             .ok_or_else(|| format!("unknown length unit '{unit}' in '{text}': use m, cm, mm, um (\u{b5}m) or nm"))?;
         Ok(Length {
             mantissa: dec.mantissa,
-            exp10: dec.exp10 + unit_exp,
+            exp10: dec
+                .exp10
+                .checked_add(unit_exp)
+                .ok_or_else(|| format!("'{text}' has too many digits"))?,
         })
     }
 }
@@ -173,13 +176,14 @@ impl Decimal {
         for c in int_part.chars().chain(frac_part.chars()) {
             mantissa = mantissa.checked_mul(10)?.checked_add(c.to_digit(10)? as i128)?;
         }
-        let mut exp10 = -(frac_part.len() as i32);
+        let mut exp10 = -i32::try_from(frac_part.len()).ok()?;
         if let Some(e) = exp {
             let e: i32 = e.parse().ok()?;
-            if e.abs() > 300 {
+            // `unsigned_abs`: `i32::MIN.abs()` would overflow.
+            if e.unsigned_abs() > 300 {
                 return None;
             }
-            exp10 += e;
+            exp10 = exp10.checked_add(e)?;
         }
         Some(Decimal {
             mantissa: if neg { -mantissa } else { mantissa },

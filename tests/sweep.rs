@@ -372,7 +372,7 @@ fn merged_shards_equal_the_unsharded_sweep() {
     for (set, needle) in [
         (vec![&parts[0], &parts[1]], "missing"),
         (vec![&parts[0], &parts[0], &parts[1], &parts[2]], "twice"),
-        (vec![&other, &parts[1], &parts[2]], "parameters differ"),
+        (vec![&other, &parts[1], &parts[2]], "different sweep than"),
     ] {
         let target = dir.path().join("bad.json");
         let out = gridmap()

@@ -19,6 +19,7 @@ pub fn ensure_font() {
             plotters::style::FontStyle::Normal,
             epaint_default_fonts::UBUNTU_LIGHT,
         )
+        // Cannot fail on input: the font is compiled in, and a test renders with it.
         .unwrap_or_else(|_| panic!("the embedded font does not parse"));
     });
 }

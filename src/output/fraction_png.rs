@@ -113,5 +113,6 @@ pub fn fraction_map(grid: &Grid, plane: &[ClassCounts], labels: &FractionLabels)
         let c = &plane[i1 * pts + i2];
         ramp(c.controllable(hull) as f64 / c.total().max(1) as f64)
     });
+    // Cannot fail: `buf` was allocated above as exactly w * h * 3 bytes.
     Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
 }

@@ -98,5 +98,6 @@ pub fn figure(graph: &ControllabilityGraph, sccs: &Sccs) -> io::Result<RgbImage>
         legend(&right, "Strongly connected components", &entries, &notes, 90)?;
         root.present().map_err(plot_error)?;
     }
+    // Cannot fail: `buf` was allocated above as exactly w * h * 3 bytes.
     Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
 }

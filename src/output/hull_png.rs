@@ -21,9 +21,19 @@ pub struct Panel {
     pub authority: f64,
 }
 
+/// The most panels one figure holds.
+pub const MAX_PANELS: usize = 16;
+
 pub fn figure(panels: &[Panel], x: &[f64], h_um: f64) -> io::Result<RgbImage> {
     ensure_font();
     let side = 620u32;
+    // A row of panels this wide is already past any screen, and keeps w * h * 3 in u32.
+    if panels.is_empty() || panels.len() > MAX_PANELS {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            format!("the figure takes 1 to {MAX_PANELS} panels, not {}", panels.len()),
+        ));
+    }
     let (w, h) = (side * panels.len() as u32, side + 70);
     let mut buf = vec![255u8; (w * h * 3) as usize];
     // One scale for every panel, so that they compare.
@@ -114,5 +124,6 @@ pub fn figure(panels: &[Panel], x: &[f64], h_um: f64) -> io::Result<RgbImage> {
         }
         root.present().map_err(plot_error)?;
     }
+    // Cannot fail: `buf` was allocated above as exactly w * h * 3 bytes.
     Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
 }

@@ -117,6 +117,7 @@ pub fn figure_map(grid: &Grid, classes: &[u8], labels: &MapLabels) -> io::Result
     paint_cells(&mut buf, w, plot_px, grid, |i1, i2| {
         cell_colour(Class::from_code(classes[i1 * p + i2]), hull)
     });
+    // Cannot fail: `buf` was allocated above as exactly w * h * 3 bytes.
     Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
 }
 

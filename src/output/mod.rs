@@ -9,5 +9,6 @@ pub mod heatmap;
 pub mod hull_png;
 pub mod map_png;
 pub mod plot2d;
+pub mod preflight;
 pub mod sweep_png;
 pub mod trajectory_png;

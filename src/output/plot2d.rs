@@ -222,6 +222,7 @@ pub fn heatmap(
         overlay(&root, &map)?;
         root.present().map_err(plot_error)?;
     }
+    // Cannot fail: `buf` was allocated above as exactly w * h * 3 bytes.
     Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
 }
 

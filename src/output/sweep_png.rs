@@ -84,5 +84,6 @@ pub fn sweep_figure(records: &[SweepRecord], title_note: &str) -> io::Result<Rgb
             .map_err(plot_error)?;
         root.present().map_err(plot_error)?;
     }
+    // Cannot fail: `buf` was allocated above as exactly w * h * 3 bytes.
     Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
 }

@@ -88,5 +88,6 @@ pub fn figure(paths: &[Path], modes: &[u32], h_um: f64) -> io::Result<RgbImage> 
         legend(&right, "Legend", &entries, &notes, 90)?;
         root.present().map_err(plot_error)?;
     }
+    // Cannot fail: `buf` was allocated above as exactly w * h * 3 bytes.
     Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
 }
