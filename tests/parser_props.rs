@@ -21,6 +21,7 @@ fn near_syntax() -> impl Strategy<Value = String> {
         "[-+.eE/,:() ]",
         "(um|µm|μm|mm|cm|nm|m|mPa s|Pa s|x1|x2|x3|x0|x99|<=|>=|==|<|>|=|\\*|inf|nan)",
         "e-?[0-9]{1,11}",
+        Just("e-2147483648".to_string()),
         any::<char>().prop_map(|c| c.to_string()),
     ];
     prop::collection::vec(piece, 0..12).prop_map(|v| v.concat())
@@ -28,6 +29,40 @@ fn near_syntax() -> impl Strategy<Value = String> {
 
 fn any_text() -> impl Strategy<Value = String> {
     prop_oneof![any::<String>(), near_syntax()]
+}
+
+/// Well-formed region constraints with numbers at the edges of 64-bit fractions, so that
+/// the arithmetic of parsing (sums, products, quotients of coefficients) is exercised.
+fn linear_constraints() -> impl Strategy<Value = String> {
+    let number = prop_oneof![
+        Just("9223372036854775807"),
+        Just("4611686018427387904"),
+        Just("3037000500"),
+        Just("0.000000000000000001"),
+        Just("1/3"),
+        Just("2"),
+        Just("0"),
+    ];
+    let factor = (
+        number,
+        prop_oneof![Just(""), Just("x1"), Just("x2")],
+        prop_oneof![Just("*"), Just("/"), Just("")],
+    )
+        .prop_map(|(n, x, op)| format!("{n}{x}{op}"));
+    let term = prop::collection::vec(factor, 1..4).prop_map(|f| f.concat().trim_end_matches(['*', '/']).to_string());
+    let expr = prop::collection::vec((term, prop_oneof![Just(" + "), Just(" - ")]), 1..4).prop_map(|t| {
+        t.into_iter()
+            .map(|(t, op)| format!("{t}{op}"))
+            .collect::<String>()
+            .trim_end_matches([' ', '+', '-'])
+            .to_string()
+    });
+    (
+        expr.clone(),
+        prop_oneof![Just("<"), Just("<="), Just("="), Just(">")],
+        expr,
+    )
+        .prop_map(|(a, op, b)| format!("{a} {op} {b}"))
 }
 
 const VISCOSITY: &[(&str, f64)] = &[("Pas", 1.0), ("mPas", 1e-3)];
@@ -62,7 +97,7 @@ proptest! {
     }
 
     #[test]
-    fn regions_never_panic(text in any_text(), particles in 0usize..5) {
+    fn regions_never_panic(text in prop_oneof![any_text(), linear_constraints()], particles in 0usize..5) {
         if let Ok(region) = Region::parse(&text, particles) {
             // Evaluating it at a few exact points must not panic (checked arithmetic).
             use gridmap::equilibria::frac;
