@@ -306,3 +306,48 @@ fn a_full_stdout_is_one_error_line() {
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.starts_with("error: writing to standard output failed"), "{err}");
 }
+
+#[test]
+fn outputs_are_checked_together_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    // Two outputs on one path: both flags named.
+    let err = refused(&["-o", &path("same.png"), "--csv", &path("same.png")], "error: --csv ");
+    assert!(err.contains("--output"), "{err}");
+    // An unwritable output is refused before the work, and the good one is not written.
+    let err = refused(
+        &["-o", &path("good.png"), "--csv", "/proc/x.csv"],
+        "error: --csv /proc/x.csv:",
+    );
+    assert!(!std::path::Path::new(&path("good.png")).exists(), "{err}");
+    // A table larger than the free space of its file system (about 1.7 TB).
+    let err = refused(&["--spacing", "0.003um", "--csv", &path("big.csv")], "error: --csv ");
+    assert!(err.contains("free"), "{err}");
+    // merge refuses to overwrite its own parts, by any name.
+    for k in 1..=2 {
+        let out = gridmap()
+            .args(["sweep", "--particles", "2", "--modes", "3", "--samples", "20"])
+            .args(["--shard", &format!("{k}/2"), "-o", &path(&format!("a{k}.json"))])
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+    }
+    let before = fs::read(path("a1.json")).unwrap();
+    let other_name = format!("{}/./a1.json", dir.path().display());
+    for (flag, target) in [("-o", path("a1.json")), ("-o", other_name), ("--csv", path("a2.json"))] {
+        let mut args = vec!["merge".to_string(), path("a1.json"), path("a2.json")];
+        if flag == "--csv" {
+            args.extend(["-o".into(), path("m.json")]);
+        }
+        args.extend([flag.to_string(), target]);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let err = refused(&args, "error: ");
+        assert!(err.contains("is also the input PARTS"), "{err}");
+    }
+    assert_eq!(fs::read(path("a1.json")).unwrap(), before);
+    // bench --peer-path is checked before the benchmarks run.
+    refused(
+        &["bench", "--peer", "--peer-path", &path("no-such.py")],
+        "error: --peer-path ",
+    );
+}

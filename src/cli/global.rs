@@ -5,11 +5,12 @@
 use super::args::{AuthorityArgs, GraphArgs, HullArgs, PotentialArgs, TrajectoryArgs};
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, first_modes, graph_spec, grid, state};
-use super::{check_output, print_json, say, write_figure, write_file};
+use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
 use gridmap::authority::{HullReport, authority_report, hull_panels};
 use gridmap::class::Class;
 use gridmap::graph::GraphSpec;
 use gridmap::graph_report::GraphAnalysis;
+use gridmap::output::preflight::OutputPlan;
 use gridmap::output::{csv, graph_png, heatmap, hull_png, trajectory_png};
 use gridmap::region::Region;
 use gridmap::trajectory::{Run, Trajectories};
@@ -69,8 +70,15 @@ pub fn trajectory_command(args: &TrajectoryArgs) -> Result<(), AppError> {
             format!("the picture is of the (x1, x2) plane: it needs two particles, got {n}"),
         ));
     }
-    check_output("--output", &args.output)?;
-    check_output("--csv", &args.csv)?;
+    // A CSV row holds at most about 40 bytes of indices and time and 34 per coordinate.
+    let rows = starts.len() as u64 * schedules.iter().map(|s| s.len() as u64).max().unwrap_or(1) * args.samples as u64;
+    let mut plan = OutputPlan::new();
+    plan.output_opt("--output", args.output.as_deref(), None).output_opt(
+        "--csv",
+        args.csv.as_deref(),
+        Some(rows * (40 + 34 * n as u64)),
+    );
+    check_outputs(&plan)?;
 
     let t = Trajectories::simulate(&starts, &schedules, &physics, through);
     let samples = args.samples as usize;
@@ -154,7 +162,7 @@ pub fn graph_command(args: &GraphArgs) -> Result<(), AppError> {
             format!("the picture is of the unit square: it needs two particles, got {n} (use --json)"),
         ));
     }
-    check_output("--output", &args.output)?;
+    check_files(&[("--output", args.output.as_deref())])?;
 
     let g = GraphAnalysis::run(spec, &physics, &regions).map_err(failed)?;
     if let Some(path) = &args.output {
@@ -221,7 +229,7 @@ fn print_graph(g: &GraphAnalysis) -> Result<(), AppError> {
 
 pub fn potential_command(args: &PotentialArgs) -> Result<(), AppError> {
     let physics = args.physics.physics(2, args.mode as usize, Contrast::AnySign)?;
-    check_output("--output", &Some(args.output.clone()))?;
+    check_files(&[("--output", Some(&args.output))])?;
     write_figure(
         &args.output,
         heatmap::potential_figure(&physics, args.mode, args.pixels),
@@ -244,7 +252,7 @@ pub fn hull_command(args: &HullArgs) -> Result<(), AppError> {
     }
     let max = args.modes.iter().copied().max().unwrap_or(1);
     let physics = args.physics.physics(2, max as usize, Contrast::AnySign)?;
-    check_output("--output", &args.output)?;
+    check_files(&[("--output", args.output.as_deref())])?;
     let panels = hull_panels(&x, &args.modes, &physics);
     let report = HullReport::new(&x, physics.height.micrometers(), &panels);
     if let Some(path) = &args.output {
@@ -293,7 +301,7 @@ pub fn authority_command(args: &AuthorityArgs) -> Result<(), AppError> {
             ),
         ));
     }
-    check_output("--output", &args.output)?;
+    check_files(&[("--output", args.output.as_deref())])?;
     let (values, report) = authority_report(&grid, &modes, &physics, 20);
     let s = &report.summary;
     if let Some(path) = &args.output {

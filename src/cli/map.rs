@@ -4,14 +4,16 @@
 use super::args::{MapArgs, ModesArgs};
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, first_modes, grid};
-use super::{Progress, check_output, human_bytes, memory_budget, ndmap, open_backend, print_json, run_job, say};
+use super::{Progress, check_outputs, human_bytes, memory_budget, ndmap, open_backend, print_json, run_job, say};
 use super::{write_figure, write_file};
 use gridmap::analysis::{MapSummary, ModesSummary, Visit, memory_needed, run_map, run_mode_counts};
 use gridmap::backend::{Backend, BackendChoice, BackendPolicy};
 use gridmap::class::{Class, Hull};
 use gridmap::grid::Grid;
 use gridmap::model::{ModeSet, Physics};
+use gridmap::output::csv::cells_csv_bytes;
 use gridmap::output::figure::thousands;
+use gridmap::output::preflight::OutputPlan;
 use gridmap::output::{csv, map_png};
 use std::time::Instant;
 
@@ -42,8 +44,13 @@ impl TryFrom<&MapArgs> for MapOptions {
             None => first_modes("--modes", args.modes)?,
         };
         let physics = args.physics.physics(dims, modes.len(), Contrast::AnySign)?;
-        check_output("--output", &args.output)?;
-        check_output("--csv", &args.csv)?;
+        let mut plan = OutputPlan::new();
+        plan.output_opt("--output", args.output.as_deref(), None).output_opt(
+            "--csv",
+            args.csv.as_deref(),
+            Some(cells_csv_bytes(&grid)),
+        );
+        check_outputs(&plan)?;
         let keep = args.output.is_some() || args.csv.is_some();
         if dims == 2 {
             check_memory(&grid, modes.len(), keep, args.raw)?;

@@ -16,11 +16,12 @@ pub mod sweep;
 use args::{AdaptersArgs, Cli, Command};
 use error::{AppError, usage};
 use gridmap::backend::{Backend, BackendPolicy};
-use gridmap::output::atomic::{check_writable, write_atomic};
+use gridmap::output::atomic::write_atomic;
 use gridmap::output::figure::write_png;
+use gridmap::output::preflight::OutputPlan;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Prints one line on stdout; a failed write (a closed pipe, a full disk) returns from the
 /// command with `AppError::Stdout`.
@@ -227,11 +228,20 @@ pub(crate) fn human_bytes(b: u128) -> String {
     indicatif::DecimalBytes(u64::try_from(b).unwrap_or(u64::MAX)).to_string()
 }
 
-pub(crate) fn check_output(flag: &str, path: &Option<PathBuf>) -> Result<(), AppError> {
-    if let Some(p) = path {
-        check_writable(p).map_err(|why| usage(flag, p.display(), why))?;
+/// Checks every output of a command before any work: each can be written, no two are one
+/// file, none is an input, they fit the free space. A refusal is a usage error naming the flag.
+pub(crate) fn check_outputs(plan: &OutputPlan) -> Result<(), AppError> {
+    plan.check().map_err(|e| AppError::Usage(e.to_string()))
+}
+
+/// `check_outputs` for commands whose outputs are only optional PNG files and tables of
+/// unknown, small size.
+pub(crate) fn check_files(outputs: &[(&'static str, Option<&Path>)]) -> Result<(), AppError> {
+    let mut plan = OutputPlan::new();
+    for &(flag, path) in outputs {
+        plan.output_opt(flag, path, None);
     }
-    Ok(())
+    check_outputs(&plan)
 }
 
 /// A progress bar on stderr for work of `steps` steps (hidden when stderr is not a terminal,

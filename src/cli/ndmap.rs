@@ -7,7 +7,7 @@ use super::error::{AppError, usage};
 use super::map::{MapOptions, print_map_summary};
 use super::options::grid as grid_of;
 use super::write_file;
-use super::{Progress, check_output, human_bytes, memory_budget, open_backend, print_json, run_job, say, write_figure};
+use super::{Progress, human_bytes, memory_budget, open_backend, print_json, run_job, say, write_figure};
 use gridmap::analysis::{MapOutcome, MapSummary};
 use gridmap::backend::BackendPolicy;
 use gridmap::fullgrid::{NdVisit, cells_visited, progress_steps, run_full_grid};
@@ -85,8 +85,7 @@ pub fn check_nd(grid: &Grid, args: &MapArgs) -> Result<(), AppError> {
             ),
         ));
     }
-    check_output("--output", &args.output)?;
-    check_output("--csv", &args.csv)
+    Ok(())
 }
 
 pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, policy: &BackendPolicy) -> Result<(), AppError> {

@@ -5,8 +5,9 @@
 
 use super::args::ReproduceArgs;
 use super::error::AppError;
-use super::{Progress, say, write_file};
+use super::{Progress, check_outputs, say, write_file};
 use gridmap::backend::BackendPolicy;
+use gridmap::output::preflight::OutputPlan;
 use serde::Serialize;
 use serde_json::Value;
 use std::collections::HashMap;
@@ -212,6 +213,15 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Resul
     let global = backend_args(request);
     let samples = if args.quick { 300 } else { 3000 };
     let steps = steps(dir, samples, args.seed);
+    // Every file the run writes, checked before the first step.
+    let mut plan = OutputPlan::new();
+    for name in ["report.json", "REPORT.md"] {
+        plan.output("--output", dir.join(name), None);
+    }
+    for step in steps.iter().filter(|s| !s.file.is_empty()) {
+        plan.output("--output", dir.join(step.file), None);
+    }
+    check_outputs(&plan)?;
 
     let bar = Progress::steps(steps.len() as u64, "reproduce");
     let mut outputs = HashMap::new();

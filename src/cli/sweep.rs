@@ -3,10 +3,11 @@
 use super::args::{MergeArgs, SweepArgs, WendelArgs};
 use super::error::{AppError, usage};
 use super::options::grid;
-use super::{Progress, check_output, open_backend, print_json, run_job, say, write_figure, write_file};
+use super::{Progress, check_outputs, open_backend, print_json, run_job, say, write_figure, write_file};
 use gridmap::backend::{Backend, BackendPolicy};
 use gridmap::output::csv;
 use gridmap::output::figure::thousands;
+use gridmap::output::preflight::OutputPlan;
 use gridmap::output::sweep_png;
 use gridmap::sampling::Positions;
 use gridmap::sweep::{
@@ -104,8 +105,16 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
             }
         }
     }
-    check_output("--output", &args.output)?;
-    check_output("--csv", &args.csv)?;
+    let ps = (spec.particles.1 - spec.particles.0 + 1) as u64;
+    let ns = (spec.modes.1 - spec.modes.0 + 1) as u64;
+    // A CSV row is at most about 120 bytes.
+    let mut plan = OutputPlan::new();
+    plan.output_opt("--output", args.output.as_deref(), None).output_opt(
+        "--csv",
+        args.csv.as_deref(),
+        Some(120 * (ps * ns + 1)),
+    );
+    check_outputs(&plan)?;
     let (k, m) = args.shard.unwrap_or((1, 1));
     if m > spec.samples {
         return Err(usage(
@@ -115,8 +124,7 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
         ));
     }
     let range = shard_range(spec.samples, k, m);
-    let ps = (spec.particles.1 - spec.particles.0 + 1) as u64;
-    let ns = (spec.modes.1 - spec.modes.0 + 1) as f64;
+    let ns = ns as f64;
     let samples_here = range.1 - range.0;
     // Work in LP-sized units: a search costs about log2(range) + 1 tests of p x N.
     let lps = if args.direct { ns } else { ns.log2().ceil() + 1.0 };
@@ -171,9 +179,14 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
 }
 
 pub fn merge_command(args: &MergeArgs) -> Result<(), AppError> {
-    check_output("--output", &Some(args.output.clone()))?;
-    check_output("--csv", &args.csv)?;
-    check_output("--plot", &args.plot)?;
+    let mut plan = OutputPlan::new();
+    plan.output("--output", &args.output, None)
+        .output_opt("--csv", args.csv.as_deref(), None)
+        .output_opt("--plot", args.plot.as_deref(), None);
+    for part in &args.parts {
+        plan.input("PARTS", part);
+    }
+    check_outputs(&plan)?;
     let mut parts = Vec::new();
     for path in &args.parts {
         let name = path.display().to_string();
