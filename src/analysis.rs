@@ -78,7 +78,7 @@ pub fn run_mode_counts(
     fold: bool,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<ClassCounts>, String> {
-    let modes = ModeSet::first(to)?;
+    let modes = ModeSet::first(to).map_err(|e| e.to_string())?;
     let axis = AxisTable::new(grid, &modes);
     Ok(backend.interior2d_prefixes(grid.points as usize, &axis, fold && grid.is_symmetric(), progress))
 }

@@ -6,7 +6,7 @@
 //! around `E_k(i_1..i_n)`, and `E^N` the union of `E_1..E_N`. Points of `E^N` coincide across
 //! modes (`E_1(1,1) = E_3(2,2)`), so they are kept as reduced fractions: equality is exact.
 
-use crate::units::Decimal;
+use crate::units::{Decimal, ParseError};
 use num_rational::Ratio;
 use std::fmt;
 
@@ -71,12 +71,12 @@ pub fn checked_div(a: Fraction, b: Fraction) -> Option<Fraction> {
 }
 
 /// `3/8`, `0.375`, `-1/2`: an exact fraction, or a message saying what is wrong.
-pub fn parse_fraction(text: &str) -> Result<Fraction, String> {
+pub fn parse_fraction(text: &str) -> Result<Fraction, ParseError> {
     let t = text.trim();
-    let bad = || format!("'{t}' is not a number or fraction like 0.25 or 1/6");
-    let decimal = |s: &str| -> Result<Fraction, String> {
+    let bad = || ParseError::NotAFraction(t.to_string());
+    let decimal = |s: &str| -> Result<Fraction, ParseError> {
         let d = Decimal::parse(s.trim()).ok_or_else(bad)?;
-        let too_fine = || format!("'{t}' has too many digits to hold exactly");
+        let too_fine = || ParseError::TooFine(t.to_string());
         let mantissa = i64::try_from(d.mantissa).map_err(|_| too_fine())?;
         if d.exp10 >= 0 {
             let scale = 10i64.checked_pow(d.exp10 as u32).ok_or_else(too_fine)?;
@@ -92,9 +92,9 @@ pub fn parse_fraction(text: &str) -> Result<Fraction, String> {
         Some((n, d)) => {
             let (n, d) = (decimal(n)?, decimal(d)?);
             if *d.numer() == 0 {
-                return Err(format!("'{t}' divides by zero"));
+                return Err(ParseError::DividesByZero(t.to_string()));
             }
-            checked_div(n, d).ok_or_else(|| format!("'{t}' has too many digits to hold exactly"))
+            checked_div(n, d).ok_or_else(|| ParseError::TooFine(t.to_string()))
         }
         None => decimal(t),
     }
@@ -257,7 +257,7 @@ mod tests {
         assert_eq!(parse_fraction("0.25").unwrap(), frac(1, 4));
         assert_eq!(parse_fraction(" 2.5/10 ").unwrap(), frac(1, 4));
         assert_eq!(parse_fraction("5e-1").unwrap(), frac(1, 2));
-        assert!(parse_fraction("1/0").unwrap_err().contains("zero"));
+        assert!(parse_fraction("1/0").unwrap_err().to_string().contains("zero"));
         assert!(parse_fraction("a").is_err());
         assert!(parse_fraction("1/2/3").is_err());
         // `Ratio`'s own division negates i64::MIN here (a panic before).

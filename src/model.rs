@@ -15,24 +15,39 @@ pub const MAX_MODE: u32 = 1024;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ModeSet(Vec<u32>);
 
+/// Why a set of modes is refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ModeSetError {
+    #[error("needs at least one mode, got 0")]
+    None,
+    #[error("at most {MAX_MODE} modes are supported, got {0}")]
+    TooMany(u32),
+    #[error("mode numbers run from 1 to {MAX_MODE}, got {0}")]
+    OutOfRange(u32),
+    #[error("'{part}' in '{text}' is neither a mode number nor a range like 5-9")]
+    NotAMode { part: String, text: String },
+    #[error("range '{part}' in '{text}' runs backwards")]
+    Backwards { part: String, text: String },
+}
+
 impl ModeSet {
     /// Modes `1..=n`.
-    pub fn first(n: u32) -> Result<ModeSet, String> {
+    pub fn first(n: u32) -> Result<ModeSet, ModeSetError> {
         if n == 0 {
-            return Err("needs at least one mode, got 0".into());
+            return Err(ModeSetError::None);
         }
         if n > MAX_MODE {
-            return Err(format!("at most {MAX_MODE} modes are supported, got {n}"));
+            return Err(ModeSetError::TooMany(n));
         }
         Ok(ModeSet((1..=n).collect()))
     }
 
-    pub fn from_modes(mut modes: Vec<u32>) -> Result<ModeSet, String> {
+    pub fn from_modes(mut modes: Vec<u32>) -> Result<ModeSet, ModeSetError> {
         if let Some(&bad) = modes.iter().find(|&&u| u == 0 || u > MAX_MODE) {
-            return Err(format!("mode numbers run from 1 to {MAX_MODE}, got {bad}"));
+            return Err(ModeSetError::OutOfRange(bad));
         }
         if modes.is_empty() {
-            return Err("needs at least one mode".into());
+            return Err(ModeSetError::None);
         }
         modes.sort_unstable();
         modes.dedup();
@@ -40,11 +55,20 @@ impl ModeSet {
     }
 
     /// `1,3,5-9`: single modes and inclusive ranges, in any order; repeats are merged.
-    pub fn parse_list(text: &str) -> Result<ModeSet, String> {
+    ///
+    /// ```
+    /// let set = gridmap::model::ModeSet::parse_list("9,1,3-5").unwrap();
+    /// assert_eq!(set.modes(), &[1, 3, 4, 5, 9]);
+    /// assert_eq!(set.describe(), "1,3-5,9");
+    /// ```
+    pub fn parse_list(text: &str) -> Result<ModeSet, ModeSetError> {
         let mut modes = Vec::new();
         for part in text.split(',') {
             let part = part.trim();
-            let bad = || format!("'{part}' in '{text}' is neither a mode number nor a range like 5-9");
+            let bad = || ModeSetError::NotAMode {
+                part: part.to_string(),
+                text: text.to_string(),
+            };
             match part.split_once('-') {
                 Some((a, b)) => {
                     let (a, b): (u32, u32) = (
@@ -52,10 +76,13 @@ impl ModeSet {
                         b.trim().parse().map_err(|_| bad())?,
                     );
                     if a > b {
-                        return Err(format!("range '{part}' in '{text}' runs backwards"));
+                        return Err(ModeSetError::Backwards {
+                            part: part.to_string(),
+                            text: text.to_string(),
+                        });
                     }
                     if b > MAX_MODE {
-                        return Err(format!("mode numbers run from 1 to {MAX_MODE}, got {b}"));
+                        return Err(ModeSetError::OutOfRange(b));
                     }
                     modes.extend(a..=b);
                 }

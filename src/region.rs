@@ -64,7 +64,7 @@ impl Linear {
 
     /// `f` times the form, exactly; the forms' numbers are checked, as they come from the
     /// user and `Ratio`'s own operators panic past 64 bits.
-    fn scale(mut self, f: Fraction) -> Result<Linear, String> {
+    fn scale(mut self, f: Fraction) -> Result<Linear, RegionError> {
         for c in self.coeffs.iter_mut().chain(std::iter::once(&mut self.constant)) {
             *c = checked_mul(*c, f).ok_or_else(too_large)?;
         }
@@ -72,7 +72,7 @@ impl Linear {
     }
 
     /// The form plus `sign` times `other`.
-    fn add(mut self, other: &Linear, sign: i64) -> Result<Linear, String> {
+    fn add(mut self, other: &Linear, sign: i64) -> Result<Linear, RegionError> {
         let s = Fraction::from_integer(sign);
         let terms = self.coeffs.iter_mut().zip(&other.coeffs);
         for (c, o) in terms.chain(std::iter::once((&mut self.constant, &other.constant))) {
@@ -84,8 +84,29 @@ impl Linear {
     }
 }
 
-fn too_large() -> String {
-    "its numbers grow too large to compute exactly (past 64-bit fractions)".into()
+fn too_large() -> RegionError {
+    RegionError::TooLarge
+}
+
+/// Why a region expression is refused; `at` says where in it.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RegionError {
+    #[error("its numbers grow too large to compute exactly (past 64-bit fractions)")]
+    TooLarge,
+    #[error("'x{digits}' is not a coordinate: use x1..x{particles}")]
+    NotACoordinate { digits: String, particles: usize },
+    #[error("unexpected '{0}'")]
+    Unexpected(char),
+    #[error("can only divide by a nonzero number")]
+    DivideByZero,
+    #[error("a product of two coordinates is not linear")]
+    NotLinear,
+    #[error("expected {what} {at}")]
+    Expected { what: String, at: String },
+    #[error("the region is empty: give constraints like '0<x1<1/2, x2<x1' or a name")]
+    Empty,
+    #[error(transparent)]
+    Number(#[from] crate::units::ParseError),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -95,7 +116,7 @@ enum Token {
     Sym(&'static str),
 }
 
-fn tokens(text: &str, n: usize) -> Result<Vec<Token>, String> {
+fn tokens(text: &str, n: usize) -> Result<Vec<Token>, RegionError> {
     let chars: Vec<char> = text.chars().collect();
     let mut out = Vec::new();
     let mut i = 0;
@@ -122,7 +143,12 @@ fn tokens(text: &str, n: usize) -> Result<Vec<Token>, String> {
             let digits: String = chars[s..i].iter().collect();
             match digits.parse::<usize>() {
                 Ok(v) if (1..=n).contains(&v) => out.push(Token::Var(v - 1)),
-                _ => return Err(format!("'x{digits}' is not a coordinate: use x1..x{n}")),
+                _ => {
+                    return Err(RegionError::NotACoordinate {
+                        digits: digits.to_string(),
+                        particles: n,
+                    });
+                }
             }
         } else {
             let two: String = chars[i..(i + 2).min(chars.len())].iter().collect();
@@ -136,7 +162,7 @@ fn tokens(text: &str, n: usize) -> Result<Vec<Token>, String> {
                     i += s.len();
                     out.push(Token::Sym(s));
                 }
-                None => return Err(format!("unexpected '{c}'")),
+                None => return Err(RegionError::Unexpected(c)),
             }
         }
     }
@@ -167,7 +193,7 @@ impl Parser<'_> {
     }
 
     /// expr := ['-'] term (('+' | '-') term)*
-    fn expr(&mut self) -> Result<Linear, String> {
+    fn expr(&mut self) -> Result<Linear, RegionError> {
         let mut sign = 1;
         if self.peek_sym() == Some("-") {
             self.pos += 1;
@@ -184,7 +210,7 @@ impl Parser<'_> {
 
     /// term := factor (('*' | '/') factor)*, with at most one non-constant factor
     /// (and never dividing by one): the forms stay linear.
-    fn term(&mut self) -> Result<Linear, String> {
+    fn term(&mut self) -> Result<Linear, RegionError> {
         let mut acc = self.factor()?;
         loop {
             let divide = match self.peek_sym() {
@@ -196,7 +222,7 @@ impl Parser<'_> {
             let f = self.factor()?;
             if divide {
                 if !f.is_constant() || *f.constant.numer() == 0 {
-                    return Err("can only divide by a nonzero number".into());
+                    return Err(RegionError::DivideByZero);
                 }
                 acc = acc.scale(
                     crate::equilibria::checked_div(Fraction::from_integer(1), f.constant).ok_or_else(too_large)?,
@@ -207,18 +233,18 @@ impl Parser<'_> {
         }
     }
 
-    fn product(a: Linear, b: Linear) -> Result<Linear, String> {
+    fn product(a: Linear, b: Linear) -> Result<Linear, RegionError> {
         if a.is_constant() {
             b.scale(a.constant)
         } else if b.is_constant() {
             a.scale(b.constant)
         } else {
-            Err("a product of two coordinates is not linear".into())
+            Err(RegionError::NotLinear)
         }
     }
 
     /// factor := number | x<i> | '(' expr ')'
-    fn factor(&mut self) -> Result<Linear, String> {
+    fn factor(&mut self) -> Result<Linear, RegionError> {
         let here = self.where_();
         match self.toks.get(self.pos).cloned() {
             Some(Token::Number(s)) => {
@@ -235,12 +261,18 @@ impl Parser<'_> {
                 self.pos += 1;
                 let e = self.expr()?;
                 if self.peek_sym() != Some(")") {
-                    return Err(format!("expected ')' {}", self.where_()));
+                    return Err(RegionError::Expected {
+                        what: "')'".into(),
+                        at: self.where_(),
+                    });
                 }
                 self.pos += 1;
                 Ok(e)
             }
-            _ => Err(format!("expected a number or x1..x{} {here}", self.n)),
+            _ => Err(RegionError::Expected {
+                what: format!("a number or x1..x{}", self.n),
+                at: here,
+            }),
         }
     }
 }
@@ -248,7 +280,7 @@ impl Parser<'_> {
 impl Region {
     /// A name from `NAMED`, `diagonal`, or constraints separated by commas, each a chain of
     /// comparisons (`<`, `<=`, `>`, `>=`, `=`) between linear expressions in `x1..xn`.
-    pub fn parse(text: &str, particles: usize) -> Result<Region, String> {
+    pub fn parse(text: &str, particles: usize) -> Result<Region, RegionError> {
         let name = text.trim();
         let definition = if name == "diagonal" {
             (1..=particles).map(|i| format!("x{i}")).collect::<Vec<_>>().join("=")
@@ -258,7 +290,7 @@ impl Region {
             name.to_string()
         };
         if definition.is_empty() {
-            return Err("the region is empty: give constraints like '0<x1<1/2, x2<x1' or a name".into());
+            return Err(RegionError::Empty);
         }
         let toks = tokens(&definition, particles)?;
         let mut p = Parser {
@@ -290,12 +322,20 @@ impl Region {
                 compared = true;
             }
             if !compared {
-                return Err(format!("expected a comparison (<, <=, >, >=, =) {}", p.where_()));
+                return Err(RegionError::Expected {
+                    what: "a comparison (<, <=, >, >=, =)".into(),
+                    at: p.where_(),
+                });
             }
             match p.peek_sym() {
                 None if p.pos == toks.len() => break,
                 Some(",") => p.pos += 1,
-                _ => return Err(format!("expected ',' between constraints {}", p.where_())),
+                _ => {
+                    return Err(RegionError::Expected {
+                        what: "',' between constraints".into(),
+                        at: p.where_(),
+                    });
+                }
             }
         }
         Ok(Region {
@@ -418,7 +458,7 @@ mod tests {
             ("x1 < 4611686018427387904 * 4", "too large"),
             ("x1 / 0.000000000000000001 * 10 < 1", "too large"),
         ] {
-            let e = Region::parse(bad, 2).unwrap_err();
+            let e = Region::parse(bad, 2).unwrap_err().to_string();
             assert!(e.contains(why), "{bad}: {e}");
         }
     }

@@ -108,7 +108,10 @@ pub fn run_sweep(
     let stride = n_hi as usize;
     // Grid samples gather their vectors from the exact axis table of modes 1..n_hi.
     let axis = match spec.positions {
-        Positions::Grid => Some(AxisTable::new(&spec.grid, &ModeSet::first(n_hi)?)),
+        Positions::Grid => Some(AxisTable::new(
+            &spec.grid,
+            &ModeSet::first(n_hi).map_err(|e| e.to_string())?,
+        )),
         Positions::Continuous => None,
     };
     let mut out = Vec::new();
@@ -299,8 +302,8 @@ impl SweepKey {
 
     /// The spec the key was written from, its grid rebuilt from the exact lengths.
     pub fn spec(&self) -> Result<SweepSpec, String> {
-        let spacing = crate::units::Length::parse(&self.spacing)?;
-        let height = crate::units::Length::parse(&self.height)?;
+        let spacing = crate::units::Length::parse(&self.spacing).map_err(|e| e.to_string())?;
+        let height = crate::units::Length::parse(&self.height).map_err(|e| e.to_string())?;
         Ok(SweepSpec {
             particles: self.particles,
             modes: self.modes,

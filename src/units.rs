@@ -28,6 +28,37 @@ const LENGTH_UNITS: &[(&str, i32)] = &[
 
 const LENGTH_HINT: &str = "write a length with its unit, e.g. 5um, 5\u{b5}m, 0.005mm or 5e-6m";
 
+/// Why a number, a length or a fraction as typed is refused. Each says what was typed;
+/// the command line puts the flag in front.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ParseError {
+    #[error("'{0}' is not a length: {LENGTH_HINT}")]
+    NotALength(String),
+    #[error("'{0}' has no unit: {LENGTH_HINT}")]
+    NoUnit(String),
+    #[error("unknown length unit '{unit}' in '{text}': use m, cm, mm, um (\u{b5}m) or nm")]
+    UnknownLengthUnit { unit: String, text: String },
+    #[error("'{0}' has too many digits")]
+    TooManyDigits(String),
+    #[error("'{0}' is not a finite number")]
+    NotANumber(String),
+    #[error("'{text}' is not a number in {si}")]
+    NotANumberIn { text: String, si: String },
+    #[error("unknown unit '{unit}' in '{text}': use {known} (or a bare number in {si})")]
+    UnknownUnit {
+        unit: String,
+        text: String,
+        known: String,
+        si: String,
+    },
+    #[error("'{0}' is not a number or fraction like 0.25 or 1/6")]
+    NotAFraction(String),
+    #[error("'{0}' has too many digits to hold exactly")]
+    TooFine(String),
+    #[error("'{0}' divides by zero")]
+    DividesByZero(String),
+}
+
 impl Length {
     pub fn from_um(um: i64) -> Length {
         Length {
@@ -81,7 +112,7 @@ impl Length {
 
     /// Parses `5um`, `5 um`, `5µm`, `0.005mm`, `5e-6m`. A bare number is refused with a
     /// message saying which unit to add.
-    pub fn parse(text: &str) -> Result<Length, String> {
+    pub fn parse(text: &str) -> Result<Length, ParseError> {
         let t = text.trim();
         let split = t
             .char_indices()
@@ -89,20 +120,24 @@ impl Length {
             .map(|(i, _)| i)
             .unwrap_or(t.len());
         let (number, unit) = (t[..split].trim(), t[split..].trim());
-        let dec = Decimal::parse(number).ok_or_else(|| format!("'{text}' is not a length: {LENGTH_HINT}"))?;
+        let dec = Decimal::parse(number).ok_or_else(|| ParseError::NotALength(text.to_string()))?;
         if unit.is_empty() {
-            return Err(format!("'{text}' has no unit: {LENGTH_HINT}"));
+            return Err(ParseError::NoUnit(text.to_string()));
         }
-        let &(_, unit_exp) = LENGTH_UNITS
-            .iter()
-            .find(|(name, _)| *name == unit)
-            .ok_or_else(|| format!("unknown length unit '{unit}' in '{text}': use m, cm, mm, um (\u{b5}m) or nm"))?;
+        let &(_, unit_exp) =
+            LENGTH_UNITS
+                .iter()
+                .find(|(name, _)| *name == unit)
+                .ok_or_else(|| ParseError::UnknownLengthUnit {
+                    unit: unit.to_string(),
+                    text: text.to_string(),
+                })?;
         Ok(Length {
             mantissa: dec.mantissa,
             exp10: dec
                 .exp10
                 .checked_add(unit_exp)
-                .ok_or_else(|| format!("'{text}' has too many digits"))?,
+                .ok_or_else(|| ParseError::TooManyDigits(text.to_string()))?,
         })
     }
 }
@@ -197,16 +232,16 @@ impl Decimal {
 }
 
 /// A plain finite number (contrast factors); `nan`, `inf` and garbage are refused.
-pub fn parse_number(text: &str) -> Result<f64, String> {
+pub fn parse_number(text: &str) -> Result<f64, ParseError> {
     Decimal::parse(text.trim())
         .map(|d| d.value())
         .filter(|v| v.is_finite())
-        .ok_or_else(|| format!("'{text}' is not a finite number"))
+        .ok_or_else(|| ParseError::NotANumber(text.to_string()))
 }
 
 /// A quantity with an optional unit from `units` (name, factor to the SI unit); a bare
 /// number is taken in the SI unit `si`.
-pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f64, String> {
+pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f64, ParseError> {
     let t = text.trim();
     let split = t
         .char_indices()
@@ -214,7 +249,10 @@ pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f
         .map(|(i, _)| i)
         .unwrap_or(t.len());
     let (number, unit) = (t[..split].trim(), t[split..].trim());
-    let value = parse_number(number).map_err(|_| format!("'{text}' is not a number in {si}"))?;
+    let value = parse_number(number).map_err(|_| ParseError::NotANumberIn {
+        text: text.to_string(),
+        si: si.to_string(),
+    })?;
     if unit.is_empty() {
         return Ok(value);
     }
@@ -226,12 +264,11 @@ pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f
         .iter()
         .find(|(name, _)| *name == compact)
         .map(|&(_, factor)| value * factor)
-        .ok_or_else(|| {
-            let names: Vec<&str> = units.iter().map(|(n, _)| *n).collect();
-            format!(
-                "unknown unit '{unit}' in '{text}': use {} (or a bare number in {si})",
-                names.join(", ")
-            )
+        .ok_or_else(|| ParseError::UnknownUnit {
+            unit: unit.to_string(),
+            text: text.to_string(),
+            known: units.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+            si: si.to_string(),
         })
 }
 
@@ -278,14 +315,14 @@ mod tests {
 
     #[test]
     fn bad_lengths_say_why() {
-        assert!(Length::parse("5").unwrap_err().contains("no unit"));
+        assert!(Length::parse("5").unwrap_err().to_string().contains("no unit"));
         assert!(
             Length::parse("5parsec")
                 .unwrap_err()
                 .contains("unknown length unit 'parsec'")
         );
-        assert!(Length::parse("abc").unwrap_err().contains("not a length"));
-        assert!(Length::parse("nan").unwrap_err().contains("not a length"));
+        assert!(Length::parse("abc").unwrap_err().to_string().contains("not a length"));
+        assert!(Length::parse("nan").unwrap_err().to_string().contains("not a length"));
         assert!(Length::parse("").is_err());
         assert!(!Length::parse("0um").unwrap().is_positive());
         assert!(!Length::parse("-1mm").unwrap().is_positive());

@@ -445,7 +445,7 @@ impl std::fmt::Display for LengthArg {
 fn length_arg(s: &str) -> Result<LengthArg, String> {
     Ok(LengthArg {
         text: s.to_string(),
-        value: Length::parse(s)?,
+        value: Length::parse(s).map_err(|e| e.to_string())?,
     })
 }
 
@@ -457,11 +457,15 @@ pub struct LengthList {
 }
 
 pub(super) fn length(s: &str) -> Result<Length, String> {
-    Length::parse(s)
+    Length::parse(s).map_err(|e| e.to_string())
 }
 
 pub(super) fn length_list(s: &str) -> Result<LengthList, String> {
-    let values = s.split(',').map(Length::parse).collect::<Result<Vec<_>, _>>()?;
+    let values = s
+        .split(',')
+        .map(Length::parse)
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())?;
     Ok(LengthList {
         text: s.to_string(),
         values,
@@ -478,11 +482,11 @@ pub(super) fn mode_count(s: &str) -> Result<u32, String> {
 }
 
 fn mode_list(s: &str) -> Result<ModeSet, String> {
-    ModeSet::parse_list(s)
+    ModeSet::parse_list(s).map_err(|e| e.to_string())
 }
 
 fn percent(s: &str) -> Result<f64, String> {
-    let v = parse_number(s)?;
+    let v = parse_number(s).map_err(|e| e.to_string())?;
     if (0.0..=100.0).contains(&v) {
         Ok(v)
     } else {
@@ -491,7 +495,8 @@ fn percent(s: &str) -> Result<f64, String> {
 }
 
 pub(super) fn viscosity(s: &str) -> Result<f64, String> {
-    let v = parse_with_units(s, "Pa s", &[("Pas", 1.0), ("mPas", 1e-3), ("cP", 1e-3), ("P", 0.1)])?;
+    let v = parse_with_units(s, "Pa s", &[("Pas", 1.0), ("mPas", 1e-3), ("cP", 1e-3), ("P", 0.1)])
+        .map_err(|e| e.to_string())?;
     if v > 0.0 {
         Ok(v)
     } else {
@@ -524,6 +529,7 @@ fn position_list(s: &str) -> Result<PositionList, String> {
             }
         })
         .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| e.to_string())
         .map(|items| PositionList {
             text: s.to_string(),
             items,
@@ -559,7 +565,8 @@ fn schedule(s: &str) -> Result<Schedule, String> {
         let hold = match hold.trim() {
             "until-settled" | "settle" => Hold::UntilSettled,
             d => {
-                let v = parse_with_units(d, "s", &[("s", 1.0), ("ms", 1e-3), ("min", 60.0), ("h", 3600.0)])?;
+                let v = parse_with_units(d, "s", &[("s", 1.0), ("ms", 1e-3), ("min", 60.0), ("h", 3600.0)])
+                    .map_err(|e| e.to_string())?;
                 if v < 0.0 {
                     return Err(format!("negative duration '{d}' in '{part}'"));
                 }
@@ -595,7 +602,7 @@ pub struct TrajectoryArgs {
     pub through: Option<u32>,
     /// Also draw the equilibria and region borders of these modes in the figure (e.g. 6)
     /// [default: only the modes played].
-    #[arg(long, value_name = "LIST", value_parser = ModeSet::parse_list)]
+    #[arg(long, value_name = "LIST", value_parser = mode_list)]
     pub draw_modes: Option<ModeSet>,
     #[command(flatten)]
     pub physics: PhysicsArgs,

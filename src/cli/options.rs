@@ -105,7 +105,10 @@ impl PhysicsArgs {
 
 /// Comma-separated numbers.
 fn number_list(text: &str) -> Result<Vec<f64>, String> {
-    text.split(',').map(parse_number).collect()
+    text.split(',')
+        .map(parse_number)
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())
 }
 
 /// The graph's size and edge options, named.
