@@ -319,6 +319,7 @@ mod tests {
         assert!(
             Length::parse("5parsec")
                 .unwrap_err()
+                .to_string()
                 .contains("unknown length unit 'parsec'")
         );
         assert!(Length::parse("abc").unwrap_err().to_string().contains("not a length"));
