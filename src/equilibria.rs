@@ -264,6 +264,7 @@ mod tests {
         assert!(
             parse_fraction("1/-9223372036854775808")
                 .unwrap_err()
+                .to_string()
                 .contains("too many digits")
         );
         assert_eq!(parse_fraction("-9223372036854775808/2").unwrap(), frac(-(1 << 62), 1));
