@@ -40,6 +40,7 @@ pub mod grid;
 pub mod model;
 pub mod output;
 pub mod region;
+pub mod reproduce;
 pub mod sampling;
 pub mod statistics;
 pub mod sweep;

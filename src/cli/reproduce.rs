@@ -8,50 +8,12 @@ use super::error::AppError;
 use super::{Progress, check_outputs, say, write_file};
 use gridmap::backend::BackendPolicy;
 use gridmap::output::preflight::OutputPlan;
-use serde::Serialize;
+use gridmap::reproduce::{FigureRecord, Report, Results, report_markdown};
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
-
-/// One figure: its label in the paper, the file written, the command that made it.
-#[derive(Serialize)]
-struct FigureRecord {
-    figure: String,
-    file: String,
-    command: String,
-    seconds: f64,
-}
-
-/// One number the paper states, beside gridmap's.
-#[derive(Serialize)]
-struct ClaimRow {
-    figure: String,
-    claim: String,
-    paper: String,
-    /// gridmap's value under the strict hull (the paper's definition), where it applies.
-    strict: Option<String>,
-    /// ... and under the closed hull (what a Delaunay test reports).
-    closed: Option<String>,
-    /// gridmap's value where strict/closed does not apply.
-    gridmap: Option<String>,
-    agrees: bool,
-    note: String,
-}
-
-#[derive(Serialize)]
-struct Report {
-    version: &'static str,
-    backend: String,
-    adapter: Option<String>,
-    seed: u64,
-    quick: bool,
-    samples_per_cell: u64,
-    figures: Vec<FigureRecord>,
-    rows: Vec<ClaimRow>,
-    elapsed_s: f64,
-}
 
 /// Runs this binary with `args`; returns its stdout.
 fn run_self(exe: &Path, global: &[String], args: &[String]) -> Result<String, AppError> {
@@ -73,17 +35,6 @@ fn run_self(exe: &Path, global: &[String], args: &[String]) -> Result<String, Ap
 
 fn json(text: &str) -> Result<Value, AppError> {
     serde_json::from_str(text.trim()).map_err(|e| AppError::Failed(format!("reproduce: unreadable JSON: {e}")))
-}
-
-/// "About X %" agrees with a value within this many percentage points.
-const ABOUT: f64 = 2.5;
-
-fn pct(v: f64) -> String {
-    format!("{v:.2} %")
-}
-
-fn f(v: &Value, key: &str) -> f64 {
-    v[key].as_f64().unwrap_or(f64::NAN)
 }
 
 /// The steps of a reproduce run, by name: each is one command of this binary.
@@ -245,7 +196,7 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Resul
     }
     drop(bar);
 
-    let results = Results::read(&outputs)?;
+    let results = read_results(&outputs)?;
     let map = &results.map;
     let report = Report {
         version: env!("CARGO_PKG_VERSION"),
@@ -275,235 +226,21 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Resul
     Ok(())
 }
 
-/// The JSON of the steps the claims are read from.
-struct Results {
-    map: Value,
-    modes: Value,
-    sweep: Value,
-    no_diag: Value,
-    with_diag: Value,
-    switching: Value,
-}
 
-impl Results {
-    fn read(outputs: &HashMap<StepName, String>) -> Result<Results, AppError> {
-        let get = |name: StepName| -> Result<Value, AppError> {
-            let text = outputs
-                .get(&name)
-                .ok_or_else(|| AppError::Failed(format!("reproduce: the {name:?} step did not run")))?;
-            json(text)
-        };
-        Ok(Results {
-            map: get(StepName::Map)?,
-            modes: get(StepName::Modes)?,
-            sweep: get(StepName::Sweep)?,
-            no_diag: get(StepName::NoDiag)?,
-            with_diag: get(StepName::WithDiag)?,
-            switching: get(StepName::Switching)?,
-        })
-    }
-
-    /// The row of `gridmap modes` for N modes.
-    fn modes_row(&self, n: u64) -> Value {
-        self.modes["rows"]
-            .as_array()
-            .and_then(|rows| rows.iter().find(|r| r["modes"] == n).cloned())
-            .unwrap_or(Value::Null)
-    }
-
-    /// The sweep record of (p, N).
-    fn sweep_cell(&self, p: u64, n: u64) -> Value {
-        self.sweep
-            .as_array()
-            .and_then(|a| a.iter().find(|r| r["particles"] == p && r["modes"] == n).cloned())
-            .unwrap_or(Value::Null)
-    }
-
-    fn claims(&self) -> Vec<ClaimRow> {
-        let mut rows = self.grid_claims();
-        rows.extend(self.sweep_claims());
-        rows.extend(self.graph_claims());
-        rows
-    }
-
-    fn grid_claims(&self) -> Vec<ClaimRow> {
-        let map = &self.map;
-        let (s5, c5) = (f(map, "percent_strict"), f(map, "percent_closed"));
-        let row10 = self.modes_row(10);
-        let (s10, c10) = (f(&row10, "percent_strict"), f(&row10, "percent_closed"));
-        let first80 = self.modes["first_reaching_target"].as_u64();
-        vec![
-            ClaimRow {
-                figure: "fig:grid".into(),
-                claim: "share of locally controllable states, N = 5, 159 x 159 grid".into(),
-                paper: "58.4 %".into(),
-                strict: Some(format!("{} ({} cells)", pct(s5), map["interior"])),
-                closed: Some(format!(
-                    "{} ({} cells)",
-                    pct(c5),
-                    map["interior"].as_u64().unwrap_or(0) + map["boundary"].as_u64().unwrap_or(0)
-                )),
-                gridmap: None,
-                agrees: (c5 - 58.4).abs() < 0.05,
-                note: "The paper's number is the closed count (boundary cells included), what a Delaunay \
-                       point-in-hull test reports; the strict interior of eq. (13) is 0.3 points lower."
-                    .into(),
-            },
-            ClaimRow {
-                figure: "fig:grid".into(),
-                claim: "share for N = 10".into(),
-                paper: "about 80 %".into(),
-                strict: Some(pct(s10)),
-                closed: Some(pct(c10)),
-                gridmap: None,
-                agrees: (c10 - 80.0).abs() <= ABOUT,
-                note: format!(
-                    "Within {ABOUT} points of \"about 80 %\", but below it: the first N reaching 80 % (strict) is {}.",
-                    first80.map(|n| n.to_string()).unwrap_or_else(|| "none up to 20".into())
-                ),
-            },
-        ]
-    }
-
-    fn sweep_claims(&self) -> Vec<ClaimRow> {
-        let c23 = self.sweep_cell(2, 3);
-        let p23 = f(&c23, "percent");
-        let c1020 = self.sweep_cell(10, 20);
-        let p1020 = f(&c1020, "percent");
-        let wilson = |c: &Value, p: f64| {
-            format!(
-                "{} (95 % Wilson {:.1}-{:.1} %)",
-                pct(p),
-                f(c, "wilson_low"),
-                f(c, "wilson_high")
-            )
-        };
-        vec![
-            ClaimRow {
-                figure: "fig:multiple_part".into(),
-                claim: "p = 2, N = 3".into(),
-                paper: "about 30 %".into(),
-                strict: Some(wilson(&c23, p23)),
-                closed: None,
-                gridmap: None,
-                agrees: (p23 - 30.0).abs() <= ABOUT,
-                note: format!(
-                    "The whole 159 x 159 grid gives {} for N = 3 (`gridmap modes`, every cell), so the sampled value \
-                     is right and the paper's \"about 30 %\" reads its plot a few points low.",
-                    pct(f(&self.modes_row(3), "percent_strict"))
-                ),
-            },
-            ClaimRow {
-                figure: "fig:multiple_part".into(),
-                claim: "p = 10, N = 20".into(),
-                paper: "below 30 %".into(),
-                strict: Some(wilson(&c1020, p1020)),
-                closed: None,
-                gridmap: None,
-                agrees: p1020 < 30.0,
-                note: "About half of the p = 10 grid samples lie on the degenerate hyperplanes (DESIGN.md section 3), \
-                       so this curve cannot pass about 52 % whatever N."
-                    .into(),
-            },
-        ]
-    }
-
-    fn graph_claims(&self) -> Vec<ClaimRow> {
-        let tri = region(&self.no_diag, "triangle");
-        let inv = ["x1-half", "x2-half"]
-            .iter()
-            .all(|r| region(&self.no_diag, r)["invariant"] == true);
-        let quarter = region(&self.with_diag, "quarter");
-        let quarter_sw = region(&self.switching, "quarter");
-        vec![
-            ClaimRow {
-                figure: "fig:noDiag".into(),
-                claim: "N = 9, no extra edges: the equilibria in {0 < x1 < 1/2, x2 < x1} are mutually reachable".into(),
-                paper: "one strongly connected component".into(),
-                strict: None,
-                closed: None,
-                gridmap: Some(format!("{} vertices in {} SCC(s)", tri["vertices"], tri["sccs"])),
-                agrees: tri["one_scc"] == true,
-                note: String::new(),
-            },
-            ClaimRow {
-                figure: "fig:noDiag".into(),
-                claim: "the lines x_i = 1/2 are invariant (no edge leaves them)".into(),
-                paper: "invariant".into(),
-                strict: None,
-                closed: None,
-                gridmap: Some(if inv { "invariant" } else { "not invariant" }.into()),
-                agrees: inv,
-                note: String::new(),
-            },
-            ClaimRow {
-                figure: "fig:with-diag N9".into(),
-                claim: "N = 9 with the paper's four extra edges: ]0, 1/2[^2 becomes strongly connected".into(),
-                paper: "strongly connected".into(),
-                strict: None,
-                closed: None,
-                gridmap: Some(format!(
-                    "{} vertices in {} SCCs (with every switching edge: {} SCC(s))",
-                    quarter["vertices"], quarter["sccs"], quarter_sw["sccs"]
-                )),
-                agrees: quarter["one_scc"] == true,
-                note: "Does not hold as computed: E3(1,2) = (1/6, 1/2) lies on the invariant line x2 = 1/2, so of \
-                       the four edges only E6(3,3) -> E6(3,2) links the diagonal, and only to the lower triangle; \
-                       the upper triangle stays apart. With every one-switch edge (gridmap graph --switching) the \
-                       quarter is one SCC, which is what the paper's argument needs."
-                    .into(),
-            },
-        ]
-    }
-}
-
-/// The report of one region in a graph's JSON.
-fn region(g: &Value, name: &str) -> Value {
-    g["regions"]
-        .as_array()
-        .and_then(|a| a.iter().find(|r| r["region"] == name).cloned())
-        .unwrap_or(Value::Null)
-}
-
-fn report_markdown(r: &Report) -> String {
-    let mut s = String::new();
-    s.push_str("# gridmap reproduce: the paper's numbers beside gridmap's\n\n");
-    s.push_str(&format!(
-        "gridmap {} on backend {}{}, seed {}, {} samples per (p, N){}; {:.1} s in all. Regenerate with \
-         `gridmap reproduce -o <folder>{}`. \"About X %\" counts as agreeing within {ABOUT} points.\n\n",
-        r.version,
-        r.backend,
-        r.adapter.as_ref().map(|a| format!(" ({a})")).unwrap_or_default(),
-        r.seed,
-        r.samples_per_cell,
-        if r.quick { " (--quick)" } else { "" },
-        r.elapsed_s,
-        if r.quick { " --quick" } else { "" }
-    ));
-    s.push_str("| figure | claim | paper | gridmap strict | gridmap closed | gridmap | agrees |\n|---|---|---|---|---|---|---|\n");
-    let cell = |v: &Option<String>| v.clone().unwrap_or_else(|| "".into());
-    for row in &r.rows {
-        s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} |\n",
-            row.figure,
-            row.claim,
-            row.paper,
-            cell(&row.strict),
-            cell(&row.closed),
-            cell(&row.gridmap),
-            if row.agrees { "yes" } else { "**no**" }
-        ));
-    }
-    s.push('\n');
-    for row in r.rows.iter().filter(|row| !row.note.is_empty()) {
-        s.push_str(&format!("- {} ({}): {}\n", row.figure, row.claim, row.note));
-    }
-    s.push_str("\n## Figures\n\n");
-    for fig in &r.figures {
-        s.push_str(&format!(
-            "### {}\n\n![{}]({})\n\n`{}` ({:.2} s)\n\n",
-            fig.figure, fig.figure, fig.file, fig.command, fig.seconds
-        ));
-    }
-    s
+/// The JSON each named step printed.
+fn read_results(outputs: &HashMap<StepName, String>) -> Result<Results, AppError> {
+    let get = |name: StepName| -> Result<Value, AppError> {
+        let text = outputs
+            .get(&name)
+            .ok_or_else(|| AppError::Failed(format!("reproduce: the {name:?} step did not run")))?;
+        json(text)
+    };
+    Ok(Results {
+        map: get(StepName::Map)?,
+        modes: get(StepName::Modes)?,
+        sweep: get(StepName::Sweep)?,
+        no_diag: get(StepName::NoDiag)?,
+        with_diag: get(StepName::WithDiag)?,
+        switching: get(StepName::Switching)?,
+    })
 }
