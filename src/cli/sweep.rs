@@ -191,13 +191,7 @@ pub fn merge_command(args: &MergeArgs) -> Result<(), AppError> {
     for path in &args.parts {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| usage("PARTS", &name, format!("cannot read it: {e}")))?;
-        let part: SweepPart = serde_json::from_str(&text).map_err(|e| {
-            usage(
-                "PARTS",
-                &name,
-                format!("not a part written by `gridmap sweep --shard`: {e}"),
-            )
-        })?;
+        let part = SweepPart::from_json(&text).map_err(|why| usage("PARTS", &name, why))?;
         parts.push((name, part));
     }
     let (key, counts) = merge_parts(&parts).map_err(|why| AppError::Usage(format!("merge: {why}")))?;
