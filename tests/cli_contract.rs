@@ -297,7 +297,7 @@ fn a_full_stdout_is_one_error_line() {
     }
     let sink = fs::OpenOptions::new().write(true).open(&full).unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridmap"))
-        .args(["--modes", "5"])
+        .args(["--modes", "5", "--backend", "cpu"])
         .stdout(sink)
         .output()
         .unwrap();
