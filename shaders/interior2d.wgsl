@@ -9,11 +9,13 @@
 // Counts are reduced per workgroup, then added to the global counters once per workgroup
 // (REDUCE_IN_WORKGROUP; software adapters add per invocation instead).
 //
-// The host substitutes the `alias real` line and CROSS_REL_TOL for an f32 build where the
-// adapter has no SHADER_F64 (see src/gpu/interior2d.rs).
+// The host substitutes the `alias real` line for an f32 build where the adapter has no
+// SHADER_F64, and sets the overrides CROSS_REL_TOL and REDUCE_IN_WORKGROUP for the device
+// (src/gpu/interior2d.rs); the defaults here are those of the double-precision build for
+// hardware adapters.
 
 alias real = f64;
-const CROSS_REL_TOL: real = 1e-12;
+override CROSS_REL_TOL: real = 1e-12;
 
 // How the counts are gathered. true: in workgroup memory, then one atomic per class and
 // workgroup into the global counters (for GPUs). false: every invocation adds its counts to
@@ -21,7 +23,7 @@ const CROSS_REL_TOL: real = 1e-12;
 // with false: llvmpipe runs a kernel that has barriers as one coroutine per SIMD group,
 // switching at each barrier, which costs it more than the atomics (measured: the 64 M-cell
 // grid in 0.7x the time without barriers).
-const REDUCE_IN_WORKGROUP: bool = true;
+override REDUCE_IN_WORKGROUP: bool = true;
 
 // WGSL struct Interior2dParams == Rust struct cpu::interior2d::Interior2dParams.
 struct Interior2dParams {
@@ -92,44 +94,40 @@ fn sweep_class(c: ConeSweep) -> u32 {
     return OUTSIDE;
 }
 
-// Adds vector v to the sweep (the loop body of the CPU body's ConeSweep::add).
-fn add(c: ptr<function, ConeSweep>, v: vec2<real>) {
+// Vector v added to the sweep c, by value (the loop body of the CPU body's ConeSweep::push;
+// by value, so that the caller's `cs[c] = add(cs[c], v)` passes no pointer into an array
+// element).
+fn add(c: ConeSweep, v: vec2<real>) -> ConeSweep {
+    var n = c;
     if v.x == 0.0 && v.y == 0.0 {
-        (*c).has_zero = true;
-    } else if !(*c).has_w {
-        (*c).w = v;
-        (*c).left = v;
-        (*c).right = v;
-        (*c).has_w = true;
+        n.has_zero = true;
+    } else if !n.has_w {
+        n.w = v;
+        n.left = v;
+        n.right = v;
+        n.has_w = true;
     } else {
-        let s = side((*c).w, v);
-        let into_left = s > 0 && side((*c).left, v) > 0;
-        let into_right = s < 0 && side(v, (*c).right) > 0;
-        (*c).left = select((*c).left, v, into_left);
-        (*c).right = select((*c).right, v, into_right);
-        (*c).has_left = (*c).has_left || s > 0;
-        (*c).has_right = (*c).has_right || s < 0;
-        (*c).opposite = (*c).opposite || (s == 0 && dot((*c).w, v) < 0.0);
+        let s = side(n.w, v);
+        let into_left = s > 0 && side(n.left, v) > 0;
+        let into_right = s < 0 && side(v, n.right) > 0;
+        n.left = select(n.left, v, into_left);
+        n.right = select(n.right, v, into_right);
+        n.has_left = n.has_left || s > 0;
+        n.has_right = n.has_right || s < 0;
+        n.opposite = n.opposite || (s == 0 && dot(n.w, v) < 0.0);
     }
+    return n;
 }
 
-// Written out for the four cells: the same code as a loop over `array<ConeSweep, 4>` with
-// `add(&cs[c], ...)` passes naga's validation but panics its SPIR-V writer (naga 30.0.2,
-// "Expression [57] is not cached"), so it stays unrolled.
-//
 // Four cells at once: cell c is (row ib if on_b[c] else ia, column i2[c]), for the c with
-// live[c]. They are interleaved mode by mode
-// so that one pass over the modes serves all four; each cell's sweep is the CPU body's, with
-// its early exit once the cell is interior. Returns the four classes (dead cells: DEGENERATE,
-// never counted by the caller).
+// live[c]. They are interleaved mode by mode so that one pass over the modes serves all four;
+// each cell's sweep is the CPU body's (interior2d_cell), with its early exit once the cell is
+// interior. Returns the four classes (dead cells: DEGENERATE, never counted by the caller).
 fn interior2d_cells(ia: u32, ib: u32, on_b: vec4<bool>, i2: vec4<u32>, live: vec4<bool>) -> vec4<u32> {
     let n = params.n_modes;
     let zero = vec2<real>(0.0, 0.0);
     let empty = ConeSweep(zero, zero, zero, false, false, false, false, false);
-    var c0 = empty;
-    var c1 = empty;
-    var c2 = empty;
-    var c3 = empty;
+    var cs = array<ConeSweep, 4>(empty, empty, empty, empty);
     var open = live;
     var verdict = vec4<u32>(DEGENERATE);
     for (var j = 0u; j < n && any(open); j++) {
@@ -137,46 +135,20 @@ fn interior2d_cells(ia: u32, ib: u32, on_b: vec4<bool>, i2: vec4<u32>, live: vec
         let xa = axis[ia * n + j];
         let xb = axis[ib * n + j];
         let x1 = select(vec4<real>(xa), vec4<real>(xb), on_b);
-        if open.x {
-            add(&c0, vec2<real>(x1.x, axis[i2.x * n + j]));
-            if is_plane(c0) {
-                open.x = false;
-                verdict.x = INTERIOR;
-            }
-        }
-        if open.y {
-            add(&c1, vec2<real>(x1.y, axis[i2.y * n + j]));
-            if is_plane(c1) {
-                open.y = false;
-                verdict.y = INTERIOR;
-            }
-        }
-        if open.z {
-            add(&c2, vec2<real>(x1.z, axis[i2.z * n + j]));
-            if is_plane(c2) {
-                open.z = false;
-                verdict.z = INTERIOR;
-            }
-        }
-        if open.w {
-            add(&c3, vec2<real>(x1.w, axis[i2.w * n + j]));
-            if is_plane(c3) {
-                open.w = false;
-                verdict.w = INTERIOR;
+        for (var c = 0u; c < 4u; c++) {
+            if open[c] {
+                cs[c] = add(cs[c], vec2<real>(x1[c], axis[i2[c] * n + j]));
+                if is_plane(cs[c]) {
+                    open[c] = false;
+                    verdict[c] = INTERIOR;
+                }
             }
         }
     }
-    if open.x {
-        verdict.x = sweep_class(c0);
-    }
-    if open.y {
-        verdict.y = sweep_class(c1);
-    }
-    if open.z {
-        verdict.z = sweep_class(c2);
-    }
-    if open.w {
-        verdict.w = sweep_class(c3);
+    for (var c = 0u; c < 4u; c++) {
+        if open[c] {
+            verdict[c] = sweep_class(cs[c]);
+        }
     }
     return verdict;
 }

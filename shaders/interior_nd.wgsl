@@ -10,74 +10,21 @@
 // With `search`, a binary search over N finds the smallest controllable N (the verdict is
 // monotone in N).
 
-alias real = f64;
-
-const RANK_REL_TOL: real = 1e-10;
-const MARGIN_TOL: real = 1e-9;
-const PIVOT_TOL: real = 1e-11;
-const COST_TOL: real = 1e-12;
-const FEASIBILITY_TOL: real = 1e-9;
-const DEGENERATE_STREAK: u32 = 8u;
-const DEGENERATE_STEP: real = 1e-12;
-const PIVOT_CAP_FACTOR: u32 = 50u;
-const INFEASIBLE_MARGIN: real = -1e30;
-const INPUT_GRID: u32 = 1u;
-const NONE: u32 = 0xffffffffu;
-
-const INTERIOR: u32 = 0u;
-const BOUNDARY: u32 = 1u;
-const OUTSIDE: u32 = 2u;
-const DEGENERATE: u32 = 3u;
-
-struct InteriorNdParams {
-    dims: u32,
-    stride: u32,
-    samples: u32,
-    input: u32,
-    search: u32,
-    n_lo: u32,
-    n_hi: u32,
-    closed: u32,
-    scratch_stride: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
-
-@group(0) @binding(0) var<uniform> params: InteriorNdParams;
-// INPUT_VECTORS: samples * stride * dims; INPUT_GRID: the axis table, points * stride.
-@group(0) @binding(1) var<storage, read> vectors: array<real>;
-// INPUT_GRID: samples * dims grid indices, 1-based.
-@group(0) @binding(2) var<storage, read> indices: array<u32>;
-// Per invocation: unit vectors, elimination copy, tableau, pivot row.
-@group(0) @binding(3) var<storage, read_write> scratch: array<real>;
-@group(0) @binding(4) var<storage, read_write> basis: array<u32>;
-// Two per sample: class of the first n_hi vectors, smallest controllable N (0: none).
-@group(0) @binding(5) var<storage, read_write> codes: array<u32>;
-@group(0) @binding(6) var<storage, read_write> margins: array<real>;
+// The constants, class codes, uniform block, bindings 0..6, `sample`, `fetch`,
+// `class_of_margin` and `counts` are in shaders/interior_nd_common.wgsl, which the host puts in
+// front of this file.
 
 struct Verdict {
     verdict: u32,
     margin: real,
 }
 
-// This invocation's sample and the offsets of its scratch regions.
-var<private> sample: u32;
+// The offsets of this invocation's scratch regions.
 var<private> unit_at: u32;
 var<private> elim_at: u32;
 var<private> tab_at: u32;
 var<private> prow_at: u32;
 var<private> basis_at: u32;
-
-// Coordinate i of vector j of this sample (the CPU body gathers the same way).
-fn fetch(j: u32, i: u32) -> real {
-    let dims = params.dims;
-    if (params.input == INPUT_GRID) {
-        let k = indices[sample * dims + i];
-        return vectors[(k - 1u) * params.stride + j];
-    }
-    return vectors[(sample * params.stride + j) * dims + i];
-}
 
 // Scales every nonzero vector to unit Euclidean norm (cpu: normalise).
 fn normalise(n: u32) {
@@ -287,16 +234,6 @@ fn max_margin(n: u32) -> real {
     return (1.0 - sum_mu) * inv_n;
 }
 
-fn class_of_margin(margin: real) -> u32 {
-    if (margin > MARGIN_TOL) {
-        return INTERIOR;
-    }
-    if (margin >= -MARGIN_TOL) {
-        return BOUNDARY;
-    }
-    return OUTSIDE;
-}
-
 // The first n vectors of this sample (cpu: classify).
 fn classify(n: u32) -> Verdict {
     let dims = params.dims;
@@ -309,10 +246,6 @@ fn classify(n: u32) -> Verdict {
     }
     let margin = max_margin(n);
     return Verdict(class_of_margin(margin), margin);
-}
-
-fn counts(verdict: u32) -> bool {
-    return verdict == INTERIOR || (params.closed != 0u && verdict == BOUNDARY);
 }
 
 @compute @workgroup_size(64)

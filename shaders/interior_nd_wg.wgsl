@@ -16,24 +16,9 @@
 // one invocation, which software adapters cap (llvmpipe: 65,535 per invocation), and keeps
 // each dispatch short on hardware.
 
-alias real = f64;
-
-const RANK_REL_TOL: real = 1e-10;
-const MARGIN_TOL: real = 1e-9;
-const PIVOT_TOL: real = 1e-11;
-const COST_TOL: real = 1e-12;
-const FEASIBILITY_TOL: real = 1e-9;
-const DEGENERATE_STREAK: u32 = 8u;
-const DEGENERATE_STEP: real = 1e-12;
-const PIVOT_CAP_FACTOR: u32 = 50u;
-const INFEASIBLE_MARGIN: real = -1e30;
-const INPUT_GRID: u32 = 1u;
-const NONE: u32 = 0xffffffffu;
-
-const INTERIOR: u32 = 0u;
-const BOUNDARY: u32 = 1u;
-const OUTSIDE: u32 = 2u;
-const DEGENERATE: u32 = 3u;
+// The constants, class codes, uniform block, bindings 0..6, `sample`, `fetch`,
+// `class_of_margin` and `counts` are in shaders/interior_nd_common.wgsl, which the host puts in
+// front of this file.
 
 // Lanes per workgroup (host: WG_LANES; GROUP * GROUP == WG for the reductions), and the most tableau rows (p + 2) it supports
 // (host: WG_MAX_DIMS + 2).
@@ -50,21 +35,6 @@ const S_PHASE1: u32 = 4u;
 const S_DRIVE: u32 = 5u;
 const S_PHASE2: u32 = 6u;
 const S_DONE: u32 = 7u;
-
-struct InteriorNdParams {
-    dims: u32,
-    stride: u32,
-    samples: u32,
-    input: u32,
-    search: u32,
-    n_lo: u32,
-    n_hi: u32,
-    closed: u32,
-    scratch_stride: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
 
 struct Rounds {
     steps: u32,
@@ -100,15 +70,8 @@ struct Pick {
     idx: u32,
 }
 
-@group(0) @binding(0) var<uniform> params: InteriorNdParams;
-@group(0) @binding(1) var<storage, read> vectors: array<real>;
-@group(0) @binding(2) var<storage, read> indices: array<u32>;
-// Per sample: unit vectors, elimination copy, tableau, pivot row (as interior_nd.wgsl; the
-// pivot row goes unused here, see pivot).
-@group(0) @binding(3) var<storage, read_write> scratch: array<real>;
-@group(0) @binding(4) var<storage, read_write> basis: array<u32>;
-@group(0) @binding(5) var<storage, read_write> codes: array<u32>;
-@group(0) @binding(6) var<storage, read_write> margins: array<real>;
+// Bindings 0..6 as in interior_nd_common.wgsl; the scratch's pivot row goes unused here (see
+// pivot).
 @group(0) @binding(7) var<storage, read_write> state: array<State>;
 // Samples of this batch that are done.
 @group(0) @binding(8) var<storage, read_write> finished: atomic<u32>;
@@ -124,7 +87,6 @@ var<workgroup> red_idx: array<u32, WG>;
 var<workgroup> fcol: array<real, MAX_ROWS>;
 
 var<private> lid: u32;
-var<private> sample: u32;
 var<private> unit_at: u32;
 var<private> elim_at: u32;
 var<private> tab_at: u32;
@@ -133,16 +95,6 @@ var<private> basis_at: u32;
 fn sync() {
     storageBarrier();
     workgroupBarrier();
-}
-
-// Coordinate i of vector j of this sample (as interior_nd.wgsl).
-fn fetch(j: u32, i: u32) -> real {
-    let dims = params.dims;
-    if (params.input == INPUT_GRID) {
-        let k = indices[sample * dims + i];
-        return vectors[(k - 1u) * params.stride + j];
-    }
-    return vectors[(sample * params.stride + j) * dims + i];
 }
 
 // Whether candidate b beats candidate a: a candidate at all, and the lesser (val, key).
@@ -197,20 +149,6 @@ fn uniform_word(x: u32) -> u32 {
         word = x;
     }
     return workgroupUniformLoad(&word);
-}
-
-fn class_of_margin(margin: real) -> u32 {
-    if (margin > MARGIN_TOL) {
-        return INTERIOR;
-    }
-    if (margin >= -MARGIN_TOL) {
-        return BOUNDARY;
-    }
-    return OUTSIDE;
-}
-
-fn counts(verdict: u32) -> bool {
-    return verdict == INTERIOR || (params.closed != 0u && verdict == BOUNDARY);
 }
 
 // Lane 0: the sample is done, with smallest controllable N `first` (0: none).

@@ -25,7 +25,7 @@ pub struct GpuBackend {
 
 impl GpuBackend {
     pub fn new(ctx: GpuContext) -> Result<GpuBackend, String> {
-        let interior2d = Interior2dKernel::new(&ctx)?;
+        let interior2d = Interior2dKernel::new(&ctx).map_err(|e| e.to_string())?;
         Ok(GpuBackend {
             ctx,
             interior2d,
@@ -42,7 +42,7 @@ impl GpuBackend {
 
     /// The first adapter matching `filter` (software adapters only with `allow_software`).
     pub fn open(filter: Option<&str>, allow_software: bool) -> Result<GpuBackend, String> {
-        GpuBackend::new(GpuContext::open(filter, allow_software)?)
+        GpuBackend::new(GpuContext::open(filter, allow_software).map_err(|e| e.to_string())?)
     }
 
     /// `interior2d` with at most `max_chunk_rows` rows per dispatch (tests cross chunk
@@ -55,17 +55,19 @@ impl GpuBackend {
         fold: bool,
         max_chunk_rows: u64,
     ) -> Result<ClassCounts, String> {
-        self.interior2d.run(
-            &self.ctx,
-            points,
-            axis,
-            classes,
-            Dispatch {
-                fold,
-                max_chunk_rows: Some(max_chunk_rows),
-            },
-            &|_| {},
-        )
+        self.interior2d
+            .run(
+                &self.ctx,
+                points,
+                axis,
+                classes,
+                Dispatch {
+                    fold,
+                    max_chunk_rows: Some(max_chunk_rows),
+                },
+                &|_| {},
+            )
+            .map_err(|e| e.to_string())
     }
 }
 
@@ -145,7 +147,8 @@ impl Backend {
             }
             Backend::Gpu(g) => g
                 .interior_nd
-                .run(&g.ctx, g.nd_layout, params, vectors, indices, codes, margins),
+                .run(&g.ctx, g.nd_layout, params, vectors, indices, codes, margins)
+                .map_err(|e| e.to_string()),
         }
     }
 
@@ -161,7 +164,9 @@ impl Backend {
     pub fn nd_fits(&self, dims: u32, n: u32) -> Result<(), String> {
         match self {
             Backend::Cpu => Ok(()),
-            Backend::Gpu(g) => crate::gpu::interior_nd::fits(&g.ctx, g.nd_layout, dims, n),
+            Backend::Gpu(g) => {
+                crate::gpu::interior_nd::fits(&g.ctx.caps, g.nd_layout, dims, n).map_err(|e| e.to_string())
+            }
         }
     }
 
@@ -170,7 +175,7 @@ impl Backend {
     pub fn nd_layout(&self, dims: u32, n: u32) -> Option<NdLayout> {
         match self {
             Backend::Cpu => None,
-            Backend::Gpu(g) => crate::gpu::interior_nd::layout_for(&g.ctx, g.nd_layout, dims, n).ok(),
+            Backend::Gpu(g) => crate::gpu::interior_nd::layout_for(&g.ctx.caps, g.nd_layout, dims, n).ok(),
         }
     }
 
@@ -205,7 +210,8 @@ impl Backend {
                 .reduce(ClassCounts::default, ClassCounts::merge)),
             Backend::Gpu(g) => g
                 .interior2d
-                .run(&g.ctx, points, axis, Some(classes), Dispatch::default(), progress),
+                .run(&g.ctx, points, axis, Some(classes), Dispatch::default(), progress)
+                .map_err(|e| e.to_string()),
         }
     }
 
@@ -229,17 +235,20 @@ impl Backend {
                     counts
                 })
                 .reduce(ClassCounts::default, ClassCounts::merge)),
-            Backend::Gpu(g) => g.interior2d.run(
-                &g.ctx,
-                points,
-                axis,
-                None,
-                Dispatch {
-                    fold,
-                    max_chunk_rows: None,
-                },
-                progress,
-            ),
+            Backend::Gpu(g) => g
+                .interior2d
+                .run(
+                    &g.ctx,
+                    points,
+                    axis,
+                    None,
+                    Dispatch {
+                        fold,
+                        max_chunk_rows: None,
+                    },
+                    progress,
+                )
+                .map_err(|e| e.to_string()),
         }
     }
 
@@ -282,7 +291,7 @@ impl Backend {
     /// Rows the dispatches of a counts-only run cover: every grid row, or the
     /// `ceil(ceil(points / 2) / 2)` rows of the folded rectangle (`cpu::interior2d::fold_cell`).
     pub fn dispatch_rows(points: usize, fold: bool) -> usize {
-        if fold { points.div_ceil(2).div_ceil(2) } else { points }
+        crate::cpu::interior2d::dispatch_rows(points, fold)
     }
 
     /// `(row_offset, rows)` of every CPU dispatch.

@@ -13,10 +13,9 @@
 
 use crate::backend::Backend;
 use crate::class::{Class, ClassCounts, Hull};
-use crate::cpu::interior_nd::INPUT_GRID;
+use crate::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
 use crate::grid::{AxisTable, Grid};
 use crate::model::ModeSet;
-use crate::sweep::nd_params;
 use std::time::{Duration, Instant};
 
 /// How a run visits the p-dimensional grid.
@@ -143,7 +142,8 @@ pub fn run_full_grid(
         if m == 0 {
             return Ok(());
         }
-        let params = nd_params(dims, n, m, INPUT_GRID, false, n as u32, n as u32, Hull::Strict);
+        let task = NdTask::Classify { n: n as u32 };
+        let params = InteriorNdParams::new(dims, n, m, NdInput::GridIndices, task, Hull::Strict);
         backend.interior_nd(&params, &axis.values, indices, &mut codes, &mut margins)?;
         for c in 0..m {
             let class = Class::from_code(codes[2 * c] as u8);

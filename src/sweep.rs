@@ -14,7 +14,7 @@
 
 use crate::backend::Backend;
 use crate::class::{Class, ClassCounts, Hull};
-use crate::cpu::interior_nd::{INPUT_GRID, INPUT_VECTORS, InteriorNdParams, scratch_len};
+use crate::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
 use crate::grid::{AxisTable, Grid};
 use crate::model::ModeSet;
 use crate::sampling::{Positions, continuous_point, continuous_vectors, gaussian_vectors, grid_point};
@@ -65,32 +65,6 @@ const BATCH_SAMPLES: usize = 1 << 16;
 /// Samples per host batch for `dims` x `stride` vectors per sample.
 fn batch_len(dims: usize, stride: usize) -> usize {
     (BATCH_BYTES / (dims * stride * 8).max(1)).clamp(1, BATCH_SAMPLES)
-}
-
-/// The dispatch parameters of the n-dimensional kernel.
-#[allow(clippy::too_many_arguments)]
-pub fn nd_params(
-    dims: usize,
-    stride: usize,
-    samples: usize,
-    input: u32,
-    search: bool,
-    n_lo: u32,
-    n_hi: u32,
-    hull: Hull,
-) -> InteriorNdParams {
-    InteriorNdParams {
-        dims: dims as u32,
-        stride: stride as u32,
-        samples: samples as u32,
-        input,
-        search: search as u32,
-        n_lo,
-        n_hi,
-        closed: (hull == Hull::Closed) as u32,
-        scratch_stride: scratch_len(dims, n_hi as usize) as u32,
-        _pad: [0; 3],
-    }
 }
 
 /// Runs samples `range` of the sweep for every (p, N) on `backend`; `progress` hears of
@@ -148,12 +122,17 @@ pub fn run_sweep(
                     &vectors
                 }
             };
-            let input = if axis.is_some() { INPUT_GRID } else { INPUT_VECTORS };
+            let input = if axis.is_some() {
+                NdInput::GridIndices
+            } else {
+                NdInput::Vectors
+            };
             let mut codes = vec![0u32; 2 * m];
             let mut margins = vec![0.0; m];
             match method {
                 Method::Threshold => {
-                    let params = nd_params(dims, stride, m, input, true, n_lo, n_hi, spec.hull);
+                    let task = NdTask::Search { lo: n_lo, hi: n_hi };
+                    let params = InteriorNdParams::new(dims, stride, m, input, task, spec.hull);
                     backend.interior_nd(&params, data, &indices, &mut codes, &mut margins)?;
                     for c in codes.chunks(2) {
                         if c[1] != 0 {
@@ -164,7 +143,7 @@ pub fn run_sweep(
                 Method::Direct => {
                     for (j, count) in controllable.iter_mut().enumerate() {
                         let n = n_lo + j as u32;
-                        let params = nd_params(dims, stride, m, input, false, n_lo, n, spec.hull);
+                        let params = InteriorNdParams::new(dims, stride, m, input, NdTask::Classify { n }, spec.hull);
                         backend.interior_nd(&params, data, &indices, &mut codes, &mut margins)?;
                         *count += codes
                             .chunks(2)
@@ -220,7 +199,8 @@ pub fn run_wendel(
             .for_each(|(s, set)| gaussian_vectors(seed, dims, n, start + s as u64, set));
         let mut codes = vec![0u32; 2 * m];
         let mut margins = vec![0.0; m];
-        let params = nd_params(dims, n, m, INPUT_VECTORS, false, n as u32, n as u32, Hull::Strict);
+        let task = NdTask::Classify { n: n as u32 };
+        let params = InteriorNdParams::new(dims, n, m, NdInput::Vectors, task, Hull::Strict);
         backend.interior_nd(&params, &vectors, &[], &mut codes, &mut margins)?;
         for c in codes.chunks(2) {
             counts.add(Class::from_code(c[0] as u8));

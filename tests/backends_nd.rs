@@ -1,20 +1,22 @@
 //! The n-dimensional kernels on a GPU adapter (lavapipe in CI) against their CPU body: the same
 //! samples through both, classes and margins compared, counts on whole grids, a negative
 //! control, and the refusal of sizes a software adapter cannot run. Each check runs on the
-//! layout `auto` picks (one invocation per sample at these sizes) and on the workgroup layout;
-//! large p and N, past what one invocation can do on a software adapter, on both.
+//! layout `auto` picks (one invocation per sample at these sizes) and on the workgroup layout
+//! (`on_both_gpu_layouts!`); large p and N, past what one invocation can do on a software
+//! adapter, on both. On lavapipe in f64 (no fused multiply-adds) the GPU's classes and margins
+//! are the CPU's bit for bit, and the comparison asserts that; other adapters get the margin
+//! band.
 
 #[macro_use]
 mod common;
 use common::{gpu, gpu_workgroup};
 use gridmap::backend::Backend;
 use gridmap::class::{Class, Hull};
-use gridmap::cpu::interior_nd::{INPUT_GRID, INPUT_VECTORS};
+use gridmap::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
 use gridmap::fullgrid::{NdVisit, run_full_grid};
 use gridmap::grid::{AxisTable, Grid};
 use gridmap::model::ModeSet;
 use gridmap::sampling::{continuous_point, continuous_vectors, gaussian_vectors, grid_point};
-use gridmap::sweep::nd_params;
 use gridmap::units::Length;
 
 fn grid(spacing: &str, dims: usize) -> Grid {
@@ -27,11 +29,12 @@ fn run(
     dims: usize,
     n: usize,
     m: usize,
-    input: u32,
+    input: NdInput,
     data: &[f64],
     idx: &[u32],
 ) -> (Vec<u32>, Vec<f64>) {
-    let params = nd_params(dims, n, m, input, false, n as u32, n as u32, Hull::Strict);
+    let task = NdTask::Classify { n: n as u32 };
+    let params = InteriorNdParams::new(dims, n, m, input, task, Hull::Strict);
     let (mut codes, mut margins) = (vec![0u32; 2 * m], vec![0.0; m]);
     backend
         .interior_nd(&params, data, idx, &mut codes, &mut margins)
@@ -48,8 +51,21 @@ fn compare(cpu: &(Vec<u32>, Vec<f64>), gpu: &(Vec<u32>, Vec<f64>), tol: f64) -> 
     (differ.len(), outside_band)
 }
 
+/// Whether `backend` is lavapipe (or llvmpipe) running the f64 kernels: there the GPU must
+/// give the CPU body's classes and margins bit for bit.
+fn bit_exact(backend: &Backend) -> bool {
+    matches!(backend, Backend::Gpu(g) if g.ctx.software && g.ctx.f64)
+}
+
+/// Samples whose class code or margin bits differ between the two runs.
+fn not_bit_identical(cpu: &(Vec<u32>, Vec<f64>), gpu: &(Vec<u32>, Vec<f64>)) -> Vec<usize> {
+    (0..cpu.1.len())
+        .filter(|&s| cpu.0[2 * s] != gpu.0[2 * s] || cpu.1[s].to_bits() != gpu.1[s].to_bits())
+        .collect()
+}
+
 /// One configuration: (what, dims, n, input, data, indices).
-type Configuration = (String, usize, usize, u32, Vec<f64>, Vec<u32>);
+type Configuration = (String, usize, usize, NdInput, Vec<f64>, Vec<u32>);
 
 /// `m` points of the 5 um grid for p particles, with the axis table of modes 1..n.
 fn grid_configuration(p: usize, n: u32, m: usize) -> Configuration {
@@ -63,7 +79,14 @@ fn grid_configuration(p: usize, n: u32, m: usize) -> Configuration {
             idx[s * p + i] = k[i] as u32;
         }
     }
-    (format!("grid p={p} N={n}"), p, n as usize, INPUT_GRID, axis.values, idx)
+    (
+        format!("grid p={p} N={n}"),
+        p,
+        n as usize,
+        NdInput::GridIndices,
+        axis.values,
+        idx,
+    )
 }
 
 fn configurations() -> Vec<Configuration> {
@@ -74,7 +97,7 @@ fn configurations() -> Vec<Configuration> {
         for s in 0..m {
             gaussian_vectors(3, p, n, s as u64, &mut v[s * n * p..(s + 1) * n * p]);
         }
-        out.push((format!("gaussian p={p} N={n}"), p, n, INPUT_VECTORS, v, Vec::new()));
+        out.push((format!("gaussian p={p} N={n}"), p, n, NdInput::Vectors, v, Vec::new()));
     }
     for p in [2usize, 3, 6, 10] {
         out.push(grid_configuration(p, 20, m));
@@ -86,21 +109,33 @@ fn configurations() -> Vec<Configuration> {
         continuous_point(5, p, s as u64, &mut x);
         continuous_vectors(&x, n, &mut v[s * n * p..(s + 1) * n * p]);
     }
-    out.push((format!("continuous p={p} N={n}"), p, n, INPUT_VECTORS, v, Vec::new()));
+    out.push((format!("continuous p={p} N={n}"), p, n, NdInput::Vectors, v, Vec::new()));
     out
 }
 
 fn classes_agree_with_the_cpu_body(gpu: &Backend, configurations: Vec<Configuration>) {
     let tol = gpu.margin_tol();
     for (what, p, n, input, data, idx) in configurations {
-        let m = if input == INPUT_GRID {
-            idx.len() / p
-        } else {
-            data.len() / (n * p)
+        let m = match input {
+            NdInput::GridIndices => idx.len() / p,
+            NdInput::Vectors => data.len() / (n * p),
         };
         let cpu = run(&Backend::Cpu, p, n, m, input, &data, &idx);
         let got = run(gpu, p, n, m, input, &data, &idx);
+        if bit_exact(gpu) {
+            let differ = not_bit_identical(&cpu, &got);
+            assert!(
+                differ.is_empty(),
+                "{what}: {} of {m} samples not bit-identical: {:?}",
+                differ.len(),
+                &differ[..differ.len().min(10)]
+            );
+        }
         let (differ, outside_band) = compare(&cpu, &got, tol);
+        if differ > 0 {
+            // Shown with --nocapture: how far a run off lavapipe's f64 path is from the CPU.
+            eprintln!("{what}: {differ} of {m} classes differ, {outside_band} outside the band {tol:e}");
+        }
         assert!(differ * 1000 <= m, "{what}: {differ} of {m} classes differ");
         assert_eq!(
             outside_band, 0,
@@ -122,16 +157,8 @@ fn classes_agree_with_the_cpu_body(gpu: &Backend, configurations: Vec<Configurat
     }
 }
 
-#[test]
-fn gpu_nd_classes_agree_with_the_cpu_body() {
-    let Some(gpu) = gpu() else { return };
-    classes_agree_with_the_cpu_body(&gpu, configurations());
-}
-
-#[test]
-fn gpu_nd_workgroup_layout_classes_agree_with_the_cpu_body() {
-    let Some(gpu) = gpu_workgroup() else { return };
-    classes_agree_with_the_cpu_body(&gpu, configurations());
+fn nd_classes_agree_with_the_cpu_body(gpu: &Backend) {
+    classes_agree_with_the_cpu_body(gpu, configurations());
 }
 
 /// Sizes past what one invocation can run on a software adapter: Gaussian, continuous
@@ -155,7 +182,7 @@ fn large_configurations() -> Vec<Configuration> {
                 continuous_vectors(&x, n, own);
             }
         }
-        out.push((format!("{kind} p={p} N={n}"), p, n, INPUT_VECTORS, v, Vec::new()));
+        out.push((format!("{kind} p={p} N={n}"), p, n, NdInput::Vectors, v, Vec::new()));
     }
     out.push(grid_configuration(20, 60, 60));
     out
@@ -177,9 +204,15 @@ fn gpu_nd_large_tests_agree_with_the_cpu_body_on_both_layouts() {
         continuous_point(21, p, s as u64, &mut x);
         continuous_vectors(&x, n, &mut v[s * n * p..(s + 1) * n * p]);
     }
-    let cpu = run(&Backend::Cpu, p, n, m, INPUT_VECTORS, &v, &[]);
-    let got = run(&auto, p, n, m, INPUT_VECTORS, &v, &[]);
+    let cpu = run(&Backend::Cpu, p, n, m, NdInput::Vectors, &v, &[]);
+    let got = run(&auto, p, n, m, NdInput::Vectors, &v, &[]);
     assert_eq!(cpu.0, got.0, "p=64 N=1024 codes");
+    if bit_exact(&auto) {
+        assert!(
+            not_bit_identical(&cpu, &got).is_empty(),
+            "p=64 N=1024 margins {cpu:?} {got:?}"
+        );
+    }
     for s in 0..m {
         assert!(
             cpu.1[s] > 0.0 && (cpu.1[s] - got.1[s]).abs() <= auto.margin_tol(),
@@ -195,7 +228,11 @@ fn gpu_nd_workgroup_layout_search_matches_the_cpu_body() {
     let Some(wg) = gpu_workgroup() else { return };
     let (what, p, n, input, data, idx) = large_configurations().swap_remove(2);
     let m = data.len() / (n * p);
-    let params = nd_params(p, n, m, input, true, p as u32 + 1, n as u32, Hull::Strict);
+    let task = NdTask::Search {
+        lo: p as u32 + 1,
+        hi: n as u32,
+    };
+    let params = InteriorNdParams::new(p, n, m, input, task, Hull::Strict);
     let mut out = Vec::new();
     for b in [&Backend::Cpu, &wg] {
         let (mut codes, mut margins) = (vec![0u32; 2 * m], vec![0.0; m]);
@@ -209,22 +246,21 @@ fn gpu_nd_workgroup_layout_search_matches_the_cpu_body() {
         "{what}: {found:?}"
     );
 }
-#[test]
-fn gpu_nd_counts_equal_on_the_2d_and_3d_grids() {
-    let Some(gpu) = gpu() else { return };
+fn nd_counts_equal_on_the_2d_and_3d_grids(gpu: &Backend) {
+    // Every cell, and (below) one per symmetry orbit.
     for (spacing, dims, modes) in [("5um", 2usize, vec![3u32, 5, 10, 20]), ("20um", 3, vec![3, 5, 9])] {
         let g = grid(spacing, dims);
         for n in modes {
             let m = ModeSet::first(n).unwrap();
             let a = run_full_grid(&Backend::Cpu, &g, &m, NdVisit::Counts { fold: false }, &|_| {}).unwrap();
-            let b = run_full_grid(&gpu, &g, &m, NdVisit::Counts { fold: false }, &|_| {}).unwrap();
+            let b = run_full_grid(gpu, &g, &m, NdVisit::Counts { fold: false }, &|_| {}).unwrap();
             assert_eq!(a.counts, b.counts, "{spacing} p={dims} N={n}");
         }
     }
     // The 2-D counts through the n-D kernel are the paper's.
     let g = grid("5um", 2);
     let b = run_full_grid(
-        &gpu,
+        gpu,
         &g,
         &ModeSet::first(5).unwrap(),
         NdVisit::Counts { fold: true },
@@ -235,16 +271,11 @@ fn gpu_nd_counts_equal_on_the_2d_and_3d_grids() {
         (b.counts.get(Class::Interior), b.counts.controllable(Hull::Closed)),
         (14_696, 14_768)
     );
-}
-
-#[test]
-fn gpu_nd_workgroup_layout_counts_equal_on_the_2d_and_3d_grids() {
-    let Some(wg) = gpu_workgroup() else { return };
     for (spacing, dims, n) in [("5um", 2usize, 5u32), ("5um", 2, 20), ("20um", 3, 5)] {
         let g = grid(spacing, dims);
         let m = ModeSet::first(n).unwrap();
         let a = run_full_grid(&Backend::Cpu, &g, &m, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
-        let b = run_full_grid(&wg, &g, &m, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
+        let b = run_full_grid(gpu, &g, &m, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
         assert_eq!(a.counts, b.counts, "{spacing} p={dims} N={n}");
     }
 }
@@ -263,26 +294,23 @@ fn negative_control(gpu: &Backend) {
     let got = run(gpu, p, n, m, input, &flipped, &idx);
     let (differ, outside_band) = compare(&cpu, &got, gpu.margin_tol());
     assert!(differ > 100 && outside_band > 100, "{what}: only {differ} differ");
+    // And the bit-for-bit comparison sees it too.
+    assert!(not_bit_identical(&cpu, &got).len() >= differ, "{what}");
 }
 
-#[test]
-fn negative_control_gpu_comparison_catches_a_perturbed_input() {
-    let Some(gpu) = gpu() else { return };
-    negative_control(&gpu);
-}
-
-#[test]
-fn negative_control_workgroup_layout_comparison_catches_a_perturbed_input() {
-    let Some(gpu) = gpu_workgroup() else { return };
-    negative_control(&gpu);
-}
+on_both_gpu_layouts!(
+    nd_classes_agree_with_the_cpu_body,
+    nd_counts_equal_on_the_2d_and_3d_grids,
+    negative_control
+);
 
 #[test]
 fn gpu_nd_refuses_bindings_that_do_not_match_the_params() {
     // The kernels run without bounds checks, so the host checks what they will index.
     let Some(gpu) = gpu() else { return };
     let (_, p, n, input, data, mut idx) = grid_configuration(3, 20, 10);
-    let params = nd_params(p, n, 10, input, false, n as u32, n as u32, Hull::Strict);
+    let task = NdTask::Classify { n: n as u32 };
+    let params = InteriorNdParams::new(p, n, 10, input, task, Hull::Strict);
     let (mut codes, mut margins) = (vec![0u32; 20], vec![0.0; 10]);
     assert!(gpu.interior_nd(&params, &data, &idx, &mut codes, &mut margins).is_ok());
     let points = (data.len() / n) as u32;
@@ -293,7 +321,7 @@ fn gpu_nd_refuses_bindings_that_do_not_match_the_params() {
             .unwrap_err();
         assert!(err.contains(&format!("grid index {bad}")), "{err}");
     }
-    let short = nd_params(p, n, 10, INPUT_VECTORS, false, n as u32, n as u32, Hull::Strict);
+    let short = InteriorNdParams::new(p, n, 10, NdInput::Vectors, task, Hull::Strict);
     let err = gpu
         .interior_nd(&short, &data[..100], &[], &mut codes, &mut margins)
         .unwrap_err();
@@ -315,10 +343,13 @@ fn software_adapters_refuse_tests_past_their_loop_limit() {
     }
     use gridmap::gpu::interior_nd::{NdLayout, WG_MAX_DIMS, fits, layout_for};
     // One invocation cannot run p = 30, N = 64 here; the workgroup layout can, and auto takes it.
-    let err = fits(&g.ctx, NdLayout::Invocation, 30, 64).unwrap_err();
+    let err = fits(&g.ctx.caps, NdLayout::Invocation, 30, 64).unwrap_err().to_string();
     assert!(err.contains("65,535"), "{err}");
-    assert_eq!(layout_for(&g.ctx, NdLayout::Auto, 30, 64), Ok(NdLayout::Workgroup));
-    assert_eq!(layout_for(&g.ctx, NdLayout::Auto, 10, 20), Ok(NdLayout::Invocation));
+    assert_eq!(layout_for(&g.ctx.caps, NdLayout::Auto, 30, 64), Ok(NdLayout::Workgroup));
+    assert_eq!(
+        layout_for(&g.ctx.caps, NdLayout::Auto, 10, 20),
+        Ok(NdLayout::Invocation)
+    );
     assert!(gpu.nd_fits(30, 64).is_ok());
     // Past both: more particles than the workgroup layout holds.
     let p = WG_MAX_DIMS + 2;
@@ -327,7 +358,8 @@ fn software_adapters_refuse_tests_past_their_loop_limit() {
     // And the run itself refuses rather than returning wrong verdicts.
     let (p, n) = (p as usize, 2 * p as usize);
     let v = vec![1.0; p * n];
-    let params = nd_params(p, n, 1, INPUT_VECTORS, false, n as u32, n as u32, Hull::Strict);
+    let task = NdTask::Classify { n: n as u32 };
+    let params = InteriorNdParams::new(p, n, 1, NdInput::Vectors, task, Hull::Strict);
     let (mut c, mut mg) = (vec![0u32; 2], vec![0.0; 1]);
     assert!(gpu.interior_nd(&params, &v, &[], &mut c, &mut mg).is_err());
 }

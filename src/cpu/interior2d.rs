@@ -267,6 +267,12 @@ pub fn fold_cell(points: usize, r: usize, c: usize) -> Option<(usize, usize, u64
     Some((i1, i2, w(i1) * w(i2) * if i1 == i2 { 1 } else { 2 }))
 }
 
+/// Rows the dispatches of a counts-only run cover: every grid row, or the
+/// `ceil(ceil(points / 2) / 2)` rows of the folded rectangle (`fold_cell`).
+pub fn dispatch_rows(points: usize, fold: bool) -> usize {
+    if fold { points.div_ceil(2).div_ceil(2) } else { points }
+}
+
 /// One dispatch, counts only (the rows of the fundamental domain when folded).
 pub fn interior2d_counts(params: &Interior2dParams, axis: &[f64]) -> ClassCounts {
     let mut counts = ClassCounts::default();

@@ -25,7 +25,9 @@
 //! These are the classes of the two-particle kernel `interior2d`, cell for cell (a test).
 //!
 //! Mirrors (same steps, constants, bindings 0..6; change all three together):
-//! `shaders/interior_nd.wgsl` (one invocation per sample) and `shaders/interior_nd_wg.wgsl`
+//! `shaders/interior_nd.wgsl` (one invocation per sample) and `shaders/interior_nd_wg.wgsl`,
+//! each behind `shaders/interior_nd_common.wgsl` (their shared constants, class codes, uniform
+//! block, bindings 0..6, `fetch` and `class_of_margin`)
 //! (one workgroup per sample: the loops over rows and columns shared among 64 lanes, the
 //! scans for pivots and entering/leaving variables as reductions with the same tie-breaks,
 //! resumable across dispatches through a state buffer, bindings 7..9).
@@ -95,6 +97,75 @@ pub struct InteriorNdParams {
     /// Reals of scratch per invocation (`scratch_len(dims, n_hi)`).
     pub scratch_stride: u32,
     pub _pad: [u32; 3],
+}
+
+/// What binding 1 of `interior_nd` holds for a dispatch (`InteriorNdParams::input`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NdInput {
+    /// Every sample's own vectors (`samples * stride * dims`; `INPUT_VECTORS`).
+    Vectors,
+    /// The axis table (`points * stride`), gathered through `samples * dims` 1-based grid
+    /// indices in binding 2 (`INPUT_GRID`).
+    GridIndices,
+}
+
+impl NdInput {
+    /// The code the kernels read.
+    pub const fn code(self) -> u32 {
+        match self {
+            NdInput::Vectors => INPUT_VECTORS,
+            NdInput::GridIndices => INPUT_GRID,
+        }
+    }
+}
+
+/// Which vectors of each sample a dispatch decides on (`InteriorNdParams::search`, `n_lo`,
+/// `n_hi`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NdTask {
+    /// The class of the first `n` vectors.
+    Classify { n: u32 },
+    /// The class of the first `hi` vectors, and the smallest N in `lo..=hi` whose first N
+    /// vectors count under the hull (`first_controllable`).
+    Search { lo: u32, hi: u32 },
+}
+
+impl InteriorNdParams {
+    /// The dispatch parameters for `samples` samples of `stride` vectors in R^dims.
+    pub fn new(
+        dims: usize,
+        stride: usize,
+        samples: usize,
+        input: NdInput,
+        task: NdTask,
+        hull: Hull,
+    ) -> InteriorNdParams {
+        let (search, n_lo, n_hi) = match task {
+            NdTask::Classify { n } => (false, n, n),
+            NdTask::Search { lo, hi } => (true, lo, hi),
+        };
+        InteriorNdParams {
+            dims: dims as u32,
+            stride: stride as u32,
+            samples: samples as u32,
+            input: input.code(),
+            search: search as u32,
+            n_lo,
+            n_hi,
+            closed: (hull == Hull::Closed) as u32,
+            scratch_stride: scratch_len(dims, n_hi as usize) as u32,
+            _pad: [0; 3],
+        }
+    }
+
+    /// What binding 1 holds (any code but `INPUT_GRID` reads as vectors, as in the kernels).
+    pub fn input(&self) -> NdInput {
+        if self.input == INPUT_GRID {
+            NdInput::GridIndices
+        } else {
+            NdInput::Vectors
+        }
+    }
 }
 
 /// Reals of scratch one invocation needs for `n` vectors in R^dims.

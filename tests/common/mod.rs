@@ -27,6 +27,18 @@ macro_rules! on_the_workgroup_layout {
     };
 }
 
+/// Test bodies on the GPU on both layouts of the n-dimensional kernel: the one `auto` picks
+/// (`gpu::body`) and one workgroup per sample (`gpu_workgroup::body`).
+#[allow(unused_macros)]
+macro_rules! on_both_gpu_layouts {
+    ($($body:ident),*) => {
+        mod gpu {
+            $(#[test] fn $body() { if let Some(b) = crate::common::gpu() { super::$body(&b); } })*
+        }
+        on_the_workgroup_layout!($($body),*);
+    };
+}
+
 use gridmap::backend::Backend;
 use gridmap::grid::Grid;
 use gridmap::model::ModeSet;

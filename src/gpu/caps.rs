@@ -1,0 +1,88 @@
+//! What the host needs to know about a device, as plain numbers: the limits that size the
+//! dispatches and allocations, the precision and whether the adapter is a software one. The
+//! sizing and layout rules (`interior2d::chunk_rows`, `interior_nd::batch_samples`,
+//! `interior_nd::layout_for`) are functions of this struct alone, so tests construct one for
+//! any adapter without opening it.
+
+/// The limits and properties of one device that the kernels' hosts depend on.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct DeviceCaps {
+    /// The adapter's name, for messages.
+    pub name: String,
+    pub max_storage_buffer_binding_size: u64,
+    pub max_buffer_size: u64,
+    pub max_compute_workgroups_per_dimension: u32,
+    pub max_compute_invocations_per_workgroup: u32,
+    /// The kernels run in f64 (SHADER_F64), else in f32.
+    pub f64: bool,
+    /// A software adapter (llvmpipe/lavapipe): loop budget, no barriers in `interior2d`.
+    pub software: bool,
+}
+
+impl DeviceCaps {
+    /// The caps of a device opened with `limits`.
+    pub fn new(name: &str, limits: &wgpu::Limits, f64: bool, software: bool) -> DeviceCaps {
+        DeviceCaps {
+            name: name.to_string(),
+            max_storage_buffer_binding_size: limits.max_storage_buffer_binding_size,
+            max_buffer_size: limits.max_buffer_size,
+            max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
+            max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
+            f64,
+            software,
+        }
+    }
+
+    /// The largest buffer a kernel can bind as storage on this device, in bytes.
+    pub fn max_binding(&self) -> u64 {
+        self.max_storage_buffer_binding_size.min(self.max_buffer_size)
+    }
+
+    /// Bytes of one `real` of the kernels.
+    pub fn real_bytes(&self) -> u64 {
+        if self.f64 { 8 } else { 4 }
+    }
+}
+
+/// Caps of two published adapters, for the sizing tests.
+#[cfg(test)]
+pub(crate) mod published {
+    use super::DeviceCaps;
+
+    /// Mesa's lavapipe (Debian 12's Mesa 22.3.6, `vulkaninfo`): maxStorageBufferRange
+    /// 128 MiB, maxMemoryAllocationSize 2 GiB (wgpu-hal caps the buffer size at 2^31 - 1 on
+    /// Linux), 65,535 workgroups per dimension, 1,024 invocations per workgroup, shaderFloat64.
+    pub fn lavapipe() -> DeviceCaps {
+        DeviceCaps {
+            name: "llvmpipe (LLVM 15.0.6, 256 bits)".into(),
+            max_storage_buffer_binding_size: 128 << 20,
+            max_buffer_size: (1 << 31) - 1,
+            max_compute_workgroups_per_dimension: 65_535,
+            max_compute_invocations_per_workgroup: 1024,
+            f64: true,
+            software: true,
+        }
+    }
+
+    /// An NVIDIA H100's published Vulkan limits (maxStorageBufferRange 2^32 - 1,
+    /// maxComputeWorkGroupCount 2^31 - 1 x 65,535 x 65,535, maxComputeWorkGroupInvocations
+    /// 1,024, maintenance4 maxBufferSize 2^40, shaderFloat64) as wgpu-hal 30 turns them into
+    /// wgpu limits: the binding range clamped to 2^31 - 1, the workgroup count to the least
+    /// of the three dimensions.
+    pub fn h100() -> DeviceCaps {
+        DeviceCaps {
+            name: "NVIDIA H100 PCIe".into(),
+            max_storage_buffer_binding_size: (1 << 31) - 1,
+            max_buffer_size: 1 << 40,
+            max_compute_workgroups_per_dimension: 65_535,
+            max_compute_invocations_per_workgroup: 1024,
+            f64: true,
+            software: false,
+        }
+    }
+
+    /// The same adapter without SHADER_F64 (the kernels' f32 build).
+    pub fn without_f64(caps: DeviceCaps) -> DeviceCaps {
+        DeviceCaps { f64: false, ..caps }
+    }
+}
