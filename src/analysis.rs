@@ -3,8 +3,9 @@
 
 use crate::backend::{Backend, BackendInfo};
 use crate::class::{Class, ClassCounts, Hull};
+use crate::gpu::error::GpuError;
 use crate::grid::{AxisTable, Grid};
-use crate::model::{ModeSet, Physics};
+use crate::model::{ModeSet, ModeSetError, Physics};
 use serde::Serialize;
 use std::time::{Duration, Instant};
 
@@ -52,7 +53,7 @@ pub fn run_map(
     modes: &ModeSet,
     visit: Visit,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<MapOutcome, String> {
+) -> Result<MapOutcome, RunError> {
     let start = Instant::now();
     let axis = AxisTable::new(grid, modes);
     let p = grid.points as usize;
@@ -77,10 +78,20 @@ pub fn run_mode_counts(
     to: u32,
     fold: bool,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<Vec<ClassCounts>, String> {
-    let modes = ModeSet::first(to).map_err(|e| e.to_string())?;
+) -> Result<Vec<ClassCounts>, RunError> {
+    let modes = ModeSet::first(to)?;
     let axis = AxisTable::new(grid, &modes);
     Ok(backend.interior2d_prefixes(grid.points as usize, &axis, fold && grid.is_symmetric(), progress))
+}
+
+/// Why an analysis did not run to its end: the GPU failed (the CPU path does not fail), or a
+/// mode count is out of range.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Modes(#[from] ModeSetError),
 }
 
 #[derive(Serialize)]

@@ -6,6 +6,7 @@ use crate::class::ClassCounts;
 use crate::cpu::interior_nd::{InteriorNdParams, interior_nd};
 use crate::cpu::interior2d::{Interior2dParams, interior2d, interior2d_counts, interior2d_prefixes};
 use crate::gpu::GpuContext;
+use crate::gpu::error::GpuError;
 use crate::gpu::interior_nd::{InteriorNdKernel, NdLayout};
 use crate::gpu::interior2d::{Dispatch, Interior2dKernel};
 use crate::grid::AxisTable;
@@ -24,8 +25,8 @@ pub struct GpuBackend {
 }
 
 impl GpuBackend {
-    pub fn new(ctx: GpuContext) -> Result<GpuBackend, String> {
-        let interior2d = Interior2dKernel::new(&ctx).map_err(|e| e.to_string())?;
+    pub fn new(ctx: GpuContext) -> Result<GpuBackend, GpuError> {
+        let interior2d = Interior2dKernel::new(&ctx)?;
         Ok(GpuBackend {
             ctx,
             interior2d,
@@ -41,8 +42,8 @@ impl GpuBackend {
     }
 
     /// The first adapter matching `filter` (software adapters only with `allow_software`).
-    pub fn open(filter: Option<&str>, allow_software: bool) -> Result<GpuBackend, String> {
-        GpuBackend::new(GpuContext::open(filter, allow_software).map_err(|e| e.to_string())?)
+    pub fn open(filter: Option<&str>, allow_software: bool) -> Result<GpuBackend, GpuError> {
+        GpuBackend::new(GpuContext::open(filter, allow_software)?)
     }
 
     /// `interior2d` with at most `max_chunk_rows` rows per dispatch (tests cross chunk
@@ -54,20 +55,18 @@ impl GpuBackend {
         classes: Option<&mut [u8]>,
         fold: bool,
         max_chunk_rows: u64,
-    ) -> Result<ClassCounts, String> {
-        self.interior2d
-            .run(
-                &self.ctx,
-                points,
-                axis,
-                classes,
-                Dispatch {
-                    fold,
-                    max_chunk_rows: Some(max_chunk_rows),
-                },
-                &|_| {},
-            )
-            .map_err(|e| e.to_string())
+    ) -> Result<ClassCounts, GpuError> {
+        self.interior2d.run(
+            &self.ctx,
+            points,
+            axis,
+            classes,
+            Dispatch {
+                fold,
+                max_chunk_rows: Some(max_chunk_rows),
+            },
+            &|_| {},
+        )
     }
 }
 
@@ -139,7 +138,7 @@ impl Backend {
         indices: &[u32],
         codes: &mut [u32],
         margins: &mut [f64],
-    ) -> Result<(), String> {
+    ) -> Result<(), GpuError> {
         match self {
             Backend::Cpu => {
                 interior_nd(params, vectors, indices, codes, margins);
@@ -147,8 +146,7 @@ impl Backend {
             }
             Backend::Gpu(g) => g
                 .interior_nd
-                .run(&g.ctx, g.nd_layout, params, vectors, indices, codes, margins)
-                .map_err(|e| e.to_string()),
+                .run(&g.ctx, g.nd_layout, params, vectors, indices, codes, margins),
         }
     }
 
@@ -161,12 +159,10 @@ impl Backend {
     }
 
     /// Whether `interior_nd` can classify `n` vectors in R^dims here (`Err` says why not).
-    pub fn nd_fits(&self, dims: u32, n: u32) -> Result<(), String> {
+    pub fn nd_fits(&self, dims: u32, n: u32) -> Result<(), GpuError> {
         match self {
             Backend::Cpu => Ok(()),
-            Backend::Gpu(g) => {
-                crate::gpu::interior_nd::fits(&g.ctx.caps, g.nd_layout, dims, n).map_err(|e| e.to_string())
-            }
+            Backend::Gpu(g) => crate::gpu::interior_nd::fits(&g.ctx.caps, g.nd_layout, dims, n),
         }
     }
 
@@ -195,7 +191,7 @@ impl Backend {
         axis: &AxisTable,
         classes: &mut [u8],
         progress: &(dyn Fn(u64) + Sync),
-    ) -> Result<ClassCounts, String> {
+    ) -> Result<ClassCounts, GpuError> {
         match self {
             Backend::Cpu => Ok(classes
                 .par_chunks_mut(ROWS_PER_DISPATCH * points)
@@ -210,8 +206,7 @@ impl Backend {
                 .reduce(ClassCounts::default, ClassCounts::merge)),
             Backend::Gpu(g) => g
                 .interior2d
-                .run(&g.ctx, points, axis, Some(classes), Dispatch::default(), progress)
-                .map_err(|e| e.to_string()),
+                .run(&g.ctx, points, axis, Some(classes), Dispatch::default(), progress),
         }
     }
 
@@ -224,7 +219,7 @@ impl Backend {
         axis: &AxisTable,
         fold: bool,
         progress: &(dyn Fn(u64) + Sync),
-    ) -> Result<ClassCounts, String> {
+    ) -> Result<ClassCounts, GpuError> {
         match self {
             Backend::Cpu => Ok(Self::dispatches(points, fold)
                 .into_par_iter()
@@ -235,20 +230,17 @@ impl Backend {
                     counts
                 })
                 .reduce(ClassCounts::default, ClassCounts::merge)),
-            Backend::Gpu(g) => g
-                .interior2d
-                .run(
-                    &g.ctx,
-                    points,
-                    axis,
-                    None,
-                    Dispatch {
-                        fold,
-                        max_chunk_rows: None,
-                    },
-                    progress,
-                )
-                .map_err(|e| e.to_string()),
+            Backend::Gpu(g) => g.interior2d.run(
+                &g.ctx,
+                points,
+                axis,
+                None,
+                Dispatch {
+                    fold,
+                    max_chunk_rows: None,
+                },
+                progress,
+            ),
         }
     }
 
@@ -341,7 +333,7 @@ pub struct BackendPolicy {
 /// A backend that was asked for and did not open.
 #[derive(Debug, thiserror::Error)]
 #[error("--backend gpu: {0}")]
-pub struct NoGpu(pub String);
+pub struct NoGpu(pub GpuError);
 
 impl BackendPolicy {
     /// The backend for a job of `work` cell-modes, with the note saying which and why

@@ -116,7 +116,7 @@ pub fn run_full_grid(
     modes: &ModeSet,
     visit: NdVisit,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<NdOutcome, String> {
+) -> Result<NdOutcome, crate::analysis::RunError> {
     let start = Instant::now();
     let dims = grid.dims;
     assert!(dims >= 2, "the p-dimensional grid needs p >= 2");
@@ -137,7 +137,10 @@ pub fn run_full_grid(
     let mut pixels: Vec<u32> = Vec::with_capacity(BATCH_CELLS);
     let mut codes = vec![0u32; 2 * BATCH_CELLS];
     let mut margins = vec![0.0; BATCH_CELLS];
-    let mut flush = |indices: &mut Vec<u32>, weights: &mut Vec<u64>, pixels: &mut Vec<u32>| -> Result<(), String> {
+    let mut flush = |indices: &mut Vec<u32>,
+                     weights: &mut Vec<u64>,
+                     pixels: &mut Vec<u32>|
+     -> Result<(), crate::gpu::error::GpuError> {
         let m = weights.len();
         if m == 0 {
             return Ok(());

@@ -76,16 +76,13 @@ pub fn run_sweep(
     range: (u64, u64),
     method: Method,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<Vec<SweepCount>, String> {
+) -> Result<Vec<SweepCount>, crate::analysis::RunError> {
     let (n_lo, n_hi) = spec.modes;
     let width = (n_hi - n_lo + 1) as usize;
     let stride = n_hi as usize;
     // Grid samples gather their vectors from the exact axis table of modes 1..n_hi.
     let axis = match spec.positions {
-        Positions::Grid => Some(AxisTable::new(
-            &spec.grid,
-            &ModeSet::first(n_hi).map_err(|e| e.to_string())?,
-        )),
+        Positions::Grid => Some(AxisTable::new(&spec.grid, &ModeSet::first(n_hi)?)),
         Positions::Continuous => None,
     };
     let mut out = Vec::new();
@@ -189,7 +186,7 @@ pub fn run_wendel(
     samples: u64,
     seed: u64,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<ClassCounts, String> {
+) -> Result<ClassCounts, crate::gpu::error::GpuError> {
     let batch = batch_len(dims, n) as u64;
     let mut counts = ClassCounts::default();
     let mut vectors = Vec::new();

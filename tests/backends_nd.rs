@@ -318,19 +318,22 @@ fn gpu_nd_refuses_bindings_that_do_not_match_the_params() {
         idx[7] = bad;
         let err = gpu
             .interior_nd(&params, &data, &idx, &mut codes, &mut margins)
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(err.contains(&format!("grid index {bad}")), "{err}");
     }
     let short = InteriorNdParams::new(p, n, 10, NdInput::Vectors, task, Hull::Strict);
     let err = gpu
         .interior_nd(&short, &data[..100], &[], &mut codes, &mut margins)
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("values for 10 samples"), "{err}");
     let mut thin = params;
     thin.scratch_stride -= 1;
     let err = gpu
         .interior_nd(&thin, &data, &idx, &mut codes, &mut margins)
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("scratch stride"), "{err}");
 }
 
@@ -353,7 +356,7 @@ fn software_adapters_refuse_tests_past_their_loop_limit() {
     assert!(gpu.nd_fits(30, 64).is_ok());
     // Past both: more particles than the workgroup layout holds.
     let p = WG_MAX_DIMS + 2;
-    let err = gpu.nd_fits(p, 2 * p).unwrap_err();
+    let err = gpu.nd_fits(p, 2 * p).unwrap_err().to_string();
     assert!(err.contains("at most 128 particles"), "{err}");
     // And the run itself refuses rather than returning wrong verdicts.
     let (p, n) = (p as usize, 2 * p as usize);

@@ -178,12 +178,12 @@ pub(crate) fn open_backend(policy: &BackendPolicy, work: f64) -> Result<Backend,
 
 /// Runs `job` under the policy (a failed GPU run under `auto` reruns on the CPU), its note
 /// shown.
-pub(crate) fn run_job<T>(
+pub(crate) fn run_job<T, E: std::fmt::Display>(
     policy: &BackendPolicy,
     backend: Backend,
-    job: impl Fn(&Backend) -> Result<T, String>,
+    job: impl Fn(&Backend) -> Result<T, E>,
 ) -> Result<(T, Backend), AppError> {
-    let (v, backend, said) = policy.run(backend, job).map_err(AppError::Failed)?;
+    let (v, backend, said) = policy.run(backend, job).map_err(error::failed)?;
     if let Some(text) = said {
         note(&text);
     }

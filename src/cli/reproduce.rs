@@ -226,7 +226,6 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Resul
     Ok(())
 }
 
-
 /// The JSON each named step printed.
 fn read_results(outputs: &HashMap<StepName, String>) -> Result<Results, AppError> {
     let get = |name: StepName| -> Result<Value, AppError> {
