@@ -86,73 +86,30 @@ pub fn run_sweep(
         Positions::Continuous => None,
     };
     let mut out = Vec::new();
-    let (mut indices, mut vectors) = (Vec::<u32>::new(), Vec::<f64>::new());
+    let mut batch = Batch::default();
     for p in spec.particles.0..=spec.particles.1 {
         let dims = p as usize;
-        let batch = batch_len(dims, stride) as u64;
+        let size = batch_len(dims, stride) as u64;
         // first[j]: samples whose smallest controllable N is n_lo + j (threshold search);
         // controllable[j]: samples controllable with n_lo + j modes (direct).
         let mut first = vec![0u64; width];
         let mut controllable = vec![0u64; width];
         let mut start = range.0;
         while start < range.1 {
-            let m = batch.min(range.1 - start) as usize;
-            let data: &[f64] = match &axis {
-                Some(axis) => {
-                    indices.resize(m * dims, 0);
-                    indices.par_chunks_mut(dims).enumerate().for_each_init(
-                        || vec![0u64; dims],
-                        |k, (s, row)| {
-                            grid_point(spec.seed, dims, start + s as u64, spec.grid.points, k);
-                            for (o, &ki) in row.iter_mut().zip(k.iter()) {
-                                *o = ki as u32;
-                            }
-                        },
-                    );
-                    &axis.values
-                }
-                None => {
-                    vectors.resize(m * stride * dims, 0.0);
-                    vectors.par_chunks_mut(stride * dims).enumerate().for_each_init(
-                        || vec![0.0; dims],
-                        |x, (s, set)| {
-                            continuous_point(spec.seed, dims, start + s as u64, x);
-                            continuous_vectors(x, stride, set);
-                        },
-                    );
-                    &vectors
-                }
-            };
+            let m = size.min(range.1 - start) as usize;
+            batch.fill(spec, axis.as_ref(), dims, stride, start, m);
+            let data = axis.as_ref().map_or(&batch.vectors[..], |a| &a.values[..]);
             let input = if axis.is_some() {
                 NdInput::GridIndices
             } else {
                 NdInput::Vectors
             };
-            let mut codes = vec![0u32; 2 * m];
-            let mut margins = vec![0.0; m];
-            match method {
-                Method::Threshold => {
-                    let task = NdTask::Search { lo: n_lo, hi: n_hi };
-                    let params = InteriorNdParams::new(dims, stride, m, input, task, spec.hull);
-                    backend.interior_nd(&params, data, &indices, &mut codes, &mut margins)?;
-                    for c in codes.chunks(2) {
-                        if c[1] != 0 {
-                            first[(c[1] - n_lo) as usize] += 1;
-                        }
-                    }
-                }
-                Method::Direct => {
-                    for (j, count) in controllable.iter_mut().enumerate() {
-                        let n = n_lo + j as u32;
-                        let params = InteriorNdParams::new(dims, stride, m, input, NdTask::Classify { n }, spec.hull);
-                        backend.interior_nd(&params, data, &indices, &mut codes, &mut margins)?;
-                        *count += codes
-                            .chunks(2)
-                            .filter(|c| spec.hull.counts(Class::from_code(c[0] as u8)))
-                            .count() as u64;
-                    }
-                }
-            }
+            let counts = match method {
+                Method::Threshold => &mut first,
+                Method::Direct => &mut controllable,
+            };
+            let shape = (dims, stride, m, input);
+            classify_batch(backend, spec, method, shape, data, &batch.indices, counts)?;
             progress(m as u64);
             start += m as u64;
         }
@@ -176,6 +133,81 @@ pub fn run_sweep(
         );
     }
     Ok(out)
+}
+
+/// One host batch of samples: grid indices into the axis table, or continuous vectors.
+#[derive(Default)]
+struct Batch {
+    indices: Vec<u32>,
+    vectors: Vec<f64>,
+}
+
+impl Batch {
+    /// Samples `start..start + m` of `dims` particles, each from its own random stream.
+    fn fill(&mut self, spec: &SweepSpec, axis: Option<&AxisTable>, dims: usize, stride: usize, start: u64, m: usize) {
+        if axis.is_some() {
+            self.indices.resize(m * dims, 0);
+            self.indices.par_chunks_mut(dims).enumerate().for_each_init(
+                || vec![0u64; dims],
+                |k, (s, row)| {
+                    grid_point(spec.seed, dims, start + s as u64, spec.grid.points, k);
+                    for (o, &ki) in row.iter_mut().zip(k.iter()) {
+                        *o = ki as u32;
+                    }
+                },
+            );
+        } else {
+            self.vectors.resize(m * stride * dims, 0.0);
+            self.vectors.par_chunks_mut(stride * dims).enumerate().for_each_init(
+                || vec![0.0; dims],
+                |x, (s, set)| {
+                    continuous_point(spec.seed, dims, start + s as u64, x);
+                    continuous_vectors(x, stride, set);
+                },
+            );
+        }
+    }
+}
+
+/// Classifies one batch of `m` samples: the threshold search adds each sample's smallest
+/// controllable N to `counts[N - n_lo]`; the direct method adds, for every N, the samples
+/// controllable with N modes.
+fn classify_batch(
+    backend: &Backend,
+    spec: &SweepSpec,
+    method: Method,
+    (dims, stride, m, input): (usize, usize, usize, NdInput),
+    data: &[f64],
+    indices: &[u32],
+    counts: &mut [u64],
+) -> Result<(), crate::gpu::error::GpuError> {
+    let (n_lo, n_hi) = spec.modes;
+    let mut codes = vec![0u32; 2 * m];
+    let mut margins = vec![0.0; m];
+    match method {
+        Method::Threshold => {
+            let task = NdTask::Search { lo: n_lo, hi: n_hi };
+            let params = InteriorNdParams::new(dims, stride, m, input, task, spec.hull);
+            backend.interior_nd(&params, data, indices, &mut codes, &mut margins)?;
+            for c in codes.chunks(2) {
+                if c[1] != 0 {
+                    counts[(c[1] - n_lo) as usize] += 1;
+                }
+            }
+        }
+        Method::Direct => {
+            for (j, count) in counts.iter_mut().enumerate() {
+                let n = n_lo + j as u32;
+                let params = InteriorNdParams::new(dims, stride, m, input, NdTask::Classify { n }, spec.hull);
+                backend.interior_nd(&params, data, indices, &mut codes, &mut margins)?;
+                *count += codes
+                    .chunks(2)
+                    .filter(|c| spec.hull.counts(Class::from_code(c[0] as u8)))
+                    .count() as u64;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Classes of `samples` sets of `n` i.i.d. Gaussian vectors in R^dims, on `backend`.

@@ -63,41 +63,48 @@ pub fn figure(graph: &ControllabilityGraph, sccs: &Sccs) -> io::Result<RgbImage>
             )
             .map_err(plot_error)?;
         }
-        let mut entries: Vec<([u8; 3], String)> = sccs.components[..coloured]
-            .iter()
-            .enumerate()
-            .map(|(i, m)| (PALETTE[i], format!("SCC {}: {} vertices", i + 1, m.len())))
-            .collect();
-        let rest = sccs.components.len() - coloured;
-        if rest > 0 {
-            let n: usize = sccs.components[coloured..].iter().map(Vec::len).sum();
-            let plural = |k: usize, one: &str, many: &str| format!("{k} {}", if k == 1 { one } else { many });
-            entries.push((
-                OTHER,
-                format!(
-                    "{} of {}",
-                    plural(rest, "other SCC", "other SCCs"),
-                    plural(n, "vertex", "vertices")
-                ),
-            ));
-        }
-        let count = |f: fn(&Witness) -> bool| graph.edges.iter().filter(|e| f(&e.witness)).count();
-        let notes = vec![
-            format!(
-                "{} vertices (E^{}), {} edges",
-                graph.vertices.len(),
-                spec.modes,
-                graph.edges.len()
-            ),
-            format!("  step 1: {}", count(|w| matches!(w, Witness::Settle { .. }))),
-            format!("  switching: {}", count(|w| matches!(w, Witness::Switch { .. }))),
-            format!("  paper: {}", count(|w| matches!(w, Witness::Paper))),
-            format!("largest SCC: {} vertices", sccs.largest()),
-            "grey lines: x = 1/2 and the diagonal".into(),
-        ];
+        let (entries, notes) = legend_text(graph, sccs, coloured);
         legend(&right, "Strongly connected components", &entries, &notes, 90)?;
         root.present().map_err(plot_error)?;
     }
     // Cannot fail: `buf` was allocated above as exactly w * h * 3 bytes.
     Ok(RgbImage::from_raw(w, h, buf).expect("buffer sized for the image"))
+}
+
+/// The legend: one entry per coloured SCC and one for the rest, and the edge counts.
+fn legend_text(graph: &ControllabilityGraph, sccs: &Sccs, coloured: usize) -> (Vec<([u8; 3], String)>, Vec<String>) {
+    let spec = graph.spec;
+    let mut entries: Vec<([u8; 3], String)> = sccs.components[..coloured]
+        .iter()
+        .enumerate()
+        .map(|(i, m)| (PALETTE[i], format!("SCC {}: {} vertices", i + 1, m.len())))
+        .collect();
+    let rest = sccs.components.len() - coloured;
+    if rest > 0 {
+        let n: usize = sccs.components[coloured..].iter().map(Vec::len).sum();
+        let plural = |k: usize, one: &str, many: &str| format!("{k} {}", if k == 1 { one } else { many });
+        entries.push((
+            OTHER,
+            format!(
+                "{} of {}",
+                plural(rest, "other SCC", "other SCCs"),
+                plural(n, "vertex", "vertices")
+            ),
+        ));
+    }
+    let count = |f: fn(&Witness) -> bool| graph.edges.iter().filter(|e| f(&e.witness)).count();
+    let notes = vec![
+        format!(
+            "{} vertices (E^{}), {} edges",
+            graph.vertices.len(),
+            spec.modes,
+            graph.edges.len()
+        ),
+        format!("  step 1: {}", count(|w| matches!(w, Witness::Settle { .. }))),
+        format!("  switching: {}", count(|w| matches!(w, Witness::Switch { .. }))),
+        format!("  paper: {}", count(|w| matches!(w, Witness::Paper))),
+        format!("largest SCC: {} vertices", sccs.largest()),
+        "grey lines: x = 1/2 and the diagonal".into(),
+    ];
+    (entries, notes)
 }
