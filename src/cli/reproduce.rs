@@ -50,6 +50,7 @@ enum StepName {
     NoDiag,
     WithDiag,
     Switching,
+    Continuous,
 }
 
 /// One step: the figure it makes (none for a table), and its arguments.
@@ -66,7 +67,9 @@ fn steps(dir: &Path, samples: u64, seed: u64) -> Vec<Step> {
     use StepName::*;
     let sweep = format!("sweep --particles 2-10 --modes 2-20 --samples {samples} --seed {seed} --json");
     // (name, figure, file, has a GPU path, arguments)
-    let table: [(StepName, &str, &str, bool, &str); 10] = [
+    let continuous =
+        format!("sweep --particles 10 --modes 20 --samples {samples} --seed {seed} --positions continuous --json");
+    let table: [(StepName, &str, &str, bool, &str); 11] = [
         (Map, "fig:grid", "fig_grid.png", true, "--modes 5 --spacing 5um --json"),
         (
             Modes,
@@ -125,6 +128,13 @@ fn steps(dir: &Path, samples: u64, seed: u64) -> Vec<Step> {
             "fig_switching_N9.png",
             false,
             "graph --modes 9 --switching --region quarter --json",
+        ),
+        (
+            Continuous,
+            "fig:multiple_part (p = 10, N = 20, continuous positions)",
+            "",
+            true,
+            &continuous,
         ),
     ];
     table
@@ -241,5 +251,6 @@ fn read_results(outputs: &HashMap<StepName, String>) -> Result<Results, AppError
         no_diag: get(StepName::NoDiag)?,
         with_diag: get(StepName::WithDiag)?,
         switching: get(StepName::Switching)?,
+        continuous: get(StepName::Continuous)?,
     })
 }
