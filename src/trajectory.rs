@@ -41,14 +41,16 @@ pub struct Trajectories {
 
 impl Trajectories {
     /// Runs `schedules[i]` from `starts[i]` (one schedule may serve every start), listing the
-    /// regions of attraction of modes `1..=through` each step passes.
+    /// regions of attraction of modes `1..=through` each step passes. `physics` holds one
+    /// energy per mode `1..=max(largest mode played, through)`.
     ///
     /// ```
     /// use gridmap::dynamics::{Hold, Step};
     /// use gridmap::equilibria::frac;
     /// use gridmap::model::Physics;
     /// use gridmap::trajectory::Trajectories;
-    /// let physics = Physics::with_defaults(2, 1).unwrap();
+    /// // One energy per mode up to the largest played or listed (`through` = 3).
+    /// let physics = Physics::with_defaults(2, 3).unwrap();
     /// let settle = vec![Step { mode: 1, hold: Hold::UntilSettled }];
     /// let t = Trajectories::simulate(&[vec![frac(1, 6), frac(1, 6)]], &[settle], &physics, 3);
     /// assert_eq!(t.runs[0].end_exact().unwrap().label(), "E1(1,1)");
