@@ -57,11 +57,19 @@ fn quick_reproduce_writes_every_figure_and_exact_numbers() {
     assert_eq!(n5["strict"], "58.13 % (14696 cells)");
     assert_eq!(n5["closed"], "58.42 % (14768 cells)");
     assert_eq!(n5["agrees"], true);
-    let n10 = row("fig:grid", "N = 10");
+    // "10 modes achieve 80 %" is a threshold claim: gridmap's first N reaching 80 % is 11
+    // under either hull (the modes table, tests/cli.rs), so it does not agree.
+    let n10 = row("fig:grid", "10 modes reach 80 %");
     assert_eq!(
         (n10["strict"].as_str(), n10["closed"].as_str()),
-        (Some("78.19 %"), Some("78.48 %"))
+        (Some("N = 10: 78.19 %"), Some("N = 10: 78.48 %"))
     );
+    assert_eq!(n10["gridmap"], "first N reaching 80 %: 11 (strict), 11 (closed)");
+    assert_eq!(n10["agrees"], false);
+    // The continuous-position row: near 1 - p/N, so the paper's "below 30 %" does not hold.
+    let cont = row("fig:multiple_part", "continuous");
+    assert_eq!(cont["gridmap"], "1 - p/N = 50.00 %");
+    assert_eq!(cont["agrees"], false);
     assert_eq!(
         row("fig:noDiag", "mutually reachable")["gridmap"],
         "20 vertices in 1 SCC(s)"
@@ -73,12 +81,33 @@ fn quick_reproduce_writes_every_figure_and_exact_numbers() {
         four["gridmap"].as_str().unwrap().starts_with("58 vertices in 2 SCCs"),
         "{four}"
     );
-    // Sampled values: inside their own Wilson interval, and the disagreements say why.
+    // Sampled values: inside their own Wilson interval, which is Wilson's for 300 samples
+    // (--quick) recomputed here; and the disagreements say why.
+    let mut sampled = 0;
     for r in rows {
         if r["agrees"] == false {
             assert!(!r["note"].as_str().unwrap().is_empty(), "{r} disagrees without a note");
         }
+        let text = r["strict"].as_str().unwrap_or("");
+        let Some((value, interval)) = text.split_once(" % (95 % Wilson ") else {
+            continue;
+        };
+        let (lo, hi) = interval.trim_end_matches(" %)").split_once('-').unwrap();
+        let (v, lo, hi): (f64, f64, f64) = (value.parse().unwrap(), lo.parse().unwrap(), hi.parse().unwrap());
+        assert!(lo <= v && v <= hi, "{r}: {v} outside {lo}-{hi}");
+        let count = (v * 3.0).round() as u64; // percent of 300 samples
+        let (wl, wh) = gridmap::statistics::wilson_interval(count, 300, gridmap::statistics::Z_95);
+        assert_eq!(
+            (format!("{:.1}", 100.0 * wl), format!("{:.1}", 100.0 * wh)),
+            (lo.to_string(), hi.to_string()),
+            "{r}"
+        );
+        sampled += 1;
     }
+    assert_eq!(sampled, 3, "the p = 2 and p = 10 grid rows and the continuous row");
+    // Four of the eight claims agree (README says so).
+    assert_eq!(rows.len(), 8);
+    assert_eq!(rows.iter().filter(|r| r["agrees"] == true).count(), 4);
 }
 
 #[test]

@@ -252,6 +252,24 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendRequest) -> Resu
                 "--json",
             ]),
         ),
+        (
+            "fig:multiple_part (p = 10, N = 20, continuous positions)",
+            "",
+            s(&[
+                "sweep",
+                "--particles",
+                "10",
+                "--modes",
+                "20",
+                "--samples",
+                &samples.to_string(),
+                "--seed",
+                &seed.to_string(),
+                "--positions",
+                "continuous",
+                "--json",
+            ]),
+        ),
     ];
 
     let bar = ProgressBar::with_draw_target(Some(steps.len() as u64), ProgressDrawTarget::stderr());
@@ -284,6 +302,7 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendRequest) -> Resu
     let no_diag = json(&outputs[7])?;
     let with_diag = json(&outputs[8])?;
     let switching = json(&outputs[9])?;
+    let continuous = json(&outputs[10])?;
     let row3 = modes["rows"]
         .as_array()
         .and_then(|r| r.get(2))
@@ -325,18 +344,37 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendRequest) -> Resu
             .into(),
     });
     let (s10, c10) = (f(&row10, "percent_strict"), f(&row10, "percent_closed"));
+    // The paper states a threshold ("at least N = 10 modes were necessary for this number to
+    // reach 80 %"; the conclusion: "10 modes achieve 80 %"), not an "about": it agrees only
+    // if the first N reaching 80 % is 10. `first_reaching_target` is under the strict hull;
+    // the closed one is read off the rows.
     let first80 = modes["first_reaching_target"].as_u64();
+    let first80_closed = modes["rows"].as_array().and_then(|rows| {
+        rows.iter()
+            .find(|r| f(r, "percent_closed") >= 80.0)
+            .and_then(|r| r["modes"].as_u64())
+    });
+    let name = |n: Option<u64>| n.map(|n| n.to_string()).unwrap_or_else(|| "none up to 20".into());
     rows.push(ClaimRow {
         figure: "fig:grid".into(),
-        claim: "share for N = 10".into(),
-        paper: "about 80 %".into(),
-        strict: Some(pct(s10)),
-        closed: Some(pct(c10)),
-        gridmap: None,
-        agrees: (c10 - 80.0).abs() <= ABOUT,
+        claim: "10 modes reach 80 % (the first N to reach it)".into(),
+        paper: "N = 10".into(),
+        strict: Some(format!("N = 10: {}", pct(s10))),
+        closed: Some(format!("N = 10: {}", pct(c10))),
+        gridmap: Some(format!(
+            "first N reaching 80 %: {} (strict), {} (closed)",
+            name(first80),
+            name(first80_closed)
+        )),
+        agrees: first80 == Some(10),
         note: format!(
-            "Within {ABOUT} points of \"about 80 %\", but below it: the first N reaching 80 % (strict) is {}.",
-            first80.map(|n| n.to_string()).unwrap_or_else(|| "none up to 20".into())
+            "Does not hold on the paper's grid: N = 10 gives {} strict and {} closed, and the first N to reach 80 % \
+             is {} (strict) and {} (closed). The paper words this as a threshold, not as \"about\", so the {ABOUT}-point \
+             band does not apply.",
+            pct(s10),
+            pct(c10),
+            name(first80),
+            name(first80_closed)
         ),
     });
     let c23 = cell(2, 3);
@@ -377,6 +415,30 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendRequest) -> Resu
         agrees: p1020 < 30.0,
         note: "About half of the p = 10 grid samples lie on the degenerate hyperplanes (DESIGN.md section 3), so \
                this curve cannot pass about 52 % whatever N."
+            .into(),
+    });
+    let cont = continuous
+        .as_array()
+        .and_then(|a| a.first())
+        .cloned()
+        .unwrap_or(Value::Null);
+    let pc = f(&cont, "percent");
+    rows.push(ClaimRow {
+        figure: "fig:multiple_part".into(),
+        claim: "p = 10, N = 20, positions uniform in ]0, 1[^10 (continuous), not on the grid".into(),
+        paper: "below 30 %".into(),
+        strict: Some(format!(
+            "{} (95 % Wilson {:.1}-{:.1} %)",
+            pct(pc),
+            f(&cont, "wilson_low"),
+            f(&cont, "wilson_high")
+        )),
+        closed: None,
+        gridmap: Some(format!("1 - p/N = {}", pct(100.0 * (1.0 - 10.0 / 20.0)))),
+        agrees: pc < 30.0,
+        note: "The paper's \"shy of 30 %\" is an artefact of sampling the 5 um grid, where about half of the \
+               p = 10 samples are degenerate: with continuous positions (`gridmap sweep --positions continuous`, \
+               same seed and sample count) the share is near 1 - p/N = 50 %, not below 30 %."
             .into(),
     });
     let tri = region(&no_diag, "triangle");
