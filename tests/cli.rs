@@ -235,30 +235,62 @@ fn a_failed_run_leaves_the_old_file_alone() {
 
 #[test]
 fn a_run_killed_mid_write_leaves_the_old_file() {
-    // A 1999 x 1999 grid: a CSV of about 4 M rows, long enough to be killed while writing.
+    // A 1999 x 1999 grid: a CSV of about 4 M rows. Deterministic: wait until the temporary
+    // file exists (the write has begun), freeze the run (SIGSTOP), check that it is caught
+    // mid-write (temporary present, target untouched), then kill it (SIGKILL, which no
+    // handler can catch) and check the target again.
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("cells.csv");
     fs::write(&csv, b"old table\n").unwrap();
     let exe = assert_cmd::cargo::cargo_bin("gridmap");
-    for delay_ms in [50u64, 200, 600] {
+    let signal = |sig: &str, pid: u32| {
+        let ok = std::process::Command::new("kill")
+            .args([sig, &pid.to_string()])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "kill {sig} {pid}");
+    };
+    let mut caught = 0;
+    for _ in 0..3 {
         let mut child = std::process::Command::new(&exe)
             .args(["--spacing", "0.4um", "--csv"])
             .arg(&csv)
             .stdout(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        let tmp = dir.path().join(format!(".cells.csv.gridmap-tmp-{}", child.id()));
+        let t0 = std::time::Instant::now();
+        while !tmp.exists() {
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "the run ended before its temporary appeared"
+            );
+            assert!(t0.elapsed().as_secs() < 120, "no temporary after two minutes");
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        signal("-STOP", child.id());
+        let mid_write = tmp.exists();
+        assert_eq!(
+            fs::read(&csv).unwrap(),
+            b"old table\n",
+            "the target changed before the rename"
+        );
         let _ = child.kill();
         let status = child.wait().unwrap();
-        let text = fs::read_to_string(&csv).unwrap();
-        if status.success() {
-            // It finished before the kill: then the file is the whole new table.
-            assert_eq!(text.lines().count(), 1 + 1999 * 1999);
-            fs::write(&csv, b"old table\n").unwrap();
+        assert!(!status.success());
+        if mid_write {
+            // Frozen and killed with the temporary still there: the rename never ran.
+            assert_eq!(fs::read(&csv).unwrap(), b"old table\n", "the kill changed the target");
+            fs::remove_file(&tmp).unwrap();
+            caught += 1;
         } else {
-            assert_eq!(text, "old table\n", "killed after {delay_ms} ms: the target changed");
+            // The rename ran between the check and the freeze: a whole new table.
+            assert_eq!(fs::read_to_string(&csv).unwrap().lines().count(), 1 + 1999 * 1999);
+            fs::write(&csv, b"old table\n").unwrap();
         }
     }
+    assert!(caught >= 1, "no run was caught mid-write");
 }
 
 /// Whether a GPU adapter opens here (GRIDMAP_REQUIRE_GPU=1 makes its absence a failure).
@@ -352,6 +384,26 @@ fn gpu_map_png_equals_cpu_map_png() {
         .assert()
         .success();
     assert_eq!(fs::read(&a).unwrap(), fs::read(&b).unwrap());
+}
+
+#[test]
+fn negative_control_png_parity_sees_the_boundary_cells() {
+    // The byte comparison above must see a few cells change colour: strict and closed maps
+    // differ only in the boundary cells (green under closed).
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("strict.png"), dir.path().join("closed.png"));
+    for (hull, path) in [("strict", &a), ("closed", &b)] {
+        gridmap()
+            .args(["--modes", "7", "--backend", "cpu", "--raw", "--hull", hull, "-o"])
+            .arg(path)
+            .assert()
+            .success();
+    }
+    assert_ne!(fs::read(&a).unwrap(), fs::read(&b).unwrap());
+    let (ia, ib) = (image::open(&a).unwrap().to_rgb8(), image::open(&b).unwrap().to_rgb8());
+    let changed = ia.pixels().zip(ib.pixels()).filter(|(p, q)| p != q).count() as u64;
+    let v = json(&["--modes", "7"]);
+    assert_eq!(changed, v["boundary"].as_u64().unwrap());
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! The closed-form dynamics against a numerical integration of eq. (11), Lemma 1 (every mode
+//! The closed-form dynamics against a numerical integration of eq. (11) (to 1e-11), Lemma 1 (every mode
 //! is a rescaled mode 1) and Lemma 2 (reflection symmetry about x_i = 1/2).
 
 use gridmap::dynamics::{Coefficients, Coord, Hold, Motion, Step, passages, position, simulate};
@@ -94,21 +94,29 @@ fn worst_relative_error(closed: impl Fn(f64, u32, f64, f64) -> f64, seed: u64) -
     worst
 }
 
+/// The closed form and the integration agree to this (relative). README quotes the measured
+/// worst case, 1.4e-12.
+const AGREE: f64 = 1e-11;
+
 #[test]
 fn closed_form_matches_numerical_integration() {
     let worst = worst_relative_error(position, 1);
-    eprintln!("closed form vs RK45: worst relative difference {worst:e}");
-    assert!(worst < 1e-9, "closed form vs RK45: {worst:e}");
+    assert!(worst < AGREE, "closed form vs RK45: {worst:e}");
+    // README's figure (one seed, 200 cases): the worst difference is 1.4e-12.
+    assert_eq!(format!("{worst:.1e}"), "1.4e-12", "README quotes 1.4e-12");
 }
 
 #[test]
 fn a_perturbed_closed_form_fails_the_comparison() {
     // Negative control: a 1e-6 error in the rate must be caught.
     let worst = worst_relative_error(|x, u, a, t| position(x, u, a * (1.0 + 1e-6), t), 1);
-    assert!(worst > 1e-9, "the comparison cannot see a wrong rate: {worst:e}");
+    assert!(worst > AGREE, "the comparison cannot see a wrong rate: {worst:e}");
     // ... and so must a cell offset error of one part in 1e8.
     let worst = worst_relative_error(|x, u, a, t| position(x + 1e-8, u, a, t), 1);
-    assert!(worst > 1e-9, "the comparison cannot see a shifted start: {worst:e}");
+    assert!(worst > AGREE, "the comparison cannot see a shifted start: {worst:e}");
+    // ... and a rate off by 1e-9, at the tightened tolerance.
+    let worst = worst_relative_error(|x, u, a, t| position(x, u, a * (1.0 + 1e-9), t), 1);
+    assert!(worst > AGREE, "the comparison cannot see a rate off by 1e-9: {worst:e}");
 }
 
 #[test]

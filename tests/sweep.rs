@@ -6,7 +6,7 @@ mod common;
 use assert_cmd::Command;
 use common::refuses;
 use gridmap::backend::Backend;
-use gridmap::class::{Class, Hull};
+use gridmap::class::{Class, ClassCounts, Hull};
 use gridmap::fullgrid::{NdVisit, run_full_grid};
 use gridmap::grid::Grid;
 use gridmap::model::ModeSet;
@@ -57,18 +57,49 @@ fn body_folded_p_dimensional_counts_equal_the_full_grid(backend: &Backend) {
 
 fn body_negative_control_fold_on_an_asymmetric_grid_differs(backend: &Backend) {
     // Reflection x -> 1 - x flips the sign of every sine; permutation symmetry holds for any
-    // mode set, so the fold stays exact. Break it instead by giving the folded run a grid
-    // whose mirror is not a grid point (7 um: 114 points, (114 + 1) 7 != 800): the fold is
-    // then refused and both runs visit everything...
+    // mode set, so the fold stays exact. On a grid whose mirror is not a grid point (7 um:
+    // 114 points, (114 + 1) 7 != 800) the fold is refused and both runs visit everything.
     let g = grid("7um", 3);
     assert!(!g.is_symmetric());
     let m = ModeSet::first(4).unwrap();
     let f = run_full_grid(backend, &g, &m, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
     assert_eq!(f.visited, g.cells().unwrap());
-    // ...and a wrong orbit weight would show: dropping the mirror factor loses cells.
+}
+
+/// The folded counts rebuilt here from every cell's class (a full visit) and the orbit sizes
+/// counted by brute force (`common::orbits`). `wrong_mirror` also doubles the weight of
+/// cells with a coordinate on the middle point, whose mirror is itself: the wrong orbit
+/// weight a fold could have.
+fn folded_by_orbits(classes: &[u8], points: u64, dims: usize, wrong_mirror: bool) -> ClassCounts {
+    let mut counts = ClassCounts::default();
+    for r in common::orbits::canonical_cells(points, dims) {
+        let mut weight = common::orbits::orbit_size(&r, points);
+        if wrong_mirror && r.iter().any(|&k| 2 * k == points + 1) {
+            weight *= 2;
+        }
+        counts.add_weighted(
+            Class::from_code(classes[common::orbits::cell_index(&r, points)]),
+            weight,
+        );
+    }
+    counts
+}
+
+fn body_fold_weights_equal_brute_force_orbits_and_a_wrong_weight_fails(backend: &Backend) {
+    // 40 um: 19 points per axis, the middle point k = 10 is its own mirror.
     let g = grid("40um", 3);
+    let m = ModeSet::first(6).unwrap();
+    let all = run_full_grid(backend, &g, &m, NdVisit::Cells { classes: true }, &|_| {}).unwrap();
+    let classes = all.classes.unwrap();
     let folded = run_full_grid(backend, &g, &m, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
-    assert_ne!(folded.visited, folded.counts.total());
+    let by_orbits = folded_by_orbits(&classes, g.points, 3, false);
+    assert_eq!(by_orbits.total(), g.cells().unwrap());
+    assert_eq!(folded.counts, by_orbits);
+    assert_eq!(folded.counts, all.counts);
+    // Negative control: the wrong orbit weight breaks the fold's comparison with the full visit.
+    let wrong = folded_by_orbits(&classes, g.points, 3, true);
+    assert_ne!(wrong, all.counts);
+    assert_ne!(wrong.total(), g.cells().unwrap());
 }
 
 fn body_plane_counts_add_up_and_p2_matches_the_two_particle_map(backend: &Backend) {
@@ -108,6 +139,13 @@ fn body_threshold_search_equals_one_lp_per_test(backend: &Backend) {
         }
         assert!(fast.iter().any(|c| c.controllable > 0));
     }
+    // Negative control: the equality resolves a small difference, strict against closed (the
+    // boundary cells of the grid).
+    let strict = spec((2, 3), (3, 9), 1000, Positions::Grid, Hull::Strict);
+    let closed = spec((2, 3), (3, 9), 1000, Positions::Grid, Hull::Closed);
+    let fast = run_sweep(backend, &strict, (0, 1000), Method::Threshold, &|_| {}).unwrap();
+    let direct = run_sweep(backend, &closed, (0, 1000), Method::Direct, &|_| {}).unwrap();
+    assert_ne!(fast, direct);
 }
 
 fn body_negative_control_different_seeds_differ(backend: &Backend) {
@@ -179,6 +217,7 @@ fn body_negative_control_wendel_check_detects_a_wrong_dimension(backend: &Backen
 on_every_backend!(
     body_folded_p_dimensional_counts_equal_the_full_grid,
     body_negative_control_fold_on_an_asymmetric_grid_differs,
+    body_fold_weights_equal_brute_force_orbits_and_a_wrong_weight_fails,
     body_plane_counts_add_up_and_p2_matches_the_two_particle_map,
     body_threshold_search_equals_one_lp_per_test,
     body_negative_control_different_seeds_differ,
@@ -350,6 +389,29 @@ fn merged_shards_equal_the_unsharded_sweep() {
     let a: serde_json::Value = serde_json::from_str(&whole).unwrap();
     let b: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&merged).unwrap()).unwrap();
     assert_eq!(a, b);
+    // Negative control: one verdict more in one part (same parameters, so merge accepts it)
+    // must show in the comparison.
+    let mut part: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&parts[1]).unwrap()).unwrap();
+    let cell = part["counts"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|c| c[3].as_u64() > Some(0))
+        .unwrap();
+    cell[3] = serde_json::json!(cell[3].as_u64().unwrap() - 1);
+    let edited = dir.path().join("part2-edited.json");
+    std::fs::write(&edited, serde_json::to_string(&part).unwrap()).unwrap();
+    let off = dir.path().join("merged-off.json");
+    let out = gridmap()
+        .arg("merge")
+        .args([&parts[0], &edited, &parts[2]])
+        .arg("-o")
+        .arg(&off)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&off).unwrap()).unwrap();
+    assert_ne!(a, c, "the merge comparison cannot see one verdict less");
     // A missing part, a repeated part and a part of another sweep are refused.
     let other = dir.path().join("other.json");
     let out = gridmap()

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod oracle;
+pub mod orbits;
 
 /// One test body, every backend: `body(&Backend)` becomes `cpu::body` and `gpu::body`.
 #[allow(unused_macros)]

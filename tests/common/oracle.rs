@@ -118,3 +118,16 @@ pub fn lp_oracle(vectors: &[f64], dims: usize, dedup: bool) -> OracleVerdict {
         other => panic!("LP failed: {other:?} on {vectors:?}"),
     }
 }
+
+/// `sin(2 pi u k s / M)` for the oracle, without the program's sine table: the plain f64
+/// formula, except that the zeros (`2 u k s` a multiple of `M`) are found by exact integers.
+/// A rounding error of 1e-16 where the sine is 0 would otherwise become a whole direction
+/// once the oracle normalises the vector (a zero vector is `boundary`; a tiny one is not).
+pub fn plain_sine(u: u64, k: u64, step: u64, period: u64) -> f64 {
+    let r = (u as u128 * k as u128 * step as u128) % period as u128;
+    if (2 * r) % period as u128 == 0 {
+        0.0
+    } else {
+        (std::f64::consts::TAU * r as f64 / period as f64).sin()
+    }
+}
