@@ -5,7 +5,7 @@
 
 mod common;
 use common::grid;
-use common::oracle::{OracleVerdict, lp_oracle};
+use common::oracle::{OracleVerdict, lp_oracle, plain_sine};
 use gridmap::class::Class;
 use gridmap::cpu::interior_nd::{Workspace, classify};
 use gridmap::cpu::interior2d::interior2d_cell_prefixes;
@@ -24,6 +24,10 @@ const MARGIN_AGREE: f64 = 1e-6;
 struct Instance {
     dims: usize,
     vectors: Vec<f64>,
+    /// What the oracle sees when it must not share the program's input: the grid instances'
+    /// vectors from the plain f64 `sin(2 pi u k s / M)` (`common::oracle::plain_sine`)
+    /// instead of the program's sine table.
+    oracle_vectors: Option<Vec<f64>>,
     what: &'static str,
 }
 
@@ -45,6 +49,7 @@ fn instances(per_kind: usize, seed: u64) -> Vec<Instance> {
         out.push(Instance {
             dims,
             vectors: gaussian(&mut rng, n * dims),
+            oracle_vectors: None,
             what: "gaussian",
         });
         // Repeated vectors (and repeated with a positive scale).
@@ -58,6 +63,7 @@ fn instances(per_kind: usize, seed: u64) -> Vec<Instance> {
         out.push(Instance {
             dims,
             vectors: v,
+            oracle_vectors: None,
             what: "repeated",
         });
         // Zero vectors mixed in.
@@ -69,6 +75,7 @@ fn instances(per_kind: usize, seed: u64) -> Vec<Instance> {
         out.push(Instance {
             dims,
             vectors: v,
+            oracle_vectors: None,
             what: "zero",
         });
         // Rank-deficient: vectors in a random subspace of dimension < p.
@@ -85,6 +92,7 @@ fn instances(per_kind: usize, seed: u64) -> Vec<Instance> {
             out.push(Instance {
                 dims,
                 vectors: v,
+                oracle_vectors: None,
                 what: "rank-deficient",
             });
         }
@@ -112,6 +120,7 @@ fn instances(per_kind: usize, seed: u64) -> Vec<Instance> {
             out.push(Instance {
                 dims,
                 vectors: v,
+                oracle_vectors: None,
                 what: "boundary",
             });
         }
@@ -138,9 +147,13 @@ fn hyperplane_instances(count: usize, seed: u64) -> Vec<Instance> {
             }
             let mut v = vec![0.0; n * dims];
             grid_vectors(&g, &k, n, &mut v);
+            let plain: Vec<f64> = (1..=n as u64)
+                .flat_map(|u| k.iter().map(move |&ki| plain_sine(u, ki, g.step, g.period)))
+                .collect();
             Instance {
                 dims,
                 vectors: v,
+                oracle_vectors: Some(plain),
                 what: "hyperplane",
             }
         })
@@ -158,7 +171,8 @@ fn disagreements(cases: &[Instance], perturb: impl Fn(&mut [f64], usize) + Sync)
             perturb(&mut seen, case.dims);
             let got = classify(&seen, case.dims, n, ws);
             assert!(!ws.capped, "pivot cap reached on {}", case.what);
-            let want: OracleVerdict = lp_oracle(&case.vectors, case.dims, false);
+            let want: OracleVerdict =
+                lp_oracle(case.oracle_vectors.as_ref().unwrap_or(&case.vectors), case.dims, false);
             let margin_bad = match want.margin {
                 Some(m) if got.class != Class::Degenerate => (got.margin - m).abs() > MARGIN_AGREE * m.abs().max(1.0),
                 _ => false,
@@ -179,8 +193,23 @@ fn simplex_agrees_with_the_lp_oracle_on_random_and_degenerate_instances() {
     let mut cases = instances(800, 11);
     cases.extend(hyperplane_instances(1000, 12));
     let mut kinds: Vec<&str> = cases.iter().map(|c| c.what).collect();
+    kinds.sort_unstable();
     kinds.dedup();
-    assert!(cases.len() > 4000, "{} instances", cases.len());
+    assert_eq!(
+        kinds,
+        [
+            "boundary",
+            "gaussian",
+            "hyperplane",
+            "rank-deficient",
+            "repeated",
+            "zero"
+        ],
+        "every kind of instance is generated"
+    );
+    // README: "4,700 random, repeated, zero-vector, rank-deficient, boundary-by-construction
+    // and symmetry-hyperplane instances".
+    assert_eq!((cases.len() + 50) / 100, 47, "{} instances", cases.len());
     let bad = disagreements(&cases, |_, _| {});
     assert!(
         bad.is_empty(),
@@ -269,11 +298,10 @@ fn on_degenerate_hyperplane(g: &Grid, k: &[u64]) -> bool {
         .any(|(i, &a)| 2 * a == m || x[..i].iter().any(|&b| a == b || a + b == m))
 }
 
-#[test]
-fn degenerate_exactly_on_the_grids_hyperplanes() {
-    // With N >= p modes, the sines are Chebyshev polynomials in cos(2 pi x_i) times
-    // sin(2 pi x_i): full rank iff the cosines differ and no sine is 0. So on the 5 um grid
-    // `degenerate` must be exactly the points on the hyperplanes, at every p.
+/// Samples (p = 2..10, 1500 each, N = 2p) where `degenerate` and the exact-integer hyperplane
+/// test differ, and how many samples lie on a hyperplane. With `shift`, the classifier sees
+/// the first particle one grid point further on (a negative control).
+fn hyperplane_mismatches(shift: bool) -> (Vec<(usize, Vec<u64>, bool)>, usize) {
     let g = Grid::new(Length::parse("5um").unwrap(), Length::parse("800um").unwrap(), 2).unwrap();
     let mut wrong = Vec::new();
     let mut on = 0;
@@ -284,7 +312,11 @@ fn degenerate_exactly_on_the_grids_hyperplanes() {
         let mut v = vec![0.0; n * p];
         for index in 0..1500 {
             grid_point(99, p, index, g.points, &mut k);
-            grid_vectors(&g, &k, n, &mut v);
+            let mut seen = k.clone();
+            if shift {
+                seen[0] = seen[0] % g.points + 1;
+            }
+            grid_vectors(&g, &seen, n, &mut v);
             let degenerate = classify(&v, p, n, &mut ws).class == Class::Degenerate;
             let want = on_degenerate_hyperplane(&g, &k);
             on += want as usize;
@@ -293,6 +325,15 @@ fn degenerate_exactly_on_the_grids_hyperplanes() {
             }
         }
     }
+    (wrong, on)
+}
+
+#[test]
+fn degenerate_exactly_on_the_grids_hyperplanes() {
+    // With N >= p modes, the sines are Chebyshev polynomials in cos(2 pi x_i) times
+    // sin(2 pi x_i): full rank iff the cosines differ and no sine is 0. So on the 5 um grid
+    // `degenerate` must be exactly the points on the hyperplanes, at every p.
+    let (wrong, on) = hyperplane_mismatches(false);
     assert!(on > 1000, "only {on} samples on hyperplanes");
     assert!(
         wrong.is_empty(),
@@ -300,4 +341,10 @@ fn degenerate_exactly_on_the_grids_hyperplanes() {
         wrong.len(),
         &wrong[..wrong.len().min(5)]
     );
+}
+
+#[test]
+fn negative_control_a_shifted_particle_breaks_the_hyperplane_check() {
+    let (wrong, _) = hyperplane_mismatches(true);
+    assert!(wrong.len() > 300, "only {} mismatches", wrong.len());
 }
