@@ -179,29 +179,215 @@ fn sizes_and_refusals() {
     assert!(spec.check_size().is_err());
 }
 
-/// Not an assertion: the numbers for the report, printed with `--nocapture`.
-#[test]
-fn print_graph_numbers() {
-    for n in [6, 8, 9, 12] {
-        for (sw, paper) in [(false, false), (false, true), (true, false)] {
-            let g = build(n, &[1, 2], sw, paper);
-            let s = g.sccs();
-            let quarter = region_report(&g, "quarter");
-            let tri = region_report(&g, "triangle");
-            eprintln!(
-                "N={n} switching={sw} paper={paper}: V={} E={} SCC={} largest={} ties={} | quarter V={} sccs={} | triangle V={} sccs={}",
-                g.vertices.len(),
-                g.edges.len(),
-                s.components.len(),
-                s.largest(),
-                g.near_ties,
-                quarter.vertices,
-                quarter.sccs,
-                tri.vertices,
-                tri.sccs
-            );
+/// 2 lcm(1..=n): every coordinate of `E^n` is an integer over it.
+fn common_denominator(n: u32) -> u64 {
+    let gcd = |mut a: u64, mut b: u64| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    };
+    2 * (1..=n as u64).fold(1, |l, k| l / gcd(l, k) * k)
+}
+
+/// `E^N` counted here, in integers over `common_denominator(N)`: the distinct points
+/// `((2 i_1 - 1) / (2k), ..., (2 i_n - 1) / (2k))` for k <= N. Nothing of `equilibria.rs`.
+fn vertices_by_integers(n: u32, particles: usize) -> std::collections::HashSet<Vec<u64>> {
+    let d = common_denominator(n);
+    let mut set = std::collections::HashSet::new();
+    for k in 1..=n as u64 {
+        for flat in 0..k.pow(particles as u32) {
+            // The cells (i_1, ..., i_n) in 1..=k, as the digits of `flat` in base k.
+            let point = (0..particles as u32).map(|j| {
+                let i = flat / k.pow(j) % k + 1;
+                (2 * i - 1) * d / (2 * k)
+            });
+            set.insert(point.collect::<Vec<u64>>());
         }
     }
+    set
+}
+
+/// Step 1 edges counted here: p -> q when p lies in the open cube R_k(q), k <= N, q != p.
+fn step_one_edges_by_integers(n: u32, particles: usize) -> usize {
+    let d = common_denominator(n);
+    let mut edges = std::collections::HashSet::new();
+    for p in vertices_by_integers(n, particles) {
+        for k in 1..=n as u64 {
+            // Coordinate x = c / d lies strictly inside cell i of mode k iff c k is no multiple of d.
+            if p.iter().any(|&c| (c * k) % d == 0) {
+                continue;
+            }
+            let q: Vec<u64> = p.iter().map(|&c| (2 * (c * k / d) + 1) * d / (2 * k)).collect();
+            if q != p {
+                edges.insert((p.clone(), q));
+            }
+        }
+    }
+    edges.len()
+}
+
+/// The SCCs by brute force: the reachability closure of the program's edges (a breadth-first
+/// search from every vertex), then v ~ w iff each reaches the other. Sorted, for comparison.
+fn sccs_by_closure(g: &ControllabilityGraph) -> Vec<Vec<usize>> {
+    let v = g.vertices.len();
+    let mut out: Vec<Vec<usize>> = vec![Vec::new(); v];
+    for e in &g.edges {
+        out[e.from].push(e.to);
+    }
+    let reach: Vec<Vec<bool>> = (0..v)
+        .map(|s| {
+            let mut seen = vec![false; v];
+            seen[s] = true;
+            let mut stack = vec![s];
+            while let Some(x) = stack.pop() {
+                for &y in &out[x] {
+                    if !seen[y] {
+                        seen[y] = true;
+                        stack.push(y);
+                    }
+                }
+            }
+            seen
+        })
+        .collect();
+    let mut done = vec![false; v];
+    let mut comps = Vec::new();
+    for s in 0..v {
+        if !done[s] {
+            let c: Vec<usize> = (0..v).filter(|&w| reach[s][w] && reach[w][s]).collect();
+            for &w in &c {
+                done[w] = true;
+            }
+            comps.push(c);
+        }
+    }
+    comps.sort();
+    comps
+}
+
+fn sorted_components(g: &ControllabilityGraph) -> Vec<Vec<usize>> {
+    let mut c: Vec<Vec<usize>> = g
+        .sccs()
+        .components
+        .into_iter()
+        .map(|mut c| {
+            c.sort_unstable();
+            c
+        })
+        .collect();
+    c.sort();
+    c
+}
+
+#[test]
+fn graph_table_of_the_readme() {
+    // README's table: N, vertices, then (edges, SCCs, largest SCC) for Step 1, with the
+    // paper's four edges, and with every switching edge. The vertex and Step 1 edge counts are
+    // computed independently here (integers); the SCCs against a brute-force closure of the
+    // program's edges; the edge counts with switching or paper edges are the program's own
+    // output (a regression guard: tests/graph.rs checks every switching window separately).
+    let table = [
+        (6, 85, [(340, 29, 8), (342, 28, 9), (944, 9, 18)]),
+        (8, 197, [(1_156, 41, 15), (1_158, 39, 27), (4_312, 9, 43)]),
+        (9, 269, [(1_820, 17, 20), (1_822, 16, 38), (7_532, 9, 58)]),
+        (12, 613, [(5_732, 17, 54), (5_734, 16, 85), (32_316, 9, 139)]),
+    ];
+    for (n, vertices, rows) in table {
+        assert_eq!(vertices_by_integers(n, 2).len(), vertices, "N = {n}: |E^N| by integers");
+        assert_eq!(
+            step_one_edges_by_integers(n, 2),
+            rows[0].0,
+            "N = {n}: Step 1 edges by integers"
+        );
+        for ((switching, paper), (edges, sccs, largest)) in
+            [(false, false), (false, true), (true, false)].into_iter().zip(rows)
+        {
+            let g = build(n, &[1, 2], switching, paper);
+            let s = g.sccs();
+            let got = (g.vertices.len(), g.edges.len(), s.components.len(), s.largest());
+            assert_eq!(
+                got,
+                (vertices, edges, sccs, largest),
+                "N = {n} switching {switching} paper {paper}"
+            );
+            assert_eq!(sorted_components(&g), sccs_by_closure(&g), "N = {n}: Tarjan vs closure");
+        }
+    }
+    // Negative control: removing one edge of a cycle must show in the comparison (some edge
+    // inside an SCC is not redundant).
+    let g = build(6, &[1, 2], false, false);
+    let tarjan = sorted_components(&g);
+    let of = g.sccs().of_vertex;
+    let changed = (0..g.edges.len())
+        .filter(|&i| of[g.edges[i].from] == of[g.edges[i].to])
+        .any(|i| {
+            let mut cut = g.clone();
+            cut.edges.remove(i);
+            sccs_by_closure(&cut) != tarjan
+        });
+    assert!(changed, "no single edge removal changes the SCCs");
+}
+
+#[test]
+fn three_particle_graph_numbers() {
+    // README: three particles, N = 9 (radii 1, 2, 1.5 um): 1,987 vertices; Step 1 13,352
+    // edges, 267 SCCs; with switching 83,416 edges and 27 SCCs, the eight open octants of 198
+    // vertices each and the pieces of the planes x_i = 1/2.
+    assert_eq!(vertices_by_integers(9, 3).len(), 1_987);
+    assert_eq!(step_one_edges_by_integers(9, 3), 13_352);
+    let mut physics = physics(&[1, 2, 1], 9);
+    physics.particles[2].radius = Length::parse("1.5um").unwrap();
+    let a = Coefficients::new(&physics, &ModeSet::first(9).unwrap());
+    let spec = |switching| GraphSpec {
+        modes: 9,
+        particles: 3,
+        switching,
+        paper_edges: false,
+    };
+    let plain = ControllabilityGraph::build(spec(false), Some(&a)).unwrap();
+    assert_eq!((plain.vertices.len(), plain.edges.len()), (1_987, 13_352));
+    assert_eq!(plain.sccs().components.len(), 267);
+    assert_eq!(sorted_components(&plain), sccs_by_closure(&plain));
+    let sw = ControllabilityGraph::build(spec(true), Some(&a)).unwrap();
+    // The switching edge count is the program's own output (a regression guard).
+    assert_eq!(sw.edges.len(), 83_416);
+    let comps = sorted_components(&sw);
+    assert_eq!(comps, sccs_by_closure(&sw));
+    assert_eq!(comps.len(), 27);
+    let octants: Vec<&Vec<usize>> = comps.iter().filter(|c| c.len() == 198).collect();
+    assert_eq!(octants.len(), 8);
+    let half = frac(1, 2);
+    for c in octants {
+        // One open octant: no vertex on a plane x_i = 1/2, every coordinate on one side.
+        let side = |v: usize| g_side(&sw, v, half);
+        assert!(c.iter().all(|&v| !sw.vertices[v].0.contains(&half)));
+        assert!(c.iter().all(|&v| side(v) == side(c[0])));
+    }
+    // The other 19 components are the vertices on the planes.
+    let rest: usize = comps.iter().filter(|c| c.len() != 198).map(Vec::len).sum();
+    assert_eq!(rest, 1_987 - 8 * 198);
+}
+
+fn g_side(g: &ControllabilityGraph, v: usize, half: gridmap::equilibria::Fraction) -> Vec<bool> {
+    g.vertices[v].0.iter().map(|&x| x < half).collect()
+}
+
+#[test]
+fn triangle_claim_by_mode_count_and_scc_counts() {
+    // README: the N = 9 claim (one SCC) fails for N = 8, where the triangle's vertices fall
+    // in 4 SCCs, and holds again for N = 12; the SCC count of the whole graph goes 29, 41,
+    // 17, 17 for N = 6, 8, 9, 12 (Step 1), here by the brute-force closure.
+    let tri = |n| region_report(&build(n, &[1, 2], false, false), "triangle");
+    assert_eq!(tri(8).sccs, 4, "{:?}", tri(8));
+    assert!(!tri(8).one_scc);
+    assert!(tri(9).one_scc && tri(12).one_scc);
+    assert_eq!(tri(9).vertices, 20);
+    let counts: Vec<usize> = [6, 8, 9, 12]
+        .iter()
+        .map(|&n| sccs_by_closure(&build(n, &[1, 2], false, false)).len())
+        .collect();
+    assert_eq!(counts, [29, 41, 17, 17]);
 }
 
 #[test]
@@ -213,8 +399,11 @@ fn the_papers_four_edges_join_the_diagonal_to_one_triangle_only() {
     let g = build(9, &[1, 2], false, true);
     let quarter = region_report(&g, "quarter");
     assert_eq!((quarter.vertices, quarter.sccs), (58, 2), "{quarter:?}");
-    assert!(region_report(&g, "0<x1<1/2, 0<x2, x2<=x1").one_scc);
-    assert!(region_report(&g, "0<x2<1/2, 0<x1, x1<x2").one_scc);
+    let lower = region_report(&g, "0<x1<1/2, 0<x2, x2<=x1");
+    let upper = region_report(&g, "0<x2<1/2, 0<x1, x1<x2");
+    assert!(lower.one_scc && upper.one_scc);
+    // README: {x2 <= x1} holds 38 of them, {x2 > x1} 20.
+    assert_eq!((lower.vertices, upper.vertices), (38, 20));
     assert!(!region_report(&g, "0<x2<1/2, 0<x1, x1<=x2").one_scc);
     // With every switching edge the quarter is one SCC, and G_9 falls into 9 SCCs: the four
     // open quarters, the four half-lines x_i = 1/2 and the centre.
