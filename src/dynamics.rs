@@ -61,6 +61,8 @@ impl Coefficients {
 
     /// `A_{i,u}` of every particle under mode `u`; panics for a mode outside the set.
     pub fn of_mode(&self, u: u32) -> &[f64] {
+        // Cannot fail for a caller that built the coefficients for every mode it plays, as
+        // `simulate`, the graph and the trajectories do (their modes are checked when parsed).
         let j = self.modes.binary_search(&u).expect("mode in the coefficient set");
         &self.values[j]
     }

@@ -16,7 +16,8 @@ use serde::{Deserialize, Serialize};
 pub enum Positions {
     /// Uniform over the points of the p-dimensional grid (the paper's figure).
     Grid,
-    /// Uniform in ]0, 1[ per coordinate: off the grid's degenerate hyperplanes.
+    /// Positions X_i uniform in ]0, H[ (x_i = X_i/H in ]0, 1[) per coordinate: off the grid's
+    /// degenerate hyperplanes.
     Continuous,
 }
 

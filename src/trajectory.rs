@@ -108,8 +108,12 @@ impl Trajectories {
     }
 }
 
-/// `samples` evenly spaced times over a step, ends included, with the state at each.
+/// `samples` evenly spaced times over a step, ends included, with the state at each; a step
+/// held for no time is one sample.
 pub fn sample(segment: &Segment, samples: usize) -> Vec<(f64, Vec<f64>)> {
+    if segment.t1 <= segment.t0 {
+        return vec![(segment.t0, segment.state_at(segment.t0))];
+    }
     let m = samples.max(2);
     (0..m)
         .map(|s| {

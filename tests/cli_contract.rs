@@ -351,3 +351,19 @@ fn outputs_are_checked_together_before_any_work() {
         "error: --peer-path ",
     );
 }
+
+#[test]
+fn a_step_held_for_no_time_is_one_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("t.csv");
+    let out = gridmap()
+        .args(["trajectory", "--from", "0.2,0.3", "--schedule", "1:0s,2:1s", "--csv"])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = fs::read_to_string(&csv).unwrap();
+    let segment = |k: &str| text.lines().filter(|l| l.starts_with(&format!("1,{k},"))).count();
+    assert_eq!(segment("1"), 1, "{text}");
+    assert_eq!(segment("2"), 400);
+}

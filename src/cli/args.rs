@@ -252,7 +252,8 @@ pub struct SweepArgs {
     pub seed: u64,
     /// Where the samples lie. grid: uniform over the points of the p-dimensional grid (the
     /// paper's figure; many fall on the grid's degenerate hyperplanes at large p, see DESIGN.md
-    /// section 3); continuous: uniform in ]0, H[ per coordinate.
+    /// section 3); continuous: positions X_i uniform in ]0, H[ (x_i = X_i/H in ]0, 1[) per
+    /// coordinate.
     #[arg(long, value_enum, default_value_t = Positions::Grid)]
     pub positions: Positions,
     #[command(flatten)]
@@ -698,4 +699,67 @@ pub struct AuthorityArgs {
     /// Print the JSON summary (distribution) instead of the text.
     #[arg(long)]
     pub json: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Text near what the parsers take: digits, units, separators, signs, exponents.
+    fn near_miss() -> impl Strategy<Value = String> {
+        proptest::collection::vec(
+            prop_oneof![
+                "[0-9]{1,25}",
+                Just("-".to_string()),
+                Just("/".to_string()),
+                Just(":".to_string()),
+                Just(",".to_string()),
+                Just(".".to_string()),
+                Just("e".to_string()),
+                Just("e-400".to_string()),
+                Just("um".to_string()),
+                Just("s".to_string()),
+                Just("until-settled".to_string()),
+                Just("18446744073709551615".to_string()),
+                Just("340282366920938463463374607431768211456".to_string()),
+                ".{0,3}",
+            ],
+            0..8,
+        )
+        .prop_map(|parts| parts.concat())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+
+        /// Every parser of the command line answers `Err` to nonsense, never a panic.
+        #[test]
+        fn cli_parsers_never_panic(text in prop_oneof![near_miss(), ".{0,40}"]) {
+            let _ = schedule(&text);
+            let _ = shard(&text);
+            let _ = position_list(&text);
+            let _ = particle_range(&text);
+            let _ = mode_range(&text);
+            let _ = sample_count(&text);
+            let _ = mode_count(&text);
+            let _ = map_particles(&text);
+            let _ = percent(&text);
+            let _ = viscosity(&text);
+            let _ = length_list(&text);
+            let _ = length_arg(&text);
+            let _ = mode_list(&text);
+        }
+    }
+
+    #[test]
+    fn the_parsers_accept_what_the_help_shows() {
+        assert_eq!(shard("2/5"), Ok((2, 5)));
+        assert!(shard("0/5").is_err() && shard("6/5").is_err() && shard("1/0").is_err());
+        assert_eq!(schedule("1:2.5s,3:until-settled").unwrap().steps.len(), 2);
+        assert!(schedule("1:1e300s").is_err());
+        assert_eq!(particle_range("2-10"), Ok((2, 10)));
+        assert!(particle_range("10-2").is_err());
+        assert_eq!(position_list("1/6,240um").unwrap().items.len(), 2);
+    }
 }

@@ -56,6 +56,7 @@ fn time<T>(repeat: u32, mut f: impl FnMut() -> T) -> (Duration, T) {
         last = Some(f());
         times.push(t.elapsed());
     }
+    // Cannot fail: --repeat is at least 1 (clap's range), and the callers pass 1 or more.
     (median(times), last.expect("repeat >= 1"))
 }
 
@@ -217,7 +218,7 @@ fn grid_bench(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> Re
     }
     let backends = bench_backends(request)?;
     let small_repeat = args.repeat.max(5) * 20;
-    let (mut rows, paper_s) = time_grids(&backends, &paper, &large, small_repeat, args.repeat);
+    let (mut rows, paper_s) = time_grids(&backends, &paper, &large, small_repeat, args.repeat)?;
     rows.extend(time_process(&paper, small_repeat / 4, rows[0].closed)?);
     let peer = if args.peer {
         Some(run_peer(args, rows[0].closed, paper_s)?)
@@ -262,13 +263,13 @@ fn time_grids(
     large: &Grid,
     small_repeat: u32,
     repeat: u32,
-) -> (Vec<Row>, f64) {
+) -> Result<(Vec<Row>, f64), AppError> {
     let mut rows = Vec::new();
-    let mut run = |name: String, backend: &Backend, grid: &Grid, n: u32, visit: Visit, repeat: u32| -> f64 {
+    let mut run = |name: String, backend: &Backend, grid: &Grid, n: u32, visit: Visit, repeat: u32| {
+        // Cannot fail: 5 and 20 are valid mode counts.
         let modes = ModeSet::first(n).expect("5 and 20 are valid mode counts");
-        let (t, out) = time(repeat, || {
-            run_map(backend, grid, &modes, visit, &|_| {}).expect("benchmark run")
-        });
+        let (t, out) = time(repeat, || run_map(backend, grid, &modes, visit, &|_| {}));
+        let out = out.map_err(|e| AppError::Failed(format!("benchmark {name} failed: {e}")))?;
         let cells = out.counts.total();
         rows.push(Row {
             workload: name,
@@ -277,7 +278,7 @@ fn time_grids(
             cells_per_s: cells as f64 / t.as_secs_f64(),
             closed: out.counts.controllable(Hull::Closed),
         });
-        t.as_secs_f64()
+        Ok::<f64, AppError>(t.as_secs_f64())
     };
     let mut paper_s = f64::NAN;
     let p = large.points;
@@ -290,7 +291,7 @@ fn time_grids(
             5,
             all,
             small_repeat,
-        );
+        )?;
         if name == "cpu" {
             paper_s = s;
         }
@@ -301,7 +302,7 @@ fn time_grids(
             5,
             fold,
             small_repeat,
-        );
+        )?;
         let classes = Visit::Classes;
         run(
             format!("{name}: paper grid 159^2, N=5, per-cell classes"),
@@ -310,7 +311,7 @@ fn time_grids(
             5,
             classes,
             small_repeat,
-        );
+        )?;
         for n in [5u32, 20] {
             run(
                 format!("{name}: {p}^2 grid, N={n}, counts, all cells"),
@@ -319,7 +320,7 @@ fn time_grids(
                 n,
                 all,
                 repeat,
-            );
+            )?;
             if large.is_symmetric() {
                 run(
                     format!("{name}: {p}^2 grid, N={n}, counts, 8-fold"),
@@ -328,11 +329,11 @@ fn time_grids(
                     n,
                     fold,
                     repeat,
-                );
+                )?;
             }
         }
     }
-    (rows, paper_s)
+    Ok((rows, paper_s))
 }
 
 /// The whole process on the paper grid, as a user runs it.
