@@ -91,6 +91,11 @@ fn the_value_echoed_is_the_value_typed() {
         "error: --schedule 1:1s 2:1s:",
     );
     refused(&["--spacing", "1e-30m"], "error: --spacing 1e-30m:");
+    let err = refused(
+        &["trajectory", "--from", "200,1/4", "--schedule", "1:1s"],
+        "error: --from 200,1/4:",
+    );
+    assert!(err.contains("a length needs its unit, e.g. 200um"), "{err}");
     refused(&["sweep", "--height", "-0.8mm"], "error: --height -0.8mm:");
     let err = refused(
         &["--particles", "3", "--spacing", "100um", "-o", p, "--raw"],

@@ -142,10 +142,17 @@ pub fn state(flag: &str, given: &PositionList, height: Length) -> Result<Vec<Fra
             },
         };
         if x <= Fraction::from_integer(0) || x >= Fraction::from_integer(1) {
+            // A bare number past 1 was most likely meant as a length.
+            let hint = match p {
+                Position::Scaled(_) if x > Fraction::from_integer(1) => {
+                    format!("; a length needs its unit, e.g. {x}um")
+                }
+                _ => String::new(),
+            };
             return Err(usage(
                 flag,
                 &given.text,
-                format!("every coordinate must lie strictly inside ]0, 1[ (between the walls), got {x}"),
+                format!("every coordinate must lie strictly inside ]0, 1[ (between the walls), got {x}{hint}"),
             ));
         }
         out.push(x);
