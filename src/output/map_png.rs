@@ -101,7 +101,8 @@ pub fn figure_map(grid: &Grid, classes: &[u8], labels: &MapLabels) -> io::Result
                 grid.spacing.micrometers_exact(),
                 grid.height.micrometers_exact()
             ),
-            format!("hull {}: {under}", hull.name()),
+            format!("hull {}:", hull.name()),
+            format!("  {under}"),
             format!("interior {}", thousands(labels.counts.get(Class::Interior))),
             format!("boundary {}", thousands(labels.counts.get(Class::Boundary))),
             format!("outside {}", thousands(labels.counts.get(Class::Outside))),
