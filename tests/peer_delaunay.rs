@@ -11,30 +11,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn peer() -> Option<PathBuf> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/peers/paper_method.py");
-    let ok = path.exists()
-        && Command::new("python3")
-            .args(["-c", "import numpy, scipy.spatial"])
-            .output()
-            .map(|o| o.status.success())
-            .unwrap_or(false);
-    if ok {
-        return Some(path);
-    }
-    if std::env::var("GRIDMAP_REQUIRE_PEER").as_deref() == Ok("1") {
-        panic!(
-            "GRIDMAP_REQUIRE_PEER=1 but the peer {} or python3 with numpy and scipy is missing",
-            path.display()
-        );
-    }
-    // Straight to stderr: the test harness captures eprintln!, and a skip must show.
-    use std::io::Write;
-    let _ = writeln!(
-        std::io::stderr(),
-        "SKIPPED: python3 with numpy and scipy, or {}, not found",
-        path.display()
-    );
-    None
+    common::python_peer("numpy, scipy.spatial")
 }
 
 fn peer_count(path: &PathBuf, modes: u32) -> u64 {

@@ -139,3 +139,32 @@ pub fn gridmap_json(args: &[&str]) -> serde_json::Value {
     );
     serde_json::from_slice(&out.stdout).unwrap()
 }
+
+/// The Python peer (`shared/peers/paper_method.py`) when it and python3 with `modules` are
+/// there; under `GRIDMAP_REQUIRE_PEER=1` their absence is a failure, else a loud skip.
+pub fn python_peer(modules: &str) -> Option<std::path::PathBuf> {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/peers/paper_method.py");
+    let ok = path.exists()
+        && std::process::Command::new("python3")
+            .args(["-c", &format!("import {modules}")])
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
+    if ok {
+        return Some(path);
+    }
+    if std::env::var("GRIDMAP_REQUIRE_PEER").as_deref() == Ok("1") {
+        panic!(
+            "GRIDMAP_REQUIRE_PEER=1 but the peer {} or python3 with {modules} is missing",
+            path.display()
+        );
+    }
+    // Straight to stderr: the test harness captures eprintln!, and a skip must show.
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "SKIPPED: python3 with {modules}, or {}, not found",
+        path.display()
+    );
+    None
+}
