@@ -92,8 +92,9 @@ fn write_outputs(
     Ok(())
 }
 
-pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), AppError> {
-    let spec = spec_of(args)?;
+/// What a sweep refuses before any work: a part with a table or JSON, unwritable or clashing
+/// outputs, more parts than samples.
+fn check_sweep_options(args: &SweepArgs, spec: &SweepSpec) -> Result<(), AppError> {
     if let Some((k, m)) = args.shard {
         for (flag, given) in [("--csv", args.csv.is_some()), ("--json", args.grid.json)] {
             if given {
@@ -123,8 +124,16 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
             format!("more parts than samples ({})", spec.samples),
         ));
     }
+    Ok(())
+}
+
+pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), AppError> {
+    let spec = spec_of(args)?;
+    check_sweep_options(args, &spec)?;
+    let (k, m) = args.shard.unwrap_or((1, 1));
     let range = shard_range(spec.samples, k, m);
-    let ns = ns as f64;
+    let ps = (spec.particles.1 - spec.particles.0 + 1) as u64;
+    let ns = (spec.modes.1 - spec.modes.0 + 1) as f64;
     let samples_here = range.1 - range.0;
     // Work in LP-sized units: a search costs about log2(range) + 1 tests of p x N.
     let lps = if args.direct { ns } else { ns.log2().ceil() + 1.0 };
