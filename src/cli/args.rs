@@ -128,8 +128,8 @@ pub struct PhysicsArgs {
     #[arg(long, value_name = "E[,E...]", default_value_t = defaults::ENERGY.to_string(), allow_hyphen_values = true)]
     pub energy: String,
     /// Dynamic viscosity eta of the fluid in Pa s (or with a unit: 0.89mPa.s). Default: water.
-    #[arg(long, value_name = "ETA", default_value = defaults::VISCOSITY_TEXT, value_parser = viscosity, allow_hyphen_values = true)]
-    pub viscosity: f64,
+    #[arg(long, value_name = "ETA", default_value = defaults::VISCOSITY_TEXT, value_parser = viscosity_arg, allow_hyphen_values = true)]
+    pub viscosity: NumberArg,
     #[command(flatten)]
     pub channel: ChannelArgs,
 }
@@ -447,6 +447,26 @@ fn length_arg(s: &str) -> Result<LengthArg, String> {
     Ok(LengthArg {
         text: s.to_string(),
         value: Length::parse(s).map_err(|e| e.to_string())?,
+    })
+}
+
+/// A number as typed and its value in SI units: errors echo the text.
+#[derive(Clone, Debug)]
+pub struct NumberArg {
+    pub text: String,
+    pub value: f64,
+}
+
+impl std::fmt::Display for NumberArg {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+fn viscosity_arg(s: &str) -> Result<NumberArg, String> {
+    Ok(NumberArg {
+        text: s.to_string(),
+        value: viscosity(s)?,
     })
 }
 

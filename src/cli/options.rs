@@ -56,7 +56,7 @@ impl PhysicsArgs {
         }
         let physics = Physics::new(
             self.channel.height.value,
-            self.viscosity,
+            self.viscosity.value,
             &radii,
             &factors,
             &energy,
@@ -88,10 +88,10 @@ impl PhysicsArgs {
             PhysicsError::RadiusCount { .. } | PhysicsError::RadiusNotPositive(_) => usage("--radii", radii(), e),
             PhysicsError::ContrastCount { .. } | PhysicsError::ContrastZero => usage("--contrast", &self.contrast, e),
             PhysicsError::EnergyCount { .. } | PhysicsError::EnergyNotPositive(_) => usage("--energy", &self.energy, e),
-            PhysicsError::ViscosityNotPositive(v) => usage("--viscosity", v, e),
+            PhysicsError::ViscosityNotPositive(_) => usage("--viscosity", &self.viscosity, e),
             PhysicsError::OutOfRange { quantity, .. } => {
                 let (flag, text) = match quantity {
-                    Quantity::Viscosity => ("--viscosity", format!("{}", self.viscosity)),
+                    Quantity::Viscosity => ("--viscosity", self.viscosity.text.clone()),
                     Quantity::Radius => ("--radii", radii()),
                     Quantity::Contrast => ("--contrast", self.contrast.clone()),
                     Quantity::Energy => ("--energy", self.energy.clone()),
