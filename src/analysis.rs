@@ -4,6 +4,7 @@
 use crate::backend::{Backend, BackendInfo};
 use crate::class::{Class, ClassCounts, Hull};
 use crate::gpu::error::GpuError;
+use crate::field::{Field, FieldError};
 use crate::grid::{AxisTable, Grid};
 use crate::model::{ModeSet, ModeSetError, Physics};
 use serde::Serialize;
@@ -54,8 +55,25 @@ pub fn run_map(
     visit: Visit,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<MapOutcome, RunError> {
+    run_map_on(backend, grid, modes, &Field::Ideal, visit, progress)
+}
+
+/// `run_map` on a field: the ideal one, or a tabulated one (never folded: its values do not
+/// have the grid's symmetries).
+pub fn run_map_on(
+    backend: &Backend,
+    grid: &Grid,
+    modes: &ModeSet,
+    field: &Field,
+    visit: Visit,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<MapOutcome, RunError> {
     let start = Instant::now();
-    let axis = AxisTable::new(grid, modes);
+    let axis = field.axis_table(grid, modes)?;
+    let visit = match visit {
+        Visit::Counts { fold } => Visit::Counts { fold: fold && axis.symmetric },
+        v => v,
+    };
     let p = grid.points as usize;
     let (counts, classes) = match visit {
         Visit::Classes => {
@@ -79,9 +97,22 @@ pub fn run_mode_counts(
     fold: bool,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<ClassCounts>, RunError> {
+    run_mode_counts_on(backend, grid, &Field::Ideal, to, fold, progress)
+}
+
+/// `run_mode_counts` on a field (a tabulated one is never folded).
+pub fn run_mode_counts_on(
+    backend: &Backend,
+    grid: &Grid,
+    field: &Field,
+    to: u32,
+    fold: bool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Vec<ClassCounts>, RunError> {
     let modes = ModeSet::first(to)?;
-    let axis = AxisTable::new(grid, &modes);
-    Ok(backend.interior2d_prefixes(grid.points as usize, &axis, fold && grid.is_symmetric(), progress))
+    let axis = field.axis_table(grid, &modes)?;
+    let fold = fold && grid.is_symmetric() && axis.symmetric;
+    Ok(backend.interior2d_prefixes(grid.points as usize, &axis, fold, progress))
 }
 
 /// Why an analysis did not run to its end: the GPU failed (the CPU path does not fail), or a
@@ -92,6 +123,8 @@ pub enum RunError {
     Gpu(#[from] GpuError),
     #[error(transparent)]
     Modes(#[from] ModeSetError),
+    #[error(transparent)]
+    Field(#[from] FieldError),
 }
 
 #[derive(Serialize)]
@@ -129,6 +162,9 @@ pub struct MapSummary {
     pub particles: Vec<ParticleSummary>,
     pub viscosity_pa_s: f64,
     pub energy_j_per_m3: Vec<f64>,
+    /// The tabulated field the map ran on (absent for the ideal field).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<crate::field::FieldReport>,
 }
 
 impl MapSummary {
@@ -182,6 +218,7 @@ impl MapSummary {
                 .collect(),
             viscosity_pa_s: physics.viscosity,
             energy_j_per_m3: physics.energy.clone(),
+            field: None,
         }
     }
 }
@@ -213,6 +250,9 @@ pub struct ModesSummary {
     pub rows: Vec<ModesRow>,
     pub backend: BackendInfo,
     pub elapsed_ms: f64,
+    /// The tabulated field the table ran on (absent for the ideal field).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<crate::field::FieldReport>,
 }
 
 impl ModesSummary {
@@ -252,6 +292,7 @@ impl ModesSummary {
             rows,
             backend,
             elapsed_ms: elapsed.as_secs_f64() * 1e3,
+            field: None,
         }
     }
 }

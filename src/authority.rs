@@ -8,6 +8,7 @@
 use crate::class::Class;
 use crate::cpu::interior2d::classify_vectors;
 use crate::equilibria::{Fraction, to_f64};
+use crate::field::{Field, FieldError, Tabulated, particle_scale};
 use crate::grid::{AxisTable, Grid, exact_sine_at};
 use crate::model::{ModeSet, Physics};
 use glam::DVec2;
@@ -89,6 +90,61 @@ pub fn authority_map(grid: &Grid, modes: &ModeSet, physics: &Physics) -> Vec<f64
                 let sines: Vec<[f64; 2]> = (0..n).map(|j| [a[j], b[j]]).collect();
                 authority(&physical_vectors(physics, modes, &sines))
             })
+        })
+        .collect()
+}
+
+/// The authority on a field: the ideal one (`authority_map`), or a tabulated one, whose mode
+/// vectors are `(s_1 v_u(X_1), s_2 v_u(X_2))` um/s with the particle scales `s_i`.
+pub fn authority_map_on(grid: &Grid, modes: &ModeSet, physics: &Physics, field: &Field) -> Result<Vec<f64>, FieldError> {
+    let Some(t) = field.tabulated() else {
+        return Ok(authority_map(grid, modes, physics));
+    };
+    let scale = [0, 1].map(|i| particle_scale(physics, i, t.reference_radius_um));
+    let table = physical_table(grid, modes, |u, x| t.velocity(u, x))?;
+    Ok(per_cell(grid, modes.len(), &table, |a, b| {
+        let vectors: Vec<DVec2> = a.iter().zip(b).map(|(&va, &vb)| DVec2::new(scale[0] * va, scale[1] * vb)).collect();
+        authority(&vectors)
+    }))
+}
+
+/// The uncertainty of the mode vectors at every cell, um/s: the largest
+/// `|(s_1 std_u(X_1), s_2 std_u(X_2))|` over the modes (the field's std column); `None` when
+/// the field has none.
+pub fn uncertainty_map(grid: &Grid, modes: &ModeSet, physics: &Physics, t: &Tabulated) -> Result<Option<Vec<f64>>, FieldError> {
+    if t.profiles.iter().any(|p| p.std_um_s.is_none()) {
+        return Ok(None);
+    }
+    let scale = [0, 1].map(|i| particle_scale(physics, i, t.reference_radius_um));
+    let table = physical_table(grid, modes, |u, x| Ok(t.profile(u)?.std_at(x).unwrap_or(0.0)))?;
+    Ok(Some(per_cell(grid, modes.len(), &table, |a, b| {
+        a.iter()
+            .zip(b)
+            .map(|(&sa, &sb)| DVec2::new(scale[0] * sa, scale[1] * sb).length())
+            .fold(0.0, f64::max)
+    })))
+}
+
+/// `value(u, X)` for every grid point (rows) and mode of the set (columns).
+fn physical_table(grid: &Grid, modes: &ModeSet, value: impl Fn(u32, f64) -> Result<f64, FieldError>) -> Result<Vec<f64>, FieldError> {
+    let mut table = Vec::with_capacity(grid.points as usize * modes.len());
+    for k in 1..=grid.points {
+        for &u in modes.modes() {
+            table.push(value(u, grid.position_um(k))?);
+        }
+    }
+    Ok(table)
+}
+
+/// `f(row of x1, row of x2)` at every cell, `i1 * points + i2`, in parallel.
+fn per_cell(grid: &Grid, n: usize, table: &[f64], f: impl Fn(&[f64], &[f64]) -> f64 + Sync) -> Vec<f64> {
+    let p = grid.points as usize;
+    (0..p)
+        .into_par_iter()
+        .flat_map_iter(|i1| {
+            let a = &table[i1 * n..(i1 + 1) * n];
+            let f = &f;
+            (0..p).map(move |i2| f(a, &table[i2 * n..(i2 + 1) * n]))
         })
         .collect()
 }
@@ -294,19 +350,58 @@ pub struct AuthorityReport {
     pub modes: Vec<u32>,
     pub grid: [u64; 2],
     pub elapsed_ms: f64,
+    /// The tabulated field it ran on (absent for the ideal field).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<crate::field::FieldReport>,
+    /// With `--robust K`: the cells whose authority exceeds K times the uncertainty of the
+    /// mode vectors.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustCount>,
+}
+
+/// The cells that stay locally controllable under the field's uncertainty.
+#[derive(Clone, Debug, Serialize)]
+pub struct RobustCount {
+    /// K: the ball around 0 the hull keeps, in standard deviations of the mode vectors.
+    pub k: f64,
+    pub cells: usize,
+    pub percent: f64,
+}
+
+/// Counts the cells with `authority > k * uncertainty` (and a positive authority).
+pub fn robust_count(values: &[f64], uncertainty: &[f64], k: f64) -> RobustCount {
+    let cells = values.iter().zip(uncertainty).filter(|&(&a, &s)| a > 0.0 && a > k * s).count();
+    RobustCount {
+        k,
+        cells,
+        percent: 100.0 * cells as f64 / values.len().max(1) as f64,
+    }
 }
 
 /// The authority over the two-particle grid, its distribution (`bins` histogram bins) and
 /// the time it took.
 pub fn authority_report(grid: &Grid, modes: &ModeSet, physics: &Physics, bins: usize) -> (Vec<f64>, AuthorityReport) {
+    authority_report_on(grid, modes, physics, &Field::Ideal, bins).expect("the ideal field serves every grid")
+}
+
+/// `authority_report` on a field.
+pub fn authority_report_on(
+    grid: &Grid,
+    modes: &ModeSet,
+    physics: &Physics,
+    field: &Field,
+    bins: usize,
+) -> Result<(Vec<f64>, AuthorityReport), FieldError> {
     let started = std::time::Instant::now();
-    let values = authority_map(grid, modes, physics);
+    let values = authority_map_on(grid, modes, physics, field)?;
     let summary = summarise(grid, &values, bins);
     let report = AuthorityReport {
         summary,
         modes: modes.modes().to_vec(),
         grid: [grid.points, grid.points],
         elapsed_ms: started.elapsed().as_secs_f64() * 1e3,
+        field: field.tabulated().map(|t| t.report(modes)),
+        robust: None,
     };
-    (values, report)
+    Ok((values, report))
 }

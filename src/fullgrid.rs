@@ -14,7 +14,8 @@
 use crate::backend::Backend;
 use crate::class::{Class, ClassCounts, Hull};
 use crate::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
-use crate::grid::{AxisTable, Grid};
+use crate::field::Field;
+use crate::grid::Grid;
 use crate::model::ModeSet;
 use std::time::{Duration, Instant};
 
@@ -117,13 +118,25 @@ pub fn run_full_grid(
     visit: NdVisit,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<NdOutcome, crate::analysis::RunError> {
+    run_full_grid_on(backend, grid, modes, &Field::Ideal, visit, progress)
+}
+
+/// `run_full_grid` on a field (a tabulated one is never folded).
+pub fn run_full_grid_on(
+    backend: &Backend,
+    grid: &Grid,
+    modes: &ModeSet,
+    field: &Field,
+    visit: NdVisit,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<NdOutcome, crate::analysis::RunError> {
     let start = Instant::now();
     let dims = grid.dims;
     assert!(dims >= 2, "the p-dimensional grid needs p >= 2");
-    let axis = AxisTable::new(grid, modes);
+    let axis = field.axis_table(grid, modes)?;
     let points = grid.points;
     let n = modes.len();
-    let fold = visit.folds(grid);
+    let fold = visit.folds(grid) && axis.symmetric;
     let hi = if fold { points.div_ceil(2) } else { points };
     let keep_plane = matches!(visit, NdVisit::Cells { .. });
     let keep_classes = matches!(visit, NdVisit::Cells { classes: true });

@@ -141,6 +141,9 @@ pub fn exact_sine(r: u64, m: u64) -> f64 {
 pub struct AxisTable {
     pub n_modes: usize,
     pub values: Vec<f64>,
+    /// Whether the values are the exact sines, so that the grid's symmetries hold bit for bit
+    /// and a count may fold (false for a tabulated field: `field::Field::axis_table`).
+    pub symmetric: bool,
 }
 
 impl AxisTable {
@@ -155,7 +158,11 @@ impl AxisTable {
                     .map(|&u| exact_sine(grid.residue(u, k), grid.period)),
             );
         }
-        AxisTable { n_modes: n, values }
+        AxisTable {
+            n_modes: n,
+            values,
+            symmetric: true,
+        }
     }
 
     /// The `n_modes` values at grid point `k` (1-based).

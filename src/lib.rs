@@ -32,6 +32,7 @@ pub mod class;
 pub mod cpu;
 pub mod dynamics;
 pub mod equilibria;
+pub mod field;
 pub mod fullgrid;
 pub mod gpu;
 pub mod graph;

@@ -17,7 +17,8 @@ use crate::class::{Class, ClassCounts, Hull};
 use crate::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
 use crate::grid::{AxisTable, Grid};
 use crate::model::ModeSet;
-use crate::sampling::{Positions, continuous_point, continuous_vectors, gaussian_vectors, grid_point};
+use crate::field::{Field, FieldError};
+use crate::sampling::{Positions, continuous_point, gaussian_vectors, grid_point};
 use rayon::prelude::*;
 
 /// What a sweep computes (everything that determines its numbers).
@@ -77,13 +78,30 @@ pub fn run_sweep(
     method: Method,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<SweepCount>, crate::analysis::RunError> {
+    run_sweep_on(backend, spec, &Field::Ideal, range, method, progress)
+}
+
+/// `run_sweep` on a field: grid samples read its axis table, continuous samples its
+/// interpolated profiles (modes `1..=N` are the field's first N columns).
+pub fn run_sweep_on(
+    backend: &Backend,
+    spec: &SweepSpec,
+    field: &Field,
+    range: (u64, u64),
+    method: Method,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Vec<SweepCount>, crate::analysis::RunError> {
     let (n_lo, n_hi) = spec.modes;
     let width = (n_hi - n_lo + 1) as usize;
     let stride = n_hi as usize;
-    // Grid samples gather their vectors from the exact axis table of modes 1..n_hi.
+    // Grid samples gather their vectors from the axis table of modes 1..n_hi (exact sines for
+    // the ideal field).
     let axis = match spec.positions {
-        Positions::Grid => Some(AxisTable::new(&spec.grid, &ModeSet::first(n_hi)?)),
-        Positions::Continuous => None,
+        Positions::Grid => Some(field.axis_table(&spec.grid, &ModeSet::first(n_hi)?)?),
+        Positions::Continuous => {
+            field.check_channel(spec.grid.height.micrometers(), n_hi)?;
+            None
+        }
     };
     let mut out = Vec::new();
     let mut batch = Batch::default();
@@ -97,7 +115,7 @@ pub fn run_sweep(
         let mut start = range.0;
         while start < range.1 {
             let m = size.min(range.1 - start) as usize;
-            batch.fill(spec, axis.as_ref(), dims, stride, start, m);
+            batch.fill(spec, field, axis.as_ref(), dims, stride, start, m)?;
             let data = axis.as_ref().map_or(&batch.vectors[..], |a| &a.values[..]);
             let input = if axis.is_some() {
                 NdInput::GridIndices
@@ -144,7 +162,17 @@ struct Batch {
 
 impl Batch {
     /// Samples `start..start + m` of `dims` particles, each from its own random stream.
-    fn fill(&mut self, spec: &SweepSpec, axis: Option<&AxisTable>, dims: usize, stride: usize, start: u64, m: usize) {
+    #[allow(clippy::too_many_arguments)]
+    fn fill(
+        &mut self,
+        spec: &SweepSpec,
+        field: &Field,
+        axis: Option<&AxisTable>,
+        dims: usize,
+        stride: usize,
+        start: u64,
+        m: usize,
+    ) -> Result<(), FieldError> {
         if axis.is_some() {
             self.indices.resize(m * dims, 0);
             self.indices.par_chunks_mut(dims).enumerate().for_each_init(
@@ -158,14 +186,16 @@ impl Batch {
             );
         } else {
             self.vectors.resize(m * stride * dims, 0.0);
-            self.vectors.par_chunks_mut(stride * dims).enumerate().for_each_init(
+            let height_um = spec.grid.height.micrometers();
+            return self.vectors.par_chunks_mut(stride * dims).enumerate().try_for_each_init(
                 || vec![0.0; dims],
                 |x, (s, set)| {
                     continuous_point(spec.seed, dims, start + s as u64, x);
-                    continuous_vectors(x, stride, set);
+                    field.continuous_vectors(x, height_um, stride, set)
                 },
             );
         }
+        Ok(())
     }
 }
 
@@ -293,6 +323,9 @@ pub struct SweepKey {
     pub hull: Hull,
     pub spacing: String,
     pub height: String,
+    /// The tabulated field's source and fingerprint, when the sweep ran on one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
 }
 
 impl SweepKey {
@@ -306,6 +339,15 @@ impl SweepKey {
             hull: spec.hull,
             spacing: spec.grid.spacing.to_string(),
             height: spec.grid.height.to_string(),
+            field: None,
+        }
+    }
+
+    /// The key of a sweep on a field.
+    pub fn on(spec: &SweepSpec, field: &Field) -> SweepKey {
+        SweepKey {
+            field: field.tabulated().map(|t| t.fingerprint()),
+            ..SweepKey::of(spec)
         }
     }
 
@@ -422,6 +464,10 @@ pub enum MergeError {
 }
 
 impl SweepKey {
+    fn field_name(&self) -> String {
+        self.field.clone().unwrap_or_else(|| "ideal".into())
+    }
+
     /// The first parameter in which two sweeps differ: (name, this value, the other's).
     pub fn difference(&self, other: &SweepKey) -> Option<(&'static str, String, String)> {
         let range = |r: (u32, u32)| format!("{}..{}", r.0, r.1);
@@ -434,6 +480,7 @@ impl SweepKey {
             ("hull", self.hull.name().into(), other.hull.name().into()),
             ("spacing", self.spacing.clone(), other.spacing.clone()),
             ("height", self.height.clone(), other.height.clone()),
+            ("field", self.field_name(), other.field_name()),
         ];
         fields.into_iter().find(|(_, a, b)| a != b)
     }

@@ -6,6 +6,7 @@ use gridmap::backend::BackendChoice;
 use gridmap::class::Hull;
 use gridmap::dynamics::{Hold, Step};
 use gridmap::equilibria::{Fraction, parse_fraction};
+use gridmap::field::Outside;
 use gridmap::gpu::interior_nd::NdLayout;
 use gridmap::model::{MAX_MODE, ModeSet, defaults};
 use gridmap::sampling::Positions;
@@ -76,6 +77,69 @@ pub enum Command {
     /// Control authority over the two-particle grid: the speed (um/s) mode mixing can give in
     /// the worst direction (0 where not locally controllable).
     Authority(AuthorityArgs),
+    /// Measured or simulated mode fields (the input of --field): write the ideal model in the
+    /// input format (`field export`), or plot a file's profiles and equilibria (`field show`).
+    #[command(subcommand)]
+    Field(FieldCommand),
+}
+
+#[derive(Subcommand, Debug)]
+pub enum FieldCommand {
+    /// Writes the ideal field (the paper's modes) as a field file: the velocity of the
+    /// reference particle (particle 1: --radii's first, 1 um by default) in um/s, at X = k
+    /// SPACING (k = 0, 1, ... up to the channel height: the grid's points and the walls) or
+    /// at K evenly spaced samples from wall to wall. Read back with --field, it gives the
+    /// ideal analyses' verdicts cell for cell.
+    Export(FieldExportArgs),
+    /// Plots every mode's profile of a field file (each scaled to its peak), its std band and
+    /// its equilibria (stable, unstable, uncertain), and lists the equilibria with their
+    /// regions of attraction; --json prints the same data.
+    Show(FieldShowArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct FieldExportArgs {
+    /// Modes 1..N.
+    #[arg(long, value_name = "N", default_value = "5", value_parser = mode_count, allow_hyphen_values = true, conflicts_with = "mode_set")]
+    pub modes: u32,
+    /// An explicit set of modes instead, e.g. 1,3,5-9.
+    #[arg(long, value_name = "LIST", value_parser = mode_list, allow_hyphen_values = true)]
+    pub mode_set: Option<ModeSet>,
+    /// Sample spacing: X = k SPACING, k = 0, 1, ..., up to the channel height.
+    #[arg(long, value_name = "LEN", value_parser = length_arg, allow_hyphen_values = true, conflicts_with = "samples")]
+    pub spacing: Option<LengthArg>,
+    /// K evenly spaced samples from wall to wall instead (K >= 4).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(4..=10_000_000))]
+    pub samples: Option<u64>,
+    /// The file's layout: wide (x, then a column per mode) or long (mode,x,value).
+    #[arg(long, value_enum, default_value_t = gridmap::field::export::Layout::Wide)]
+    pub layout: gridmap::field::export::Layout,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// The field file to write.
+    #[arg(short, long, value_name = "PATH", required = true)]
+    pub output: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct FieldShowArgs {
+    /// The field file (the layouts --field reads).
+    #[arg(value_name = "FILE")]
+    pub file: PathBuf,
+    /// Units where the file's header does not name them (as --field-units).
+    #[arg(long, value_name = "x=LEN,value=UNIT")]
+    pub field_units: Option<String>,
+    /// Radius of the reference particle (as --field-radius).
+    #[arg(long, value_name = "LEN", value_parser = length_arg, allow_hyphen_values = true)]
+    pub field_radius: Option<LengthArg>,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Write the plot of the profiles as PNG.
+    #[arg(short, long, value_name = "PATH")]
+    pub output: Option<PathBuf>,
+    /// Print one JSON object (the profiles' samples and their equilibria) instead of the text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// The channel, shared by every command.
@@ -108,6 +172,37 @@ pub struct GridArgs {
     /// Print one JSON object on stdout instead of the human summary.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A measured or simulated field instead of the ideal sinusoids (README "Your own device").
+#[derive(Args, Debug, Clone)]
+pub struct FieldArgs {
+    /// Read the modes' velocity profiles from FILE instead of the ideal sin(2 pi u x): a wide
+    /// table (x, then one column per mode, separated by commas, tabs or spaces; COMSOL's
+    /// cut-line export is one) or a long CSV (mode,x,value[,std]). The modes are the file's
+    /// columns, numbered 1, 2, ... in file order (--modes N plays the first N). The profile is
+    /// that of a reference particle; particle i moves (a_i/a_ref)^2 Phi_i/Phi_1 times as fast
+    /// (radiation force ~ a^3 Phi, Stokes drag ~ a), which changes speeds, not verdicts.
+    /// Values between samples are interpolated linearly; a tabulated field is never folded
+    /// (it lacks the grid's symmetries).
+    #[arg(long, value_name = "FILE")]
+    pub field: Option<PathBuf>,
+    /// Units of the field file where its header does not name them: x=LEN (m, mm, um, nm) and
+    /// value=UNIT, one of a speed (um/s, mm/s: a velocity), a force (N, pN, fN: divided by the
+    /// Stokes drag 6 pi eta a_ref), a potential energy (J, fJ: the force is -dU/dx) or a
+    /// displacement per actuation step (um/step, with step=DURATION such as step=0.2s). Units
+    /// in the file's header (`x (um)`, `(pN)`, COMSOL's `% Length unit`) need no flag; a file
+    /// with neither is refused.
+    #[arg(long, value_name = "x=LEN,value=UNIT", requires = "field")]
+    pub field_units: Option<String>,
+    /// Radius of the reference particle the field describes (its Stokes drag, and the scale
+    /// of every other particle). Default: the first particle's radius (1 um).
+    #[arg(long, value_name = "LEN", value_parser = length_arg, requires = "field", allow_hyphen_values = true)]
+    pub field_radius: Option<LengthArg>,
+    /// Grid points or samples outside the field's measured range: refuse (no extrapolation;
+    /// the error names the range) or zero (no motion there).
+    #[arg(long, value_enum, default_value_t = Outside::Refuse, requires = "field")]
+    pub field_outside: Outside,
 }
 
 /// The device of eq. (4), shared by every command that computes speeds, times or the graph.
@@ -156,6 +251,8 @@ pub struct MapArgs {
     pub particles: u32,
     #[command(flatten)]
     pub physics: PhysicsArgs,
+    #[command(flatten)]
+    pub field: FieldArgs,
     /// Write the map as PNG (axes in µm, legend). Without it only the counts are computed.
     #[arg(short, long, value_name = "PATH")]
     pub output: Option<PathBuf>,
@@ -184,6 +281,8 @@ pub struct ModesArgs {
     pub grid: GridArgs,
     #[command(flatten)]
     pub channel: ChannelArgs,
+    #[command(flatten)]
+    pub field: FieldArgs,
     #[arg(long, help = NO_FOLD_HELP)]
     pub no_fold: bool,
 }
@@ -260,6 +359,8 @@ pub struct SweepArgs {
     pub grid: GridArgs,
     #[command(flatten)]
     pub channel: ChannelArgs,
+    #[command(flatten)]
+    pub field: FieldArgs,
     /// Write the plot (percentage against N, one line per p, Wilson bounds dashed) as PNG;
     /// with --shard, write this part's counts as JSON instead (for `gridmap merge`).
     #[arg(short, long, value_name = "PATH")]
@@ -713,6 +814,13 @@ pub struct AuthorityArgs {
     pub spacing: SpacingArg,
     #[command(flatten)]
     pub physics: PhysicsArgs,
+    #[command(flatten)]
+    pub field: FieldArgs,
+    /// With a field that has a std column: also count the cells where the hull keeps a ball
+    /// around 0 larger than K times the uncertainty of the mode vectors (the largest
+    /// |(s_1 std_u(X_1), s_2 std_u(X_2))| over the modes), i.e. authority > K sigma.
+    #[arg(long, value_name = "K", value_parser = robust_k, requires = "field")]
+    pub robust: Option<f64>,
     /// Write the authority map with a colour bar (um/s) as PNG.
     #[arg(short, long, value_name = "PATH")]
     pub output: Option<PathBuf>,
@@ -782,4 +890,12 @@ mod tests {
         assert!(particle_range("10-2").is_err());
         assert_eq!(position_list("1/6,240um").unwrap().items.len(), 2);
     }
+}
+
+fn robust_k(text: &str) -> Result<f64, String> {
+    let k = parse_number(text).map_err(|e| e.to_string())?;
+    if !(k >= 0.0 && k <= 1e6) {
+        return Err(format!("'{text}' is not a number of standard deviations in 0..1e6"));
+    }
+    Ok(k)
 }

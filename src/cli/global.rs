@@ -4,9 +4,12 @@
 
 use super::args::{AuthorityArgs, GraphArgs, HullArgs, PotentialArgs, TrajectoryArgs};
 use super::error::{AppError, failed, usage};
-use super::options::{Contrast, first_modes, graph_spec, grid, state};
+use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state};
+use gridmap::grid::Grid;
+use gridmap::model::{ModeSet, Physics};
 use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
-use gridmap::authority::{HullReport, authority_report, hull_panels};
+use gridmap::authority::{HullReport, authority_report_on, hull_panels, robust_count, uncertainty_map};
+use gridmap::field::Field;
 use gridmap::class::Class;
 use gridmap::graph::GraphSpec;
 use gridmap::graph_report::GraphAnalysis;
@@ -302,7 +305,12 @@ pub fn authority_command(args: &AuthorityArgs) -> Result<(), AppError> {
         ));
     }
     check_files(&[("--output", args.output.as_deref())])?;
-    let (values, report) = authority_report(&grid, &modes, &physics, 20);
+    let field = args.field.field_for(Some(&physics), &grid, &modes)?;
+    let uncertainty = robust_uncertainty(args, &field, &grid, &modes, &physics)?;
+    let (values, mut report) = authority_report_on(&grid, &modes, &physics, &field, 20).map_err(|e| field_error(&args.field, e))?;
+    if let (Some(k), Some(sigma)) = (args.robust, &uncertainty) {
+        report.robust = Some(robust_count(&values, sigma, k));
+    }
     let s = &report.summary;
     if let Some(path) = &args.output {
         write_figure(path, heatmap::authority_figure(&grid, &values, s, &modes.describe()))?;
@@ -331,9 +339,38 @@ pub fn authority_command(args: &AuthorityArgs) -> Result<(), AppError> {
     } else {
         say!("  no cell is locally controllable: no authority anywhere");
     }
+    if let Some(r) = &report.robust {
+        say!(
+            "  robust (authority > {} sigma of the field's std): {} cells ({:.1} %)",
+            r.k,
+            r.cells,
+            r.percent
+        );
+    }
     say!("  {:.1} ms", report.elapsed_ms);
     if let Some(path) = &args.output {
         say!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// The uncertainty map `--robust` needs, refused on a field without a std column.
+fn robust_uncertainty(
+    args: &AuthorityArgs,
+    field: &Field,
+    grid: &Grid,
+    modes: &ModeSet,
+    physics: &Physics,
+) -> Result<Option<Vec<f64>>, AppError> {
+    let (Some(k), Some(t)) = (args.robust, field.tabulated()) else {
+        return Ok(None);
+    };
+    match uncertainty_map(grid, modes, physics, t).map_err(|e| field_error(&args.field, e))? {
+        Some(sigma) => Ok(Some(sigma)),
+        None => Err(usage(
+            "--robust",
+            k,
+            format!("the field {} has no std column to measure the uncertainty by", t.source),
+        )),
+    }
 }

@@ -6,7 +6,8 @@ use super::error::{AppError, failed, usage};
 use super::options::{Contrast, first_modes, grid};
 use super::{Progress, check_outputs, human_bytes, memory_budget, ndmap, open_backend, print_json, run_job, say};
 use super::{write_figure, write_file};
-use gridmap::analysis::{MapSummary, ModesSummary, Visit, memory_needed, run_map, run_mode_counts};
+use gridmap::analysis::{MapSummary, ModesSummary, Visit, memory_needed, run_map_on, run_mode_counts_on};
+use gridmap::field::Field;
 use gridmap::backend::{Backend, BackendChoice, BackendPolicy};
 use gridmap::class::{Class, Hull};
 use gridmap::grid::Grid;
@@ -27,6 +28,7 @@ pub(crate) struct MapOptions {
     pub(crate) modes: ModeSet,
     pub(crate) physics: Physics,
     pub(crate) hull: Hull,
+    pub(crate) field: Field,
 }
 
 impl TryFrom<&MapArgs> for MapOptions {
@@ -44,6 +46,7 @@ impl TryFrom<&MapArgs> for MapOptions {
             None => first_modes("--modes", args.modes)?,
         };
         let physics = args.physics.physics(dims, modes.len(), Contrast::AnySign)?;
+        let field = args.field.field_for(Some(&physics), &grid, &modes)?;
         let mut plan = OutputPlan::new();
         plan.output_opt("--output", args.output.as_deref(), None).output_opt(
             "--csv",
@@ -62,6 +65,7 @@ impl TryFrom<&MapArgs> for MapOptions {
             modes,
             physics,
             hull: args.grid.hull,
+            field,
         })
     }
 }
@@ -119,16 +123,18 @@ pub(crate) fn map_command(args: &MapArgs, policy: &BackendPolicy) -> Result<(), 
     let visit = if keep {
         Visit::Classes
     } else {
-        Visit::Counts { fold: !args.no_fold }
+        Visit::Counts {
+            fold: !args.no_fold && opts.field.is_ideal(),
+        }
     };
     let p = opts.grid.points;
     let work = (p * p) as f64 * opts.modes.len() as f64 / if visit.folds(&opts.grid) { 8.0 } else { 1.0 };
     let backend = open_backend(policy, work)?;
     let (outcome, backend) = run_job(policy, backend, |b| {
         let bar = Progress::new(visit.progress_rows(&opts.grid), work, "classifying");
-        run_map(b, &opts.grid, &opts.modes, visit, &|rows| bar.tick(rows))
+        run_map_on(b, &opts.grid, &opts.modes, &opts.field, visit, &|rows| bar.tick(rows))
     })?;
-    let summary = MapSummary::new(
+    let mut summary = MapSummary::new(
         &opts.grid,
         &opts.modes,
         &opts.physics,
@@ -137,6 +143,7 @@ pub(crate) fn map_command(args: &MapArgs, policy: &BackendPolicy) -> Result<(), 
         visit.folds(&opts.grid),
         &outcome,
     );
+    summary.field = opts.field.tabulated().map(|t| t.report(&opts.modes));
     let classes = outcome.classes.as_deref().unwrap_or(&[]);
     if let Some(path) = &args.output {
         if args.raw {
@@ -144,7 +151,7 @@ pub(crate) fn map_command(args: &MapArgs, policy: &BackendPolicy) -> Result<(), 
             write_file(path, |w| gridmap::output::figure::write_png(&img, w))?;
         } else {
             let labels = map_png::MapLabels {
-                modes: &opts.modes.describe(),
+                modes: &modes_label(&opts.modes, &opts.field),
                 hull: opts.hull,
                 counts: outcome.counts,
             };
@@ -160,11 +167,22 @@ pub(crate) fn map_command(args: &MapArgs, policy: &BackendPolicy) -> Result<(), 
     print_map_summary(&summary, &opts, args)
 }
 
+/// The modes as a figure names them: `1-5`, or `1-5 of chip.csv` on a tabulated field.
+pub(crate) fn modes_label(modes: &ModeSet, field: &Field) -> String {
+    match field.tabulated() {
+        None => modes.describe(),
+        Some(t) => {
+            let name = std::path::Path::new(&t.source).file_name().map_or(t.source.clone(), |n| n.to_string_lossy().into_owned());
+            format!("{} of {name}", modes.describe())
+        }
+    }
+}
+
 pub(crate) fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArgs) -> Result<(), AppError> {
     let g = &opts.grid;
     say!(
         "gridmap: modes {} on a {} grid (spacing {}, height {}), {} hull",
-        opts.modes.describe(),
+        modes_label(&opts.modes, &opts.field),
         if g.dims == 2 {
             format!("{} x {}", g.points, g.points)
         } else {
@@ -222,17 +240,22 @@ pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<
     }
     let grid = check_cells(&grid(&args.grid.spacing, &args.channel, 2)?, &args.grid.spacing.spacing)?;
     check_memory(&grid, args.to as usize, false, false)?;
+    let all = first_modes("--to", args.to)?;
+    let field = args.field.field_for(None, &grid, &all)?;
     let backend = Backend::Cpu;
     let start = Instant::now();
     let p = grid.points;
-    let visit = Visit::Counts { fold: !args.no_fold };
+    let visit = Visit::Counts {
+        fold: !args.no_fold && field.is_ideal(),
+    };
     let work = (p * p) as f64 * args.to as f64 / if visit.folds(&grid) { 8.0 } else { 1.0 };
     let counts = {
         let bar = Progress::new(visit.progress_rows(&grid), work, "classifying");
-        run_mode_counts(&backend, &grid, args.to, !args.no_fold, &|rows| bar.tick(rows)).map_err(failed)?
+        let fold = !args.no_fold && field.is_ideal();
+        run_mode_counts_on(&backend, &grid, &field, args.to, fold, &|rows| bar.tick(rows)).map_err(failed)?
     };
     let hull = args.grid.hull;
-    let summary = ModesSummary::new(
+    let mut summary = ModesSummary::new(
         &grid,
         args.from,
         &counts,
@@ -241,6 +264,7 @@ pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<
         backend.info(),
         start.elapsed(),
     );
+    summary.field = field.tabulated().map(|t| t.report(&all));
     if args.grid.json {
         return print_json(&summary);
     }

@@ -6,6 +6,7 @@
 pub mod args;
 pub mod bench;
 pub mod error;
+pub mod field;
 pub mod global;
 pub mod map;
 pub mod ndmap;
@@ -141,6 +142,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             cpu_only(&policy, "potential").and_then(|()| global::potential_command(&args))
         }
         Some(Command::Hull(args)) => cpu_only(&policy, "hull").and_then(|()| global::hull_command(&args)),
+        Some(Command::Field(action)) => cpu_only(&policy, "field").and_then(|()| field::field_command(&action)),
         Some(Command::Authority(args)) => {
             cpu_only(&policy, "authority").and_then(|()| global::authority_command(&args))
         }

@@ -10,7 +10,7 @@ use super::write_file;
 use super::{Progress, human_bytes, memory_budget, open_backend, print_json, run_job, say, write_figure};
 use gridmap::analysis::{MapOutcome, MapSummary};
 use gridmap::backend::BackendPolicy;
-use gridmap::fullgrid::{NdVisit, cells_visited, progress_steps, run_full_grid};
+use gridmap::fullgrid::{NdVisit, cells_visited, progress_steps, run_full_grid_on};
 use gridmap::grid::Grid;
 use gridmap::output::figure::thousands;
 use gridmap::output::{csv, fraction_png};
@@ -25,7 +25,9 @@ fn visit_of(args: &MapArgs) -> NdVisit {
             classes: args.csv.is_some(),
         }
     } else {
-        NdVisit::Counts { fold: !args.no_fold }
+        NdVisit::Counts {
+            fold: !args.no_fold && args.field.field.is_none(),
+        }
     }
 }
 
@@ -95,14 +97,14 @@ pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, policy: &Backend
     let backend = open_backend(policy, work)?;
     let (out, backend) = run_job(policy, backend, |b| {
         let bar = Progress::new(progress_steps(grid, visit), work, "classifying");
-        run_full_grid(b, grid, &opts.modes, visit, &|n| bar.tick(n))
+        run_full_grid_on(b, grid, &opts.modes, &opts.field, visit, &|n| bar.tick(n))
     })?;
     let outcome = MapOutcome {
         counts: out.counts,
         classes: None,
         elapsed: out.elapsed,
     };
-    let summary = MapSummary::new(
+    let mut summary = MapSummary::new(
         grid,
         &opts.modes,
         &opts.physics,
@@ -111,9 +113,10 @@ pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, policy: &Backend
         visit.folds(grid),
         &outcome,
     );
+    summary.field = opts.field.tabulated().map(|t| t.report(&opts.modes));
     if let (Some(path), Some(plane)) = (&args.output, &out.plane) {
         let labels = fraction_png::FractionLabels {
-            modes: &opts.modes.describe(),
+            modes: &super::map::modes_label(&opts.modes, &opts.field),
             hull: opts.hull,
             counts: out.counts,
         };

@@ -3,9 +3,12 @@
 //! error naming the flag and the value as typed. The library's own checks (`Grid::new`,
 //! `Physics::new`, `GraphSpec::check_size`) are the only ones; this layer only names them.
 
-use super::args::{ChannelArgs, PhysicsArgs, Position, PositionList, SpacingArg};
+use super::args::{ChannelArgs, FieldArgs, PhysicsArgs, Position, PositionList, SpacingArg};
 use super::error::{AppError, usage};
 use gridmap::equilibria::Fraction;
+use gridmap::field::read::{ReadOptions, parse_units, read_field};
+use gridmap::field::{Field, FieldError};
+use std::sync::Arc;
 use gridmap::graph::{GraphError, GraphSpec};
 use gridmap::grid::{Grid, GridError};
 use gridmap::model::{ModeSet, Physics, PhysicsError, Quantity, defaults};
@@ -170,3 +173,48 @@ mod tests {
         assert!((parsed - defaults::VISCOSITY).abs() <= 1e-18, "{parsed}");
     }
 }
+
+impl FieldArgs {
+    /// The field of `--field`, read and converted to the reference particle's velocity, or the
+    /// ideal field. `physics` gives the viscosity of a force's Stokes drag and the default
+    /// reference radius (particle 1); without it, the defaults (water, 1 um).
+    pub fn field(&self, physics: Option<&Physics>) -> Result<Field, AppError> {
+        let Some(path) = &self.field else {
+            return Ok(Field::Ideal);
+        };
+        let units = match &self.field_units {
+            Some(text) => parse_units(text).map_err(|why| usage("--field-units", text, why))?,
+            None => Default::default(),
+        };
+        let reference = match &self.field_radius {
+            Some(r) if !r.value.is_positive() => return Err(usage("--field-radius", r, "a radius must be positive")),
+            Some(r) => r.value.micrometers(),
+            None => physics.map_or(defaults::radius(0), |p| p.particles[0].radius).micrometers(),
+        };
+        let options = ReadOptions {
+            units,
+            viscosity_pa_s: physics.map_or(defaults::VISCOSITY, |p| p.viscosity),
+            reference_radius_um: reference,
+            outside: self.field_outside,
+        };
+        let table = read_field(path, &options).map_err(|e| AppError::Usage(format!("--field {e}")))?;
+        Ok(Field::Tabulated(Arc::new(table)))
+    }
+
+    /// The field, checked against the grid and the mode set before any work.
+    pub fn field_for(&self, physics: Option<&Physics>, grid: &Grid, modes: &ModeSet) -> Result<Field, AppError> {
+        let field = self.field(physics)?;
+        field.check_grid(grid, modes).map_err(|e| field_error(self, e))?;
+        Ok(field)
+    }
+}
+
+/// A field that cannot serve the analysis, named by its flag.
+pub fn field_error(args: &FieldArgs, e: FieldError) -> AppError {
+    let name = args.field.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+    match e {
+        FieldError::NoSuchMode { .. } => usage("--field", name, format!("{e}: ask for fewer modes")),
+        _ => usage("--field", name, e),
+    }
+}
+

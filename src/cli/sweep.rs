@@ -2,7 +2,9 @@
 
 use super::args::{MergeArgs, SweepArgs, WendelArgs};
 use super::error::{AppError, usage};
-use super::options::grid;
+use super::options::{field_error, grid};
+use gridmap::field::Field;
+use gridmap::model::ModeSet;
 use super::{Progress, check_outputs, open_backend, print_json, run_job, say, write_figure, write_file};
 use gridmap::backend::{Backend, BackendPolicy};
 use gridmap::output::csv;
@@ -11,7 +13,7 @@ use gridmap::output::preflight::OutputPlan;
 use gridmap::output::sweep_png;
 use gridmap::sampling::Positions;
 use gridmap::sweep::{
-    Method, SweepKey, SweepPart, SweepRecord, SweepSpec, WendelReport, merge_parts, run_sweep, shard_range,
+    Method, SweepKey, SweepPart, SweepRecord, SweepSpec, WendelReport, merge_parts, run_sweep_on, shard_range,
 };
 use std::io::Write;
 use std::path::Path;
@@ -127,6 +129,18 @@ fn check_sweep_options(args: &SweepArgs, spec: &SweepSpec) -> Result<(), AppErro
     Ok(())
 }
 
+/// The field of `--field`, checked for the sweep's modes and positions before any work.
+fn sweep_field(args: &SweepArgs, spec: &SweepSpec) -> Result<Field, AppError> {
+    let field = args.field.field(None)?;
+    let modes = ModeSet::first(spec.modes.1).map_err(|e| usage("--modes", spec.modes.1, e))?;
+    let checked = match spec.positions {
+        Positions::Grid => field.check_grid(&spec.grid, &modes),
+        Positions::Continuous => field.check_channel(spec.grid.height.micrometers(), spec.modes.1),
+    };
+    checked.map_err(|e| field_error(&args.field, e))?;
+    Ok(field)
+}
+
 pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), AppError> {
     let spec = spec_of(args)?;
     check_sweep_options(args, &spec)?;
@@ -140,15 +154,17 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
     let mean_p = (spec.particles.0 + spec.particles.1) as f64 / 2.0;
     let work = (samples_here * ps) as f64 * lps * mean_p * spec.modes.1 as f64 * 20.0;
     let method = if args.direct { Method::Direct } else { Method::Threshold };
+    let field = sweep_field(args, &spec)?;
     let backend = open_backend(policy, work / 20.0)?;
     let start = Instant::now();
     let (counts, backend) = run_job(policy, backend, |b| {
         let bar = Progress::new(samples_here * ps, work, "sampling");
-        run_sweep(b, &spec, range, method, &|n| bar.tick(n))
+        run_sweep_on(b, &spec, &field, range, method, &|n| bar.tick(n))
     })?;
     let elapsed = start.elapsed();
     if let (Some((k, m)), Some(path)) = (args.shard, &args.output) {
-        let part = SweepPart::new(&spec, (k, m), &counts);
+        let mut part = SweepPart::new(&spec, (k, m), &counts);
+        part.sweep = SweepKey::on(&spec, &field);
         write_file(path, |w| {
             serde_json::to_writer(&mut *w, &part).map_err(std::io::Error::other)?;
             writeln!(w)
@@ -161,7 +177,7 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
         );
         return Ok(());
     }
-    let key = SweepKey::of(&spec);
+    let key = SweepKey::on(&spec, &field);
     let records: Vec<SweepRecord> = counts.iter().map(|c| SweepRecord::new(&spec, c)).collect();
     write_outputs(&records, &key, args.output.as_deref(), args.csv.as_deref())?;
     if args.grid.json {

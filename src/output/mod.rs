@@ -2,6 +2,7 @@
 
 pub mod atomic;
 pub mod csv;
+pub mod field_png;
 pub mod figure;
 pub mod fraction_png;
 pub mod graph_png;

@@ -8,7 +8,7 @@ use plotters::prelude::*;
 use std::io;
 
 /// A colour per line, distinguishable for up to ten particle counts, then repeating.
-const LINE_COLOURS: [RGBColor; 10] = [
+pub(crate) const LINE_COLOURS: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),

@@ -1,0 +1,250 @@
+//! Motion on a tabulated field: each coordinate is a 1-D autonomous ODE `dX/dt = s v(X)`, with
+//! `v` the linear interpolant of the samples and `s` the particle's scale
+//! (`field::particle_scale`). On a segment where `v(X) = v_0 + m (X - X_0)`, the solution and
+//! the travel time have closed forms:
+//!
+//! ```text
+//! X(t) = X_0 + v_0 (exp(s m t) - 1) / m,     T(X_0 -> X_1) = ln(v(X_1) / v(X_0)) / (s m),
+//! ```
+//!
+//! (`X_0 + s v_0 t` and `(X_1 - X_0) / (s v_0)` where `m = 0`), so positions and time windows
+//! are exact for the interpolant: no time stepping. Equilibria are the interpolant's zeros,
+//! found exactly on each segment whose ends change sign.
+
+use super::Profile;
+use serde::Serialize;
+
+/// One zero of a profile.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Zero {
+    pub x_um: f64,
+    /// `v` decreases through it: stable for a positive particle scale.
+    pub stable: bool,
+    /// dv/dX there, 1/s (the segment's slope; the mean of both sides at a sample).
+    pub slope_per_s: f64,
+    /// With a std column: the band around the profile contains 0 at a neighbouring sample, so
+    /// the sign change (and the equilibrium) is not established at one standard deviation.
+    pub uncertain: bool,
+    /// For a stable zero: its region of attraction, between the neighbouring unstable zeros
+    /// (or the ends of the measured range), um.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub attracts_um: Option<(f64, f64)>,
+}
+
+impl Profile {
+    /// Every zero of the interpolant, in increasing X. A run of zero samples counts once, at
+    /// its middle; a zero sample between samples of the same sign is a touch, not a crossing,
+    /// and is left out.
+    pub fn zeros(&self) -> Vec<Zero> {
+        let (x, v) = (&self.x_um, &self.velocity_um_s);
+        let n = x.len();
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i + 1 < n {
+            if v[i] != 0.0 && v[i + 1] != 0.0 {
+                if (v[i] > 0.0) != (v[i + 1] > 0.0) {
+                    let m = (v[i + 1] - v[i]) / (x[i + 1] - x[i]);
+                    out.push(self.zero_at(x[i] - v[i] / m, m, i, i + 1));
+                }
+                i += 1;
+                continue;
+            }
+            if v[i] == 0.0 && i == 0 || v[i + 1] == 0.0 {
+                // A run of zero samples [a, b], between its nonzero neighbours.
+                let a = if v[i] == 0.0 { i } else { i + 1 };
+                let mut b = a;
+                while b + 1 < n && v[b + 1] == 0.0 {
+                    b += 1;
+                }
+                let before = a.checked_sub(1).map(|j| v[j]);
+                let after = (b + 1 < n).then(|| v[b + 1]);
+                let crosses = match (before, after) {
+                    (Some(p), Some(q)) => (p > 0.0) != (q > 0.0),
+                    _ => true,
+                };
+                if crosses {
+                    let lo = a.saturating_sub(1);
+                    let hi = (b + 1).min(n - 1);
+                    let m = (v[hi] - v[lo]) / (x[hi] - x[lo]);
+                    out.push(self.zero_at(0.5 * (x[a] + x[b]), m, lo, hi));
+                }
+                i = b + 1;
+                continue;
+            }
+            i += 1;
+        }
+        self.attach_regions(&mut out);
+        out
+    }
+
+    fn zero_at(&self, x_um: f64, slope: f64, lo: usize, hi: usize) -> Zero {
+        let uncertain = self
+            .std_um_s
+            .as_ref()
+            .is_some_and(|s| [lo, hi].iter().any(|&j| self.velocity_um_s[j].abs() <= s[j]));
+        Zero {
+            x_um,
+            stable: slope < 0.0,
+            slope_per_s: slope,
+            uncertain,
+            attracts_um: None,
+        }
+    }
+
+    fn attach_regions(&self, zeros: &mut [Zero]) {
+        let (lo, hi) = self.range();
+        let xs: Vec<(f64, bool)> = zeros.iter().map(|z| (z.x_um, z.stable)).collect();
+        for (k, z) in zeros.iter_mut().enumerate() {
+            if !z.stable {
+                continue;
+            }
+            let left = xs[..k].iter().rev().find(|(_, s)| !s).map_or(lo, |&(x, _)| x);
+            let right = xs[k + 1..].iter().find(|(_, s)| !s).map_or(hi, |&(x, _)| x);
+            z.attracts_um = Some((left, right));
+        }
+    }
+
+    /// The segment `[x_i, x_{i+1}]` a particle at `x` moving in direction `dir` (+1 / -1)
+    /// travels on next.
+    fn segment_ahead(&self, x: f64, dir: f64) -> Option<usize> {
+        let (i, snapped) = self.locate(x)?;
+        let last = self.x_um.len() - 1;
+        match snapped {
+            Some(j) if dir > 0.0 => (j < last).then_some(j),
+            Some(j) => (j > 0).then(|| j - 1),
+            None => Some(i),
+        }
+    }
+
+    /// The position at time `t >= 0` from `x0` under velocity `scale * v(X)`, exact for the
+    /// interpolant. A particle that reaches an end of the measured range stops there.
+    pub fn flow(&self, x0: f64, scale: f64, t: f64) -> f64 {
+        let (mut x, mut left) = (x0, t);
+        loop {
+            let Some(w) = self.velocity_at(x).map(|v| scale * v) else {
+                return x;
+            };
+            if w == 0.0 || left <= 0.0 {
+                return x;
+            }
+            let dir = w.signum();
+            let Some(i) = self.segment_ahead(x, dir) else {
+                return x;
+            };
+            let (a, b) = (self.x_um[i], self.x_um[i + 1]);
+            let m = scale * (self.velocity_um_s[i + 1] - self.velocity_um_s[i]) / (b - a);
+            let end = if dir > 0.0 { b } else { a };
+            let w_end = w + m * (end - x);
+            let tau = if w_end * dir > 0.0 { segment_time(x, end, w, m) } else { f64::INFINITY };
+            if tau >= left {
+                let moved = if m == 0.0 { w * left } else { w * (m * left).exp_m1() / m };
+                return (x + moved).clamp(a, b);
+            }
+            left -= tau;
+            x = end;
+        }
+    }
+
+    /// The time to go from `x0` to `x1` under `scale * v(X)`, exact for the interpolant;
+    /// `None` when the flow does not carry `x0` to `x1` (wrong direction, or an equilibrium
+    /// on the way).
+    pub fn travel_time(&self, x0: f64, x1: f64, scale: f64) -> Option<f64> {
+        if x0 == x1 {
+            return Some(0.0);
+        }
+        let mut x = x0;
+        let mut total = 0.0;
+        let dir = (x1 - x0).signum();
+        loop {
+            let w = scale * self.velocity_at(x)?;
+            if w * dir <= 0.0 {
+                return None;
+            }
+            let i = self.segment_ahead(x, dir)?;
+            let (a, b) = (self.x_um[i], self.x_um[i + 1]);
+            let m = scale * (self.velocity_um_s[i + 1] - self.velocity_um_s[i]) / (b - a);
+            let end = if dir > 0.0 { b.min(x1) } else { a.max(x1) };
+            let w_end = w + m * (end - x);
+            if w_end * dir <= 0.0 {
+                return None;
+            }
+            total += segment_time(x, end, w, m);
+            if end == x1 {
+                return Some(total);
+            }
+            x = end;
+        }
+    }
+}
+
+/// Time from `x` to `end` on a segment where the velocity is `w + m (X - x)`, both ends of the
+/// same sign.
+fn segment_time(x: f64, end: f64, w: f64, m: f64) -> f64 {
+    let w_end = w + m * (end - x);
+    if m == 0.0 || (m * (end - x) / w).abs() < 1e-12 {
+        // Constant velocity, or so nearly that the logarithm would lose its digits.
+        2.0 * (end - x) / (w + w_end)
+    } else {
+        (w_end / w).ln() / m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profile(x: &[f64], v: &[f64], std: Option<&[f64]>) -> Profile {
+        Profile {
+            label: "t".into(),
+            x_um: x.to_vec(),
+            velocity_um_s: v.to_vec(),
+            std_um_s: std.map(|s| s.to_vec()),
+        }
+    }
+
+    #[test]
+    fn zeros_are_located_exactly_with_stability_and_regions() {
+        // + to - at 15 (stable), - to + at 32.5 (unstable), + to - at 45 (stable).
+        let p = profile(&[0.0, 10.0, 20.0, 30.0, 40.0, 50.0], &[0.0, 2.0, -2.0, -1.0, 3.0, -3.0], None);
+        let z = p.zeros();
+        let xs: Vec<f64> = z.iter().map(|z| z.x_um).collect();
+        // The zero sample at 0 is a wall (an unstable end), then the three crossings.
+        assert_eq!(xs, vec![0.0, 15.0, 32.5, 45.0]);
+        assert_eq!(z.iter().map(|z| z.stable).collect::<Vec<_>>(), vec![false, true, false, true]);
+        assert_eq!(z[1].attracts_um, Some((0.0, 32.5)));
+        assert_eq!(z[3].attracts_um, Some((32.5, 50.0)));
+        assert!(z.iter().all(|z| !z.uncertain));
+    }
+
+    #[test]
+    fn zeros_inside_the_std_band_are_flagged() {
+        let p = profile(&[0.0, 1.0, 2.0, 3.0], &[1.0, 0.1, -1.0, -2.0], Some(&[0.1, 0.2, 0.1, 0.1]));
+        let z = p.zeros();
+        assert_eq!(z.len(), 1);
+        assert!(z[0].uncertain);
+        let sure = profile(&[0.0, 1.0, 2.0, 3.0], &[1.0, 0.5, -1.0, -2.0], Some(&[0.1, 0.2, 0.1, 0.1]));
+        assert!(!sure.zeros()[0].uncertain);
+    }
+
+    #[test]
+    fn flow_and_travel_time_agree_and_stop_at_equilibria() {
+        let p = profile(&[0.0, 10.0, 20.0, 30.0], &[1.0, 3.0, -1.0, -2.0], None);
+        // Constant-slope stretch 0..10: v = 1 + 0.2 X, so T(0 -> 10) = ln(3) / 0.2.
+        let t = p.travel_time(0.0, 10.0, 1.0).unwrap();
+        assert!((t - 3f64.ln() / 0.2).abs() < 1e-12);
+        assert!((p.flow(0.0, 1.0, t) - 10.0).abs() < 1e-9);
+        // Across a sample: the times add.
+        let t2 = p.travel_time(0.0, 12.0, 1.0).unwrap();
+        assert!((p.flow(0.0, 1.0, t2) - 12.0).abs() < 1e-9);
+        // The stable zero at 17.5 is never reached or passed.
+        assert_eq!(p.travel_time(0.0, 17.5, 1.0), None);
+        assert_eq!(p.travel_time(0.0, 25.0, 1.0), None);
+        let far = p.flow(0.0, 1.0, 1e3);
+        assert!(far <= 17.5 && 17.5 - far < 1e-6, "{far}");
+        let near = p.flow(0.0, 1.0, 10.0);
+        assert!(near > 10.0 && near < 17.5, "{near}");
+        // A negative scale reverses the flow.
+        assert_eq!(p.travel_time(10.0, 0.0, 1.0), None);
+        assert!(p.travel_time(10.0, 0.0, -1.0).is_some());
+    }
+}

@@ -1,0 +1,380 @@
+//! Mode fields from data: a lab's measured or simulated velocity profiles as the input of every
+//! grid analysis, beside the paper's ideal sinusoids (DESIGN.md section 1; README "Your own
+//! device").
+//!
+//! A tabulated field holds, per mode, the velocity `v_u(X)` of a reference particle at sample
+//! positions `X` (um), read from a file (`read`), and interpolates it **linearly** between
+//! samples. Linear, not a cubic: it preserves shape (no overshoot, so no sign change the data
+//! do not have, and every equilibrium lies between two samples of opposite sign), it returns
+//! the samples exactly at their own positions (the round trip through `field export` is exact),
+//! its roots and travel times have closed forms (`dynamics`), and measured profiles are too
+//! noisy for a higher order to add accuracy. Its error on a smooth field is at most
+//! `h^2 / 8 max |v''|` for a sample step `h`.
+//!
+//! Particle `i` moves as `dX_i/dt = s_i v_u(X_i)` with `s_i = (a_i / a_ref)^2 Phi_i / Phi_1`: in a
+//! 1-D standing wave the radiation force scales as `a^3 Phi` and the Stokes drag as `a`. The
+//! local-controllability verdict is invariant under any nonzero factor per particle and any
+//! positive factor per mode, so the kernels read the profiles normalised per mode
+//! (`max |v_u| = 1`) from the same axis table as the ideal field, with no kernel change.
+//! What does not carry over from the ideal field: the 8-fold symmetry of the grid (the fold is
+//! off) and Lemma 2's exact degenerate lines, except `x1 = x2`, where both coordinates read
+//! the same table entry and stay exactly collinear.
+
+pub mod dynamics;
+pub mod export;
+pub mod read;
+
+use crate::grid::{AxisTable, Grid};
+use crate::model::ModeSet;
+use serde::Serialize;
+use std::sync::Arc;
+
+/// Two positions closer than this fraction of the local sample step count as the same sample
+/// (grid points computed in a different unit than the file's land within rounding of them).
+pub const SNAP_REL: f64 = 1e-9;
+
+/// What the file's values are; each is turned into the reference particle's velocity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum FieldQuantity {
+    /// Velocity of the reference particle.
+    Velocity,
+    /// Radiation force on the reference particle, divided by its Stokes drag `6 pi eta a`.
+    Force,
+    /// Gorkov potential of the reference particle: force `-dU/dX`, then as a force.
+    Potential,
+    /// Displacement of the reference particle per actuation step of a given duration.
+    Displacement,
+}
+
+/// What a grid point outside the measured range gets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Outside {
+    /// Refuse the analysis, naming the measured range (no extrapolation).
+    Refuse,
+    /// Velocity 0 there (the particle does not move).
+    Zero,
+}
+
+/// One mode's profile: the reference particle's velocity at increasing positions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Profile {
+    /// The file's name for the mode (a number or a frequency such as `1.93MHz`).
+    pub label: String,
+    pub x_um: Vec<f64>,
+    pub velocity_um_s: Vec<f64>,
+    /// One standard deviation of the velocity per sample, where the file gives it.
+    pub std_um_s: Option<Vec<f64>>,
+}
+
+/// Why a field cannot serve an analysis (the file's own errors are `read::FieldFileError`).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FieldError {
+    #[error("the field has {available} modes; mode {asked} was asked for")]
+    NoSuchMode { asked: u32, available: usize },
+    #[error(
+        "grid point {x_um} um lies outside the measured range {lo} um..{hi} um of mode '{label}' \
+         (no extrapolation: give a field that covers the grid, or --field-outside zero)"
+    )]
+    OutsideRange { x_um: f64, lo: f64, hi: f64, label: String },
+    #[error("mode '{0}' is zero everywhere: it moves nothing")]
+    AllZero(String),
+}
+
+impl Profile {
+    /// The measured range, um.
+    pub fn range(&self) -> (f64, f64) {
+        (self.x_um[0], *self.x_um.last().unwrap())
+    }
+
+    /// Index `i` of the segment `[x_i, x_{i+1}]` holding `x`, and the snapped sample if `x`
+    /// is one; `None` outside the range (beyond the snap distance).
+    fn locate(&self, x: f64) -> Option<(usize, Option<usize>)> {
+        let xs = &self.x_um;
+        let n = xs.len();
+        let i = xs.partition_point(|&v| v <= x).clamp(1, n - 1) - 1;
+        let h = xs[i + 1] - xs[i];
+        let snap = SNAP_REL * h;
+        if (x - xs[i]).abs() <= snap {
+            return Some((i, Some(i)));
+        }
+        if (xs[i + 1] - x).abs() <= snap {
+            return Some((i, Some(i + 1)));
+        }
+        (xs[i] < x && x < xs[i + 1]).then_some((i, None))
+    }
+
+    fn interpolate(&self, values: &[f64], x: f64) -> Option<f64> {
+        let (i, snapped) = self.locate(x)?;
+        if let Some(j) = snapped {
+            return Some(values[j]);
+        }
+        let (x0, x1) = (self.x_um[i], self.x_um[i + 1]);
+        let t = (x - x0) / (x1 - x0);
+        Some(values[i] + (values[i + 1] - values[i]) * t)
+    }
+
+    /// The reference particle's velocity at `x_um` (linear interpolation; exact at samples).
+    pub fn velocity_at(&self, x_um: f64) -> Option<f64> {
+        self.interpolate(&self.velocity_um_s, x_um)
+    }
+
+    /// The standard deviation at `x_um`, where the file gives one.
+    pub fn std_at(&self, x_um: f64) -> Option<f64> {
+        self.interpolate(self.std_um_s.as_ref()?, x_um)
+    }
+
+    /// The largest |velocity| of the samples: the mode's normalisation.
+    pub fn peak(&self) -> f64 {
+        self.velocity_um_s.iter().fold(0.0, |m, v| m.max(v.abs()))
+    }
+}
+
+/// A field read from data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tabulated {
+    /// Where it came from (the file name), for reports.
+    pub source: String,
+    /// What the file held.
+    pub quantity: FieldQuantity,
+    pub profiles: Vec<Profile>,
+    /// The reference particle's radius, um (the particle the profiles describe).
+    pub reference_radius_um: f64,
+    pub outside: Outside,
+}
+
+impl Tabulated {
+    pub fn profile(&self, mode: u32) -> Result<&Profile, FieldError> {
+        self.profiles
+            .get((mode as usize).wrapping_sub(1))
+            .ok_or(FieldError::NoSuchMode {
+                asked: mode,
+                available: self.profiles.len(),
+            })
+    }
+
+    /// The velocity of mode `mode` (1-based column) at `x_um`, with the `outside` rule.
+    pub fn velocity(&self, mode: u32, x_um: f64) -> Result<f64, FieldError> {
+        let p = self.profile(mode)?;
+        match (p.velocity_at(x_um), self.outside) {
+            (Some(v), _) => Ok(v),
+            (None, Outside::Zero) => Ok(0.0),
+            (None, Outside::Refuse) => {
+                let (lo, hi) = p.range();
+                Err(FieldError::OutsideRange {
+                    x_um,
+                    lo,
+                    hi,
+                    label: p.label.clone(),
+                })
+            }
+        }
+    }
+
+    /// Normalised value of a mode (`max |v| = 1` over its samples) at `x_um`.
+    pub fn normalised(&self, mode: u32, x_um: f64) -> Result<f64, FieldError> {
+        let p = self.profile(mode)?;
+        let peak = p.peak();
+        if peak == 0.0 {
+            return Err(FieldError::AllZero(p.label.clone()));
+        }
+        Ok(self.velocity(mode, x_um)? / peak)
+    }
+
+    /// The source with a fingerprint of the data (FNV-1a over every number's bits), so that
+    /// parts of a sharded sweep on different fields are not merged.
+    pub fn fingerprint(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |v: f64| {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for p in &self.profiles {
+            p.x_um.iter().chain(&p.velocity_um_s).for_each(|&v| eat(v));
+        }
+        format!("{} ({} modes, {h:016x})", self.source, self.profiles.len())
+    }
+
+    /// Mode labels of a set (the file's names).
+    pub fn labels(&self, modes: &ModeSet) -> Vec<String> {
+        modes
+            .modes()
+            .iter()
+            .map(|&u| self.profile(u).map(|p| p.label.clone()).unwrap_or_default())
+            .collect()
+    }
+}
+
+/// What a report says of the field it ran on.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FieldReport {
+    /// The file, with a fingerprint of its data.
+    pub source: String,
+    pub quantity: FieldQuantity,
+    /// The file's labels of the modes played, in order.
+    pub modes: Vec<String>,
+    pub reference_radius_um: f64,
+    pub outside: Outside,
+    /// Always false: a tabulated field is never folded.
+    pub symmetry_fold: bool,
+}
+
+impl Tabulated {
+    pub fn report(&self, modes: &ModeSet) -> FieldReport {
+        FieldReport {
+            source: self.fingerprint(),
+            quantity: self.quantity,
+            modes: self.labels(modes),
+            reference_radius_um: self.reference_radius_um,
+            outside: self.outside,
+            symmetry_fold: false,
+        }
+    }
+}
+
+/// Where the mode values of an analysis come from.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub enum Field {
+    /// The paper's `sin(2 pi u x)`, evaluated exactly on grids.
+    #[default]
+    Ideal,
+    /// A measured or simulated field; modes are its columns, numbered from 1.
+    Tabulated(Arc<Tabulated>),
+}
+
+impl Field {
+    pub fn tabulated(&self) -> Option<&Tabulated> {
+        match self {
+            Field::Ideal => None,
+            Field::Tabulated(t) => Some(t),
+        }
+    }
+
+    /// Whether the grid's symmetries (the fold, Lemma 2's degenerate lines) hold exactly.
+    pub fn is_ideal(&self) -> bool {
+        matches!(self, Field::Ideal)
+    }
+
+    /// The axis table of a grid under a mode set: exact sines for the ideal field, the
+    /// normalised interpolated profiles for a tabulated one.
+    pub fn axis_table(&self, grid: &Grid, modes: &ModeSet) -> Result<AxisTable, FieldError> {
+        let Some(t) = self.tabulated() else {
+            return Ok(AxisTable::new(grid, modes));
+        };
+        let mut values = Vec::with_capacity(grid.points as usize * modes.len());
+        for k in 1..=grid.points {
+            let x = grid.position_um(k);
+            for &u in modes.modes() {
+                values.push(t.normalised(u, x)?);
+            }
+        }
+        Ok(AxisTable {
+            n_modes: modes.len(),
+            values,
+            symmetric: false,
+        })
+    }
+
+    /// Normalised mode values at continuous scaled positions `x` (in `]0, 1[`, times the
+    /// channel height `height_um`), modes `1..=n`, rows of `x.len()` (the layout of
+    /// `cpu::interior_nd`).
+    pub fn continuous_vectors(&self, x: &[f64], height_um: f64, n: usize, out: &mut [f64]) -> Result<(), FieldError> {
+        let Some(t) = self.tabulated() else {
+            crate::sampling::continuous_vectors(x, n, out);
+            return Ok(());
+        };
+        let dims = x.len();
+        for u in 1..=n {
+            for (i, &xi) in x.iter().enumerate() {
+                out[(u - 1) * dims + i] = t.normalised(u as u32, xi * height_um)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that every mode of the set exists and covers every grid point.
+    pub fn check_grid(&self, grid: &Grid, modes: &ModeSet) -> Result<(), FieldError> {
+        let Some(t) = self.tabulated() else {
+            return Ok(());
+        };
+        for &u in modes.modes() {
+            for k in [1, grid.points] {
+                t.normalised(u, grid.position_um(k))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that every mode of `1..=n` exists and covers the open channel `]0, H[`.
+    pub fn check_channel(&self, height_um: f64, n: u32) -> Result<(), FieldError> {
+        let Some(t) = self.tabulated() else {
+            return Ok(());
+        };
+        for u in 1..=n {
+            let p = t.profile(u)?;
+            let (lo, hi) = p.range();
+            if t.outside == Outside::Refuse && (lo > 0.0 || hi < height_um) {
+                let x_um = if lo > 0.0 { 0.0 } else { height_um };
+                let label = p.label.clone();
+                return Err(FieldError::OutsideRange { x_um, lo, hi, label });
+            }
+            t.normalised(u, lo)?;
+        }
+        Ok(())
+    }
+}
+
+/// The velocity scale of particle `i` relative to the reference particle:
+/// `(a_i / a_ref)^2 Phi_i / Phi_1` (radiation force ~ a^3 Phi, Stokes drag ~ a).
+pub fn particle_scale(physics: &crate::model::Physics, i: usize, reference_radius_um: f64) -> f64 {
+    let p = &physics.particles[i];
+    let r = p.radius.micrometers() / reference_radius_um;
+    r * r * p.contrast / physics.particles[0].contrast
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profile(x: &[f64], v: &[f64]) -> Profile {
+        Profile {
+            label: "1".into(),
+            x_um: x.to_vec(),
+            velocity_um_s: v.to_vec(),
+            std_um_s: None,
+        }
+    }
+
+    #[test]
+    fn linear_interpolation_is_exact_at_samples_and_refuses_outside() {
+        let p = profile(&[0.0, 10.0, 20.0], &[0.0, 4.0, -2.0]);
+        assert_eq!(p.velocity_at(10.0), Some(4.0));
+        assert_eq!(p.velocity_at(10.0 + 1e-12), Some(4.0));
+        assert_eq!(p.velocity_at(5.0), Some(2.0));
+        assert_eq!(p.velocity_at(15.0), Some(1.0));
+        assert_eq!(p.velocity_at(20.0), Some(-2.0));
+        assert_eq!(p.velocity_at(20.5), None);
+        assert_eq!(p.velocity_at(-0.5), None);
+    }
+
+    #[test]
+    fn outside_rule_and_missing_modes_are_reported() {
+        let t = Tabulated {
+            source: "t".into(),
+            quantity: FieldQuantity::Velocity,
+            profiles: vec![profile(&[10.0, 20.0, 30.0, 40.0], &[1.0, 2.0, -1.0, 0.5])],
+            reference_radius_um: 1.0,
+            outside: Outside::Refuse,
+        };
+        assert!(matches!(t.velocity(1, 5.0), Err(FieldError::OutsideRange { .. })));
+        assert!(matches!(t.velocity(2, 15.0), Err(FieldError::NoSuchMode { asked: 2, .. })));
+        assert_eq!(t.normalised(1, 20.0), Ok(1.0));
+        let zero = Tabulated {
+            outside: Outside::Zero,
+            ..t
+        };
+        assert_eq!(zero.velocity(1, 5.0), Ok(0.0));
+    }
+}

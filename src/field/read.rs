@@ -1,0 +1,672 @@
+//! Reading a field file, in either layout, detected from its content:
+//!
+//! - **wide**: comment lines starting with `%` or `#`, an optional header row, then rows
+//!   `x, f_1, ..., f_N` separated by commas, tabs or spaces (COMSOL's cut-line export is this
+//!   layout: its `% Length unit: um` line and the column line `% x  acpr.Frad_x (N) @ f=1.9e6`
+//!   give the units and the mode labels);
+//! - **long**: a CSV header `mode,x,value[,std]`, then one row per (mode, sample), each mode's
+//!   rows together and in increasing x.
+//!
+//! Units come from the file (`x (um)`, `value (pN)`, COMSOL's header) or from
+//! `--field-units x=um,value=um/s[,step=0.1s]`; a file whose units are neither is refused.
+//! The value unit says the quantity: a speed (`um/s`), a force (`pN`), a potential energy
+//! (`J`) or a displacement per step (`um/step`, with `step=DUR`).
+
+use super::{FieldQuantity, Outside, Profile, Tabulated};
+use std::path::Path;
+
+/// The largest field file read: far above any measured table (100 modes at 10^5 samples is
+/// about 100 MB of text), refused by its size before anything is allocated.
+pub const MAX_FIELD_BYTES: u64 = 512 << 20;
+/// The fewest samples per mode: fewer cannot place an equilibrium between two neighbours.
+pub const MIN_SAMPLES: usize = 4;
+
+/// A refused field file: where, and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{file}{}: {message}", location(*line, *column))]
+pub struct FieldFileError {
+    pub file: String,
+    /// 1-based; 0 when the error is about the whole file.
+    pub line: usize,
+    /// 1-based; 0 when the error is about the whole line.
+    pub column: usize,
+    pub message: String,
+}
+
+fn location(line: usize, column: usize) -> String {
+    match (line, column) {
+        (0, _) => String::new(),
+        (l, 0) => format!(":{l}"),
+        (l, c) => format!(":{l}:{c}"),
+    }
+}
+
+/// A value unit: what the quantity is and its factor to the base unit (um/s, N, J, um).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ValueUnit {
+    pub quantity: FieldQuantity,
+    pub factor: f64,
+}
+
+/// Units given on the command line (`--field-units`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FieldUnits {
+    /// um per unit of x.
+    pub x_um: Option<f64>,
+    pub value: Option<ValueUnit>,
+    /// Duration of one actuation step, s (for displacements).
+    pub step_s: Option<f64>,
+}
+
+const LENGTHS: &[(&str, f64)] = &[
+    ("m", 1e6),
+    ("cm", 1e4),
+    ("mm", 1e3),
+    ("um", 1.0),
+    ("\u{b5}m", 1.0),
+    ("\u{3bc}m", 1.0),
+    ("micron", 1.0),
+    ("nm", 1e-3),
+];
+const SI_PREFIXES: &[(&str, f64)] = &[
+    ("", 1.0),
+    ("m", 1e-3),
+    ("u", 1e-6),
+    ("\u{b5}", 1e-6),
+    ("\u{3bc}", 1e-6),
+    ("n", 1e-9),
+    ("p", 1e-12),
+    ("f", 1e-15),
+    ("a", 1e-18),
+    ("z", 1e-21),
+];
+const DURATIONS: &[(&str, f64)] = &[("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("\u{b5}s", 1e-6)];
+
+fn lookup(table: &[(&str, f64)], unit: &str) -> Option<f64> {
+    table.iter().find(|(u, _)| *u == unit).map(|&(_, f)| f)
+}
+
+/// um per unit of a length unit (`m`, `mm`, `um`, `µm`, `nm`).
+pub fn length_unit(unit: &str) -> Option<f64> {
+    lookup(LENGTHS, unit.trim())
+}
+
+/// A value unit: `um/s` (velocity), `pN` (force), `J` (potential), `um/step` (displacement).
+pub fn value_unit(unit: &str) -> Option<ValueUnit> {
+    let unit = unit.trim();
+    if let Some((len, per)) = unit.split_once('/') {
+        let factor = length_unit(len)?;
+        return match per.trim() {
+            "s" => Some(ValueUnit {
+                quantity: FieldQuantity::Velocity,
+                factor,
+            }),
+            "step" => Some(ValueUnit {
+                quantity: FieldQuantity::Displacement,
+                factor,
+            }),
+            _ => None,
+        };
+    }
+    let (stem, quantity) = match unit.chars().last()? {
+        'N' => (&unit[..unit.len() - 1], FieldQuantity::Force),
+        'J' => (&unit[..unit.len() - 1], FieldQuantity::Potential),
+        _ => return None,
+    };
+    lookup(SI_PREFIXES, stem).map(|factor| ValueUnit { quantity, factor })
+}
+
+/// Parses `--field-units x=um,value=um/s[,step=0.1s]`.
+pub fn parse_units(text: &str) -> Result<FieldUnits, String> {
+    let mut units = FieldUnits::default();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (key, unit) = part
+            .split_once('=')
+            .ok_or_else(|| format!("'{part}' is not KEY=UNIT (keys: x, value, step)"))?;
+        match key.trim() {
+            "x" => units.x_um = Some(length_unit(unit).ok_or_else(|| format!("unknown length unit '{unit}' for x: use m, mm, um or nm"))?),
+            "value" => units.value = Some(value_unit(unit).ok_or_else(|| format!("unknown value unit '{unit}': use a speed (um/s), a force (pN, N), a potential (J, fJ) or a displacement per step (um/step)"))?),
+            "step" => units.step_s = Some(duration(unit).ok_or_else(|| format!("'{unit}' is not a positive duration like 0.1s or 200ms"))?),
+            other => return Err(format!("unknown key '{other}' in '{part}' (keys: x, value, step)")),
+        }
+    }
+    Ok(units)
+}
+
+fn duration(text: &str) -> Option<f64> {
+    let text = text.trim();
+    let split = text.find(|c: char| c.is_alphabetic() || c == '\u{b5}')?;
+    let (number, unit) = text.split_at(split);
+    let v: f64 = number.trim().parse().ok()?;
+    let v = v * lookup(DURATIONS, unit)?;
+    (v.is_finite() && v > 0.0).then_some(v)
+}
+
+/// How to turn the file's values into the reference particle's velocity.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReadOptions {
+    pub units: FieldUnits,
+    /// Dynamic viscosity, Pa s (the Stokes drag of a force).
+    pub viscosity_pa_s: f64,
+    /// The reference particle's radius, um.
+    pub reference_radius_um: f64,
+    pub outside: Outside,
+}
+
+/// Reads a field file (refused above `MAX_FIELD_BYTES` before reading).
+pub fn read_field(path: &Path, options: &ReadOptions) -> Result<Tabulated, FieldFileError> {
+    let name = path.display().to_string();
+    let whole = |message: String| FieldFileError {
+        file: name.clone(),
+        line: 0,
+        column: 0,
+        message,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| whole(format!("cannot read it: {e}")))?;
+    if !meta.is_file() {
+        return Err(whole("is not a regular file".into()));
+    }
+    if meta.len() > MAX_FIELD_BYTES {
+        return Err(whole(format!(
+            "is {} MB, more than the {} MB a field file may have",
+            meta.len() >> 20,
+            MAX_FIELD_BYTES >> 20
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(|e| whole(format!("cannot read it: {e}")))?;
+    parse_field(&bytes, &name, options)
+}
+
+/// The columns of a file, before units: x per mode, values, optional std.
+struct RawTable {
+    labels: Vec<String>,
+    /// (x, value, std, line) per mode.
+    columns: Vec<Vec<(f64, f64, Option<f64>, usize)>>,
+    x_unit: Option<String>,
+    value_unit: Option<String>,
+}
+
+/// Parses the bytes of a field file named `name`.
+pub fn parse_field(bytes: &[u8], name: &str, options: &ReadOptions) -> Result<Tabulated, FieldFileError> {
+    let err = |line: usize, column: usize, message: String| FieldFileError {
+        file: name.to_string(),
+        line,
+        column,
+        message,
+    };
+    if bytes.contains(&0) {
+        return Err(err(0, 0, "is binary, not a text table".into()));
+    }
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
+        err(line, 0, "is not UTF-8 text".into())
+    })?;
+    let raw = parse_table(text).map_err(|(l, c, m)| err(l, c, m))?;
+    convert(raw, name, options).map_err(|(l, c, m)| err(l, c, m))
+}
+
+type Located<T> = Result<T, (usize, usize, String)>;
+
+/// A header cell `name (unit)` or `name [unit]`: the name and the unit.
+fn name_and_unit(cell: &str) -> (String, Option<String>) {
+    let cell = cell.trim();
+    for (open, close) in [('(', ')'), ('[', ']')] {
+        if let (Some(a), true) = (cell.rfind(open), cell.ends_with(close)) {
+            let unit = cell[a + 1..cell.len() - 1].trim().to_string();
+            return (cell[..a].trim().to_string(), Some(unit));
+        }
+    }
+    (cell.to_string(), None)
+}
+
+#[derive(Clone, Copy)]
+enum Sep {
+    Comma,
+    Tab,
+    Space,
+}
+
+fn split(line: &str, sep: Sep) -> Vec<&str> {
+    match sep {
+        Sep::Comma => line.split(',').map(str::trim).collect(),
+        Sep::Tab => line.split('\t').map(str::trim).collect(),
+        Sep::Space => line.split_whitespace().collect(),
+    }
+}
+
+fn separator(line: &str) -> Sep {
+    if line.contains(',') {
+        Sep::Comma
+    } else if line.contains('\t') {
+        Sep::Tab
+    } else {
+        Sep::Space
+    }
+}
+
+/// What the comment lines say: COMSOL's length unit, and its column line (the last comment).
+#[derive(Default)]
+struct Comments {
+    length_unit: Option<String>,
+    last: Option<(usize, String)>,
+}
+
+fn parse_table(text: &str) -> Located<RawTable> {
+    let mut comments = Comments::default();
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
+    let mut first = None;
+    for (no, line) in lines.by_ref() {
+        let t = line.trim();
+        if t.is_empty() {
+            continue;
+        }
+        if let Some(body) = t.strip_prefix('%').or_else(|| t.strip_prefix('#')) {
+            if let Some((key, value)) = body.split_once(':')
+                && key.trim().eq_ignore_ascii_case("length unit")
+            {
+                comments.length_unit = Some(value.trim().to_string());
+            }
+            comments.last = Some((no, body.trim().to_string()));
+            continue;
+        }
+        first = Some((no, t));
+        break;
+    }
+    let Some((no, first)) = first else {
+        return Err((0, 0, "has no data rows".into()));
+    };
+    let sep = separator(first);
+    let cells = split(first, sep);
+    let is_header = cells.iter().any(|c| c.parse::<f64>().is_err());
+    let rest = lines.filter(|(_, l)| {
+        let t = l.trim();
+        !t.is_empty() && !t.starts_with('%') && !t.starts_with('#')
+    });
+    if is_header {
+        let names: Vec<(String, Option<String>)> = cells.iter().map(|c| name_and_unit(c)).collect();
+        let lower: Vec<String> = names.iter().map(|(n, _)| n.to_ascii_lowercase()).collect();
+        if lower.iter().any(|n| n == "mode") && lower.iter().any(|n| n == "value") {
+            return parse_long(no, &names, &lower, sep, rest);
+        }
+        let rows = rest.collect::<Vec<_>>();
+        return parse_wide(Some((no, names)), &comments, sep, rows.into_iter());
+    }
+    parse_wide(None, &comments, sep, std::iter::once((no, first)).chain(rest))
+}
+
+fn number(cell: &str, line: usize, column: usize) -> Located<f64> {
+    let v: f64 = cell
+        .parse()
+        .map_err(|_| (line, column, format!("'{cell}' is not a number")))?;
+    if !v.is_finite() {
+        return Err((line, column, format!("'{cell}' is not finite (NaN and inf are refused)")));
+    }
+    Ok(v)
+}
+
+fn comsol_columns(comments: &Comments, values: usize) -> Located<(Vec<String>, Option<String>, Option<String>)> {
+    // COMSOL's column line is the last comment and starts with the coordinate, `x`.
+    let column_line = comments
+        .last
+        .as_ref()
+        .filter(|(_, l)| l.split_whitespace().next().is_some_and(|t| t.eq_ignore_ascii_case("x")));
+    let Some((no, line)) = column_line else {
+        return Ok(((1..=values).map(|j| j.to_string()).collect(), None, None));
+    };
+    let units: Vec<String> = line
+        .split('(')
+        .skip(1)
+        .filter_map(|p| p.split_once(')').map(|(u, _)| u.trim().to_string()))
+        .collect();
+    let mut labels: Vec<String> = line
+        .split('@')
+        .skip(1)
+        .filter_map(|p| p.split_whitespace().next().map(str::to_string))
+        .collect();
+    if labels.len() != values {
+        labels = (1..=values).map(|j| j.to_string()).collect();
+    }
+    let (x_unit, value_units) = match units.len() {
+        0 => (None, &units[..]),
+        n if n == values + 1 => (Some(units[0].clone()), &units[1..]),
+        n if n == values || n == 1 => (None, &units[..]),
+        n => return Err((*no, 0, format!("the column line names {n} units for {values} value columns"))),
+    };
+    if let Some(u) = value_units.iter().find(|u| **u != value_units[0]) {
+        return Err((*no, 0, format!("the value columns have different units ('{}' and '{u}')", value_units[0])));
+    }
+    Ok((labels, x_unit, value_units.first().cloned()))
+}
+
+fn parse_wide<'a>(
+    header: Option<(usize, Vec<(String, Option<String>)>)>,
+    comments: &Comments,
+    sep: Sep,
+    rows: impl Iterator<Item = (usize, &'a str)>,
+) -> Located<RawTable> {
+    let mut columns: Vec<Vec<(f64, f64, Option<f64>, usize)>> = Vec::new();
+    let mut width = header.as_ref().map(|(_, h)| h.len());
+    for (no, line) in rows {
+        let cells = split(line.trim(), sep);
+        let w = *width.get_or_insert(cells.len());
+        if cells.len() != w {
+            let what = if header.is_some() { "the header has" } else { "the first row has" };
+            return Err((no, 0, format!("{} columns, {what} {w} (ragged rows are refused)", cells.len())));
+        }
+        if w < 2 {
+            return Err((no, 0, "needs x and at least one mode column".into()));
+        }
+        columns.resize_with(w - 1, Vec::new);
+        let x = number(cells[0], no, 1)?;
+        for (j, cell) in cells[1..].iter().enumerate() {
+            columns[j].push((x, number(cell, no, j + 2)?, None, no));
+        }
+    }
+    if columns.is_empty() {
+        return Err((0, 0, "has no data rows".into()));
+    }
+    let (labels, x_unit, value_unit) = match header {
+        Some((no, names)) => header_units(no, &names)?,
+        None => comsol_columns(comments, columns.len())?,
+    };
+    let x_unit = x_unit.or_else(|| comments.length_unit.clone());
+    Ok(RawTable {
+        labels,
+        columns,
+        x_unit,
+        value_unit,
+    })
+}
+
+fn header_units(no: usize, names: &[(String, Option<String>)]) -> Located<(Vec<String>, Option<String>, Option<String>)> {
+    let x_unit = names[0].1.clone();
+    let values = &names[1..];
+    let value_unit = values.first().and_then(|(_, u)| u.clone());
+    if let Some((n, u)) = values.iter().find(|(_, u)| *u != value_unit) {
+        return Err((no, 0, format!("column '{n}' has unit {:?}, the first value column {:?}: one unit for all", u, value_unit)));
+    }
+    Ok((values.iter().map(|(n, _)| n.clone()).collect(), x_unit, value_unit))
+}
+
+fn parse_long<'a>(
+    no: usize,
+    names: &[(String, Option<String>)],
+    lower: &[String],
+    sep: Sep,
+    rows: impl Iterator<Item = (usize, &'a str)>,
+) -> Located<RawTable> {
+    let col = |name: &str| lower.iter().position(|n| n == name);
+    if let Some(p) = col("particle") {
+        return Err((no, p + 1, "a 'particle' column (one table per particle type) is not supported yet: give one reference table".into()));
+    }
+    let (mode, x, value) = match (col("mode"), col("x"), col("value")) {
+        (Some(m), Some(x), Some(v)) => (m, x, v),
+        _ => return Err((no, 0, "a long table needs the columns mode, x and value (and optionally std)".into())),
+    };
+    let std = col("std");
+    if let Some((n, u)) = names.iter().find(|(n, u)| n.eq_ignore_ascii_case("std") && *u != names[value].1) {
+        return Err((no, 0, format!("column '{n}' has unit {u:?}, value has {:?}", names[value].1)));
+    }
+    let mut labels: Vec<String> = Vec::new();
+    let mut columns: Vec<Vec<(f64, f64, Option<f64>, usize)>> = Vec::new();
+    for (line, text) in rows {
+        let cells = split(text.trim(), sep);
+        if cells.len() != names.len() {
+            return Err((line, 0, format!("{} columns, the header has {}", cells.len(), names.len())));
+        }
+        let label = cells[mode].to_string();
+        if labels.last() != Some(&label) {
+            if let Some(k) = labels.iter().position(|l| *l == label) {
+                let first = columns[k][0].3;
+                return Err((line, mode + 1, format!("mode '{label}' is listed twice (its rows start at line {first} and again here)")));
+            }
+            labels.push(label);
+            columns.push(Vec::new());
+        }
+        let s = match std {
+            Some(c) => {
+                let s = number(cells[c], line, c + 1)?;
+                if s < 0.0 {
+                    return Err((line, c + 1, format!("std {s} is negative")));
+                }
+                Some(s)
+            }
+            None => None,
+        };
+        let row = (number(cells[x], line, x + 1)?, number(cells[value], line, value + 1)?, s, line);
+        columns.last_mut().unwrap().push(row);
+    }
+    if columns.is_empty() {
+        return Err((0, 0, "has no data rows".into()));
+    }
+    Ok(RawTable {
+        labels,
+        columns,
+        x_unit: names[x].1.clone(),
+        value_unit: names[value].1.clone(),
+    })
+}
+
+/// Resolves one unit from the file and the command line: either may give it; both must agree.
+fn resolve<T: PartialEq + Copy>(
+    what: &str,
+    from_file: Option<&String>,
+    parse: impl Fn(&str) -> Option<T>,
+    given: Option<T>,
+    hint: &str,
+) -> Located<T> {
+    let file = match from_file {
+        Some(u) => Some(parse(u).ok_or_else(|| (0, 0, format!("unknown {what} unit '{u}' in the header")))?),
+        None => None,
+    };
+    match (file, given) {
+        (Some(f), Some(g)) if f != g => Err((0, 0, format!("the header's {what} unit and --field-units disagree"))),
+        (Some(u), _) | (None, Some(u)) => Ok(u),
+        (None, None) => Err((0, 0, format!("no {what} unit in the header: give it with --field-units {hint}"))),
+    }
+}
+
+fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Located<Tabulated> {
+    let x_um = resolve("x", raw.x_unit.as_ref(), length_unit, options.units.x_um, "x=um")?;
+    let unit = resolve("value", raw.value_unit.as_ref(), value_unit, options.units.value, "value=um/s (or pN, J, um/step)")?;
+    let mut seen = std::collections::HashSet::new();
+    let mut profiles = Vec::with_capacity(raw.labels.len());
+    for (label, column) in raw.labels.into_iter().zip(raw.columns) {
+        let line = column.first().map_or(0, |c| c.3);
+        if !seen.insert(label.clone()) {
+            return Err((line, 0, format!("mode '{label}' is listed twice")));
+        }
+        if column.len() < MIN_SAMPLES {
+            return Err((line, 0, format!("mode '{label}' has {} samples; at least {MIN_SAMPLES} are needed", column.len())));
+        }
+        for w in column.windows(2) {
+            if w[1].0 <= w[0].0 {
+                let what = if w[1].0 == w[0].0 { "repeats" } else { "comes after" };
+                return Err((w[1].3, 0, format!("x is not strictly increasing: {} {what} {}", w[1].0, w[0].0)));
+            }
+        }
+        let x: Vec<f64> = column.iter().map(|c| c.0 * x_um).collect();
+        let raw_values: Vec<f64> = column.iter().map(|c| c.1 * unit.factor).collect();
+        let std = column[0].2.is_some().then(|| column.iter().map(|c| c.2.unwrap_or(0.0) * unit.factor).collect::<Vec<_>>());
+        let (velocity, scale) = to_velocity(unit.quantity, &x, raw_values, options).map_err(|m| (line, 0, m))?;
+        let std_um_s = match (std, unit.quantity) {
+            (Some(_), FieldQuantity::Potential) => return Err((line, 0, "a std column is not supported for a potential (its derivative's spread is unknown)".into())),
+            (s, _) => s.map(|s| s.iter().map(|v| v * scale.abs()).collect()),
+        };
+        profiles.push(Profile {
+            label,
+            x_um: x,
+            velocity_um_s: velocity,
+            std_um_s,
+        });
+    }
+    Ok(Tabulated {
+        source: name.to_string(),
+        quantity: unit.quantity,
+        profiles,
+        reference_radius_um: options.reference_radius_um,
+        outside: options.outside,
+    })
+}
+
+/// The reference particle's velocity (um/s) from values in base units (um/s, N, J, um), and
+/// the factor applied to a force or a velocity.
+fn to_velocity(quantity: FieldQuantity, x_um: &[f64], values: Vec<f64>, options: &ReadOptions) -> Result<(Vec<f64>, f64), String> {
+    // Stokes drag 6 pi eta a: m/s per N, then to um/s.
+    let mobility = 1e6 / (6.0 * std::f64::consts::PI * options.viscosity_pa_s * options.reference_radius_um * 1e-6);
+    match quantity {
+        FieldQuantity::Velocity => Ok((values, 1.0)),
+        FieldQuantity::Force => Ok((values.iter().map(|f| f * mobility).collect(), mobility)),
+        FieldQuantity::Potential => {
+            let x_m: Vec<f64> = x_um.iter().map(|x| x * 1e-6).collect();
+            Ok((derivative(&x_m, &values).iter().map(|d| -d * mobility).collect(), mobility))
+        }
+        FieldQuantity::Displacement => {
+            let step = options
+                .units
+                .step_s
+                .ok_or("displacements need the step's duration: --field-units step=0.2s")?;
+            Ok((values.iter().map(|d| d / step).collect(), 1.0 / step))
+        }
+    }
+}
+
+/// dU/dx at every sample: the three-point formula on uneven samples (second order), one-sided
+/// at the ends.
+pub fn derivative(x: &[f64], u: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let three = |a: usize, b: usize, c: usize, at: usize| {
+        // Derivative at x[at] of the parabola through the samples a, b, c.
+        let (xa, xb, xc, x0) = (x[a], x[b], x[c], x[at]);
+        u[a] * (2.0 * x0 - xb - xc) / ((xa - xb) * (xa - xc))
+            + u[b] * (2.0 * x0 - xa - xc) / ((xb - xa) * (xb - xc))
+            + u[c] * (2.0 * x0 - xa - xb) / ((xc - xa) * (xc - xb))
+    };
+    (0..n)
+        .map(|i| match i {
+            0 => three(0, 1, 2, 0),
+            i if i == n - 1 => three(n - 3, n - 2, n - 1, n - 1),
+            i => three(i - 1, i, i + 1, i),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn options(units: &str) -> ReadOptions {
+        ReadOptions {
+            units: parse_units(units).unwrap(),
+            viscosity_pa_s: 1e-3,
+            reference_radius_um: 1.0,
+            outside: Outside::Refuse,
+        }
+    }
+
+    fn parse(text: &str, units: &str) -> Result<Tabulated, FieldFileError> {
+        parse_field(text.as_bytes(), "f.csv", &options(units))
+    }
+
+    #[test]
+    fn units_parse() {
+        assert_eq!(length_unit("mm"), Some(1e3));
+        assert_eq!(value_unit("um/s").unwrap().quantity, FieldQuantity::Velocity);
+        assert_eq!(value_unit("mm/s").unwrap().factor, 1e3);
+        let f = value_unit("pN").unwrap();
+        assert_eq!((f.quantity, f.factor), (FieldQuantity::Force, 1e-12));
+        assert_eq!(value_unit("fJ").unwrap().quantity, FieldQuantity::Potential);
+        assert_eq!(value_unit("um/step").unwrap().quantity, FieldQuantity::Displacement);
+        assert_eq!(value_unit("furlong"), None);
+        assert_eq!(parse_units("x=um,value=um/step,step=200ms").unwrap().step_s, Some(0.2));
+        assert!(parse_units("x=parsec").is_err());
+        assert!(parse_units("speed=um/s").is_err());
+    }
+
+    #[test]
+    fn wide_with_units_in_the_header() {
+        let t = parse("# test\nx (um),a (um/s),b (um/s)\n0,0,1\n10,1,2\n20,0,3\n30,-1,4\n", "").unwrap();
+        assert_eq!(t.profiles.len(), 2);
+        assert_eq!(t.profiles[0].label, "a");
+        assert_eq!(t.profiles[1].velocity_um_s, vec![1.0, 2.0, 3.0, 4.0]);
+    }
+
+    #[test]
+    fn long_with_std_and_frequency_labels() {
+        let text = "mode,x,value,std\n1.93MHz,0,0,0.1\n1.93MHz,1,1,0.1\n1.93MHz,2,0,0.1\n1.93MHz,3,-1,0.1\n3.86MHz,0,1,0\n3.86MHz,1,0,0\n3.86MHz,2,-1,0\n3.86MHz,3,0,0\n";
+        let t = parse(text, "x=mm,value=um/s").unwrap();
+        assert_eq!(t.profiles[0].label, "1.93MHz");
+        assert_eq!(t.profiles[0].x_um, vec![0.0, 1e3, 2e3, 3e3]);
+        assert_eq!(t.profiles[0].std_um_s.as_ref().unwrap()[0], 0.1);
+    }
+
+    #[test]
+    fn comsol_header_gives_units_and_labels() {
+        let text = "% Model: chip.mph\n% Version: COMSOL 6.1\n% Dimension: 1\n% Length unit: um\n\
+                    % x                 acpr.Frad_x (pN) @ f=1.9e6       acpr.Frad_x (pN) @ f=3.8e6\n\
+                    0 0 0\n10 1 2\n20 0 0\n30 -1 -2\n";
+        let t = parse(text, "").unwrap();
+        assert_eq!(t.quantity, FieldQuantity::Force);
+        assert_eq!(t.profiles[1].label, "f=3.8e6");
+        // 1 pN on a 1 um particle in 1 mPa s: 1e-12 / (6 pi 1e-3 1e-6) m/s.
+        let v = 1e-12 / (6.0 * std::f64::consts::PI * 1e-9) * 1e6;
+        assert!((t.profiles[0].velocity_um_s[1] - v).abs() < 1e-12 * v);
+    }
+
+    #[test]
+    fn potential_is_differentiated() {
+        // U = -x^2 (J, x in um): F = -dU/dX = 2 X (X in m) exactly for the 3-point formula.
+        let text = "x (um),U (J)\n0,0\n1,-1\n3,-9\n4,-16\n6,-36\n";
+        let t = parse(text, "").unwrap();
+        let mobility = 1e6 / (6.0 * std::f64::consts::PI * 1e-9);
+        for (x, v) in t.profiles[0].x_um.iter().zip(&t.profiles[0].velocity_um_s) {
+            let want = 2.0 * x * 1e6 * mobility;
+            assert!((v - want).abs() <= 1e-9 * want.abs().max(1.0), "{x}: {v} vs {want}");
+        }
+    }
+
+    fn refused(text: &str, units: &str) -> FieldFileError {
+        parse(text, units).unwrap_err()
+    }
+
+    #[test]
+    fn bad_files_are_refused_with_their_place() {
+        let u = "x=um,value=um/s";
+        let e = refused("0,1\n2,1\n1,1\n3,1\n", u);
+        assert_eq!((e.line, e.column), (3, 0));
+        assert!(e.message.contains("strictly increasing"), "{e}");
+        assert!(refused("0,1\n1,1\n1,1\n3,1\n", u).message.contains("repeats"));
+        let e = refused("0,1\n1,NaN\n2,1\n3,1\n", u);
+        assert_eq!((e.line, e.column), (2, 2));
+        let e = refused("0,1\n1,inf\n2,1\n3,1\n", u);
+        assert!(e.message.contains("finite"));
+        let e = refused("0,1,2\n1,1\n2,1,1\n", u);
+        assert_eq!(e.line, 2);
+        assert!(e.message.contains("ragged"));
+        assert!(refused("", u).message.contains("no data"));
+        assert!(refused("# only\n", u).message.contains("no data"));
+        assert!(refused("0,1\n1,1\n2,1\n", u).message.contains("at least 4"));
+        assert!(refused("0,1\n1,1\n2,1\n3,1\n", "").message.contains("--field-units"));
+        assert!(refused("x (um),a (um/s),a (um/s)\n0,1,1\n1,1,1\n2,1,1\n3,1,1\n", "").message.contains("twice"));
+        let long = "mode,x (um),value (um/s),std (um/s)\n1,0,1,0\n1,1,1,-0.5\n";
+        let e = refused(long, "");
+        assert_eq!((e.line, e.column), (3, 4));
+        let twice = "mode,x (um),value (um/s)\n1,0,1\n1,1,1\n2,0,1\n1,2,1\n";
+        assert!(refused(twice, "").message.contains("listed twice"));
+        assert!(parse_field(b"\x00\x01garbage", "f", &options(u)).unwrap_err().message.contains("binary"));
+        assert!(parse_field(b"0,1\n\xff\xfe,1\n", "f", &options(u)).unwrap_err().message.contains("UTF-8"));
+        assert!(refused("0,1\n1,zz\n2,1\n3,1\n", u).message.contains("not a number"));
+        let disagree = "x (mm),a (um/s)\n0,1\n1,1\n2,1\n3,1\n";
+        assert!(refused(disagree, "x=um").message.contains("disagree"));
+        assert!(refused("0,1\n1,1\n2,1\n3,1\n", "x=um,value=um/step").message.contains("step"));
+    }
+
+    #[test]
+    fn derivative_is_exact_on_parabolas() {
+        let x = [0.0, 0.5, 2.0, 2.5, 4.0];
+        let u: Vec<f64> = x.iter().map(|x| 3.0 * x * x - x + 2.0).collect();
+        for (xi, d) in x.iter().zip(derivative(&x, &u)) {
+            assert!((d - (6.0 * xi - 1.0)).abs() < 1e-12, "{xi}: {d}");
+        }
+    }
+}
