@@ -3,8 +3,8 @@
 
 use crate::backend::{Backend, BackendInfo};
 use crate::class::{Class, ClassCounts, Hull};
-use crate::gpu::error::GpuError;
 use crate::field::{Field, FieldError};
+use crate::gpu::error::GpuError;
 use crate::grid::{AxisTable, Grid};
 use crate::model::{ModeSet, ModeSetError, Physics};
 use serde::Serialize;
@@ -71,7 +71,9 @@ pub fn run_map_on(
     let start = Instant::now();
     let axis = field.axis_table(grid, modes)?;
     let visit = match visit {
-        Visit::Counts { fold } => Visit::Counts { fold: fold && axis.symmetric },
+        Visit::Counts { fold } => Visit::Counts {
+            fold: fold && axis.symmetric,
+        },
         v => v,
     };
     let p = grid.points as usize;

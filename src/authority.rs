@@ -96,14 +96,23 @@ pub fn authority_map(grid: &Grid, modes: &ModeSet, physics: &Physics) -> Vec<f64
 
 /// The authority on a field: the ideal one (`authority_map`), or a tabulated one, whose mode
 /// vectors are `(s_1 v_u(X_1), s_2 v_u(X_2))` um/s with the particle scales `s_i`.
-pub fn authority_map_on(grid: &Grid, modes: &ModeSet, physics: &Physics, field: &Field) -> Result<Vec<f64>, FieldError> {
+pub fn authority_map_on(
+    grid: &Grid,
+    modes: &ModeSet,
+    physics: &Physics,
+    field: &Field,
+) -> Result<Vec<f64>, FieldError> {
     let Some(t) = field.tabulated() else {
         return Ok(authority_map(grid, modes, physics));
     };
     let scale = [0, 1].map(|i| particle_scale(physics, i, t.reference_radius_um));
     let table = physical_table(grid, modes, |u, x| t.velocity(u, x))?;
     Ok(per_cell(grid, modes.len(), &table, |a, b| {
-        let vectors: Vec<DVec2> = a.iter().zip(b).map(|(&va, &vb)| DVec2::new(scale[0] * va, scale[1] * vb)).collect();
+        let vectors: Vec<DVec2> = a
+            .iter()
+            .zip(b)
+            .map(|(&va, &vb)| DVec2::new(scale[0] * va, scale[1] * vb))
+            .collect();
         authority(&vectors)
     }))
 }
@@ -111,7 +120,12 @@ pub fn authority_map_on(grid: &Grid, modes: &ModeSet, physics: &Physics, field: 
 /// The uncertainty of the mode vectors at every cell, um/s: the largest
 /// `|(s_1 std_u(X_1), s_2 std_u(X_2))|` over the modes (the field's std column); `None` when
 /// the field has none.
-pub fn uncertainty_map(grid: &Grid, modes: &ModeSet, physics: &Physics, t: &Tabulated) -> Result<Option<Vec<f64>>, FieldError> {
+pub fn uncertainty_map(
+    grid: &Grid,
+    modes: &ModeSet,
+    physics: &Physics,
+    t: &Tabulated,
+) -> Result<Option<Vec<f64>>, FieldError> {
     if t.profiles.iter().any(|p| p.std_um_s.is_none()) {
         return Ok(None);
     }
@@ -126,7 +140,11 @@ pub fn uncertainty_map(grid: &Grid, modes: &ModeSet, physics: &Physics, t: &Tabu
 }
 
 /// `value(u, X)` for every grid point (rows) and mode of the set (columns).
-fn physical_table(grid: &Grid, modes: &ModeSet, value: impl Fn(u32, f64) -> Result<f64, FieldError>) -> Result<Vec<f64>, FieldError> {
+fn physical_table(
+    grid: &Grid,
+    modes: &ModeSet,
+    value: impl Fn(u32, f64) -> Result<f64, FieldError>,
+) -> Result<Vec<f64>, FieldError> {
     let mut table = Vec::with_capacity(grid.points as usize * modes.len());
     for k in 1..=grid.points {
         for &u in modes.modes() {
@@ -370,7 +388,11 @@ pub struct RobustCount {
 
 /// Counts the cells with `authority > k * uncertainty` (and a positive authority).
 pub fn robust_count(values: &[f64], uncertainty: &[f64], k: f64) -> RobustCount {
-    let cells = values.iter().zip(uncertainty).filter(|&(&a, &s)| a > 0.0 && a > k * s).count();
+    let cells = values
+        .iter()
+        .zip(uncertainty)
+        .filter(|&(&a, &s)| a > 0.0 && a > k * s)
+        .count();
     RobustCount {
         k,
         cells,

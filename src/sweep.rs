@@ -15,9 +15,9 @@
 use crate::backend::Backend;
 use crate::class::{Class, ClassCounts, Hull};
 use crate::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
+use crate::field::{Field, FieldError};
 use crate::grid::{AxisTable, Grid};
 use crate::model::ModeSet;
-use crate::field::{Field, FieldError};
 use crate::sampling::{Positions, continuous_point, gaussian_vectors, grid_point};
 use rayon::prelude::*;
 
@@ -187,13 +187,17 @@ impl Batch {
         } else {
             self.vectors.resize(m * stride * dims, 0.0);
             let height_um = spec.grid.height.micrometers();
-            return self.vectors.par_chunks_mut(stride * dims).enumerate().try_for_each_init(
-                || vec![0.0; dims],
-                |x, (s, set)| {
-                    continuous_point(spec.seed, dims, start + s as u64, x);
-                    field.continuous_vectors(x, height_um, stride, set)
-                },
-            );
+            return self
+                .vectors
+                .par_chunks_mut(stride * dims)
+                .enumerate()
+                .try_for_each_init(
+                    || vec![0.0; dims],
+                    |x, (s, set)| {
+                        continuous_point(spec.seed, dims, start + s as u64, x);
+                        field.continuous_vectors(x, height_um, stride, set)
+                    },
+                );
         }
         Ok(())
     }

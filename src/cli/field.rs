@@ -30,27 +30,35 @@ fn export_command(args: &FieldExportArgs) -> Result<(), AppError> {
     let (sampling, flag, value) = match (&args.spacing, args.samples) {
         (_, Some(k)) => (Sampling::Samples(k), "--samples", k.to_string()),
         (Some(s), None) => (Sampling::Spacing(s.value), "--spacing", s.to_string()),
-        (None, None) => (Sampling::Spacing(Length::from_um(defaults::SPACING_UM)), "--spacing", "5um".into()),
+        (None, None) => (
+            Sampling::Spacing(Length::from_um(defaults::SPACING_UM)),
+            "--spacing",
+            "5um".into(),
+        ),
     };
     if let Sampling::Spacing(s) = sampling
         && !(s.is_positive() && s.ratio(&physics.height).is_some_and(|(n, d)| n <= d))
     {
-        return Err(usage(flag, &value, format!("must be a positive length up to the channel height {}", physics.height)));
+        return Err(usage(
+            flag,
+            &value,
+            format!("must be a positive length up to the channel height {}", physics.height),
+        ));
     }
     check_files(&[("--output", Some(args.output.as_path()))])?;
-    let table = Export::ideal(&physics, &modes, sampling)
-        .ok_or_else(|| usage(flag, &value, "is too fine a fraction of the channel height to sample exactly"))?;
+    let table = Export::ideal(&physics, &modes, sampling).ok_or_else(|| {
+        usage(
+            flag,
+            &value,
+            "is too fine a fraction of the channel height to sample exactly",
+        )
+    })?;
     let p = &physics.particles[0];
     let about = format!(
         "gridmap field export: the ideal field of the paper's eq. (11) - synthetic, not measured\n\
          velocity of the reference particle: radius {}, contrast {}, energy density {:?} J/m^3, viscosity {:e} Pa s, channel height {}\n\
          read it back with: gridmap --field FILE --field-radius {}",
-        p.radius,
-        p.contrast,
-        physics.energy,
-        physics.viscosity,
-        physics.height,
-        p.radius
+        p.radius, p.contrast, physics.energy, physics.viscosity, physics.height, p.radius
     );
     let text = table.text(args.layout, &about);
     write_file(&args.output, |w| w.write_all(text.as_bytes()))?;
@@ -120,7 +128,12 @@ fn show_command(args: &FieldShowArgs) -> Result<(), AppError> {
         unreachable!("a file was given")
     };
     if let Some(path) = &args.output {
-        let title = format!("Mode profiles of {} ({} modes, {})", args.file.display(), t.profiles.len(), quantity_name(t.quantity));
+        let title = format!(
+            "Mode profiles of {} ({} modes, {})",
+            args.file.display(),
+            t.profiles.len(),
+            quantity_name(t.quantity)
+        );
         write_figure(path, field_png::field_figure(&t, &title))?;
     }
     let r = report(&t);

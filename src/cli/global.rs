@@ -5,14 +5,14 @@
 use super::args::{AuthorityArgs, GraphArgs, HullArgs, PotentialArgs, TrajectoryArgs};
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state};
-use gridmap::grid::Grid;
-use gridmap::model::{ModeSet, Physics};
 use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
 use gridmap::authority::{HullReport, authority_report_on, hull_panels, robust_count, uncertainty_map};
-use gridmap::field::Field;
 use gridmap::class::Class;
+use gridmap::field::Field;
 use gridmap::graph::GraphSpec;
 use gridmap::graph_report::GraphAnalysis;
+use gridmap::grid::Grid;
+use gridmap::model::{ModeSet, Physics};
 use gridmap::output::preflight::OutputPlan;
 use gridmap::output::{csv, graph_png, heatmap, hull_png, trajectory_png};
 use gridmap::region::Region;
@@ -307,7 +307,8 @@ pub fn authority_command(args: &AuthorityArgs) -> Result<(), AppError> {
     check_files(&[("--output", args.output.as_deref())])?;
     let field = args.field.field_for(Some(&physics), &grid, &modes)?;
     let uncertainty = robust_uncertainty(args, &field, &grid, &modes, &physics)?;
-    let (values, mut report) = authority_report_on(&grid, &modes, &physics, &field, 20).map_err(|e| field_error(&args.field, e))?;
+    let (values, mut report) =
+        authority_report_on(&grid, &modes, &physics, &field, 20).map_err(|e| field_error(&args.field, e))?;
     if let (Some(k), Some(sigma)) = (args.robust, &uncertainty) {
         report.robust = Some(robust_count(&values, sigma, k));
     }

@@ -7,9 +7,9 @@ use super::options::{Contrast, first_modes, grid};
 use super::{Progress, check_outputs, human_bytes, memory_budget, ndmap, open_backend, print_json, run_job, say};
 use super::{write_figure, write_file};
 use gridmap::analysis::{MapSummary, ModesSummary, Visit, memory_needed, run_map_on, run_mode_counts_on};
-use gridmap::field::Field;
 use gridmap::backend::{Backend, BackendChoice, BackendPolicy};
 use gridmap::class::{Class, Hull};
+use gridmap::field::Field;
 use gridmap::grid::Grid;
 use gridmap::model::{ModeSet, Physics};
 use gridmap::output::csv::cells_csv_bytes;
@@ -172,7 +172,9 @@ pub(crate) fn modes_label(modes: &ModeSet, field: &Field) -> String {
     match field.tabulated() {
         None => modes.describe(),
         Some(t) => {
-            let name = std::path::Path::new(&t.source).file_name().map_or(t.source.clone(), |n| n.to_string_lossy().into_owned());
+            let name = std::path::Path::new(&t.source)
+                .file_name()
+                .map_or(t.source.clone(), |n| n.to_string_lossy().into_owned());
             format!("{} of {name}", modes.describe())
         }
     }

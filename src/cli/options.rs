@@ -8,11 +8,11 @@ use super::error::{AppError, usage};
 use gridmap::equilibria::Fraction;
 use gridmap::field::read::{ReadOptions, parse_units, read_field};
 use gridmap::field::{Field, FieldError};
-use std::sync::Arc;
 use gridmap::graph::{GraphError, GraphSpec};
 use gridmap::grid::{Grid, GridError};
 use gridmap::model::{ModeSet, Physics, PhysicsError, Quantity, defaults};
 use gridmap::units::{Length, parse_number};
+use std::sync::Arc;
 
 /// The grid of `dims` particles, its errors under `--height` or `--spacing`.
 pub fn grid(spacing: &SpacingArg, channel: &ChannelArgs, dims: usize) -> Result<Grid, AppError> {
@@ -189,7 +189,9 @@ impl FieldArgs {
         let reference = match &self.field_radius {
             Some(r) if !r.value.is_positive() => return Err(usage("--field-radius", r, "a radius must be positive")),
             Some(r) => r.value.micrometers(),
-            None => physics.map_or(defaults::radius(0), |p| p.particles[0].radius).micrometers(),
+            None => physics
+                .map_or(defaults::radius(0), |p| p.particles[0].radius)
+                .micrometers(),
         };
         let options = ReadOptions {
             units,
@@ -217,4 +219,3 @@ pub fn field_error(args: &FieldArgs, e: FieldError) -> AppError {
         _ => usage("--field", name, e),
     }
 }
-

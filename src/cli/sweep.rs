@@ -3,10 +3,10 @@
 use super::args::{MergeArgs, SweepArgs, WendelArgs};
 use super::error::{AppError, usage};
 use super::options::{field_error, grid};
-use gridmap::field::Field;
-use gridmap::model::ModeSet;
 use super::{Progress, check_outputs, open_backend, print_json, run_job, say, write_figure, write_file};
 use gridmap::backend::{Backend, BackendPolicy};
+use gridmap::field::Field;
+use gridmap::model::ModeSet;
 use gridmap::output::csv;
 use gridmap::output::figure::thousands;
 use gridmap::output::preflight::OutputPlan;

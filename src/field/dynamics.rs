@@ -135,9 +135,17 @@ impl Profile {
             let m = scale * (self.velocity_um_s[i + 1] - self.velocity_um_s[i]) / (b - a);
             let end = if dir > 0.0 { b } else { a };
             let w_end = w + m * (end - x);
-            let tau = if w_end * dir > 0.0 { segment_time(x, end, w, m) } else { f64::INFINITY };
+            let tau = if w_end * dir > 0.0 {
+                segment_time(x, end, w, m)
+            } else {
+                f64::INFINITY
+            };
             if tau >= left {
-                let moved = if m == 0.0 { w * left } else { w * (m * left).exp_m1() / m };
+                let moved = if m == 0.0 {
+                    w * left
+                } else {
+                    w * (m * left).exp_m1() / m
+                };
                 return (x + moved).clamp(a, b);
             }
             left -= tau;
@@ -177,6 +185,36 @@ impl Profile {
     }
 }
 
+impl Profile {
+    /// The switching window of this mode from the state `starts` (um), coordinate `i` moving
+    /// at `scales[i] * v(X)`, into the box `region` (an open interval per coordinate, such as
+    /// the region of attraction of another mode's equilibrium): the times `[enter, exit]`
+    /// during which every coordinate lies inside, `exit` infinite where the state stays. It is
+    /// what a switching edge of the controllability graph is made of: switching to the other
+    /// mode inside the window sends the state to that equilibrium. `None` when the state never
+    /// lies in the box.
+    pub fn switching_window(&self, starts: &[f64], scales: &[f64], region: &[(f64, f64)]) -> Option<(f64, f64)> {
+        let (mut enter, mut exit) = (0.0f64, f64::INFINITY);
+        for ((&x, &s), &(a, b)) in starts.iter().zip(scales).zip(region) {
+            let w = s * self.velocity_at(x)?;
+            let (near, far) = if x <= a {
+                (Some(a), b)
+            } else if x >= b {
+                (Some(b), a)
+            } else if w >= 0.0 {
+                (None, b)
+            } else {
+                (None, a)
+            };
+            if let Some(edge) = near {
+                enter = enter.max(self.travel_time(x, edge, s)?);
+            }
+            exit = exit.min(self.travel_time(x, far, s).unwrap_or(f64::INFINITY));
+        }
+        (enter < exit).then_some((enter, exit))
+    }
+}
+
 /// Time from `x` to `end` on a segment where the velocity is `w + m (X - x)`, both ends of the
 /// same sign.
 fn segment_time(x: f64, end: f64, w: f64, m: f64) -> f64 {
@@ -205,12 +243,19 @@ mod tests {
     #[test]
     fn zeros_are_located_exactly_with_stability_and_regions() {
         // + to - at 15 (stable), - to + at 32.5 (unstable), + to - at 45 (stable).
-        let p = profile(&[0.0, 10.0, 20.0, 30.0, 40.0, 50.0], &[0.0, 2.0, -2.0, -1.0, 3.0, -3.0], None);
+        let p = profile(
+            &[0.0, 10.0, 20.0, 30.0, 40.0, 50.0],
+            &[0.0, 2.0, -2.0, -1.0, 3.0, -3.0],
+            None,
+        );
         let z = p.zeros();
         let xs: Vec<f64> = z.iter().map(|z| z.x_um).collect();
         // The zero sample at 0 is a wall (an unstable end), then the three crossings.
         assert_eq!(xs, vec![0.0, 15.0, 32.5, 45.0]);
-        assert_eq!(z.iter().map(|z| z.stable).collect::<Vec<_>>(), vec![false, true, false, true]);
+        assert_eq!(
+            z.iter().map(|z| z.stable).collect::<Vec<_>>(),
+            vec![false, true, false, true]
+        );
         assert_eq!(z[1].attracts_um, Some((0.0, 32.5)));
         assert_eq!(z[3].attracts_um, Some((32.5, 50.0)));
         assert!(z.iter().all(|z| !z.uncertain));
@@ -218,11 +263,19 @@ mod tests {
 
     #[test]
     fn zeros_inside_the_std_band_are_flagged() {
-        let p = profile(&[0.0, 1.0, 2.0, 3.0], &[1.0, 0.1, -1.0, -2.0], Some(&[0.1, 0.2, 0.1, 0.1]));
+        let p = profile(
+            &[0.0, 1.0, 2.0, 3.0],
+            &[1.0, 0.1, -1.0, -2.0],
+            Some(&[0.1, 0.2, 0.1, 0.1]),
+        );
         let z = p.zeros();
         assert_eq!(z.len(), 1);
         assert!(z[0].uncertain);
-        let sure = profile(&[0.0, 1.0, 2.0, 3.0], &[1.0, 0.5, -1.0, -2.0], Some(&[0.1, 0.2, 0.1, 0.1]));
+        let sure = profile(
+            &[0.0, 1.0, 2.0, 3.0],
+            &[1.0, 0.5, -1.0, -2.0],
+            Some(&[0.1, 0.2, 0.1, 0.1]),
+        );
         assert!(!sure.zeros()[0].uncertain);
     }
 

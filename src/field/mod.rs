@@ -33,6 +33,11 @@ use std::sync::Arc;
 /// (grid points computed in a different unit than the file's land within rounding of them).
 pub const SNAP_REL: f64 = 1e-9;
 
+/// A normalised value this close to 0 is 0: the round-off of a simulation's exact zeros (a
+/// node of the standing wave written as 1e-17) would otherwise make a flat hull look full.
+/// Measured data are never this close to 0 by chance.
+pub const ZERO_REL: f64 = 1e-12;
+
 /// What the file's values are; each is turned into the reference particle's velocity.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -172,14 +177,16 @@ impl Tabulated {
         }
     }
 
-    /// Normalised value of a mode (`max |v| = 1` over its samples) at `x_um`.
+    /// Normalised value of a mode (`max |v| = 1` over its samples) at `x_um`; within
+    /// `ZERO_REL` of 0 it is 0.
     pub fn normalised(&self, mode: u32, x_um: f64) -> Result<f64, FieldError> {
         let p = self.profile(mode)?;
         let peak = p.peak();
         if peak == 0.0 {
             return Err(FieldError::AllZero(p.label.clone()));
         }
-        Ok(self.velocity(mode, x_um)? / peak)
+        let v = self.velocity(mode, x_um)? / peak;
+        Ok(if v.abs() <= ZERO_REL { 0.0 } else { v })
     }
 
     /// The source with a fingerprint of the data (FNV-1a over every number's bits), so that
@@ -369,7 +376,10 @@ mod tests {
             outside: Outside::Refuse,
         };
         assert!(matches!(t.velocity(1, 5.0), Err(FieldError::OutsideRange { .. })));
-        assert!(matches!(t.velocity(2, 15.0), Err(FieldError::NoSuchMode { asked: 2, .. })));
+        assert!(matches!(
+            t.velocity(2, 15.0),
+            Err(FieldError::NoSuchMode { asked: 2, .. })
+        ));
         assert_eq!(t.normalised(1, 20.0), Ok(1.0));
         let zero = Tabulated {
             outside: Outside::Zero,

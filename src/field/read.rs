@@ -299,7 +299,11 @@ fn number(cell: &str, line: usize, column: usize) -> Located<f64> {
         .parse()
         .map_err(|_| (line, column, format!("'{cell}' is not a number")))?;
     if !v.is_finite() {
-        return Err((line, column, format!("'{cell}' is not finite (NaN and inf are refused)")));
+        return Err((
+            line,
+            column,
+            format!("'{cell}' is not finite (NaN and inf are refused)"),
+        ));
     }
     Ok(v)
 }
@@ -330,10 +334,23 @@ fn comsol_columns(comments: &Comments, values: usize) -> Located<(Vec<String>, O
         0 => (None, &units[..]),
         n if n == values + 1 => (Some(units[0].clone()), &units[1..]),
         n if n == values || n == 1 => (None, &units[..]),
-        n => return Err((*no, 0, format!("the column line names {n} units for {values} value columns"))),
+        n => {
+            return Err((
+                *no,
+                0,
+                format!("the column line names {n} units for {values} value columns"),
+            ));
+        }
     };
     if let Some(u) = value_units.iter().find(|u| **u != value_units[0]) {
-        return Err((*no, 0, format!("the value columns have different units ('{}' and '{u}')", value_units[0])));
+        return Err((
+            *no,
+            0,
+            format!(
+                "the value columns have different units ('{}' and '{u}')",
+                value_units[0]
+            ),
+        ));
     }
     Ok((labels, x_unit, value_units.first().cloned()))
 }
@@ -350,8 +367,16 @@ fn parse_wide<'a>(
         let cells = split(line.trim(), sep);
         let w = *width.get_or_insert(cells.len());
         if cells.len() != w {
-            let what = if header.is_some() { "the header has" } else { "the first row has" };
-            return Err((no, 0, format!("{} columns, {what} {w} (ragged rows are refused)", cells.len())));
+            let what = if header.is_some() {
+                "the header has"
+            } else {
+                "the first row has"
+            };
+            return Err((
+                no,
+                0,
+                format!("{} columns, {what} {w} (ragged rows are refused)", cells.len()),
+            ));
         }
         if w < 2 {
             return Err((no, 0, "needs x and at least one mode column".into()));
@@ -378,12 +403,22 @@ fn parse_wide<'a>(
     })
 }
 
-fn header_units(no: usize, names: &[(String, Option<String>)]) -> Located<(Vec<String>, Option<String>, Option<String>)> {
+fn header_units(
+    no: usize,
+    names: &[(String, Option<String>)],
+) -> Located<(Vec<String>, Option<String>, Option<String>)> {
     let x_unit = names[0].1.clone();
     let values = &names[1..];
     let value_unit = values.first().and_then(|(_, u)| u.clone());
     if let Some((n, u)) = values.iter().find(|(_, u)| *u != value_unit) {
-        return Err((no, 0, format!("column '{n}' has unit {:?}, the first value column {:?}: one unit for all", u, value_unit)));
+        return Err((
+            no,
+            0,
+            format!(
+                "column '{n}' has unit {:?}, the first value column {:?}: one unit for all",
+                u, value_unit
+            ),
+        ));
     }
     Ok((values.iter().map(|(n, _)| n.clone()).collect(), x_unit, value_unit))
 }
@@ -397,28 +432,53 @@ fn parse_long<'a>(
 ) -> Located<RawTable> {
     let col = |name: &str| lower.iter().position(|n| n == name);
     if let Some(p) = col("particle") {
-        return Err((no, p + 1, "a 'particle' column (one table per particle type) is not supported yet: give one reference table".into()));
+        return Err((
+            no,
+            p + 1,
+            "a 'particle' column (one table per particle type) is not supported yet: give one reference table".into(),
+        ));
     }
     let (mode, x, value) = match (col("mode"), col("x"), col("value")) {
         (Some(m), Some(x), Some(v)) => (m, x, v),
-        _ => return Err((no, 0, "a long table needs the columns mode, x and value (and optionally std)".into())),
+        _ => {
+            return Err((
+                no,
+                0,
+                "a long table needs the columns mode, x and value (and optionally std)".into(),
+            ));
+        }
     };
     let std = col("std");
-    if let Some((n, u)) = names.iter().find(|(n, u)| n.eq_ignore_ascii_case("std") && *u != names[value].1) {
-        return Err((no, 0, format!("column '{n}' has unit {u:?}, value has {:?}", names[value].1)));
+    if let Some((n, u)) = names
+        .iter()
+        .find(|(n, u)| n.eq_ignore_ascii_case("std") && *u != names[value].1)
+    {
+        return Err((
+            no,
+            0,
+            format!("column '{n}' has unit {u:?}, value has {:?}", names[value].1),
+        ));
     }
     let mut labels: Vec<String> = Vec::new();
     let mut columns: Vec<Vec<(f64, f64, Option<f64>, usize)>> = Vec::new();
     for (line, text) in rows {
         let cells = split(text.trim(), sep);
         if cells.len() != names.len() {
-            return Err((line, 0, format!("{} columns, the header has {}", cells.len(), names.len())));
+            return Err((
+                line,
+                0,
+                format!("{} columns, the header has {}", cells.len(), names.len()),
+            ));
         }
         let label = cells[mode].to_string();
         if labels.last() != Some(&label) {
             if let Some(k) = labels.iter().position(|l| *l == label) {
                 let first = columns[k][0].3;
-                return Err((line, mode + 1, format!("mode '{label}' is listed twice (its rows start at line {first} and again here)")));
+                return Err((
+                    line,
+                    mode + 1,
+                    format!("mode '{label}' is listed twice (its rows start at line {first} and again here)"),
+                ));
             }
             labels.push(label);
             columns.push(Vec::new());
@@ -433,7 +493,12 @@ fn parse_long<'a>(
             }
             None => None,
         };
-        let row = (number(cells[x], line, x + 1)?, number(cells[value], line, value + 1)?, s, line);
+        let row = (
+            number(cells[x], line, x + 1)?,
+            number(cells[value], line, value + 1)?,
+            s,
+            line,
+        );
         columns.last_mut().unwrap().push(row);
     }
     if columns.is_empty() {
@@ -462,13 +527,23 @@ fn resolve<T: PartialEq + Copy>(
     match (file, given) {
         (Some(f), Some(g)) if f != g => Err((0, 0, format!("the header's {what} unit and --field-units disagree"))),
         (Some(u), _) | (None, Some(u)) => Ok(u),
-        (None, None) => Err((0, 0, format!("no {what} unit in the header: give it with --field-units {hint}"))),
+        (None, None) => Err((
+            0,
+            0,
+            format!("no {what} unit in the header: give it with --field-units {hint}"),
+        )),
     }
 }
 
 fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Located<Tabulated> {
     let x_um = resolve("x", raw.x_unit.as_ref(), length_unit, options.units.x_um, "x=um")?;
-    let unit = resolve("value", raw.value_unit.as_ref(), value_unit, options.units.value, "value=um/s (or pN, J, um/step)")?;
+    let unit = resolve(
+        "value",
+        raw.value_unit.as_ref(),
+        value_unit,
+        options.units.value,
+        "value=um/s (or pN, J, um/step)",
+    )?;
     let mut seen = std::collections::HashSet::new();
     let mut profiles = Vec::with_capacity(raw.labels.len());
     for (label, column) in raw.labels.into_iter().zip(raw.columns) {
@@ -477,20 +552,42 @@ fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Located<Tabulate
             return Err((line, 0, format!("mode '{label}' is listed twice")));
         }
         if column.len() < MIN_SAMPLES {
-            return Err((line, 0, format!("mode '{label}' has {} samples; at least {MIN_SAMPLES} are needed", column.len())));
+            return Err((
+                line,
+                0,
+                format!(
+                    "mode '{label}' has {} samples; at least {MIN_SAMPLES} are needed",
+                    column.len()
+                ),
+            ));
         }
         for w in column.windows(2) {
             if w[1].0 <= w[0].0 {
                 let what = if w[1].0 == w[0].0 { "repeats" } else { "comes after" };
-                return Err((w[1].3, 0, format!("x is not strictly increasing: {} {what} {}", w[1].0, w[0].0)));
+                return Err((
+                    w[1].3,
+                    0,
+                    format!("x is not strictly increasing: {} {what} {}", w[1].0, w[0].0),
+                ));
             }
         }
         let x: Vec<f64> = column.iter().map(|c| c.0 * x_um).collect();
         let raw_values: Vec<f64> = column.iter().map(|c| c.1 * unit.factor).collect();
-        let std = column[0].2.is_some().then(|| column.iter().map(|c| c.2.unwrap_or(0.0) * unit.factor).collect::<Vec<_>>());
+        let std = column[0].2.is_some().then(|| {
+            column
+                .iter()
+                .map(|c| c.2.unwrap_or(0.0) * unit.factor)
+                .collect::<Vec<_>>()
+        });
         let (velocity, scale) = to_velocity(unit.quantity, &x, raw_values, options).map_err(|m| (line, 0, m))?;
         let std_um_s = match (std, unit.quantity) {
-            (Some(_), FieldQuantity::Potential) => return Err((line, 0, "a std column is not supported for a potential (its derivative's spread is unknown)".into())),
+            (Some(_), FieldQuantity::Potential) => {
+                return Err((
+                    line,
+                    0,
+                    "a std column is not supported for a potential (its derivative's spread is unknown)".into(),
+                ));
+            }
             (s, _) => s.map(|s| s.iter().map(|v| v * scale.abs()).collect()),
         };
         profiles.push(Profile {
@@ -511,7 +608,12 @@ fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Located<Tabulate
 
 /// The reference particle's velocity (um/s) from values in base units (um/s, N, J, um), and
 /// the factor applied to a force or a velocity.
-fn to_velocity(quantity: FieldQuantity, x_um: &[f64], values: Vec<f64>, options: &ReadOptions) -> Result<(Vec<f64>, f64), String> {
+fn to_velocity(
+    quantity: FieldQuantity,
+    x_um: &[f64],
+    values: Vec<f64>,
+    options: &ReadOptions,
+) -> Result<(Vec<f64>, f64), String> {
     // Stokes drag 6 pi eta a: m/s per N, then to um/s.
     let mobility = 1e6 / (6.0 * std::f64::consts::PI * options.viscosity_pa_s * options.reference_radius_um * 1e-6);
     match quantity {
@@ -519,7 +621,10 @@ fn to_velocity(quantity: FieldQuantity, x_um: &[f64], values: Vec<f64>, options:
         FieldQuantity::Force => Ok((values.iter().map(|f| f * mobility).collect(), mobility)),
         FieldQuantity::Potential => {
             let x_m: Vec<f64> = x_um.iter().map(|x| x * 1e-6).collect();
-            Ok((derivative(&x_m, &values).iter().map(|d| -d * mobility).collect(), mobility))
+            Ok((
+                derivative(&x_m, &values).iter().map(|d| -d * mobility).collect(),
+                mobility,
+            ))
         }
         FieldQuantity::Displacement => {
             let step = options
@@ -647,18 +752,36 @@ mod tests {
         assert!(refused("# only\n", u).message.contains("no data"));
         assert!(refused("0,1\n1,1\n2,1\n", u).message.contains("at least 4"));
         assert!(refused("0,1\n1,1\n2,1\n3,1\n", "").message.contains("--field-units"));
-        assert!(refused("x (um),a (um/s),a (um/s)\n0,1,1\n1,1,1\n2,1,1\n3,1,1\n", "").message.contains("twice"));
+        assert!(
+            refused("x (um),a (um/s),a (um/s)\n0,1,1\n1,1,1\n2,1,1\n3,1,1\n", "")
+                .message
+                .contains("twice")
+        );
         let long = "mode,x (um),value (um/s),std (um/s)\n1,0,1,0\n1,1,1,-0.5\n";
         let e = refused(long, "");
         assert_eq!((e.line, e.column), (3, 4));
         let twice = "mode,x (um),value (um/s)\n1,0,1\n1,1,1\n2,0,1\n1,2,1\n";
         assert!(refused(twice, "").message.contains("listed twice"));
-        assert!(parse_field(b"\x00\x01garbage", "f", &options(u)).unwrap_err().message.contains("binary"));
-        assert!(parse_field(b"0,1\n\xff\xfe,1\n", "f", &options(u)).unwrap_err().message.contains("UTF-8"));
+        assert!(
+            parse_field(b"\x00\x01garbage", "f", &options(u))
+                .unwrap_err()
+                .message
+                .contains("binary")
+        );
+        assert!(
+            parse_field(b"0,1\n\xff\xfe,1\n", "f", &options(u))
+                .unwrap_err()
+                .message
+                .contains("UTF-8")
+        );
         assert!(refused("0,1\n1,zz\n2,1\n3,1\n", u).message.contains("not a number"));
         let disagree = "x (mm),a (um/s)\n0,1\n1,1\n2,1\n3,1\n";
         assert!(refused(disagree, "x=um").message.contains("disagree"));
-        assert!(refused("0,1\n1,1\n2,1\n3,1\n", "x=um,value=um/step").message.contains("step"));
+        assert!(
+            refused("0,1\n1,1\n2,1\n3,1\n", "x=um,value=um/step")
+                .message
+                .contains("step")
+        );
     }
 
     #[test]

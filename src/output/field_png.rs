@@ -17,7 +17,11 @@ pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
     let (w, h) = (1200u32, 720u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
     let lo = field.profiles.iter().map(|p| p.range().0).fold(f64::INFINITY, f64::min);
-    let hi = field.profiles.iter().map(|p| p.range().1).fold(f64::NEG_INFINITY, f64::max);
+    let hi = field
+        .profiles
+        .iter()
+        .map(|p| p.range().1)
+        .fold(f64::NEG_INFINITY, f64::max);
     {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         let mut chart = ChartBuilder::on(&root)
@@ -43,13 +47,27 @@ pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
             let colour = LINE_COLOURS[j % LINE_COLOURS.len()];
             let peak = p.peak().max(f64::MIN_POSITIVE);
             if let Some(std) = &p.std_um_s {
-                let upper = p.x_um.iter().zip(&p.velocity_um_s).zip(std).map(|((&x, &v), &s)| (x, (v + s) / peak));
-                let lower = p.x_um.iter().zip(&p.velocity_um_s).zip(std).map(|((&x, &v), &s)| (x, (v - s) / peak));
+                let upper = p
+                    .x_um
+                    .iter()
+                    .zip(&p.velocity_um_s)
+                    .zip(std)
+                    .map(|((&x, &v), &s)| (x, (v + s) / peak));
+                let lower = p
+                    .x_um
+                    .iter()
+                    .zip(&p.velocity_um_s)
+                    .zip(std)
+                    .map(|((&x, &v), &s)| (x, (v - s) / peak));
                 let band: Vec<(f64, f64)> = upper.chain(lower.rev()).collect();
-                chart.draw_series([Polygon::new(band, colour.mix(0.18).filled())]).map_err(plot_error)?;
+                chart
+                    .draw_series([Polygon::new(band, colour.mix(0.18).filled())])
+                    .map_err(plot_error)?;
             }
             let line = p.x_um.iter().zip(&p.velocity_um_s).map(|(&x, &v)| (x, v / peak));
-            let series = chart.draw_series(LineSeries::new(line, colour.stroke_width(2))).map_err(plot_error)?;
+            let series = chart
+                .draw_series(LineSeries::new(line, colour.stroke_width(2)))
+                .map_err(plot_error)?;
             if j < LEGEND_MODES {
                 series
                     .label(format!("{} (peak {:.3e} um/s)", p.label, p.peak()))
@@ -58,11 +76,17 @@ pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
             for z in p.zeros() {
                 let at = (z.x_um, 0.0);
                 if z.uncertain {
-                    chart.draw_series([Cross::new(at, 6, colour.stroke_width(2))]).map_err(plot_error)?;
+                    chart
+                        .draw_series([Cross::new(at, 6, colour.stroke_width(2))])
+                        .map_err(plot_error)?;
                 } else if z.stable {
-                    chart.draw_series([Circle::new(at, 5, colour.filled())]).map_err(plot_error)?;
+                    chart
+                        .draw_series([Circle::new(at, 5, colour.filled())])
+                        .map_err(plot_error)?;
                 } else {
-                    chart.draw_series([Circle::new(at, 5, colour.stroke_width(2))]).map_err(plot_error)?;
+                    chart
+                        .draw_series([Circle::new(at, 5, colour.stroke_width(2))])
+                        .map_err(plot_error)?;
                 }
             }
         }
@@ -75,7 +99,8 @@ pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
             .draw()
             .map_err(plot_error)?;
         let note = "equilibria on the axis: filled = stable, hollow = unstable, cross = inside the std band";
-        root.draw(&Text::new(note, (80, h as i32 - 22), (FONT, 14))).map_err(plot_error)?;
+        root.draw(&Text::new(note, (80, h as i32 - 22), (FONT, 14)))
+            .map_err(plot_error)?;
         root.present().map_err(plot_error)?;
     }
     // Cannot fail: `buf` was allocated above as exactly w * h * 3 bytes.
