@@ -523,7 +523,7 @@ fn per_mode_scaling_leaves_the_map_and_a_reversed_mode_does_not() {
     let scaled = |factor: &dyn Fn(usize) -> f64| {
         let mut t: Tabulated = t.clone();
         for (j, p) in t.profiles.iter_mut().enumerate() {
-            p.velocity_um_s.iter_mut().for_each(|v| *v *= factor(j));
+            *p = p.scaled(factor(j));
         }
         classes_on(&Backend::Cpu, &g, 6, &Field::Tabulated(Arc::new(t)))
     };

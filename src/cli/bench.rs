@@ -219,6 +219,7 @@ fn grid_bench(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> Re
     let backends = bench_backends(request)?;
     let small_repeat = args.repeat.max(5) * 20;
     let (mut rows, paper_s) = time_grids(&backends, &paper, &large, small_repeat, args.repeat)?;
+    rows.extend(time_fields(&backends, &large, args.repeat)?);
     rows.extend(time_process(&paper, small_repeat / 4, rows[0].closed)?);
     let peer = if args.peer {
         Some(run_peer(args, rows[0].closed, paper_s)?)
@@ -334,6 +335,73 @@ fn time_grids(
         }
     }
     Ok((rows, paper_s))
+}
+
+/// The large grid on a tabulated field (the ideal field exported at the grid's spacing and
+/// read back: the same verdicts, no fold), beside the ideal rows of `time_grids`; and the time
+/// to read a 10 MB wide field file.
+fn time_fields(backends: &[(String, Backend)], large: &Grid, repeat: u32) -> Result<Vec<Row>, AppError> {
+    use gridmap::analysis::run_map_on;
+    use gridmap::field::export::{Export, Layout, Sampling};
+    use gridmap::field::read::{ReadOptions, parse_field, read_field};
+    use gridmap::field::{Field, Outside};
+    let failed = |what: &str, e: &dyn std::fmt::Display| AppError::Failed(format!("benchmark {what} failed: {e}"));
+    let physics = gridmap::model::Physics::with_defaults(1, 20).map_err(|e| failed("field", &e))?;
+    let all = ModeSet::first(20).expect("20 is a valid mode count");
+    let options = ReadOptions {
+        units: Default::default(),
+        viscosity_pa_s: physics.viscosity,
+        reference_radius_um: 1.0,
+        outside: Outside::Refuse,
+    };
+    let export = |sampling| Export::ideal(&physics, &all, sampling).ok_or_else(|| failed("field export", &"sampling"));
+    let text = export(Sampling::Spacing(large.spacing))?.text(Layout::Wide, "bench");
+    let field = Field::Tabulated(std::sync::Arc::new(
+        parse_field(text.as_bytes(), "bench", &options).map_err(|e| failed("field", &e))?,
+    ));
+    let mut rows = Vec::new();
+    let p = large.points;
+    for (name, backend) in backends {
+        for n in [5u32, 20] {
+            let modes = ModeSet::first(n).expect("5 and 20 are valid mode counts");
+            let visit = Visit::Counts { fold: false };
+            let (t, out) = time(repeat, || run_map_on(backend, large, &modes, &field, visit, &|_| {}));
+            let out = out.map_err(|e| failed("tabulated field", &e))?;
+            rows.push(Row {
+                workload: format!("{name}: {p}^2 grid, N={n}, tabulated field, counts, all cells"),
+                cells: out.counts.total(),
+                median_s: t.as_secs_f64(),
+                cells_per_s: out.counts.total() as f64 / t.as_secs_f64(),
+                closed: out.counts.controllable(Hull::Closed),
+            });
+        }
+    }
+    // A 10 MB file: 20 modes at 22,000 samples.
+    let big = export(Sampling::Samples(22_000))?.text(Layout::Wide, "bench: 10 MB");
+    let dir = tempfile_dir().map_err(|e| failed("field file", &e))?;
+    let path = dir.join("field-10MB.csv");
+    std::fs::write(&path, &big).map_err(|e| failed("field file", &e))?;
+    let (t, read) = time(repeat, || read_field(&path, &options));
+    let _ = std::fs::remove_dir_all(&dir);
+    read.map_err(|e| failed("field file", &e))?;
+    rows.push(Row {
+        workload: format!(
+            "read a {:.1} MB wide field file (22,000 x 20 values)",
+            big.len() as f64 / 1e6
+        ),
+        cells: 22_000 * 20,
+        median_s: t.as_secs_f64(),
+        cells_per_s: 22_000.0 * 20.0 / t.as_secs_f64(),
+        closed: 0,
+    });
+    Ok(rows)
+}
+
+/// A fresh private folder under the system's temporary directory.
+fn tempfile_dir() -> std::io::Result<std::path::PathBuf> {
+    let dir = std::env::temp_dir().join(format!("gridmap-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    Ok(dir)
 }
 
 /// The whole process on the paper grid, as a user runs it.

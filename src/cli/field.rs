@@ -108,7 +108,7 @@ fn report(t: &Tabulated) -> ShowReport<'_> {
                 peak_um_per_s: p.peak(),
                 equilibria: p.zeros(),
                 x_um: &p.x_um,
-                velocity_um_per_s: &p.velocity_um_s,
+                velocity_um_per_s: p.velocity_um_s(),
                 std_um_per_s: p.std_um_s.as_deref(),
             })
             .collect(),

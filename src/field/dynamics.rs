@@ -232,12 +232,7 @@ mod tests {
     use super::*;
 
     fn profile(x: &[f64], v: &[f64], std: Option<&[f64]>) -> Profile {
-        Profile {
-            label: "t".into(),
-            x_um: x.to_vec(),
-            velocity_um_s: v.to_vec(),
-            std_um_s: std.map(|s| s.to_vec()),
-        }
+        Profile::new("t".into(), x.to_vec(), v.to_vec(), std.map(|s| s.to_vec()))
     }
 
     #[test]

@@ -68,9 +68,12 @@ pub struct Profile {
     /// The file's name for the mode (a number or a frequency such as `1.93MHz`).
     pub label: String,
     pub x_um: Vec<f64>,
-    pub velocity_um_s: Vec<f64>,
+    /// Private, with the peak computed from it once: see `velocity_um_s()`.
+    velocity_um_s: Vec<f64>,
     /// One standard deviation of the velocity per sample, where the file gives it.
     pub std_um_s: Option<Vec<f64>>,
+    /// The largest |velocity| of the samples: the mode's normalisation.
+    peak: f64,
 }
 
 /// Why a field cannot serve an analysis (the file's own errors are `read::FieldFileError`).
@@ -88,6 +91,34 @@ pub enum FieldError {
 }
 
 impl Profile {
+    /// A profile from increasing positions and the velocities there (the caller checks the
+    /// order; `read` does).
+    pub fn new(label: String, x_um: Vec<f64>, velocity_um_s: Vec<f64>, std_um_s: Option<Vec<f64>>) -> Profile {
+        let peak = velocity_um_s.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        Profile {
+            label,
+            x_um,
+            velocity_um_s,
+            std_um_s,
+            peak,
+        }
+    }
+
+    /// The reference particle's velocity at the samples, um/s.
+    pub fn velocity_um_s(&self) -> &[f64] {
+        &self.velocity_um_s
+    }
+
+    /// The same profile with every velocity (and std) times `factor`.
+    pub fn scaled(&self, factor: f64) -> Profile {
+        let v = self.velocity_um_s.iter().map(|v| v * factor).collect();
+        let s = self
+            .std_um_s
+            .as_ref()
+            .map(|s| s.iter().map(|s| s * factor.abs()).collect());
+        Profile::new(self.label.clone(), self.x_um.clone(), v, s)
+    }
+
     /// The measured range, um.
     pub fn range(&self) -> (f64, f64) {
         (self.x_um[0], *self.x_um.last().unwrap())
@@ -132,7 +163,7 @@ impl Profile {
 
     /// The largest |velocity| of the samples: the mode's normalisation.
     pub fn peak(&self) -> f64 {
-        self.velocity_um_s.iter().fold(0.0, |m, v| m.max(v.abs()))
+        self.peak
     }
 }
 
@@ -346,12 +377,7 @@ mod tests {
     use super::*;
 
     fn profile(x: &[f64], v: &[f64]) -> Profile {
-        Profile {
-            label: "1".into(),
-            x_um: x.to_vec(),
-            velocity_um_s: v.to_vec(),
-            std_um_s: None,
-        }
+        Profile::new("1".into(), x.to_vec(), v.to_vec(), None)
     }
 
     #[test]

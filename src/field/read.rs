@@ -590,12 +590,7 @@ fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Located<Tabulate
             }
             (s, _) => s.map(|s| s.iter().map(|v| v * scale.abs()).collect()),
         };
-        profiles.push(Profile {
-            label,
-            x_um: x,
-            velocity_um_s: velocity,
-            std_um_s,
-        });
+        profiles.push(Profile::new(label, x, velocity, std_um_s));
     }
     Ok(Tabulated {
         source: name.to_string(),

@@ -27,7 +27,7 @@ pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
         let mut chart = ChartBuilder::on(&root)
             .caption(title, (FONT, 20))
             .margin(18)
-            .x_label_area_size(50)
+            .x_label_area_size(72)
             .y_label_area_size(64)
             .build_cartesian_2d(lo..hi.max(lo + 1e-9), -1.25f64..1.25f64)
             .map_err(plot_error)?;
@@ -50,13 +50,13 @@ pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
                 let upper = p
                     .x_um
                     .iter()
-                    .zip(&p.velocity_um_s)
+                    .zip(p.velocity_um_s())
                     .zip(std)
                     .map(|((&x, &v), &s)| (x, (v + s) / peak));
                 let lower = p
                     .x_um
                     .iter()
-                    .zip(&p.velocity_um_s)
+                    .zip(p.velocity_um_s())
                     .zip(std)
                     .map(|((&x, &v), &s)| (x, (v - s) / peak));
                 let band: Vec<(f64, f64)> = upper.chain(lower.rev()).collect();
@@ -64,13 +64,13 @@ pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
                     .draw_series([Polygon::new(band, colour.mix(0.18).filled())])
                     .map_err(plot_error)?;
             }
-            let line = p.x_um.iter().zip(&p.velocity_um_s).map(|(&x, &v)| (x, v / peak));
+            let line = p.x_um.iter().zip(p.velocity_um_s()).map(|(&x, &v)| (x, v / peak));
             let series = chart
                 .draw_series(LineSeries::new(line, colour.stroke_width(2)))
                 .map_err(plot_error)?;
             if j < LEGEND_MODES {
                 series
-                    .label(format!("{} (peak {:.3e} um/s)", p.label, p.peak()))
+                    .label(format!("{} (peak {:.3} um/s)", p.label, p.peak()))
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], colour.stroke_width(2)));
             }
             for z in p.zeros() {
