@@ -376,8 +376,8 @@ fn time_fields(backends: &[(String, Backend)], large: &Grid, repeat: u32) -> Res
             });
         }
     }
-    // A 10 MB file: 20 modes at 22,000 samples.
-    let big = export(Sampling::Samples(22_000))?.text(Layout::Wide, "bench: 10 MB");
+    // A 10 MB file: 20 modes at 25,500 samples.
+    let big = export(Sampling::Samples(25_500))?.text(Layout::Wide, "bench: 10 MB");
     let dir = tempfile_dir().map_err(|e| failed("field file", &e))?;
     let path = dir.join("field-10MB.csv");
     std::fs::write(&path, &big).map_err(|e| failed("field file", &e))?;
@@ -386,12 +386,12 @@ fn time_fields(backends: &[(String, Backend)], large: &Grid, repeat: u32) -> Res
     read.map_err(|e| failed("field file", &e))?;
     rows.push(Row {
         workload: format!(
-            "read a {:.1} MB wide field file (22,000 x 20 values)",
+            "read a {:.1} MB wide field file (25,500 x 20 values)",
             big.len() as f64 / 1e6
         ),
-        cells: 22_000 * 20,
+        cells: 25_500 * 20,
         median_s: t.as_secs_f64(),
-        cells_per_s: 22_000.0 * 20.0 / t.as_secs_f64(),
+        cells_per_s: 25_500.0 * 20.0 / t.as_secs_f64(),
         closed: 0,
     });
     Ok(rows)
