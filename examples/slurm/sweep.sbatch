@@ -24,12 +24,16 @@
 #   that can be more than SLURM gave this task, so the script sets RAYON_NUM_THREADS to
 #   SLURM_CPUS_PER_TASK below and each part uses exactly the CPUs it was given;
 # - --array: must be 1-SHARDS; change both together (SHARDS, not the array's size, says
-#   how the samples are split, so that `--array=17` reruns part 17 of the same split);
+#   how the samples are split, so that `--array=17` reruns part 17 of the same split).
+#   As shipped, the sweep below is about 9,500 core-minutes (100 of its samples took 57 s on
+#   one core of the 2-core machine gridmap was developed on), so each of the 1,000 parts is
+#   about 10 core-minutes, 5 minutes on 2 CPUs. SLURM caps an array at MaxArraySize - 1
+#   tasks (1,000 by default; `scontrol show config | grep MaxArraySize`);
 # - --output: where SLURM writes each task's log (%A: the array's job id, %a: the task).
 #
 #SBATCH --job-name=gridmap-sweep
-#SBATCH --array=1-100
-#SBATCH --cpus-per-task=4
+#SBATCH --array=1-1000
+#SBATCH --cpus-per-task=2
 #SBATCH --time=00:30:00
 #SBATCH --output=gridmap-sweep-%A_%a.out
 ##SBATCH --partition=YOUR_PARTITION
@@ -39,7 +43,7 @@ set -euo pipefail
 # `cargo build --release` on a filesystem every node sees, then target/release/gridmap).
 : "${GRIDMAP:=gridmap}"
 # Into how many parts the samples are split (= the size of the --array above).
-: "${SHARDS:=100}"
+: "${SHARDS:=1000}"
 # Where the parts go: a folder on a filesystem the merge job sees too (shared scratch, not a
 # node's /tmp). Relative paths are relative to the folder sbatch was run in.
 : "${PARTS:=parts}"
