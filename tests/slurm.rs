@@ -33,37 +33,46 @@ fn say(line: &str) {
     let _ = writeln!(std::io::stderr(), "{line}");
 }
 
+/// Whether `program` is a file in a folder of PATH (looked up, not run: a client without a
+/// cluster can take a minute to give up).
+fn on_path(program: &str) -> bool {
+    std::env::var_os("PATH").is_some_and(|path| std::env::split_paths(&path).any(|dir| dir.join(program).is_file()))
+}
+
 /// Whether to run: `Some(())` under GRIDMAP_REQUIRE_SLURM=1 with a cluster that answers
 /// (else a panic), `None` with a SKIPPED line without the variable.
 fn cluster() -> Option<()> {
-    let sbatch = Command::new("sbatch").arg("--version").output();
+    let sbatch = on_path("sbatch");
     if std::env::var("GRIDMAP_REQUIRE_SLURM").as_deref() != Ok("1") {
-        let why = match sbatch {
-            Ok(_) => "GRIDMAP_REQUIRE_SLURM=1 not set (it submits jobs to the cluster sinfo answers for)",
-            Err(_) => "no sbatch on PATH",
+        let why = if sbatch {
+            "GRIDMAP_REQUIRE_SLURM=1 not set (it submits jobs to the cluster sinfo answers for)"
+        } else {
+            "no sbatch on PATH"
         };
         say(&format!("SKIPPED: SLURM job scripts, {why}"));
         return None;
     }
-    match sbatch {
-        Ok(out) if out.status.success() => {}
-        Ok(out) => panic!(
-            "GRIDMAP_REQUIRE_SLURM=1 but `sbatch --version` fails: {}",
-            text(&out.stderr)
-        ),
-        Err(e) => panic!("GRIDMAP_REQUIRE_SLURM=1 but sbatch does not run: {e}"),
-    }
-    let (out, _) = run_with_timeout(
+    assert!(sbatch, "GRIDMAP_REQUIRE_SLURM=1 but there is no sbatch on PATH");
+    let (out, late) = run_with_timeout(
         Command::new("sinfo").args(["-h", "-o", "%a %D %T"]),
         Duration::from_secs(60),
     );
     assert!(
-        out.status.success() && !out.stdout.is_empty(),
-        "GRIDMAP_REQUIRE_SLURM=1 but no cluster answers `sinfo` (start one with \
+        !late && out.status.success() && !out.stdout.is_empty(),
+        "GRIDMAP_REQUIRE_SLURM=1 but no cluster answers `sinfo`{} (start one with \
          examples/slurm/local-cluster.sh and export its SLURM_CONF): {}",
+        if late { " within 60 s" } else { "" },
         text(&out.stderr)
     );
-    say(&format!("slurm: sinfo says {}", text(&out.stdout).trim()));
+    let states = text(&out.stdout);
+    assert!(
+        ["idle", "mix", "alloc", "completing"]
+            .iter()
+            .any(|s| states.contains(s)),
+        "GRIDMAP_REQUIRE_SLURM=1 but no node takes jobs: sinfo says {}",
+        states.trim()
+    );
+    say(&format!("slurm: sinfo says {}", states.trim()));
     Some(())
 }
 
