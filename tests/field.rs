@@ -662,3 +662,54 @@ fn bad_field_files_are_refused_with_their_place() {
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn trajectories_on_the_exported_field_match_the_closed_form() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("f.csv");
+    let out = gridmap_bin()
+        .args(["field", "export", "--modes", "3", "--spacing", "0.5um", "-o"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let run = ["trajectory", "--from", "1/6,1/6", "--schedule", "1:20s,3:until-settled"];
+    let ideal = gridmap_json(&run);
+    let mut with_field = run.to_vec();
+    with_field.extend(["--field", f.to_str().unwrap()]);
+    let read = gridmap_json(&with_field);
+    let um =
+        |v: &serde_json::Value| -> Vec<f64> { v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+    let after_20s: Vec<f64> = um(&ideal["trajectories"][0]["segments"][0]["end"]["x"])
+        .iter()
+        .map(|x| x * H_UM)
+        .collect();
+    let field_20s = um(&read["trajectories"][0]["steps"][0]["end_um"]);
+    let final_ideal: Vec<f64> = um(&ideal["trajectories"][0]["final"]["x"])
+        .iter()
+        .map(|x| x * H_UM)
+        .collect();
+    let final_field = um(&read["trajectories"][0]["final_um"]);
+    for i in 0..2 {
+        // Linear interpolation of the sines at 0.5 um: positions within 0.05 um.
+        assert!(
+            (after_20s[i] - field_20s[i]).abs() < 0.05,
+            "{after_20s:?} vs {field_20s:?}"
+        );
+        assert!(
+            (final_ideal[i] - final_field[i]).abs() < 1e-3,
+            "{final_ideal:?} vs {final_field:?}"
+        );
+    }
+    let (t_ideal, t_field) = (
+        ideal["trajectories"][0]["t_final_s"].as_f64().unwrap(),
+        read["trajectories"][0]["t_final_s"].as_f64().unwrap(),
+    );
+    assert!((t_ideal - t_field).abs() < 2e-3 * t_ideal, "{t_ideal} vs {t_field}");
+    // Negative control: another schedule does not end there.
+    let mut other = with_field.clone();
+    other[4] = "1:20s,2:until-settled";
+    let moved = gridmap_json(&other);
+    let end = um(&moved["trajectories"][0]["final_um"]);
+    assert!((end[1] - final_field[1]).abs() > 1.0, "{end:?}");
+}

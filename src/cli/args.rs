@@ -728,6 +728,8 @@ pub struct TrajectoryArgs {
     pub draw_modes: Option<ModeSet>,
     #[command(flatten)]
     pub physics: PhysicsArgs,
+    #[command(flatten)]
+    pub field: FieldArgs,
     /// Samples per step in the CSV and the figure.
     #[arg(long, value_name = "N", default_value = "400", value_parser = clap::value_parser!(u32).range(2..=100_000))]
     pub samples: u32,

@@ -8,7 +8,8 @@ use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state
 use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
 use gridmap::authority::{HullReport, authority_report_on, hull_panels, robust_count, uncertainty_map};
 use gridmap::class::Class;
-use gridmap::field::Field;
+use gridmap::field::dynamics::{FieldStep, simulate as simulate_on_field};
+use gridmap::field::{Field, particle_scale};
 use gridmap::graph::GraphSpec;
 use gridmap::graph_report::GraphAnalysis;
 use gridmap::grid::Grid;
@@ -83,6 +84,10 @@ pub fn trajectory_command(args: &TrajectoryArgs) -> Result<(), AppError> {
     );
     check_outputs(&plan)?;
 
+    let field = args.field.field(Some(&physics))?;
+    if let Some(table) = field.tabulated() {
+        return field_trajectory(args, table, &physics, &starts, &schedules);
+    }
     let t = Trajectories::simulate(&starts, &schedules, &physics, through);
     let samples = args.samples as usize;
     if let Some(path) = &args.csv {
@@ -374,4 +379,131 @@ fn robust_uncertainty(
             format!("the field {} has no std column to measure the uncertainty by", t.source),
         )),
     }
+}
+
+/// `gridmap trajectory --json` on a tabulated field.
+#[derive(serde::Serialize)]
+struct FieldTrajectories {
+    field: gridmap::field::FieldReport,
+    height_um: f64,
+    /// Each particle's velocity over the reference particle's, (a_i/a_ref)^2 Phi_i/Phi_1.
+    scales: Vec<f64>,
+    trajectories: Vec<FieldRun>,
+}
+
+#[derive(serde::Serialize)]
+struct FieldRun {
+    from_um: Vec<f64>,
+    steps: Vec<FieldStep>,
+    final_um: Vec<f64>,
+    t_final_s: f64,
+}
+
+/// A schedule on a tabulated field: exact for its linear interpolant (`field::dynamics`).
+fn field_trajectory(
+    args: &TrajectoryArgs,
+    table: &gridmap::field::Tabulated,
+    physics: &Physics,
+    starts: &[Vec<gridmap::equilibria::Fraction>],
+    schedules: &[Vec<gridmap::dynamics::Step>],
+) -> Result<(), AppError> {
+    let h_um = physics.height.micrometers();
+    let not_yet = |flag: &str, given: String| {
+        usage(
+            flag,
+            given,
+            "is not drawn for a tabulated field yet: use --csv or --json (the regions of attraction there are in `gridmap field show --json`)",
+        )
+    };
+    if let Some(path) = &args.output {
+        return Err(not_yet("--output", path.display().to_string()));
+    }
+    if let Some(set) = &args.draw_modes {
+        return Err(not_yet("--draw-modes", set.describe()));
+    }
+    if let Some(k) = args.through {
+        return Err(not_yet("--through", k.to_string()));
+    }
+    let scales: Vec<f64> = (0..physics.particles.len())
+        .map(|i| particle_scale(physics, i, table.reference_radius_um))
+        .collect();
+    let settle_um = gridmap::dynamics::SETTLE_TOL * h_um;
+    let mut runs = Vec::new();
+    for (i, x) in starts.iter().enumerate() {
+        let from: Vec<f64> = x.iter().map(|&f| gridmap::equilibria::to_f64(f) * h_um).collect();
+        let schedule = &schedules[if schedules.len() == 1 { 0 } else { i }];
+        let steps =
+            simulate_on_field(table, &scales, &from, schedule, settle_um).map_err(|e| field_error(&args.field, e))?;
+        let last = steps.last();
+        runs.push(FieldRun {
+            final_um: last.map_or(from.clone(), |s| s.end_um.clone()),
+            t_final_s: last.map_or(0.0, |s| s.t1_s),
+            from_um: from,
+            steps,
+        });
+    }
+    let modes: Vec<u32> = schedules.iter().flatten().map(|s| s.mode).collect();
+    let modes = ModeSet::from_modes(modes).map_err(failed)?;
+    let report = FieldTrajectories {
+        field: table.report(&modes),
+        height_um: h_um,
+        scales,
+        trajectories: runs,
+    };
+    if let Some(path) = &args.csv {
+        write_file(path, |w| write_field_csv(&report, table, args.samples as usize, w))?;
+    }
+    if args.json {
+        return print_json(&report);
+    }
+    for (r, run) in report.trajectories.iter().enumerate() {
+        say!(
+            "trajectory {} from {:?} um on {}",
+            r + 1,
+            run.from_um,
+            report.field.source
+        );
+        for s in &run.steps {
+            say!(
+                "  t = {:.3} s: mode {} ('{}') on at {:?} um, heading to {:?}",
+                s.t0_s,
+                s.mode,
+                table.profile(s.mode).map(|p| p.label.as_str()).unwrap_or(""),
+                s.start_um,
+                s.limit_um
+            );
+        }
+        say!("  t = {:.3} s: final state {:?} um", run.t_final_s, run.final_um);
+    }
+    if let Some(path) = &args.csv {
+        say!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn write_field_csv(
+    report: &FieldTrajectories,
+    table: &gridmap::field::Tabulated,
+    samples: usize,
+    w: &mut impl std::io::Write,
+) -> std::io::Result<()> {
+    let n = report.scales.len();
+    let us: Vec<String> = (1..=n).map(|i| format!("x{i}_um")).collect();
+    writeln!(w, "trajectory,segment,mode,t_s,{}", us.join(","))?;
+    for (r, run) in report.trajectories.iter().enumerate() {
+        for (k, step) in run.steps.iter().enumerate() {
+            let m = samples.max(2);
+            for j in 0..m {
+                let t = step.t0_s + (step.t1_s - step.t0_s) * j as f64 / (m - 1) as f64;
+                let x = if j + 1 == m {
+                    step.end_um.clone()
+                } else {
+                    step.state_at(table, &report.scales, t)
+                };
+                let xs: Vec<String> = x.iter().map(|v| format!("{v:.6}")).collect();
+                writeln!(w, "{},{},{},{t:.9},{}", r + 1, k + 1, step.mode, xs.join(","))?;
+            }
+        }
+    }
+    Ok(())
 }

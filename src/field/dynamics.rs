@@ -215,6 +215,110 @@ impl Profile {
     }
 }
 
+/// One step of a schedule on a tabulated field: positions in um, times in s.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FieldStep {
+    pub mode: u32,
+    pub t0_s: f64,
+    pub t1_s: f64,
+    pub start_um: Vec<f64>,
+    pub end_um: Vec<f64>,
+    /// Per coordinate: the stable equilibrium it is heading to under this mode, if any.
+    pub limit_um: Vec<Option<f64>>,
+}
+
+impl FieldStep {
+    /// The state at absolute time `t` in `[t0, t1]`.
+    pub fn state_at(&self, field: &super::Tabulated, scales: &[f64], t: f64) -> Vec<f64> {
+        let p = field.profile(self.mode).expect("checked when simulated");
+        self.start_um
+            .iter()
+            .zip(scales)
+            .map(|(&x, &s)| p.flow(x, s, t - self.t0_s))
+            .collect()
+    }
+}
+
+impl Profile {
+    /// The equilibrium a coordinate at `x` moving at `scale * v` tends to: the nearest zero
+    /// ahead (`None` when it stands still or runs to an end of the measured range).
+    pub fn limit(&self, x: f64, scale: f64) -> Option<f64> {
+        let w = scale * self.velocity_at(x)?;
+        if w == 0.0 {
+            return Some(x);
+        }
+        let zeros = self.zeros();
+        if w > 0.0 {
+            zeros.iter().map(|z| z.x_um).find(|&z| z > x)
+        } else {
+            zeros.iter().map(|z| z.x_um).rev().find(|&z| z < x)
+        }
+    }
+}
+
+/// Runs a schedule from `start_um` on a tabulated field, coordinate `i` at `scales[i]` times
+/// the reference velocity, exactly for the interpolant. `until-settled` holds a mode until
+/// every coordinate is within `settle_um` of the equilibrium it tends to, which the state then
+/// is; a coordinate that runs to the end of the measured range stops there.
+pub fn simulate(
+    field: &super::Tabulated,
+    scales: &[f64],
+    start_um: &[f64],
+    schedule: &[crate::dynamics::Step],
+    settle_um: f64,
+) -> Result<Vec<FieldStep>, super::FieldError> {
+    use crate::dynamics::Hold;
+    let mut state = start_um.to_vec();
+    let mut t = 0.0;
+    let mut out = Vec::with_capacity(schedule.len());
+    for step in schedule {
+        let p = field.profile(step.mode)?;
+        for &x in &state {
+            field.velocity(step.mode, x)?;
+        }
+        let limits: Vec<Option<f64>> = state.iter().zip(scales).map(|(&x, &s)| p.limit(x, s)).collect();
+        let (duration, end) = match step.hold {
+            Hold::For(d) => (d, state.iter().zip(scales).map(|(&x, &s)| p.flow(x, s, d)).collect()),
+            Hold::UntilSettled => {
+                let mut longest = 0.0f64;
+                let mut end = Vec::with_capacity(state.len());
+                for ((&x, &s), limit) in state.iter().zip(scales).zip(&limits) {
+                    match limit {
+                        Some(z) if (z - x).abs() > settle_um => {
+                            let near = z - settle_um * (z - x).signum();
+                            longest = longest.max(p.travel_time(x, near, s).unwrap_or(0.0));
+                            end.push(*z);
+                        }
+                        Some(z) => end.push(*z),
+                        None => {
+                            let (lo, hi) = p.range();
+                            let wall = if s * p.velocity_at(x).unwrap_or(0.0) > 0.0 {
+                                hi
+                            } else {
+                                lo
+                            };
+                            longest = longest.max(p.travel_time(x, wall, s).unwrap_or(0.0));
+                            end.push(wall);
+                        }
+                    }
+                }
+                (longest, end)
+            }
+        };
+        out.push(FieldStep {
+            mode: step.mode,
+            t0_s: t,
+            t1_s: t + duration,
+            start_um: state.clone(),
+            end_um: end.clone(),
+            limit_um: limits,
+        });
+        t += duration;
+        state = end;
+    }
+    Ok(out)
+}
+
 /// Time from `x` to `end` on a segment where the velocity is `w + m (X - x)`, both ends of the
 /// same sign.
 fn segment_time(x: f64, end: f64, w: f64, m: f64) -> f64 {
