@@ -645,6 +645,14 @@ fn bad_field_files_are_refused_with_their_place() {
         ],
         "cannot read",
     );
+    // A 1 GB file is refused by its size, before anything is read (a sparse file: no disk).
+    let huge = dir.path().join("huge.csv");
+    std::fs::File::create(&huge).unwrap().set_len(1 << 30).unwrap();
+    refuses(
+        &["--field", huge.to_str().unwrap(), "--field-units", u],
+        "more than the 512 MB",
+    );
+    std::fs::remove_file(&huge).unwrap();
     // --field-outside zero takes the short range.
     let short = file("short_range.csv", b"0,0\n100,1\n200,0\n300,-1\n");
     let out = gridmap_bin()
