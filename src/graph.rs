@@ -256,12 +256,20 @@ impl ControllabilityGraph {
 
     /// Strongly connected components by Tarjan's algorithm (petgraph).
     pub fn sccs(&self) -> Sccs {
-        let mut g = DiGraph::<(), ()>::with_capacity(self.vertices.len(), self.edges.len());
-        for _ in &self.vertices {
+        sccs_of(self.vertices.len(), self.edges.iter().map(|e| (e.from, e.to)))
+    }
+}
+
+/// Strongly connected components of a graph on `vertices` vertices by Tarjan's algorithm
+/// (petgraph), largest first.
+pub fn sccs_of(vertices: usize, edges: impl Iterator<Item = (usize, usize)>) -> Sccs {
+    {
+        let mut g = DiGraph::<(), ()>::with_capacity(vertices, 0);
+        for _ in 0..vertices {
             g.add_node(());
         }
-        for e in &self.edges {
-            g.add_edge(NodeIndex::new(e.from), NodeIndex::new(e.to), ());
+        for (from, to) in edges {
+            g.add_edge(NodeIndex::new(from), NodeIndex::new(to), ());
         }
         let mut components: Vec<Vec<usize>> = petgraph::algo::tarjan_scc(&g)
             .into_iter()
@@ -273,7 +281,7 @@ impl ControllabilityGraph {
             .collect();
         // Largest first, ties by the first member: a stable numbering for the outputs.
         components.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
-        let mut of_vertex = vec![0; self.vertices.len()];
+        let mut of_vertex = vec![0; vertices];
         for (c, members) in components.iter().enumerate() {
             for &v in members {
                 of_vertex[v] = c;

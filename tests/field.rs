@@ -721,3 +721,84 @@ fn trajectories_on_the_exported_field_match_the_closed_form() {
     let end = um(&moved["trajectories"][0]["final_um"]);
     assert!((end[1] - final_field[1]).abs() > 1.0, "{end:?}");
 }
+
+#[test]
+fn the_graph_on_an_exported_field_is_the_ideal_graph() {
+    // Samples at X = i H / 120: every equilibrium and region border j / (2k) of modes k <= 6
+    // is a sample, an exact zero, so the field's equilibria are the ideal ones.
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("f.csv");
+    let out = gridmap_bin()
+        .args(["field", "export", "--modes", "6", "--samples", "121", "-o"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let fp = f.to_str().unwrap();
+    for switching in [false, true] {
+        let mut args = vec!["graph", "--modes", "6"];
+        if switching {
+            args.push("--switching");
+        }
+        let ideal = gridmap_json(&args);
+        let mut with_field = args.clone();
+        with_field.extend(["--field", fp]);
+        let read = gridmap_json(&with_field);
+        assert_eq!(read["vertex_count"], ideal["vertex_count"], "switching {switching}");
+        let edges = read["step_one_edges"].as_u64().unwrap() + read["switching_edges"].as_u64().unwrap();
+        eprintln!(
+            "graph N = 6, switching {switching}: field {} vertices, {edges} edges, {} SCCs (largest {}); ideal {} / {} / {} ({})",
+            read["vertex_count"],
+            read["scc_count"],
+            read["largest_scc"],
+            ideal["vertex_count"],
+            ideal["edge_count"],
+            ideal["scc_count"],
+            ideal["largest_scc"]
+        );
+        assert_eq!(edges, ideal["edge_count"].as_u64().unwrap(), "switching {switching}");
+        assert_eq!(read["scc_count"], ideal["scc_count"], "switching {switching}");
+        assert_eq!(read["largest_scc"], ideal["largest_scc"], "switching {switching}");
+        // The same edges, vertex by vertex (matched by position to 1 nm).
+        let at = |v: &serde_json::Value, key: &str, scale: f64| -> Vec<i64> {
+            v[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| (x.as_f64().unwrap() * scale * 1e3).round() as i64)
+                .collect()
+        };
+        let edge_set =
+            |g: &serde_json::Value, key: &str, scale: f64| -> std::collections::BTreeSet<(Vec<i64>, Vec<i64>)> {
+                let vs: Vec<Vec<i64>> = g["vertices"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| at(v, key, scale))
+                    .collect();
+                g["edges"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|e| {
+                        (
+                            vs[e["from"].as_u64().unwrap() as usize].clone(),
+                            vs[e["to"].as_u64().unwrap() as usize].clone(),
+                        )
+                    })
+                    .collect()
+            };
+        assert_eq!(
+            edge_set(&read, "x_um", 1.0),
+            edge_set(&ideal, "x_f64", H_UM),
+            "switching {switching}"
+        );
+    }
+    // Negative control: the non-sinusoidal field's graph is another graph.
+    let g = dir.path().join("g.csv");
+    std::fs::write(&g, analytic_file(6, 1.0)).unwrap();
+    let other = gridmap_json(&["graph", "--modes", "6", "--switching", "--field", g.to_str().unwrap()]);
+    let ideal = gridmap_json(&["graph", "--modes", "6", "--switching"]);
+    let edges = other["step_one_edges"].as_u64().unwrap() + other["switching_edges"].as_u64().unwrap();
+    assert!(other["vertex_count"] != ideal["vertex_count"] || edges != ideal["edge_count"].as_u64().unwrap());
+}

@@ -766,6 +766,8 @@ pub struct GraphArgs {
     pub region: Vec<String>,
     #[command(flatten)]
     pub physics: PhysicsArgs,
+    #[command(flatten)]
+    pub field: FieldArgs,
     /// Write the vertices in the unit square coloured by SCC as PNG (two particles).
     #[arg(short, long, value_name = "PATH")]
     pub output: Option<PathBuf>,

@@ -171,6 +171,10 @@ pub fn graph_command(args: &GraphArgs) -> Result<(), AppError> {
         ));
     }
     check_files(&[("--output", args.output.as_deref())])?;
+    let field = args.field.field(Some(&physics))?;
+    if let Some(table) = field.tabulated() {
+        return field_graph(args, table, &physics);
+    }
 
     let g = GraphAnalysis::run(spec, &physics, &regions).map_err(failed)?;
     if let Some(path) = &args.output {
@@ -505,5 +509,53 @@ fn write_field_csv(
             }
         }
     }
+    Ok(())
+}
+
+/// `gridmap graph --field`: the graph from the field's own equilibria and travel times.
+fn field_graph(args: &GraphArgs, table: &gridmap::field::Tabulated, physics: &Physics) -> Result<(), AppError> {
+    let not_yet =
+        |flag: &str, given: String| usage(flag, given, "is not available on a tabulated field yet (use --json)");
+    if let Some(path) = &args.output {
+        return Err(not_yet("--output", path.display().to_string()));
+    }
+    if let Some(r) = args.region.first() {
+        return Err(not_yet("--region", r.clone()));
+    }
+    if args.paper_edges {
+        return Err(usage(
+            "--paper-edges",
+            "",
+            "the paper's hand-picked edges are edges of the ideal field's graph",
+        ));
+    }
+    let n = args.particles as usize;
+    let scales: Vec<f64> = (0..n)
+        .map(|i| particle_scale(physics, i, table.reference_radius_um))
+        .collect();
+    let g =
+        gridmap::field::graph::FieldGraph::build(table, &scales, args.modes, args.switching).map_err(|e| match e {
+            gridmap::field::graph::FieldGraphError::Field(e) => field_error(&args.field, e),
+            other => usage("--modes", args.modes, other),
+        })?;
+    let report = g.report(table, args.modes, n, args.switching);
+    if args.json {
+        return print_json(&report);
+    }
+    say!(
+        "controllability graph on {}: modes 1..{}, {} particles{}",
+        report.field.source,
+        args.modes,
+        n,
+        if args.switching { ", with switching edges" } else { "" }
+    );
+    say!(
+        "  {} vertices; {} Step-1 edges, {} switching edges; {} SCCs, the largest of {}",
+        report.vertex_count,
+        report.step_one_edges,
+        report.switching_edges,
+        report.scc_count,
+        report.largest_scc
+    );
     Ok(())
 }

@@ -134,9 +134,9 @@ impl Profile {
             let (a, b) = (self.x_um[i], self.x_um[i + 1]);
             let m = scale * (self.velocity_um_s[i + 1] - self.velocity_um_s[i]) / (b - a);
             let end = if dir > 0.0 { b } else { a };
-            let w_end = w + m * (end - x);
+            let w_end = self.velocity_towards(i, x, end, w, m, scale);
             let tau = if w_end * dir > 0.0 {
-                segment_time(x, end, w, m)
+                segment_time(x, end, w, w_end, m)
             } else {
                 f64::INFINITY
             };
@@ -172,11 +172,11 @@ impl Profile {
             let (a, b) = (self.x_um[i], self.x_um[i + 1]);
             let m = scale * (self.velocity_um_s[i + 1] - self.velocity_um_s[i]) / (b - a);
             let end = if dir > 0.0 { b.min(x1) } else { a.max(x1) };
-            let w_end = w + m * (end - x);
+            let w_end = self.velocity_towards(i, x, end, w, m, scale);
             if w_end * dir <= 0.0 {
                 return None;
             }
-            total += segment_time(x, end, w, m);
+            total += segment_time(x, end, w, w_end, m);
             if end == x1 {
                 return Some(total);
             }
@@ -197,9 +197,16 @@ impl Profile {
         let (mut enter, mut exit) = (0.0f64, f64::INFINITY);
         for ((&x, &s), &(a, b)) in starts.iter().zip(scales).zip(region) {
             let w = s * self.velocity_at(x)?;
+            // On or outside a border, the coordinate must move toward the box.
             let (near, far) = if x <= a {
+                if w <= 0.0 {
+                    return None;
+                }
                 (Some(a), b)
             } else if x >= b {
+                if w >= 0.0 {
+                    return None;
+                }
                 (Some(b), a)
             } else if w >= 0.0 {
                 (None, b)
@@ -319,10 +326,24 @@ pub fn simulate(
     Ok(out)
 }
 
-/// Time from `x` to `end` on a segment where the velocity is `w + m (X - x)`, both ends of the
-/// same sign.
-fn segment_time(x: f64, end: f64, w: f64, m: f64) -> f64 {
-    let w_end = w + m * (end - x);
+impl Profile {
+    /// The velocity at `end` on segment `i`, coming from `x` at velocity `w` with slope `m`:
+    /// the sample's own value where `end` is a sample, so that an exact zero stays exactly 0
+    /// (an equilibrium is never reached in finite time, whatever the rounding on the way).
+    fn velocity_towards(&self, i: usize, x: f64, end: f64, w: f64, m: f64, scale: f64) -> f64 {
+        if end == self.x_um[i] {
+            scale * self.velocity_um_s[i]
+        } else if end == self.x_um[i + 1] {
+            scale * self.velocity_um_s[i + 1]
+        } else {
+            w + m * (end - x)
+        }
+    }
+}
+
+/// Time from `x` to `end` on a segment where the velocity is `w + m (X - x)`, `w_end` at `end`,
+/// both of the same sign.
+fn segment_time(x: f64, end: f64, w: f64, w_end: f64, m: f64) -> f64 {
     if m == 0.0 || (m * (end - x) / w).abs() < 1e-12 {
         // Constant velocity, or so nearly that the logarithm would lose its digits.
         2.0 * (end - x) / (w + w_end)

@@ -22,6 +22,7 @@
 
 pub mod dynamics;
 pub mod export;
+pub mod graph;
 pub mod read;
 
 use crate::grid::{AxisTable, Grid};
