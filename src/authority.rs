@@ -323,6 +323,42 @@ pub fn hull_panels(x: &[Fraction], counts: &[u32], physics: &Physics) -> Vec<Hul
         .collect()
 }
 
+/// `hull_panels` on a field: for a tabulated one the vectors are
+/// `(s_1 v_u(X_1), s_2 v_u(X_2))` um/s, `X_i = x_i H`.
+pub fn hull_panels_on(
+    x: &[Fraction],
+    counts: &[u32],
+    physics: &Physics,
+    field: &Field,
+) -> Result<Vec<HullPanel>, FieldError> {
+    let Some(t) = field.tabulated() else {
+        return Ok(hull_panels(x, counts, physics));
+    };
+    let h_um = physics.height.micrometers();
+    let at: Vec<f64> = x.iter().map(|&f| crate::equilibria::to_f64(f) * h_um).collect();
+    let scale = [0, 1].map(|i| particle_scale(physics, i, t.reference_radius_um));
+    counts
+        .iter()
+        .map(|&n| {
+            let vectors = (1..=n)
+                .map(|u| {
+                    Ok(DVec2::new(
+                        scale[0] * t.velocity(u, at[0])?,
+                        scale[1] * t.velocity(u, at[1])?,
+                    ))
+                })
+                .collect::<Result<Vec<DVec2>, FieldError>>()?;
+            Ok(HullPanel {
+                modes: n,
+                hull: convex_hull(&vectors),
+                authority: authority(&vectors),
+                class: classify_vectors(vectors.iter().copied()),
+                vectors,
+            })
+        })
+        .collect()
+}
+
 /// What a program reads (`gridmap hull --json`).
 #[derive(Clone, Debug, Serialize)]
 pub struct HullReport {

@@ -472,6 +472,17 @@ fn the_cli_round_trip_gives_the_same_csv() {
     for key in ["interior", "boundary", "outside", "degenerate"] {
         assert_eq!(read[key], ideal[key], "p = 3: {key}");
     }
+    let ideal = gridmap_json(&["hull", "--at", "305um,120um", "--modes", "3,4"]);
+    let read = gridmap_json(&["hull", "--at", "305um,120um", "--modes", "3,4", "--field", fp]);
+    for panel in 0..2 {
+        let (a, b) = (&ideal["panels"][panel], &read["panels"][panel]);
+        assert_eq!(a["class"], b["class"]);
+        let (x, y) = (
+            a["authority_um_per_s"].as_f64().unwrap(),
+            b["authority_um_per_s"].as_f64().unwrap(),
+        );
+        assert!((x - y).abs() <= 1e-9 * x.max(1.0), "hull authority {x} vs {y}");
+    }
     let ideal = gridmap_json(&["authority", "--modes", "5", "--spacing", "20um"]);
     let read = gridmap_json(&["authority", "--modes", "5", "--spacing", "20um", "--field", fp]);
     assert_eq!(ideal["controllable"], read["controllable"]);

@@ -801,6 +801,8 @@ pub struct HullArgs {
     pub modes: Vec<u32>,
     #[command(flatten)]
     pub physics: PhysicsArgs,
+    #[command(flatten)]
+    pub field: FieldArgs,
     /// Write the vectors f_u(x) and their convex hull, one panel per N, as PNG.
     #[arg(short, long, value_name = "PATH")]
     pub output: Option<PathBuf>,

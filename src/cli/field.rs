@@ -91,9 +91,12 @@ struct ModeReport<'a> {
     velocity_um_per_s: &'a [f64],
     #[serde(skip_serializing_if = "Option::is_none")]
     std_um_per_s: Option<&'a [f64]>,
+    /// The reference particle's potential energy, J, zero at the first sample (-integral of
+    /// the force 6 pi eta a v): minima at the stable equilibria.
+    potential_j: Vec<f64>,
 }
 
-fn report(t: &Tabulated) -> ShowReport<'_> {
+fn report(t: &Tabulated, viscosity_pa_s: f64) -> ShowReport<'_> {
     ShowReport {
         source: t.fingerprint(),
         quantity: t.quantity,
@@ -110,6 +113,7 @@ fn report(t: &Tabulated) -> ShowReport<'_> {
                 x_um: &p.x_um,
                 velocity_um_per_s: p.velocity_um_s(),
                 std_um_per_s: p.std_um_s.as_deref(),
+                potential_j: p.potential_j(viscosity_pa_s, t.reference_radius_um),
             })
             .collect(),
     }
@@ -136,7 +140,7 @@ fn show_command(args: &FieldShowArgs) -> Result<(), AppError> {
         );
         write_figure(path, field_png::field_figure(&t, &title))?;
     }
-    let r = report(&t);
+    let r = report(&t, physics.viscosity);
     if args.json {
         return print_json(&r);
     }

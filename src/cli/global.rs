@@ -6,7 +6,7 @@ use super::args::{AuthorityArgs, GraphArgs, HullArgs, PotentialArgs, TrajectoryA
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state};
 use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
-use gridmap::authority::{HullReport, authority_report_on, hull_panels, robust_count, uncertainty_map};
+use gridmap::authority::{HullReport, authority_report_on, hull_panels_on, robust_count, uncertainty_map};
 use gridmap::class::Class;
 use gridmap::field::dynamics::{FieldStep, simulate as simulate_on_field};
 use gridmap::field::{Field, particle_scale};
@@ -265,7 +265,8 @@ pub fn hull_command(args: &HullArgs) -> Result<(), AppError> {
     let max = args.modes.iter().copied().max().unwrap_or(1);
     let physics = args.physics.physics(2, max as usize, Contrast::AnySign)?;
     check_files(&[("--output", args.output.as_deref())])?;
-    let panels = hull_panels(&x, &args.modes, &physics);
+    let field = args.field.field(Some(&physics))?;
+    let panels = hull_panels_on(&x, &args.modes, &physics, &field).map_err(|e| field_error(&args.field, e))?;
     let report = HullReport::new(&x, physics.height.micrometers(), &panels);
     if let Some(path) = &args.output {
         write_figure(

@@ -186,6 +186,24 @@ impl Profile {
 }
 
 impl Profile {
+    /// The reference particle's potential energy at the samples, J, zero at the first sample:
+    /// `U(X) = -integral F dX` with the force `F = 6 pi eta a v` (Stokes drag of a particle of
+    /// radius `radius_um` in a fluid of viscosity `viscosity_pa_s`), by the trapezoid rule,
+    /// which is exact for the linear interpolant. Minima are the stable equilibria.
+    pub fn potential_j(&self, viscosity_pa_s: f64, radius_um: f64) -> Vec<f64> {
+        let drag = 6.0 * std::f64::consts::PI * viscosity_pa_s * radius_um * 1e-6;
+        let mut u = 0.0;
+        let mut out = Vec::with_capacity(self.x_um.len());
+        out.push(0.0);
+        for i in 1..self.x_um.len() {
+            let dx_m = (self.x_um[i] - self.x_um[i - 1]) * 1e-6;
+            let f = 0.5 * (self.velocity_um_s[i] + self.velocity_um_s[i - 1]) * 1e-6 * drag;
+            u -= f * dx_m;
+            out.push(u);
+        }
+        out
+    }
+
     /// The switching window of this mode from the state `starts` (um), coordinate `i` moving
     /// at `scales[i] * v(X)`, into the box `region` (an open interval per coordinate, such as
     /// the region of attraction of another mode's equilibrium): the times `[enter, exit]`
@@ -379,6 +397,18 @@ mod tests {
         assert_eq!(z[1].attracts_um, Some((0.0, 32.5)));
         assert_eq!(z[3].attracts_um, Some((32.5, 50.0)));
         assert!(z.iter().all(|z| !z.uncertain));
+    }
+
+    #[test]
+    fn potential_falls_toward_stable_equilibria() {
+        // v = 1 - X / 10 (um/s): stable at 10; U has its minimum there.
+        let x: Vec<f64> = (0..=20).map(f64::from).collect();
+        let v: Vec<f64> = x.iter().map(|x| 1.0 - x / 10.0).collect();
+        let u = profile(&x, &v, None).potential_j(1e-3, 1.0);
+        let min = (0..u.len()).min_by(|&a, &b| u[a].total_cmp(&u[b])).unwrap();
+        assert_eq!(min, 10);
+        // U(20) = U(0) by symmetry of the linear force about 10.
+        assert!((u[20] - u[0]).abs() < 1e-12 * u[10].abs());
     }
 
     #[test]
