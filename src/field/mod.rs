@@ -221,8 +221,8 @@ impl Tabulated {
         Ok(if v.abs() <= ZERO_REL { 0.0 } else { v })
     }
 
-    /// The source with a fingerprint of the data (FNV-1a over every number's bits), so that
-    /// parts of a sharded sweep on different fields are not merged.
+    /// The file's name with a fingerprint of the data (FNV-1a over every number's bits), so
+    /// that parts of a sharded sweep on different fields are not merged.
     pub fn fingerprint(&self) -> String {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         let mut eat = |v: f64| {
@@ -233,7 +233,11 @@ impl Tabulated {
         for p in &self.profiles {
             p.x_um.iter().chain(&p.velocity_um_s).for_each(|&v| eat(v));
         }
-        format!("{} ({} modes, {h:016x})", self.source, self.profiles.len())
+        // The file's name without its folder: parts of one sweep may see it at other paths.
+        let name = std::path::Path::new(&self.source)
+            .file_name()
+            .map_or(self.source.clone(), |n| n.to_string_lossy().into_owned());
+        format!("{name} ({} modes, {h:016x})", self.profiles.len())
     }
 
     /// Mode labels of a set (the file's names).
