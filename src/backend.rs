@@ -89,6 +89,9 @@ pub struct BackendInfo {
     pub adapter: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub device_type: Option<String>,
+    /// The wgpu backend the adapter runs on: "vulkan", "metal", "dx12" or "gl".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wgpu_backend: Option<String>,
     /// Floating-point precision of the kernels and the cross-product tolerance of the
     /// two-particle kernel used with it.
     pub precision: &'static str,
@@ -110,6 +113,7 @@ impl Backend {
                 threads: Some(rayon::current_num_threads()),
                 adapter: None,
                 device_type: None,
+                wgpu_backend: None,
                 precision: "f64",
                 cross_rel_tol: crate::cpu::interior2d::CROSS_REL_TOL,
                 margin_tol: None,
@@ -121,6 +125,7 @@ impl Backend {
                     threads: None,
                     adapter: Some(g.ctx.adapter.name.clone()),
                     device_type: Some(g.ctx.adapter.device_type.clone()),
+                    wgpu_backend: Some(g.ctx.adapter.backend.clone()),
                     precision,
                     cross_rel_tol,
                     margin_tol: None,
@@ -325,7 +330,7 @@ pub const AUTO_GPU_MIN_WORK: f64 = 2e7;
 #[derive(Clone, Debug)]
 pub struct BackendPolicy {
     pub choice: BackendChoice,
-    /// A substring of the adapter's name (`--adapter`).
+    /// The adapter asked for (`--adapter`): a backend, `BACKEND:NAME` or part of a name.
     pub adapter: Option<String>,
     pub nd_layout: NdLayout,
 }
@@ -352,9 +357,10 @@ impl BackendPolicy {
                 Ok(match GpuBackend::open(adapter, adapter.is_some()) {
                     Ok(g) => {
                         let (precision, _) = g.ctx.precision();
+                        let a = &g.ctx.adapter;
                         let note = format!(
-                            "backend gpu: {} ({}, {precision})",
-                            g.ctx.adapter.name, g.ctx.adapter.device_type
+                            "backend gpu: {} ({}, {}, {precision}; {})",
+                            a.name, a.backend, a.device_type, g.ctx.chosen
                         );
                         (gpu(g), Some(note))
                     }

@@ -29,7 +29,8 @@ pub struct Cli {
     /// with a one-line note saying which and why; gpu: a GPU adapter or an error; cpu: the CPU path.
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto, global = true)]
     pub backend: BackendChoice,
-    /// Use the adapter whose name contains NAME (any case); see `gridmap adapters`.
+    /// Use the adapter NAME names (any case): a backend (vulkan, metal, dx12, gl), BACKEND:TEXT
+    /// (gl:llvmpipe), or part of the adapter's name; see `gridmap adapters`.
     #[arg(long, value_name = "NAME", global = true)]
     pub adapter: Option<String>,
     /// Layout of the n-dimensional GPU kernel (p-particle grids, sweep, wendel). auto: one

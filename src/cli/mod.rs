@@ -196,18 +196,19 @@ fn adapters_command(args: &AdaptersArgs) -> Result<(), AppError> {
         return print_json(&adapters);
     }
     if adapters.is_empty() {
-        say!("no GPU adapter found (Vulkan); gridmap runs on the CPU path");
+        say!("no GPU adapter found (Vulkan, Metal, DX12, GL); gridmap runs on the CPU path");
         return Ok(());
     }
     for a in &adapters {
         say!("{} [{}, {}] driver: {}", a.name, a.backend, a.device_type, a.driver);
         say!(
-            "    f64: {}, max storage binding {} MB, max buffer {} MB, workgroups/dim {}, invocations/workgroup {}",
+            "    f64: {}, max storage binding {} MB, max buffer {} MB, workgroups/dim {}, invocations/workgroup {}, storage buffers/stage {}",
             if a.shader_f64 { "yes" } else { "no" },
             a.max_storage_buffer_binding_size >> 20,
             a.max_buffer_size >> 20,
             a.max_compute_workgroups_per_dimension,
-            a.max_compute_invocations_per_workgroup
+            a.max_compute_invocations_per_workgroup,
+            a.max_storage_buffers_per_shader_stage
         );
     }
     Ok(())

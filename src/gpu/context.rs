@@ -2,7 +2,7 @@
 //! buffer pool every kernel draws from, and the two steps every kernel shares: building a
 //! pipeline and reading results back.
 
-use super::adapters::{AdapterSummary, all_adapters, rank, summary};
+use super::adapters::{AdapterSummary, all_adapters, backend_name, names_adapter, summary};
 use super::pool::BufferPool;
 use super::source::Shader;
 use super::{DeviceCaps, GpuError};
@@ -30,6 +30,8 @@ pub struct GpuContext {
     pub f64: bool,
     /// A software adapter (`caps.software`).
     pub software: bool,
+    /// Why this adapter was taken (`choose_adapter`), for `auto`'s note.
+    pub chosen: String,
     /// The first uncaptured error or device loss, if any.
     failure: Arc<Mutex<Option<String>>>,
     /// Held for the whole of a kernel's run, so that runs from several threads take turns.
@@ -42,29 +44,48 @@ fn force_f32() -> bool {
     std::env::var("GRIDMAP_FORCE_F32").as_deref() == Ok("1")
 }
 
-/// The adapter whose name contains `filter` (any case), best ranked first.
-fn choose_adapter(filter: Option<&str>) -> Result<wgpu::Adapter, GpuError> {
+/// The best adapter that `filter` names (`adapters::names_adapter`; any adapter without one),
+/// and why it was taken: the preference among the adapters it names.
+fn choose_adapter(filter: Option<&str>) -> Result<(wgpu::Adapter, String), GpuError> {
     let mut adapters = all_adapters();
     if adapters.is_empty() {
         return Err(GpuError::NoAdapter);
     }
-    let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+    let label = |a: &wgpu::Adapter| {
+        let info = a.get_info();
+        format!("{} {}", backend_name(info.backend), info.name)
+    };
+    let names: Vec<String> = adapters.iter().map(label).collect();
     if let Some(f) = filter {
-        let lower = f.to_lowercase();
-        adapters.retain(|a| a.get_info().name.to_lowercase().contains(&lower));
+        adapters.retain(|a| {
+            let info = a.get_info();
+            names_adapter(f, &info.name, backend_name(info.backend))
+        });
     }
-    adapters.sort_by_key(|a| rank(a.get_info().device_type));
-    adapters.into_iter().next().ok_or_else(|| GpuError::NoMatchingAdapter {
+    let candidates = adapters.len();
+    // `all_adapters` sorts by preference: the first is the best.
+    let best = adapters.into_iter().next().ok_or_else(|| GpuError::NoMatchingAdapter {
         filter: filter.unwrap_or("").to_string(),
         found: names.join(", "),
-    })
+    })?;
+    let why = match (filter, candidates) {
+        (Some(f), 1) => format!("the one adapter --adapter {f} names"),
+        (Some(f), n) => format!("the best of {n} adapters --adapter {f} names: {PREFERENCE}"),
+        (None, 1) => "the one adapter found".to_string(),
+        (None, n) => format!("the best of {n} adapters ({}): {PREFERENCE}", names.join(", ")),
+    };
+    Ok((best, why))
 }
 
+/// How `choose_adapter` ranks adapters, for its notes.
+const PREFERENCE: &str = "discrete GPU > integrated > software, then Vulkan > Metal > DX12 > GL";
+
 impl GpuContext {
-    /// Opens the most capable adapter whose name contains `filter` (any case). Software
+    /// Opens the most capable adapter that `filter` names (a backend, `BACKEND:NAME`, or a
+    /// substring of the adapter's name, any case; `adapters::names_adapter`). Software
     /// adapters (llvmpipe/lavapipe) are taken only with `allow_software`.
     pub fn open(filter: Option<&str>, allow_software: bool) -> Result<GpuContext, GpuError> {
-        let adapter = choose_adapter(filter)?;
+        let (adapter, chosen) = choose_adapter(filter)?;
         let info = adapter.get_info();
         let software = info.device_type == wgpu::DeviceType::Cpu;
         if software && !allow_software {
@@ -109,6 +130,7 @@ impl GpuContext {
             limits,
             f64,
             software,
+            chosen,
             failure,
             pool: Mutex::new(BufferPool::default()),
         })

@@ -7,9 +7,11 @@ use super::interior_nd::{WG_LANES, WG_MAX_DIMS};
 /// Why a GPU operation failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum GpuError {
-    #[error("no Vulkan adapter found (install a Vulkan driver, e.g. mesa-vulkan-drivers for lavapipe)")]
+    #[error(
+        "no GPU adapter found on Vulkan, Metal, DX12 or GL (install a driver, e.g. mesa-vulkan-drivers for lavapipe or libegl-mesa0 for llvmpipe on GL)"
+    )]
     NoAdapter,
-    #[error("no adapter name contains '{filter}'; found: {found}")]
+    #[error("no adapter is named by '{filter}' (a backend: vulkan, metal, dx12, gl; BACKEND:NAME; or part of a name); found: {found}")]
     NoMatchingAdapter { filter: String, found: String },
     #[error("only a software adapter was found ({0}); the CPU path is faster")]
     SoftwareOnly(String),

@@ -12,7 +12,7 @@
 //! This module depends on `cpu` (the kernels' parameter blocks and constants) and on nothing
 //! above it: `backend` calls it, never the other way round.
 
-mod adapters;
+pub mod adapters;
 pub mod caps;
 mod context;
 pub mod error;
@@ -21,7 +21,7 @@ pub mod interior_nd;
 pub mod pool;
 pub mod source;
 
-pub use adapters::{AdapterSummary, list_adapters};
+pub use adapters::{AdapterSummary, BACKEND_ORDER, BACKENDS, backend_name, list_adapters, names_adapter, preference};
 pub use caps::DeviceCaps;
 pub use context::{Buffers, GpuContext, one_line};
 pub use error::{GpuError, LayoutRefusal};
