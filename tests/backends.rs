@@ -1,5 +1,6 @@
-//! One test body, every backend: the same assertions run on the CPU path and on a GPU adapter
-//! (lavapipe in CI). Where no adapter opens, the GPU instances say SKIPPED, unless
+//! One test body, every backend: the same assertions run on the CPU path and on every GPU
+//! adapter with f64 kernels (lavapipe in CI); the negative control and the exact degenerate
+//! lines on the f32 ones too (GL llvmpipe in CI; their band comparison is `backends_f32.rs`). Where no adapter opens, the GPU instances say SKIPPED, unless
 //! GRIDMAP_REQUIRE_GPU=1 (as in CI) makes that a failure. Parity: the GPU gives the class of
 //! every cell exactly as the CPU body does; a negative control shows the comparison can fail.
 
@@ -105,6 +106,9 @@ on_every_backend!(
     body_counts_agree_with_classes_and_folds
 );
 
+// The degenerate lines are exact in f32 too (the sine table is exact there).
+on_the_f32_adapters!(body_degenerate_lines_are_exact);
+
 // ---- parity -------------------------------------------------------------------------------
 
 #[test]
@@ -144,7 +148,12 @@ fn gpu_chunks_join_up() {
 
 #[test]
 fn negative_control_parity_catches_a_perturbed_kernel_input() {
-    let Some(Backend::Gpu(gpu)) = gpu() else { return };
+    // On every adapter, f32 ones too.
+    common::on_each(&common::gpus(), negative_control_parity);
+}
+
+fn negative_control_parity(backend: &Backend) {
+    let Backend::Gpu(gpu) = backend else { unreachable!() };
     let g = grid("5um");
     let p = g.points as usize;
     let modes = ModeSet::first(5).unwrap();

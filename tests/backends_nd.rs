@@ -303,6 +303,7 @@ on_both_gpu_layouts!(
     nd_counts_equal_on_the_2d_and_3d_grids,
     negative_control
 );
+on_the_f32_adapters!(negative_control);
 
 #[test]
 fn gpu_nd_refuses_bindings_that_do_not_match_the_params() {

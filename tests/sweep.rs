@@ -226,6 +226,12 @@ on_every_backend!(
     body_negative_control_wendel_check_detects_a_wrong_dimension
 );
 
+on_the_f32_adapters!(
+    body_negative_control_fold_on_an_asymmetric_grid_differs,
+    body_negative_control_different_seeds_differ,
+    body_negative_control_wendel_check_detects_a_wrong_dimension
+);
+
 on_the_workgroup_layout!(
     body_negative_control_different_seeds_differ,
     body_same_seed_same_numbers_whatever_the_thread_count_and_split,

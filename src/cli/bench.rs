@@ -89,7 +89,7 @@ fn machine() -> String {
 
 /// One measured workload on one engine, for the summary table.
 struct Entry {
-    /// "cpu", "gpu <adapter>", or "peer".
+    /// "cpu", "gpu <backend> <adapter>", or "peer".
     engine: String,
     what: String,
     seconds: f64,
@@ -146,61 +146,94 @@ fn short_time(s: f64) -> String {
 /// One table: every workload, each engine's time and rate, and the ratios, all from this run.
 fn print_summary(entries: &[Entry]) -> Result<(), AppError> {
     let mut whats: Vec<&str> = Vec::new();
+    let mut gpus: Vec<&str> = Vec::new();
     for e in entries {
         if !whats.contains(&e.what.as_str()) {
             whats.push(&e.what);
         }
+        if e.engine.starts_with("gpu") && !gpus.contains(&e.engine.as_str()) {
+            gpus.push(&e.engine);
+        }
     }
-    let gpu = entries
-        .iter()
-        .find(|e| e.engine.starts_with("gpu"))
-        .map(|e| e.engine.clone());
     let find = |engine: &str, what: &str| entries.iter().find(|e| e.engine == engine && e.what == what);
+    let gpu_columns = if gpus.is_empty() {
+        "gpu: none opened".to_string()
+    } else {
+        gpus.join(" | ")
+    };
+    let ratios: Vec<String> = gpus.iter().map(|g| format!("{}/cpu", g.trim_start_matches("gpu "))).collect();
     say!("");
     say!(
-        "summary (one run): workload | cpu | {} | python peer | gpu/cpu | cpu/peer (rates)",
-        gpu.as_deref().unwrap_or("gpu: none opened")
+        "summary (one run): workload | cpu | {gpu_columns} | python peer | {} | cpu/peer (rates)",
+        if ratios.is_empty() { "gpu/cpu".to_string() } else { ratios.join(" | ") }
     );
     let width = whats.iter().map(|w| w.len()).max().unwrap_or(30);
+    let cell = |e: Option<&Entry>| {
+        e.map(|e| format!("{} ({:.2e} {}/s)", short_time(e.seconds), e.rate, e.unit))
+            .unwrap_or_else(|| "-".into())
+    };
+    let ratio = |a: Option<&Entry>, b: Option<&Entry>| match (a, b) {
+        (Some(a), Some(b)) => format!("{:.2}", a.rate / b.rate),
+        _ => "-".into(),
+    };
     for what in whats {
-        let cell = |e: Option<&Entry>| {
-            e.map(|e| format!("{} ({:.2e} {}/s)", short_time(e.seconds), e.rate, e.unit))
-                .unwrap_or_else(|| "-".into())
-        };
         let cpu = find("cpu", what);
-        let g = gpu.as_deref().and_then(|g| find(g, what));
         let peer = find("peer", what);
-        let ratio = |a: Option<&Entry>, b: Option<&Entry>| match (a, b) {
-            (Some(a), Some(b)) => format!("{:.2}", a.rate / b.rate),
-            _ => "-".into(),
-        };
-        say!(
-            "{what:<width$} | {:>26} | {:>26} | {:>26} | {:>7} | {:>8}",
-            cell(cpu),
-            cell(g),
-            cell(peer),
-            ratio(g, cpu),
-            ratio(cpu, peer)
-        );
+        let mut line = format!("{what:<width$} | {:>26}", cell(cpu));
+        for g in &gpus {
+            line += &format!(" | {:>26}", cell(find(g, what)));
+        }
+        if gpus.is_empty() {
+            line += &format!(" | {:>26}", "-");
+        }
+        line += &format!(" | {:>26}", cell(peer));
+        for g in &gpus {
+            line += &format!(" | {:>7}", ratio(find(g, what), cpu));
+        }
+        if gpus.is_empty() {
+            line += &format!(" | {:>7}", "-");
+        }
+        say!("{line} | {:>8}", ratio(cpu, peer));
     }
     Ok(())
 }
 
-/// The CPU path always; a GPU adapter too when one opens (software ones included: the point
-/// is to measure them), unless --backend cpu.
+/// The CPU path always, and every GPU adapter that opens, one per backend and name (software
+/// ones included: the point is to measure them; only the one --adapter names, if given), unless
+/// --backend cpu. Each is named "gpu BACKEND NAME" by the first word of its name.
 fn bench_backends(request: &gridmap::backend::BackendPolicy) -> Result<Vec<(String, Backend)>, AppError> {
+    use gridmap::backend::{BackendChoice, GpuBackend};
     let mut backends = vec![("cpu".to_string(), Backend::Cpu)];
-    if request.choice != gridmap::backend::BackendChoice::Cpu {
-        match gridmap::backend::GpuBackend::open(request.adapter.as_deref(), true) {
-            Ok(g) => backends.push((
-                format!("gpu {}", g.ctx.adapter.name.split(' ').next().unwrap_or("")),
-                Backend::Gpu(std::sync::Arc::new(g.with_nd_layout(request.nd_layout))),
-            )),
-            Err(why) if request.choice == gridmap::backend::BackendChoice::Gpu => {
-                return Err(AppError::Failed(format!("--backend gpu: {why}")));
+    if request.choice == BackendChoice::Cpu {
+        return Ok(backends);
+    }
+    let filters: Vec<String> = match &request.adapter {
+        Some(a) => vec![a.clone()],
+        None => gridmap::gpu::list_adapters()
+            .iter()
+            .map(|a| format!("{}:{}", a.backend, a.name))
+            .collect(),
+    };
+    let mut failed = Vec::new();
+    for f in &filters {
+        match GpuBackend::open(Some(f), true) {
+            Ok(g) => {
+                let a = &g.ctx.adapter;
+                let name = format!("gpu {} {}", a.backend, a.name.split(' ').next().unwrap_or(""));
+                if !backends.iter().any(|(n, _)| *n == name) {
+                    let g = g.with_nd_layout(request.nd_layout);
+                    backends.push((name, Backend::Gpu(std::sync::Arc::new(g))));
+                }
             }
-            Err(why) => super::note(&format!("benchmarking the CPU path only: {why}")),
+            Err(why) => failed.push(why.to_string()),
         }
+    }
+    if backends.len() == 1 {
+        let why = failed.first().cloned().unwrap_or_else(|| gridmap::gpu::GpuError::NoAdapter.to_string());
+        if request.choice == BackendChoice::Gpu {
+            return Err(AppError::Failed(format!("--backend gpu: {why}")));
+        }
+        super::note(&format!("benchmarking the CPU path only: {why}"));
     }
     Ok(backends)
 }

@@ -198,7 +198,11 @@ pub(crate) fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArg
         (true, p) => format!(", {}-fold symmetry", (1..=p as u64).product::<u64>() << p),
     };
     let on = match (&s.backend.adapter, s.backend.threads) {
-        (Some(a), _) => format!("{a}, {}", s.backend.precision),
+        (Some(a), _) => format!(
+            "{a}, {}, {}",
+            s.backend.wgpu_backend.as_deref().unwrap_or("?"),
+            s.backend.precision
+        ),
         (None, Some(t)) => format!("{t} threads"),
         (None, None) => String::new(),
     };

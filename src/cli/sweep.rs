@@ -276,12 +276,13 @@ pub fn wendel_command(args: &WendelArgs, policy: &BackendPolicy) -> Result<(), A
     Ok(())
 }
 
-/// "cpu (2 threads)" or "gpu llvmpipe (..., f64, margin tolerance 1e-9)".
+/// "cpu (2 threads)" or "gpu llvmpipe (...) (vulkan), f64, margin tolerance 1e-9".
 fn backend_words(backend: &Backend) -> String {
     let info = backend.info();
     match (&info.adapter, info.threads) {
         (Some(a), _) => format!(
-            "gpu {a}, {}, margin tolerance {:e}",
+            "gpu {a} ({}), {}, margin tolerance {:e}",
+            info.wgpu_backend.as_deref().unwrap_or("?"),
             info.precision,
             backend.margin_tol()
         ),

@@ -103,7 +103,10 @@ pub fn preference(t: wgpu::DeviceType, b: wgpu::Backend) -> (u8, usize) {
         wgpu::DeviceType::Other => 3,
         wgpu::DeviceType::Cpu => 4,
     };
-    let backend = BACKEND_ORDER.iter().position(|(x, _)| *x == b).unwrap_or(BACKEND_ORDER.len());
+    let backend = BACKEND_ORDER
+        .iter()
+        .position(|(x, _)| *x == b)
+        .unwrap_or(BACKEND_ORDER.len());
     (device, backend)
 }
 

@@ -4,6 +4,36 @@
 //! `interior_nd::layout_for`) are functions of this struct alone, so tests construct one for
 //! any adapter without opening it.
 
+use super::GpuError;
+
+/// The buffers one kernel binds in its compute stage: the least a device must allow.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Bindings {
+    pub kernel: &'static str,
+    pub storage: u32,
+    pub uniform: u32,
+}
+
+/// `shaders/interior2d.wgsl`: params (uniform); axis, classes, counts (storage).
+pub const INTERIOR2D_BINDINGS: Bindings = Bindings {
+    kernel: "interior2d",
+    storage: 3,
+    uniform: 1,
+};
+/// `shaders/interior_nd.wgsl`: params (uniform); bindings 1..6 (storage).
+pub const INTERIOR_ND_BINDINGS: Bindings = Bindings {
+    kernel: "interior_nd",
+    storage: 6,
+    uniform: 1,
+};
+/// `shaders/interior_nd_wg.wgsl`: params and rounds (uniform); bindings 1..8 (storage). Eight
+/// storage buffers is also WebGPU's default limit, which it meets exactly.
+pub const INTERIOR_ND_WG_BINDINGS: Bindings = Bindings {
+    kernel: "interior_nd_wg",
+    storage: 8,
+    uniform: 2,
+};
+
 /// The limits and properties of one device that the kernels' hosts depend on.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DeviceCaps {
@@ -13,6 +43,9 @@ pub struct DeviceCaps {
     pub max_buffer_size: u64,
     pub max_compute_workgroups_per_dimension: u32,
     pub max_compute_invocations_per_workgroup: u32,
+    /// Storage and uniform buffers one compute shader may bind (`Bindings::fit`).
+    pub max_storage_buffers_per_shader_stage: u32,
+    pub max_uniform_buffers_per_shader_stage: u32,
     /// The kernels run in f64 (SHADER_F64), else in f32.
     pub f64: bool,
     /// A software adapter (llvmpipe/lavapipe): loop budget, no barriers in `interior2d`.
@@ -28,6 +61,8 @@ impl DeviceCaps {
             max_buffer_size: limits.max_buffer_size,
             max_compute_workgroups_per_dimension: limits.max_compute_workgroups_per_dimension,
             max_compute_invocations_per_workgroup: limits.max_compute_invocations_per_workgroup,
+            max_storage_buffers_per_shader_stage: limits.max_storage_buffers_per_shader_stage,
+            max_uniform_buffers_per_shader_stage: limits.max_uniform_buffers_per_shader_stage,
             f64,
             software,
         }
@@ -36,6 +71,32 @@ impl DeviceCaps {
     /// The largest buffer a kernel can bind as storage on this device, in bytes.
     pub fn max_binding(&self) -> u64 {
         self.max_storage_buffer_binding_size.min(self.max_buffer_size)
+    }
+
+    /// Whether a kernel binding `need` fits this device, or the refusal naming the limit.
+    pub fn fit(&self, need: &Bindings) -> Result<(), GpuError> {
+        let short = |what, count, limit| GpuError::TooFewBindings {
+            kernel: need.kernel,
+            adapter: self.name.clone(),
+            what,
+            need: count,
+            limit,
+        };
+        if self.max_storage_buffers_per_shader_stage < need.storage {
+            return Err(short(
+                "storage",
+                need.storage,
+                self.max_storage_buffers_per_shader_stage,
+            ));
+        }
+        if self.max_uniform_buffers_per_shader_stage < need.uniform {
+            return Err(short(
+                "uniform",
+                need.uniform,
+                self.max_uniform_buffers_per_shader_stage,
+            ));
+        }
+        Ok(())
     }
 
     /// Bytes of one `real` of the kernels.
@@ -59,6 +120,8 @@ pub(crate) mod published {
             max_buffer_size: (1 << 31) - 1,
             max_compute_workgroups_per_dimension: 65_535,
             max_compute_invocations_per_workgroup: 1024,
+            max_storage_buffers_per_shader_stage: 32,
+            max_uniform_buffers_per_shader_stage: 15,
             f64: true,
             software: true,
         }
@@ -76,13 +139,61 @@ pub(crate) mod published {
             max_buffer_size: 1 << 40,
             max_compute_workgroups_per_dimension: 65_535,
             max_compute_invocations_per_workgroup: 1024,
+            max_storage_buffers_per_shader_stage: 32,
+            max_uniform_buffers_per_shader_stage: 12,
             f64: true,
             software: false,
+        }
+    }
+
+    /// WebGPU's default limits (8 storage, 12 uniform buffers per stage) on the H100's others.
+    pub fn webgpu_default() -> DeviceCaps {
+        DeviceCaps {
+            name: "WebGPU defaults".into(),
+            max_storage_buffers_per_shader_stage: 8,
+            max_uniform_buffers_per_shader_stage: 12,
+            ..h100()
         }
     }
 
     /// The same adapter without SHADER_F64 (the kernels' f32 build).
     pub fn without_f64(caps: DeviceCaps) -> DeviceCaps {
         DeviceCaps { f64: false, ..caps }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::published::{h100, lavapipe, webgpu_default};
+    use super::*;
+
+    #[test]
+    fn every_kernel_fits_the_published_adapters_and_webgpu_defaults() {
+        let kernels = [INTERIOR2D_BINDINGS, INTERIOR_ND_BINDINGS, INTERIOR_ND_WG_BINDINGS];
+        for caps in [lavapipe(), h100(), webgpu_default()] {
+            for k in kernels {
+                assert_eq!(caps.fit(&k), Ok(()), "{} on {}", k.kernel, caps.name);
+            }
+        }
+    }
+
+    #[test]
+    fn fewer_bindings_than_a_kernel_needs_are_refused_by_name() {
+        let seven = DeviceCaps {
+            max_storage_buffers_per_shader_stage: 7,
+            ..h100()
+        };
+        assert!(seven.fit(&INTERIOR_ND_BINDINGS).is_ok());
+        let err = seven.fit(&INTERIOR_ND_WG_BINDINGS).unwrap_err().to_string();
+        assert!(
+            err.contains("interior_nd_wg") && err.contains("8 storage") && err.contains("7"),
+            "{err}"
+        );
+        let one = DeviceCaps {
+            max_uniform_buffers_per_shader_stage: 1,
+            ..h100()
+        };
+        let err = one.fit(&INTERIOR_ND_WG_BINDINGS).unwrap_err().to_string();
+        assert!(err.contains("2 uniform"), "{err}");
     }
 }

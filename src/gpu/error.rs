@@ -11,7 +11,9 @@ pub enum GpuError {
         "no GPU adapter found on Vulkan, Metal, DX12 or GL (install a driver, e.g. mesa-vulkan-drivers for lavapipe or libegl-mesa0 for llvmpipe on GL)"
     )]
     NoAdapter,
-    #[error("no adapter is named by '{filter}' (a backend: vulkan, metal, dx12, gl; BACKEND:NAME; or part of a name); found: {found}")]
+    #[error(
+        "no adapter is named by '{filter}' (a backend: vulkan, metal, dx12, gl; BACKEND:NAME; or part of a name); found: {found}"
+    )]
     NoMatchingAdapter { filter: String, found: String },
     #[error("only a software adapter was found ({0}); the CPU path is faster")]
     SoftwareOnly(String),
@@ -25,6 +27,17 @@ pub enum GpuError {
         kernel: &'static str,
         adapter: String,
         message: String,
+    },
+    /// The adapter binds fewer buffers per shader stage than the kernel has (`caps::Bindings`).
+    #[error(
+        "the {kernel} kernel binds {need} {what} buffers, and {adapter} allows {limit} per shader stage (use --backend cpu)"
+    )]
+    TooFewBindings {
+        kernel: &'static str,
+        adapter: String,
+        what: &'static str,
+        need: u32,
+        limit: u32,
     },
     #[error("waiting for the GPU failed: {0}")]
     Wait(String),

@@ -119,6 +119,7 @@ impl Interior2dKernel {
     /// The kernel with the counts reduced in workgroup memory or not, whatever the adapter
     /// (tests run the hardware build on a software adapter with it).
     pub fn with_reduction(ctx: &GpuContext, reduce_in_workgroup: bool) -> Result<Interior2dKernel, GpuError> {
+        ctx.caps.fit(&super::caps::INTERIOR2D_BINDINGS)?;
         let pipeline = ctx.compute_pipeline(&shader(ctx.f64, reduce_in_workgroup)?, |device, desc| {
             // SAFETY: every index the kernel forms is in bounds by construction: rows `i1`, its
             // folded partner `half - 1 - i1`, and `i2 < points` (loaded for live cells only), with

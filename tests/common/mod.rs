@@ -4,7 +4,8 @@
 pub mod oracle;
 pub mod orbits;
 
-/// One test body, every backend: `body(&Backend)` becomes `cpu::body` and `gpu::body`.
+/// One test body, every backend: `body(&Backend)` becomes `cpu::body` and `gpu::body`, the
+/// latter run on every adapter whose kernels are f64 (`gpus_f64`) in turn.
 #[allow(unused_macros)]
 macro_rules! on_every_backend {
     ($($body:ident),*) => {
@@ -12,7 +13,19 @@ macro_rules! on_every_backend {
             $(#[test] fn $body() { super::$body(&gridmap::backend::Backend::Cpu); })*
         }
         mod gpu {
-            $(#[test] fn $body() { if let Some(b) = crate::common::gpu() { super::$body(&b); } })*
+            $(#[test] fn $body() { crate::common::on_each(&crate::common::gpus_f64(), super::$body); })*
+        }
+    };
+}
+
+/// Test bodies that hold in f32 too (negative controls, exact-in-f32 checks), on the adapters
+/// whose kernels are f32 (`gpus_f32`; GL llvmpipe in CI), as `gpu_f32::body`: with
+/// `on_every_backend!` each such body runs once on every adapter.
+#[allow(unused_macros)]
+macro_rules! on_the_f32_adapters {
+    ($($body:ident),*) => {
+        mod gpu_f32 {
+            $(#[test] fn $body() { crate::common::on_each(&crate::common::gpus_f32(), super::$body); })*
         }
     };
 }
@@ -29,12 +42,12 @@ macro_rules! on_the_workgroup_layout {
 }
 
 /// Test bodies on the GPU on both layouts of the n-dimensional kernel: the one `auto` picks
-/// (`gpu::body`) and one workgroup per sample (`gpu_workgroup::body`).
+/// (`gpu::body`, every f64 adapter) and one workgroup per sample (`gpu_workgroup::body`).
 #[allow(unused_macros)]
 macro_rules! on_both_gpu_layouts {
     ($($body:ident),*) => {
         mod gpu {
-            $(#[test] fn $body() { if let Some(b) = crate::common::gpu() { super::$body(&b); } })*
+            $(#[test] fn $body() { crate::common::on_each(&crate::common::gpus_f64(), super::$body); })*
         }
         on_the_workgroup_layout!($($body),*);
     };
@@ -89,34 +102,113 @@ pub fn refuses(args: &[&str], needle: &str) {
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "{args:?} left files");
 }
 
-/// The GPU backend shared by a test binary's GPU instances, or `None` with a SKIPPED line
-/// (a failure under GRIDMAP_REQUIRE_GPU=1).
-pub fn gpu() -> Option<Backend> {
-    static GPU: std::sync::OnceLock<Option<Backend>> = std::sync::OnceLock::new();
-    GPU.get_or_init(|| match gridmap::backend::GpuBackend::open(None, true) {
-        Ok(g) => Some(Backend::Gpu(std::sync::Arc::new(g))),
-        Err(why) => {
-            if std::env::var("GRIDMAP_REQUIRE_GPU").as_deref() == Ok("1") {
-                panic!("GRIDMAP_REQUIRE_GPU=1 but no GPU adapter opens: {why}");
+/// Prints a line past the test harness's capture (a skip must show).
+pub fn say(text: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{text}");
+}
+
+fn require_gpu() -> bool {
+    std::env::var("GRIDMAP_REQUIRE_GPU").as_deref() == Ok("1")
+}
+
+/// Every GPU adapter the GPU tests of this binary run on, opened once, each with its label
+/// (`BACKEND NAME, PRECISION`), best first.
+///
+/// - `GRIDMAP_GPU_ADAPTERS=F1,F2,...`: exactly the adapters these `--adapter` filters name (the
+///   best of each: `vulkan`, `gl`, `vulkan:nvidia`, ...); unset: every adapter found.
+/// - `GRIDMAP_REQUIRE_GPU=1`: at least one adapter must open, and every filter of
+///   `GRIDMAP_GPU_ADAPTERS` must name one that opens (CI: `vulkan,gl`); else a failure, not a
+///   skip.
+pub fn gpus() -> Vec<(String, Backend)> {
+    static GPUS: std::sync::OnceLock<Vec<(String, Backend)>> = std::sync::OnceLock::new();
+    GPUS.get_or_init(|| {
+        let filters: Vec<String> = match std::env::var("GRIDMAP_GPU_ADAPTERS") {
+            Ok(list) if !list.trim().is_empty() => list.split(',').map(|f| f.trim().to_string()).collect(),
+            _ => gridmap::gpu::list_adapters()
+                .iter()
+                .map(|a| format!("{}:{}", a.backend, a.name))
+                .collect(),
+        };
+        let mut out: Vec<(String, Backend)> = Vec::new();
+        for f in &filters {
+            match gridmap::backend::GpuBackend::open(Some(f), true) {
+                Ok(g) => {
+                    let label = format!(
+                        "{} {}, {}",
+                        g.ctx.adapter.backend,
+                        g.ctx.adapter.name,
+                        g.ctx.precision().0
+                    );
+                    if !out.iter().any(|(l, _)| *l == label) {
+                        out.push((label, Backend::Gpu(std::sync::Arc::new(g))));
+                    }
+                }
+                Err(why) if require_gpu() => {
+                    panic!("GRIDMAP_REQUIRE_GPU=1 but no adapter --adapter {f} names opens: {why}")
+                }
+                Err(why) => say(&format!("SKIPPED: GPU tests on {f}: {why}")),
             }
-            {
-                use std::io::Write;
-                // Straight to stderr: the test harness captures eprintln!, and a skip must show.
-                let _ = writeln!(std::io::stderr(), "SKIPPED: GPU tests, no adapter: {why}");
-            }
-            None
         }
+        if out.is_empty() {
+            if require_gpu() {
+                panic!("GRIDMAP_REQUIRE_GPU=1 but no GPU adapter opens");
+            }
+            say("SKIPPED: GPU tests, no adapter");
+        }
+        out
     })
     .clone()
 }
 
-/// The GPU backend with the n-dimensional kernel forced to one workgroup per sample (a
+fn is_f64(b: &Backend) -> bool {
+    matches!(b, Backend::Gpu(g) if g.ctx.f64)
+}
+
+/// The adapters of `gpus()` whose kernels run in f64: the parity tests' (bit for bit on
+/// lavapipe).
+pub fn gpus_f64() -> Vec<(String, Backend)> {
+    gpus().into_iter().filter(|(_, b)| is_f64(b)).collect()
+}
+
+/// The adapters of `gpus()` whose kernels run in f32 (no SHADER_F64, or GRIDMAP_FORCE_F32=1).
+pub fn gpus_f32() -> Vec<(String, Backend)> {
+    gpus().into_iter().filter(|(_, b)| !is_f64(b)).collect()
+}
+
+/// Runs `body` on every backend of `list`; a failure names the adapter it failed on.
+pub fn on_each(list: &[(String, Backend)], body: impl Fn(&Backend)) {
+    for (label, b) in list {
+        if let Err(e) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| body(b))) {
+            let why = e
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default();
+            panic!("on {label}: {why}");
+        }
+    }
+}
+
+/// The first f64 adapter of `gpus()`, for the tests of one adapter's internals, or `None`
+/// with a SKIPPED line.
+pub fn gpu() -> Option<Backend> {
+    let first = gpus_f64().into_iter().next().map(|(_, b)| b);
+    if first.is_none() && !gpus().is_empty() {
+        say("SKIPPED: this test needs an adapter with f64 kernels, and none is here");
+    }
+    first
+}
+
+/// `gpu()`'s adapter with the n-dimensional kernel forced to one workgroup per sample (a
 /// second device on the same adapter), or `None` as for `gpu()`.
 pub fn gpu_workgroup() -> Option<Backend> {
     static GPU: std::sync::OnceLock<Option<Backend>> = std::sync::OnceLock::new();
     GPU.get_or_init(|| {
-        gpu()?;
-        let g = gridmap::backend::GpuBackend::open(None, true).expect("opened once already");
+        let Some(Backend::Gpu(first)) = gpu() else { return None };
+        let a = &first.ctx.adapter;
+        let g = gridmap::backend::GpuBackend::open(Some(&format!("{}:{}", a.backend, a.name)), true)
+            .expect("opened once already");
         Some(Backend::Gpu(std::sync::Arc::new(
             g.with_nd_layout(gridmap::gpu::interior_nd::NdLayout::Workgroup),
         )))

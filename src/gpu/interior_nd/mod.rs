@@ -49,11 +49,15 @@ pub const F64_TOLERANCES: [(&str, f64); 5] = {
 };
 
 /// The same overrides for the f32 build (f32 rounding is about 6e-8 relative, and a simplex
-/// accumulates it over its pivots).
+/// accumulates it over its pivots). The margin band: measured on GL llvmpipe and on lavapipe
+/// with the f32 kernels forced, the f32 margin of a sample near 0 (|t*| < 1e-4) lies within
+/// 2.5e-6 of the CPU's f64 one (Gaussian sets p = 10..30, N = 20..64), so 1e-5 is four times
+/// the worst error seen; the band was 1e-4 at first, which put 2.5 % of the Wendel sets of
+/// p = 30, N = 64 on the boundary, against 0.1 % at 1e-5.
 pub const F32_TOLERANCES: [(&str, f32); 5] = [
-    ("RANK_REL_TOL", 1e-4),
-    ("MARGIN_TOL", 1e-4),
-    ("PIVOT_TOL", 1e-5),
+    ("RANK_REL_TOL", 1e-6),
+    ("MARGIN_TOL", 1e-5),
+    ("PIVOT_TOL", 1e-6),
     ("COST_TOL", 1e-6),
     ("FEASIBILITY_TOL", 1e-4),
 ];
@@ -70,6 +74,15 @@ pub fn shader(layout: NdLayout, f64: bool) -> Result<Shader, GpuError> {
         s = s.constant(c, if f64 { value } else { F32_TOLERANCES[i].1 as f64 });
     }
     Ok(s)
+}
+
+/// The buffers the kernel of `layout` binds.
+pub fn bindings(layout: NdLayout) -> crate::gpu::caps::Bindings {
+    use crate::gpu::caps::{INTERIOR_ND_BINDINGS, INTERIOR_ND_WG_BINDINGS};
+    match layout {
+        NdLayout::Workgroup => INTERIOR_ND_WG_BINDINGS,
+        NdLayout::Auto | NdLayout::Invocation => INTERIOR_ND_BINDINGS,
+    }
 }
 
 /// The margin tolerance the kernel runs with on this device.
@@ -161,6 +174,7 @@ impl InteriorNdKernel {
             NdLayout::Auto | NdLayout::Invocation => &self.invocation,
         };
         cell.get_or_init(|| {
+            ctx.caps.fit(&bindings(layout))?;
             ctx.compute_pipeline(&shader(layout, ctx.f64)?, |device, desc| {
                 // The workgroup layout keeps wgpu's runtime checks: without them lavapipe ran
                 // it slower, not faster (wendel p = 30, N = 64, 1,000 sets: 6.5-8.0 s checked,
