@@ -413,3 +413,62 @@ fn map_options_with_a_subcommand_are_refused() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--modes belongs to the map command"), "{err}");
 }
+
+/// The backends `GRIDMAP_GPU_ADAPTERS` names that `gridmap adapters` must list (CI: vulkan and
+/// gl), or every backend listed.
+fn listed_backends() -> Vec<String> {
+    let out = gridmap().args(["adapters", "--json"]).output().unwrap();
+    let list: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    let have: Vec<String> = list
+        .iter()
+        .map(|a| a["backend"].as_str().unwrap().to_string())
+        .collect();
+    if std::env::var("GRIDMAP_REQUIRE_GPU").as_deref() == Ok("1")
+        && let Ok(names) = std::env::var("GRIDMAP_GPU_ADAPTERS")
+    {
+        for f in names.split(',') {
+            let backend = f.split(':').next().unwrap().trim();
+            assert!(
+                have.iter().any(|b| b == backend),
+                "`gridmap adapters` lists no {backend} adapter: {have:?}"
+            );
+        }
+    }
+    have
+}
+
+#[test]
+fn adapter_names_a_backend_and_the_json_names_it() {
+    // README: `--adapter gl` takes the GL adapter; the JSON `backend` names the wgpu backend,
+    // and the paper grid's counts come out on each (the GL one in f32).
+    let backends = listed_backends();
+    if backends.is_empty() {
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), "SKIPPED: no GPU adapter");
+        return;
+    }
+    for b in ["vulkan", "gl", "metal", "dx12"] {
+        if !backends.iter().any(|x| x == b) {
+            continue;
+        }
+        let v = json(&["--backend", "gpu", "--adapter", b, "--modes", "5"]);
+        assert_eq!(v["backend"]["wgpu_backend"], b, "{}", v["backend"]);
+        assert_eq!(v["interior"], 14_696, "--adapter {b}");
+        if b == "gl" {
+            assert_eq!(v["backend"]["precision"], "f32");
+        }
+    }
+    // Negative control: a backend that is not here is refused, naming what is.
+    let absent = ["metal", "dx12", "vulkan", "gl"]
+        .into_iter()
+        .find(|b| !backends.iter().any(|x| x == b));
+    if let Some(b) = absent {
+        let out = gridmap()
+            .args(["--backend", "gpu", "--adapter", b, "--modes", "5"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&format!("'{b}'")) && err.contains("found:"), "{err}");
+    }
+}

@@ -161,11 +161,18 @@ fn print_summary(entries: &[Entry]) -> Result<(), AppError> {
     } else {
         gpus.join(" | ")
     };
-    let ratios: Vec<String> = gpus.iter().map(|g| format!("{}/cpu", g.trim_start_matches("gpu "))).collect();
+    let ratios: Vec<String> = gpus
+        .iter()
+        .map(|g| format!("{}/cpu", g.trim_start_matches("gpu ")))
+        .collect();
     say!("");
     say!(
         "summary (one run): workload | cpu | {gpu_columns} | python peer | {} | cpu/peer (rates)",
-        if ratios.is_empty() { "gpu/cpu".to_string() } else { ratios.join(" | ") }
+        if ratios.is_empty() {
+            "gpu/cpu".to_string()
+        } else {
+            ratios.join(" | ")
+        }
     );
     let width = whats.iter().map(|w| w.len()).max().unwrap_or(30);
     let cell = |e: Option<&Entry>| {
@@ -229,7 +236,10 @@ fn bench_backends(request: &gridmap::backend::BackendPolicy) -> Result<Vec<(Stri
         }
     }
     if backends.len() == 1 {
-        let why = failed.first().cloned().unwrap_or_else(|| gridmap::gpu::GpuError::NoAdapter.to_string());
+        let why = failed
+            .first()
+            .cloned()
+            .unwrap_or_else(|| gridmap::gpu::GpuError::NoAdapter.to_string());
         if request.choice == BackendChoice::Gpu {
             return Err(AppError::Failed(format!("--backend gpu: {why}")));
         }

@@ -43,7 +43,7 @@ pub struct DeviceCaps {
     pub max_buffer_size: u64,
     pub max_compute_workgroups_per_dimension: u32,
     pub max_compute_invocations_per_workgroup: u32,
-    /// Storage and uniform buffers one compute shader may bind (`Bindings::fit`).
+    /// Storage and uniform buffers one compute shader may bind (`DeviceCaps::fit`).
     pub max_storage_buffers_per_shader_stage: u32,
     pub max_uniform_buffers_per_shader_stage: u32,
     /// The kernels run in f64 (SHADER_F64), else in f32.

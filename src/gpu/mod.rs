@@ -1,4 +1,5 @@
-//! The GPU path: wgpu on Vulkan, headless (no window, no surface). Split as in wgpu's
+//! The GPU path: wgpu on every backend it has (Vulkan, Metal, DX12, GL), headless (no window,
+//! no surface). Split as in wgpu's
 //! `hello_compute`: getting an adapter and device (`GpuContext`) is apart from running a kernel
 //! on it, so tests and the CLI reuse one device. One job a file:
 //! - `adapters`: finding adapters and summarising them;
