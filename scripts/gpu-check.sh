@@ -30,6 +30,10 @@ step() {
   return $rc
 }
 : >"$out/times.txt"
+# wgpu loads the Vulkan loader (and libEGL for GL) at run time; without it no adapter opens.
+if ! ldconfig -p | grep -q 'libvulkan\.so'; then
+  echo "gpu-check: no libvulkan.so.1 here: install libvulkan1 (or unpack it) first" | tee -a "$out/times.txt"
+fi
 step build cargo build --release --bin gridmap
 ./target/release/gridmap adapters >"$out/adapters.txt" 2>&1 || true
 cat "$out/adapters.txt"
