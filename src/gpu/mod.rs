@@ -1,4 +1,5 @@
-//! The GPU path: wgpu on Vulkan, headless (no window, no surface). Split as in wgpu's
+//! The GPU path: wgpu on every backend it has (Vulkan, Metal, DX12, GL), headless (no window,
+//! no surface). Split as in wgpu's
 //! `hello_compute`: getting an adapter and device (`GpuContext`) is apart from running a kernel
 //! on it, so tests and the CLI reuse one device. One job a file:
 //! - `adapters`: finding adapters and summarising them;
@@ -12,7 +13,7 @@
 //! This module depends on `cpu` (the kernels' parameter blocks and constants) and on nothing
 //! above it: `backend` calls it, never the other way round.
 
-mod adapters;
+pub mod adapters;
 pub mod caps;
 mod context;
 pub mod error;
@@ -21,7 +22,7 @@ pub mod interior_nd;
 pub mod pool;
 pub mod source;
 
-pub use adapters::{AdapterSummary, list_adapters};
+pub use adapters::{AdapterSummary, BACKEND_ORDER, BACKENDS, backend_name, list_adapters, names_adapter, preference};
 pub use caps::DeviceCaps;
 pub use context::{Buffers, GpuContext, one_line};
 pub use error::{GpuError, LayoutRefusal};
