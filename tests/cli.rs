@@ -285,8 +285,12 @@ fn a_run_killed_mid_write_leaves_the_old_file() {
             fs::remove_file(&tmp).unwrap();
             caught += 1;
         } else {
-            // The rename ran between the check and the freeze: a whole new table.
-            assert_eq!(fs::read_to_string(&csv).unwrap().lines().count(), 1 + 1999 * 1999);
+            // No temporary at the freeze: either the rename ran between the check and the
+            // freeze (a whole new table), or what the loop saw was the writability probe of the
+            // preflight check, which has the same name and is removed at once, and the freeze
+            // came before the write began (the old table, untouched). Either way nothing is lost.
+            let lines = fs::read_to_string(&csv).unwrap().lines().count();
+            assert!(lines == 1 + 1999 * 1999 || fs::read(&csv).unwrap() == b"old table\n", "{lines} lines");
             fs::write(&csv, b"old table\n").unwrap();
         }
     }
