@@ -14,7 +14,7 @@ const LEGEND_MODES: usize = 12;
 
 pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
     ensure_font();
-    let (w, h) = (1200u32, 720u32);
+    let (w, h) = (1200u32, 750u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
     let lo = field.profiles.iter().map(|p| p.range().0).fold(f64::INFINITY, f64::min);
     let hi = field
@@ -99,7 +99,7 @@ pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
             .draw()
             .map_err(plot_error)?;
         let note = "equilibria on the axis: filled = stable, hollow = unstable, cross = inside the std band";
-        root.draw(&Text::new(note, (80, h as i32 - 22), (FONT, 14)))
+        root.draw(&Text::new(note, (80, h as i32 - 17), (FONT, 13)))
             .map_err(plot_error)?;
         root.present().map_err(plot_error)?;
     }
