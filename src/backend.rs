@@ -3,7 +3,8 @@
 //! WGSL kernels in `shaders/` through `src/gpu/`.
 
 use crate::class::ClassCounts;
-use crate::cpu::interior_nd::{InteriorNdParams, interior_nd};
+use crate::cpu::interior_nd::InteriorNdParams;
+use crate::cpu::interior_nd_certified as certified;
 use crate::cpu::interior2d::{Interior2dParams, interior2d, interior2d_counts, interior2d_prefixes};
 use crate::gpu::GpuContext;
 use crate::gpu::error::GpuError;
@@ -130,7 +131,10 @@ impl Backend {
     }
 
     /// Runs `interior_nd` on `params.samples` samples (bindings as in `cpu::interior_nd`):
-    /// `codes` gets two u32 per sample, `margins` one value.
+    /// `codes` gets two u32 per sample, `margins` one value. On the CPU this is the CPU path
+    /// `cpu::interior_nd_certified` (without certificates), whose `interior` margins are lower
+    /// bounds on t* (it stops once the class is decided); the GPU kernels' margins are t*,
+    /// as their mirror `cpu::interior_nd::interior_nd` computes it.
     pub fn interior_nd(
         &self,
         params: &InteriorNdParams,
@@ -141,12 +145,37 @@ impl Backend {
     ) -> Result<(), GpuError> {
         match self {
             Backend::Cpu => {
-                interior_nd(params, vectors, indices, codes, margins);
+                certified::interior_nd(params, vectors, indices, codes, margins, None);
                 Ok(())
             }
             Backend::Gpu(g) => g
                 .interior_nd
                 .run(&g.ctx, g.nd_layout, params, vectors, indices, codes, margins),
+        }
+    }
+
+    /// `interior_nd` with certified verdicts where the backend checks certificates (the
+    /// CPU): `spans` gets, per sample, the mode counts `[from, to)` whose verdict no
+    /// certificate decides, and a code carries `cpu::interior_nd_certified::UNCERTAIN_FLAG`
+    /// where its class is uncertain. Returns whether certificates were checked (false on a
+    /// GPU, whose kernels do not check them; `spans` is then left as it is).
+    pub fn interior_nd_certified(
+        &self,
+        params: &InteriorNdParams,
+        vectors: &[f64],
+        indices: &[u32],
+        codes: &mut [u32],
+        margins: &mut [f64],
+        spans: &mut [u32],
+    ) -> Result<bool, GpuError> {
+        match self {
+            Backend::Cpu => {
+                certified::interior_nd(params, vectors, indices, codes, margins, Some(spans));
+                Ok(true)
+            }
+            Backend::Gpu(_) => self
+                .interior_nd(params, vectors, indices, codes, margins)
+                .map(|()| false),
         }
     }
 

@@ -82,14 +82,55 @@ pub fn grid_vectors(grid: &Grid, k: &[u64], n: usize, out: &mut [f64]) {
     }
 }
 
-/// Mode vectors for modes `1..=n` at continuous positions `x`.
+/// Modes between two direct evaluations of the sines in [`continuous_vectors`].
+pub const SINE_RESYNC: usize = 32;
+
+/// A bound on `|continuous_vectors(x)[u] - sin(2 pi u x)|` for mode `u`, in units of the
+/// unit roundoff 2^-53 (module-level derivation in [`continuous_vectors`]).
+pub fn sine_error_bound(u: usize) -> f64 {
+    let tau = std::f64::consts::TAU;
+    (tau * (u as f64 + 1.0) + 1.0 + SINE_RESYNC as f64 * (8.0 + tau)) * (f64::EPSILON / 2.0)
+}
+
+/// Mode vectors `sin(2 pi u x_i)` for modes `1..=n` at continuous positions `x` (rows of
+/// `dims`).
+///
+/// Every [`SINE_RESYNC`]-th mode is evaluated directly, `sin(2 pi fract(u x))` (the phase
+/// reduced to one period, accurate for large u; error at most `(2 pi (u + 1) + 1) u_r` with
+/// u_r = 2^-53, from rounding u x, the product with 2 pi and the sine); the modes between
+/// follow by the rotation `(s, c) <- (s c_1 + c s_1, c c_1 - s s_1)` with `(s_1, c_1)` the
+/// sine and cosine of `2 pi x`. A rotation step adds at most about `4 u_r` to the error and
+/// rotates by an angle off by at most `(2 pi + 1) u_r`, so [`SINE_RESYNC`] steps add at most
+/// `SINE_RESYNC (8 + 2 pi) u_r`: [`sine_error_bound`] (checked against the sine in a test).
 pub fn continuous_vectors(x: &[f64], n: usize, out: &mut [f64]) {
     let dims = x.len();
+    let tau = std::f64::consts::TAU;
+    let mut state = vec![0.0; 4 * dims];
+    let (step, rest) = state.split_at_mut(2 * dims);
+    for (i, &xi) in x.iter().enumerate() {
+        let (s1, c1) = (tau * xi.fract()).sin_cos();
+        step[2 * i] = s1;
+        step[2 * i + 1] = c1;
+    }
     for u in 1..=n {
-        for (i, &xi) in x.iter().enumerate() {
-            // The phase reduced to one period first: accurate for large u.
-            let phase = (u as f64 * xi).fract();
-            out[(u - 1) * dims + i] = (std::f64::consts::TAU * phase).sin();
+        let row = &mut out[(u - 1) * dims..u * dims];
+        if (u - 1) % SINE_RESYNC == 0 {
+            for (i, &xi) in x.iter().enumerate() {
+                // The phase reduced to one period first: accurate for large u.
+                let (s, c) = (tau * (u as f64 * xi).fract()).sin_cos();
+                rest[2 * i] = s;
+                rest[2 * i + 1] = c;
+                row[i] = s;
+            }
+        } else {
+            for i in 0..dims {
+                let (s, c) = (rest[2 * i], rest[2 * i + 1]);
+                let (s1, c1) = (step[2 * i], step[2 * i + 1]);
+                let next = s * c1 + c * s1;
+                rest[2 * i + 1] = c * c1 - s * s1;
+                rest[2 * i] = next;
+                row[i] = next;
+            }
         }
     }
 }
@@ -141,5 +182,52 @@ mod tests {
             }
         }
         assert!(seen[1..].iter().all(|&s| s));
+    }
+}
+
+#[cfg(test)]
+mod sine_tests {
+    use super::*;
+
+    /// Positions `k / 2^12`: `u x` is exact for u < 2^40, so `sin(2 pi fract(u x))` is the
+    /// sine to within `(2 pi + 1) 2^-53`, a reference for the recurrence.
+    #[test]
+    fn recurrence_sines_stay_within_their_bound() {
+        let n = 1024;
+        let mut worst: f64 = 0.0;
+        for k in (1..4096u32).step_by(37) {
+            let x = k as f64 / 4096.0;
+            let mut out = vec![0.0; n];
+            continuous_vectors(&[x], n, &mut out);
+            for u in 1..=n {
+                let exact = (std::f64::consts::TAU * (u as f64 * x).fract()).sin();
+                let err = (out[u - 1] - exact).abs();
+                let allowed = sine_error_bound(u) + 8.0 * f64::EPSILON;
+                assert!(err <= allowed, "x = {x}, u = {u}: error {err:e} above {allowed:e}");
+                worst = worst.max(err / (f64::EPSILON / 2.0));
+            }
+        }
+        // The bound is not vacuous: the recurrence does drift by some ulps.
+        assert!(
+            worst > 0.0 && worst < sine_error_bound(n) / (f64::EPSILON / 2.0),
+            "{worst}"
+        );
+    }
+
+    #[test]
+    fn recurrence_and_direct_rows_line_up_across_particles() {
+        let x = [0.1234, 0.5, 0.987654321];
+        let n = 100;
+        let mut out = vec![0.0; n * 3];
+        continuous_vectors(&x, n, &mut out);
+        for u in 1..=n {
+            for (i, &xi) in x.iter().enumerate() {
+                let direct = (std::f64::consts::TAU * (u as f64 * xi).fract()).sin();
+                assert!(
+                    (out[(u - 1) * 3 + i] - direct).abs() <= 2.0 * sine_error_bound(u),
+                    "u {u} i {i}"
+                );
+            }
+        }
     }
 }

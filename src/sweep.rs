@@ -49,6 +49,11 @@ pub struct SweepCount {
     pub modes: u32,
     pub samples: u64,
     pub controllable: u64,
+    /// Samples whose verdict at this N no certificate decides (`cpu::interior_nd_certified`;
+    /// they are counted in `controllable` by their floating-point verdict, so the certified
+    /// count lies in `controllable - uncertain ..= controllable`). `None` where the backend
+    /// does not check certificates (a GPU).
+    pub uncertain: Option<u64>,
 }
 
 /// Samples `[start, end)` of part `k` of `m` (1-based): disjoint, together all of them.
@@ -94,6 +99,7 @@ pub fn run_sweep(
         // controllable[j]: samples controllable with n_lo + j modes (direct).
         let mut first = vec![0u64; width];
         let mut controllable = vec![0u64; width];
+        let mut uncertain = Some(vec![0u64; width]);
         let mut start = range.0;
         while start < range.1 {
             let m = size.min(range.1 - start) as usize;
@@ -109,7 +115,19 @@ pub fn run_sweep(
                 Method::Direct => &mut controllable,
             };
             let shape = (dims, stride, m, input);
-            classify_batch(backend, spec, method, shape, data, &batch.indices, counts)?;
+            let checked = classify_batch(
+                backend,
+                spec,
+                method,
+                shape,
+                data,
+                &batch.indices,
+                counts,
+                &mut uncertain,
+            )?;
+            if !checked {
+                uncertain = None;
+            }
             progress(m as u64);
             start += m as u64;
         }
@@ -129,6 +147,7 @@ pub fn run_sweep(
                     modes: n_lo + j as u32,
                     samples: range.1 - range.0,
                     controllable,
+                    uncertain: uncertain.as_ref().map(|u| u[j]),
                 }),
         );
     }
@@ -157,7 +176,7 @@ impl Batch {
                 },
             );
         } else {
-            self.vectors.resize(m * stride * dims, 0.0);
+            grow_uninitialised(&mut self.vectors, m * stride * dims);
             self.vectors.par_chunks_mut(stride * dims).enumerate().for_each_init(
                 || vec![0.0; dims],
                 |x, (s, set)| {
@@ -169,9 +188,20 @@ impl Batch {
     }
 }
 
+/// `v` at `len` values, without writing the ones about to be overwritten: a vector that must
+/// grow is allocated afresh (zeroed pages from the allocator, not a pass over them).
+fn grow_uninitialised(v: &mut Vec<f64>, len: usize) {
+    if v.len() < len {
+        *v = vec![0.0; len];
+    }
+    v.truncate(len);
+}
+
 /// Classifies one batch of `m` samples: the threshold search adds each sample's smallest
 /// controllable N to `counts[N - n_lo]`; the direct method adds, for every N, the samples
-/// controllable with N modes.
+/// controllable with N modes. Where the backend checks certificates, `uncertain[N - n_lo]`
+/// gains the samples whose verdict at N is uncertain; returns whether it did.
+#[allow(clippy::too_many_arguments)]
 fn classify_batch(
     backend: &Backend,
     spec: &SweepSpec,
@@ -180,34 +210,49 @@ fn classify_batch(
     data: &[f64],
     indices: &[u32],
     counts: &mut [u64],
-) -> Result<(), crate::gpu::error::GpuError> {
+    uncertain: &mut Option<Vec<u64>>,
+) -> Result<bool, crate::gpu::error::GpuError> {
     let (n_lo, n_hi) = spec.modes;
     let mut codes = vec![0u32; 2 * m];
     let mut margins = vec![0.0; m];
+    let mut spans = vec![0u32; 2 * m];
+    let mut checked = true;
+    let add_spans = |spans: &[u32], uncertain: &mut Option<Vec<u64>>| {
+        if let Some(u) = uncertain {
+            for s in spans.chunks(2) {
+                for n in s[0].max(n_lo)..s[1].min(n_hi + 1) {
+                    u[(n - n_lo) as usize] += 1;
+                }
+            }
+        }
+    };
     match method {
         Method::Threshold => {
             let task = NdTask::Search { lo: n_lo, hi: n_hi };
             let params = InteriorNdParams::new(dims, stride, m, input, task, spec.hull);
-            backend.interior_nd(&params, data, indices, &mut codes, &mut margins)?;
+            checked &= backend.interior_nd_certified(&params, data, indices, &mut codes, &mut margins, &mut spans)?;
             for c in codes.chunks(2) {
                 if c[1] != 0 {
                     counts[(c[1] - n_lo) as usize] += 1;
                 }
             }
+            add_spans(&spans, uncertain);
         }
         Method::Direct => {
             for (j, count) in counts.iter_mut().enumerate() {
                 let n = n_lo + j as u32;
                 let params = InteriorNdParams::new(dims, stride, m, input, NdTask::Classify { n }, spec.hull);
-                backend.interior_nd(&params, data, indices, &mut codes, &mut margins)?;
+                checked &=
+                    backend.interior_nd_certified(&params, data, indices, &mut codes, &mut margins, &mut spans)?;
                 *count += codes
                     .chunks(2)
                     .filter(|c| spec.hull.counts(Class::from_code(c[0] as u8)))
                     .count() as u64;
+                add_spans(&spans, uncertain);
             }
         }
     }
-    Ok(())
+    Ok(checked)
 }
 
 /// Classes of `samples` sets of `n` i.i.d. Gaussian vectors in R^dims, on `backend`.
@@ -219,13 +264,36 @@ pub fn run_wendel(
     seed: u64,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<ClassCounts, crate::gpu::error::GpuError> {
+    run_wendel_certified(backend, dims, n, samples, seed, progress).map(|c| c.classes)
+}
+
+/// What [`run_wendel_certified`] counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WendelCounts {
+    /// The floating-point verdicts.
+    pub classes: ClassCounts,
+    /// Sets whose verdict no certificate decides (they are counted in `classes` too);
+    /// `None` where the backend does not check certificates (a GPU).
+    pub uncertain: Option<u64>,
+}
+
+/// [`run_wendel`] with the uncertain verdicts counted.
+pub fn run_wendel_certified(
+    backend: &Backend,
+    dims: usize,
+    n: usize,
+    samples: u64,
+    seed: u64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<WendelCounts, crate::gpu::error::GpuError> {
     let batch = batch_len(dims, n) as u64;
     let mut counts = ClassCounts::default();
+    let mut uncertain = Some(0);
     let mut vectors = Vec::new();
     let mut start = 0;
     while start < samples {
         let m = batch.min(samples - start) as usize;
-        vectors.resize(m * n * dims, 0.0);
+        grow_uninitialised(&mut vectors, m * n * dims);
         vectors
             .par_chunks_mut(n * dims)
             .enumerate()
@@ -234,14 +302,21 @@ pub fn run_wendel(
         let mut margins = vec![0.0; m];
         let task = NdTask::Classify { n: n as u32 };
         let params = InteriorNdParams::new(dims, n, m, NdInput::Vectors, task, Hull::Strict);
-        backend.interior_nd(&params, &vectors, &[], &mut codes, &mut margins)?;
+        let mut spans = vec![0u32; 2 * m];
+        let checked = backend.interior_nd_certified(&params, &vectors, &[], &mut codes, &mut margins, &mut spans)?;
         for c in codes.chunks(2) {
             counts.add(Class::from_code(c[0] as u8));
         }
+        uncertain = uncertain
+            .filter(|_| checked)
+            .map(|u| u + spans.chunks(2).filter(|s| s[0] < s[1]).count() as u64);
         progress(m as u64);
         start += m as u64;
     }
-    Ok(counts)
+    Ok(WendelCounts {
+        classes: counts,
+        uncertain,
+    })
 }
 
 /// One row of a sweep's output (keys fixed by the issue; percentages in %).
@@ -260,6 +335,10 @@ pub struct SweepRecord {
     pub hull: Hull,
     /// Radii of the p particles in micrometres (they change speeds, not the verdicts).
     pub radii_um: Vec<f64>,
+    /// Samples whose verdict at this N no certificate decides (counted in `controllable` by
+    /// their floating-point verdict); absent where the backend does not check certificates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertain: Option<u64>,
 }
 
 impl SweepRecord {
@@ -277,6 +356,7 @@ impl SweepRecord {
             positions: spec.positions,
             hull: spec.hull,
             radii_um: crate::sampling::sweep_radii_um(spec.seed, count.particles as usize),
+            uncertain: count.uncertain,
         }
     }
 }
@@ -334,6 +414,9 @@ pub struct SweepPart {
     pub shard: (u64, u64),
     /// (particles, modes, samples, controllable) of this part.
     pub counts: Vec<(u32, u32, u64, u64)>,
+    /// The uncertain samples of each row, where the part's backend checked certificates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertain: Option<Vec<u64>>,
 }
 
 /// Version of the part format.
@@ -349,6 +432,7 @@ impl SweepPart {
                 .iter()
                 .map(|c| (c.particles, c.modes, c.samples, c.controllable))
                 .collect(),
+            uncertain: counts.iter().map(|c| c.uncertain).collect(),
         }
     }
 }
@@ -567,19 +651,22 @@ pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<Sweep
             total = part
                 .counts
                 .iter()
-                .map(|&(particles, modes, samples, controllable)| SweepCount {
+                .enumerate()
+                .map(|(i, &(particles, modes, samples, controllable))| SweepCount {
                     particles,
                     modes,
                     samples,
                     controllable,
+                    uncertain: part_uncertain(part, i),
                 })
                 .collect();
         } else {
-            for (a, &(_, _, samples, controllable)) in total.iter_mut().zip(&part.counts) {
+            for (i, (a, &(_, _, samples, controllable))) in total.iter_mut().zip(&part.counts).enumerate() {
                 // No overflow: the parts' samples are disjoint shares of the sweep's u64
                 // sample count, and controllable <= samples in each.
                 a.samples += samples;
                 a.controllable += controllable;
+                a.uncertain = a.uncertain.zip(part_uncertain(part, i)).map(|(x, y)| x + y);
             }
         }
     }
@@ -588,6 +675,14 @@ pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<Sweep
         return Err(MergeError::Missing { k: missing, m });
     }
     Ok((first.sweep.clone(), total))
+}
+
+/// The uncertain count of row `i` of a part, where it has one for every row.
+fn part_uncertain(part: &SweepPart, i: usize) -> Option<u64> {
+    part.uncertain
+        .as_ref()
+        .filter(|u| u.len() == part.counts.len())
+        .map(|u| u[i])
 }
 
 /// `gridmap wendel --json`: the measured share of positively spanning sets beside Wendel's
@@ -602,6 +697,10 @@ pub struct WendelReport {
     pub boundary: u64,
     pub outside: u64,
     pub degenerate: u64,
+    /// Sets whose verdict no certificate decides (counted in the four classes above by their
+    /// floating-point verdict); absent where the backend does not check certificates.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub uncertain: Option<u64>,
     /// Share of the sets whose vectors positively span R^p (interior), in [0, 1].
     pub measured: f64,
     pub wilson_low: f64,
@@ -640,6 +739,7 @@ impl WendelReport {
             boundary: counts.get(Class::Boundary),
             outside: counts.get(Class::Outside),
             degenerate: counts.get(Class::Degenerate),
+            uncertain: None,
             measured: hits as f64 / samples as f64,
             wilson_low: lo,
             wilson_high: hi,
@@ -650,5 +750,10 @@ impl WendelReport {
             backend: backend.info_nd(),
             margin_tol: backend.margin_tol(),
         }
+    }
+
+    /// The report with the count of uncertain verdicts (`WendelCounts::uncertain`).
+    pub fn with_uncertain(self, uncertain: Option<u64>) -> WendelReport {
+        WendelReport { uncertain, ..self }
     }
 }

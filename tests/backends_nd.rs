@@ -42,6 +42,17 @@ fn run(
     (codes, margins)
 }
 
+/// Classes and margins of `m` samples from the kernels' CPU mirror
+/// (`cpu::interior_nd::interior_nd`): what the GPU must match bit for bit. The CPU backend
+/// runs `cpu::interior_nd_certified`, whose `interior` margins are lower bounds.
+fn run_mirror(dims: usize, n: usize, m: usize, input: NdInput, data: &[f64], idx: &[u32]) -> (Vec<u32>, Vec<f64>) {
+    let task = NdTask::Classify { n: n as u32 };
+    let params = InteriorNdParams::new(dims, n, m, input, task, Hull::Strict);
+    let (mut codes, mut margins) = (vec![0u32; 2 * m], vec![0.0; m]);
+    gridmap::cpu::interior_nd::interior_nd(&params, data, idx, &mut codes, &mut margins);
+    (codes, margins)
+}
+
 /// Samples whose class differs between the two runs, and those among them whose CPU margin
 /// lies outside the band `tol` around 0 (a disagreement there is a bug, not rounding).
 fn compare(cpu: &(Vec<u32>, Vec<f64>), gpu: &(Vec<u32>, Vec<f64>), tol: f64) -> (usize, usize) {
@@ -120,8 +131,12 @@ fn classes_agree_with_the_cpu_body(gpu: &Backend, configurations: Vec<Configurat
             NdInput::GridIndices => idx.len() / p,
             NdInput::Vectors => data.len() / (n * p),
         };
-        let cpu = run(&Backend::Cpu, p, n, m, input, &data, &idx);
+        let cpu = run_mirror(p, n, m, input, &data, &idx);
         let got = run(gpu, p, n, m, input, &data, &idx);
+        // The CPU path gives the mirror's classes.
+        let path = run(&Backend::Cpu, p, n, m, input, &data, &idx);
+        let classes = |r: &(Vec<u32>, Vec<f64>)| r.0.chunks(2).map(|c| c[0]).collect::<Vec<_>>();
+        assert_eq!(classes(&path), classes(&cpu), "{what}: the CPU path's classes");
         if bit_exact(gpu) {
             let differ = not_bit_identical(&cpu, &got);
             assert!(
@@ -204,7 +219,7 @@ fn gpu_nd_large_tests_agree_with_the_cpu_body_on_both_layouts() {
         continuous_point(21, p, s as u64, &mut x);
         continuous_vectors(&x, n, &mut v[s * n * p..(s + 1) * n * p]);
     }
-    let cpu = run(&Backend::Cpu, p, n, m, NdInput::Vectors, &v, &[]);
+    let cpu = run_mirror(p, n, m, NdInput::Vectors, &v, &[]);
     let got = run(&auto, p, n, m, NdInput::Vectors, &v, &[]);
     assert_eq!(cpu.0, got.0, "p=64 N=1024 codes");
     if bit_exact(&auto) {
@@ -283,7 +298,7 @@ fn nd_counts_equal_on_the_2d_and_3d_grids(gpu: &Backend) {
 fn negative_control(gpu: &Backend) {
     let (what, p, n, input, data, idx) = configurations().swap_remove(2);
     let m = 2000;
-    let cpu = run(&Backend::Cpu, p, n, m, input, &data, &idx);
+    let cpu = run_mirror(p, n, m, input, &data, &idx);
     // The GPU sees every sample's first vector reversed.
     let mut flipped = data.clone();
     for s in 0..m {

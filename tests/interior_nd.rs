@@ -1,13 +1,15 @@
-//! The n-dimensional interior test (`cpu::interior_nd`) against independent checks: the
-//! clarabel LP + SVD oracle on thousands of random and degenerate instances, the two-particle
-//! kernel on every cell of the paper grid, and the exact degenerate hyperplanes of the grid.
-//! Each comparison has a negative control.
+//! The n-dimensional interior test as the CPU runs it (`cpu::interior_nd_certified`, exact
+//! margins, certificates checked) against independent checks: the clarabel LP + SVD oracle on
+//! thousands of random and degenerate instances, the two-particle kernel on every cell of the
+//! paper grid, and the exact degenerate hyperplanes of the grid. Each comparison has a
+//! negative control. A certified verdict that disagrees with the oracle is a failure like any
+//! other disagreement.
 
 mod common;
 use common::grid;
 use common::oracle::{OracleVerdict, lp_oracle, plain_sine};
 use gridmap::class::Class;
-use gridmap::cpu::interior_nd::{Workspace, classify};
+use gridmap::cpu::interior_nd_certified::{Certainty, MarginMode, Verdict, Workspace};
 use gridmap::cpu::interior2d::interior2d_cell_prefixes;
 use gridmap::grid::{AxisTable, Grid};
 use gridmap::model::ModeSet;
@@ -16,6 +18,11 @@ use gridmap::units::Length;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
+
+/// The CPU path's verdict with the exact margin and its certificate checked.
+fn classify(vectors: &[f64], dims: usize, n: usize, ws: &mut Workspace) -> Verdict {
+    gridmap::cpu::interior_nd_certified::classify(vectors, dims, n, MarginMode::Exact, true, ws)
+}
 
 /// Margins of the simplex and the interior-point oracle agree to this (relative beyond 1).
 const MARGIN_AGREE: f64 = 1e-6;
@@ -177,10 +184,16 @@ fn disagreements(cases: &[Instance], perturb: impl Fn(&mut [f64], usize) + Sync)
                 Some(m) if got.class != Class::Degenerate => (got.margin - m).abs() > MARGIN_AGREE * m.abs().max(1.0),
                 _ => false,
             };
-            (got.class != want.class || margin_bad).then(|| {
+            // Interior and outside verdicts carry a certificate that verifies here (none of
+            // these instances is ill-conditioned); boundary and degenerate are tolerance classes.
+            let certificate_bad = match got.class {
+                Class::Interior | Class::Outside => got.certainty != Certainty::Certified,
+                _ => got.certainty == Certainty::Uncertain,
+            };
+            (got.class != want.class || margin_bad || certificate_bad).then(|| {
                 format!(
-                    "{} p={} n={}: simplex {:?} {:.3e}, oracle {:?} {:?}",
-                    case.what, case.dims, n, got.class, got.margin, want.class, want.margin
+                    "{} p={} n={}: simplex {:?} {:.3e} {:?}, oracle {:?} {:?}",
+                    case.what, case.dims, n, got.class, got.margin, got.certainty, want.class, want.margin
                 )
             })
         })

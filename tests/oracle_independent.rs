@@ -9,7 +9,9 @@ use common::oracle::{lp_oracle, plain_sine};
 use common::orbits::{canonical_cells, orbit_size};
 use gridmap::backend::Backend;
 use gridmap::class::{Class, ClassCounts, Hull};
-use gridmap::cpu::interior_nd::{Workspace, classify, first_controllable};
+use gridmap::cpu::interior_nd_certified::{
+    Certainty, MarginMode, SearchScratch, Workspace, classify, first_controllable,
+};
 use gridmap::fullgrid::{NdVisit, run_full_grid};
 use gridmap::grid::Grid;
 use gridmap::model::ModeSet;
@@ -142,13 +144,17 @@ fn p4_grid_at_5um_folded_share() {
     assert!(reps.len() > 1500);
     let mut ws = Workspace::new();
     let mut v = vec![0.0; 5 * 4];
-    let mut bad = 0;
+    let (mut bad, mut uncertain) = (0, 0);
     for k in &reps {
         gridmap::sampling::grid_vectors(&g, k, 5, &mut v);
         let want = lp_oracle(&plain_vectors(&g, k, 5, None), 4, true).class;
-        bad += (classify(&v, 4, 5, &mut ws).class != want) as usize;
+        let got = classify(&v, 4, 5, MarginMode::Verdict, true, &mut ws);
+        bad += (got.class != want) as usize;
+        uncertain += (got.certainty == Certainty::Uncertain) as usize;
     }
     assert_eq!(bad, 0, "{bad} of {} orbit cells differ from the oracle", reps.len());
+    // Every interior and outside verdict here carries a certificate that verifies.
+    assert_eq!(uncertain, 0, "{uncertain} of {} orbit cells uncertain", reps.len());
 }
 
 fn sweep_spec(spacing: &str, particles: (u32, u32), samples: u64) -> SweepSpec {
@@ -270,10 +276,13 @@ fn wendel_by_threshold(p: usize, lo: u32, hi: u32, sets: u64, seed: u64) -> Vec<
     let first: Vec<Option<u32>> = (0..sets)
         .into_par_iter()
         .map_init(
-            || (Workspace::new(), vec![0.0; hi as usize * p]),
-            |(ws, v), i| {
+            || (Workspace::new(), SearchScratch::default(), vec![0.0; hi as usize * p]),
+            |(ws, keep, v), i| {
                 gaussian_vectors(seed, p, hi as usize, i, v);
-                first_controllable(v, p, lo, hi, Hull::Strict, ws).1
+                let search = first_controllable(v, p, (lo, hi), Hull::Strict, true, ws, keep);
+                // The threshold's two sides are certified on i.i.d. Gaussian sets.
+                assert_eq!(search.uncertain, (0, 0), "set {i}: {search:?}");
+                search.first
             },
         )
         .collect();
@@ -303,7 +312,10 @@ fn wendel_with_the_power_to_see_a_bias_of_three_points() {
     }
     // p = 30, N = 64 (the bench's size), one LP per set: 27,000 sets, +-1 point at z = 3.29.
     let sets = 27_000;
-    let c = gridmap::sweep::run_wendel(&Backend::Cpu, 30, 64, sets, 2026, &|_| {}).unwrap();
+    let w = gridmap::sweep::run_wendel_certified(&Backend::Cpu, 30, 64, sets, 2026, &|_| {}).unwrap();
+    // Every verdict at this size is certified (or a tolerance class).
+    assert_eq!(w.uncertain, Some(0));
+    let c = w.classes;
     let hits = c.get(Class::Interior);
     let (l, h) = wilson_interval(hits, sets, 3.29);
     let exact = wendel_probability(30, 64);

@@ -168,6 +168,7 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
         return print_json(&records);
     }
     print_table(&records, &header_of(&key))?;
+    print_uncertain(&records)?;
     let tests = samples_here * ps * ns as u64;
     say!(
         "{} tests in {:.3} s ({:.3e} tests/s, {}, {})",
@@ -183,6 +184,22 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
     );
     for path in [&args.output, &args.csv].into_iter().flatten() {
         say!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// A line naming the (p, N) cells with uncertain verdicts, where there are any.
+fn print_uncertain(records: &[SweepRecord]) -> Result<(), AppError> {
+    let cells: Vec<String> = records
+        .iter()
+        .filter(|r| r.uncertain.is_some_and(|u| u > 0))
+        .map(|r| format!("p={} N={}: {}", r.particles, r.modes, r.uncertain.unwrap_or(0)))
+        .collect();
+    if !cells.is_empty() {
+        say!(
+            "uncertain verdicts (no certificate verified; counted by the floating-point verdict): {}",
+            cells.join(", ")
+        );
     }
     Ok(())
 }
@@ -215,6 +232,7 @@ pub fn merge_command(args: &MergeArgs) -> Result<(), AppError> {
         &records,
         &format!("{} (merged from {} parts)", header_of(&key), parts.len()),
     )?;
+    print_uncertain(&records)?;
     for path in [Some(&args.output), args.csv.as_ref(), args.plot.as_ref()]
         .into_iter()
         .flatten()
@@ -231,15 +249,16 @@ pub fn wendel_command(args: &WendelArgs, policy: &BackendPolicy) -> Result<(), A
     let start = Instant::now();
     let (counts, backend) = run_job(policy, backend, |b| {
         let bar = Progress::new(args.samples, work, "testing");
-        gridmap::sweep::run_wendel(b, p, n, args.samples, args.seed, &|k| bar.tick(k))
+        gridmap::sweep::run_wendel_certified(b, p, n, args.samples, args.seed, &|k| bar.tick(k))
     })?;
     let s = WendelReport::new(
         (args.particles, args.modes),
         (args.samples, args.seed),
-        &counts,
+        &counts.classes,
         &backend,
         start.elapsed(),
-    );
+    )
+    .with_uncertain(counts.uncertain);
     if args.json {
         return print_json(&s);
     }
@@ -273,6 +292,9 @@ pub fn wendel_command(args: &WendelArgs, policy: &BackendPolicy) -> Result<(), A
         s.tests_per_second,
         backend_words(&backend)
     );
+    if let Some(u) = s.uncertain {
+        say!("  uncertain (no certificate verified, counted above by the floating-point verdict): {u}");
+    }
     Ok(())
 }
 

@@ -341,7 +341,7 @@ pub fn class_of_margin(margin: f64) -> Class {
 }
 
 /// Scales every nonzero row to unit Euclidean norm.
-fn normalise(src: &[f64], dims: usize, dst: &mut [f64]) {
+pub(crate) fn normalise(src: &[f64], dims: usize, dst: &mut [f64]) {
     let n = src.len() / dims;
     for j in 0..n {
         let row = j * dims;
@@ -357,7 +357,7 @@ fn normalise(src: &[f64], dims: usize, dst: &mut [f64]) {
 }
 
 /// Rank of the `n x dims` matrix `a` (unit rows), destroying `elim`.
-fn rank(a: &[f64], dims: usize, n: usize, elim: &mut [f64]) -> usize {
+pub(crate) fn rank(a: &[f64], dims: usize, n: usize, elim: &mut [f64]) -> usize {
     elim.copy_from_slice(a);
     let mut rank = 0;
     for c in 0..dims {
@@ -401,40 +401,9 @@ fn max_margin(dims: usize, n: usize, ws: &mut Workspace) -> f64 {
     let width = n + dims + 1;
     let rhs = width - 1;
     let (phase2, phase1) = (dims, dims + 1);
-    let unit = &ws.unit;
     let tab = &mut ws.tableau[..(dims + 2) * width];
-    tab.fill(0.0);
+    setup_tableau(&ws.unit[..n * dims], dims, n, tab, &mut ws.basis[..dims]);
     let inv_n = 1.0 / n as f64;
-    for i in 0..dims {
-        let mut mean = 0.0;
-        for j in 0..n {
-            mean += unit[j * dims + i];
-        }
-        mean *= inv_n;
-        // Row i: sum_j mu_j (v_ji - c_i) = -c_i, signed so that the right-hand side is >= 0.
-        let sign = if mean > 0.0 { -1.0 } else { 1.0 };
-        for j in 0..n {
-            tab[i * width + j] = sign * (unit[j * dims + i] - mean);
-        }
-        tab[i * width + n + i] = 1.0;
-        tab[i * width + rhs] = -sign * mean;
-        ws.basis[i] = n + i;
-    }
-    for j in 0..n {
-        // Phase 2 minimises sum mu; phase 1 the sum of the artificials, priced out of the basis.
-        tab[phase2 * width + j] = 1.0;
-        let mut s = 0.0;
-        for i in 0..dims {
-            s += tab[i * width + j];
-        }
-        tab[phase1 * width + j] = -s;
-    }
-    let mut b = 0.0;
-    for i in 0..dims {
-        b += tab[i * width + rhs];
-    }
-    tab[phase1 * width + rhs] = -b;
-
     ws.pivots = 0;
     ws.capped = false;
     let cap = PIVOT_CAP_FACTOR * (dims + n);
@@ -472,10 +441,50 @@ fn max_margin(dims: usize, n: usize, ws: &mut Workspace) -> f64 {
     (1.0 - sum_mu) * inv_n
 }
 
+/// The initial tableau of the LP for the unit vectors `unit` (module docs, step 3): the
+/// constraint rows with their artificials basic, the phase-2 and the phase-1 objective rows.
+/// Also the CPU path's (`cpu::interior_nd_certified`) first step.
+pub(crate) fn setup_tableau(unit: &[f64], dims: usize, n: usize, tab: &mut [f64], basis: &mut [usize]) {
+    let width = n + dims + 1;
+    let rhs = width - 1;
+    let (phase2, phase1) = (dims, dims + 1);
+    tab.fill(0.0);
+    let inv_n = 1.0 / n as f64;
+    for i in 0..dims {
+        let mut mean = 0.0;
+        for j in 0..n {
+            mean += unit[j * dims + i];
+        }
+        mean *= inv_n;
+        // Row i: sum_j mu_j (v_ji - c_i) = -c_i, signed so that the right-hand side is >= 0.
+        let sign = if mean > 0.0 { -1.0 } else { 1.0 };
+        for j in 0..n {
+            tab[i * width + j] = sign * (unit[j * dims + i] - mean);
+        }
+        tab[i * width + n + i] = 1.0;
+        tab[i * width + rhs] = -sign * mean;
+        basis[i] = n + i;
+    }
+    for j in 0..n {
+        // Phase 2 minimises sum mu; phase 1 the sum of the artificials, priced out of the basis.
+        tab[phase2 * width + j] = 1.0;
+        let mut s = 0.0;
+        for i in 0..dims {
+            s += tab[i * width + j];
+        }
+        tab[phase1 * width + j] = -s;
+    }
+    let mut b = 0.0;
+    for i in 0..dims {
+        b += tab[i * width + rhs];
+    }
+    tab[phase1 * width + rhs] = -b;
+}
+
 /// Minimises the objective in row `obj` over the first `cols` columns. Returns the pivots
 /// taken and whether the cap stopped it.
 #[allow(clippy::too_many_arguments)]
-fn simplex(
+pub(crate) fn simplex(
     tab: &mut [f64],
     pivot_row: &mut [f64],
     basis: &mut [usize],
@@ -529,7 +538,7 @@ fn simplex(
 }
 
 /// Gauss-Jordan pivot on (`r`, `c`) over all `rows_total` rows.
-fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+pub(crate) fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     let inv = 1.0 / tab[r * width + c];
     for k in 0..width {
         pivot_row[k] = tab[r * width + k] * inv;

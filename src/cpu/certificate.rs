@@ -1,0 +1,296 @@
+//! Certificates for the verdicts of the n-dimensional test, checked with rigorous
+//! floating-point error bounds on the input vectors themselves (not their normalised copies).
+//!
+//! - `interior`: weights `w_j > 0` with `sum_j w_j v_j = 0` and p linearly independent
+//!   vectors among the `v_j`. Then 0 lies in the interior of co {v_j}. The floating-point
+//!   weights leave a residual `r = V w`; it is bounded rigorously, and a correction `d` on p
+//!   basic columns with `V_B d = r` exists and is bounded through an approximate inverse `X`
+//!   of `V_B` with `||I - X V_B|| < 1` (which also proves `V_B` nonsingular). The verdict is
+//!   proven when every corrected weight stays positive.
+//! - `outside`: a direction `y` with `y . v_j < 0` for every j, each dot product bounded
+//!   rigorously. Then 0 is not in co {v_j} (closed hull), so not in its interior either.
+//!
+//! Error bounds follow Higham, "Accuracy and Stability of Numerical Algorithms", ch. 3: a
+//! dot product of length k computed in floating point is within `gamma(k) sum |x_i y_i|` of
+//! the exact one, `gamma(k) = k u / (1 - k u)`, u = 2^-53. Every bound computed here is
+//! itself rounded, so each is inflated by a further `1 + gamma(k + 2)` ([`up`]).
+
+/// The unit roundoff of f64.
+const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
+
+/// `gamma(k) = k u / (1 - k u)`.
+pub fn gamma(k: usize) -> f64 {
+    let ku = k as f64 * UNIT_ROUNDOFF;
+    ku / (1.0 - ku)
+}
+
+/// `x` (a nonnegative sum of at most `k` computed terms) rounded up past its own rounding.
+fn up(x: f64, k: usize) -> f64 {
+    x * (1.0 + gamma(k + 2)) + f64::MIN_POSITIVE
+}
+
+/// Scratch of the certificate checks (p x p matrices and p-vectors).
+#[derive(Clone, Debug, Default)]
+pub struct CertScratch {
+    /// The basic columns `V_B`, column-major (column k at `k * dims`).
+    basis: Vec<f64>,
+    /// Its LU factors (in place, row-major), and the row permutation.
+    lu: Vec<f64>,
+    perm: Vec<usize>,
+    /// The approximate inverse X, row-major.
+    inverse: Vec<f64>,
+    /// A p-vector.
+    column: Vec<f64>,
+}
+
+impl CertScratch {
+    fn prepare(&mut self, dims: usize) {
+        for v in [&mut self.basis, &mut self.lu, &mut self.inverse] {
+            if v.len() < dims * dims {
+                v.resize(dims * dims, 0.0);
+            }
+        }
+        if self.column.len() < dims {
+            self.column.resize(dims, 0.0);
+        }
+        if self.perm.len() < dims {
+            self.perm.resize(dims, 0);
+        }
+    }
+}
+
+/// Whether `y . v_j < 0` provably for every j (`vectors`: `n` rows of `dims`).
+pub fn separates(vectors: &[f64], dims: usize, n: usize, y: &[f64]) -> bool {
+    let g = gamma(dims);
+    (0..n).all(|j| {
+        let v = &vectors[j * dims..(j + 1) * dims];
+        let (mut dot, mut abs) = (0.0, 0.0);
+        for i in 0..dims {
+            dot += y[i] * v[i];
+            abs += (y[i] * v[i]).abs();
+        }
+        dot + up(g * up(abs, dims), 1) < 0.0
+    })
+}
+
+/// Whether the weights `w` (all positive) prove 0 interior to co {v_j}: the correction of the
+/// residual on the columns `basic` (p indices) keeps every weight positive.
+pub fn proves_interior(
+    vectors: &[f64],
+    dims: usize,
+    n: usize,
+    w: &[f64],
+    basic: &[usize],
+    s: &mut CertScratch,
+) -> bool {
+    if w[..n].iter().any(|&x| !(x > 0.0)) || basic.len() != dims {
+        return false;
+    }
+    s.prepare(dims);
+    // The residual r = V w and its rigorous bound rho >= ||r||_inf.
+    let mut rho: f64 = 0.0;
+    for i in 0..dims {
+        let (mut r, mut abs) = (0.0, 0.0);
+        for j in 0..n {
+            let x = w[j] * vectors[j * dims + i];
+            r += x;
+            abs += x.abs();
+        }
+        rho = rho.max(r.abs() + gamma(n) * up(abs, n));
+    }
+    let rho = up(rho, 2);
+    for (k, &j) in basic.iter().enumerate() {
+        s.basis[k * dims..(k + 1) * dims].copy_from_slice(&vectors[j * dims..(j + 1) * dims]);
+    }
+    let Some(inverse_norm) = inverse_norm_bound(dims, s) else {
+        return false;
+    };
+    let correction = up(inverse_norm * rho, 1);
+    basic.iter().all(|&j| w[j] > correction)
+}
+
+/// A rigorous bound on `||V_B^-1||_inf` for the matrix in `s.basis` (column-major), or `None`
+/// where it cannot be shown nonsingular: `||X|| / (1 - ||I - X V_B||)` for the approximate
+/// inverse X from a partially pivoted LU factorisation.
+fn inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
+    let p = dims;
+    // Row-major copy of V_B for the factorisation: lu[i * p + k] = V_B[i][k].
+    for i in 0..p {
+        for k in 0..p {
+            s.lu[i * p + k] = s.basis[k * p + i];
+        }
+    }
+    if !lu_factor(&mut s.lu[..p * p], &mut s.perm[..p], p) {
+        return None;
+    }
+    // X = V_B^-1, row by row from the columns of the identity: X e_c solves V_B x = e_c.
+    for c in 0..p {
+        lu_solve_unit(&s.lu[..p * p], &s.perm[..p], p, c, &mut s.column[..p]);
+        for i in 0..p {
+            s.inverse[i * p + c] = s.column[i];
+        }
+    }
+    // alpha >= ||I - X V_B||_inf and ||X||_inf, both rounded up.
+    let (mut alpha, mut x_norm): (f64, f64) = (0.0, 0.0);
+    let g = gamma(p + 1);
+    for i in 0..p {
+        let xi = &s.inverse[i * p..(i + 1) * p];
+        let mut row = 0.0;
+        for k in 0..p {
+            let col = &s.basis[k * p..(k + 1) * p];
+            let (mut dot, mut abs) = (0.0, 0.0);
+            for l in 0..p {
+                let x = xi[l] * col[l];
+                dot += x;
+                abs += x.abs();
+            }
+            let e = if i == k { 1.0 - dot } else { -dot };
+            row += e.abs() + g * up(abs, p);
+        }
+        alpha = alpha.max(up(row, p));
+        x_norm = x_norm.max(xi.iter().map(|x| x.abs()).sum::<f64>());
+    }
+    let x_norm = up(x_norm, p);
+    if !(alpha < 1.0) {
+        return None;
+    }
+    // 1 - alpha rounded down, the quotient up.
+    let denominator = (1.0 - alpha) * (1.0 - gamma(2));
+    Some(up(x_norm / denominator, 1))
+}
+
+/// In-place LU factorisation with partial pivoting of the row-major p x p matrix `a`
+/// (unit lower L below the diagonal, U on and above). False where a pivot is exactly zero.
+pub fn lu_factor(a: &mut [f64], perm: &mut [usize], p: usize) -> bool {
+    for (i, slot) in perm.iter_mut().enumerate() {
+        *slot = i;
+    }
+    for c in 0..p {
+        let mut best = c;
+        for r in c + 1..p {
+            if a[r * p + c].abs() > a[best * p + c].abs() {
+                best = r;
+            }
+        }
+        if a[best * p + c] == 0.0 || !a[best * p + c].is_finite() {
+            return false;
+        }
+        if best != c {
+            for k in 0..p {
+                a.swap(best * p + k, c * p + k);
+            }
+            perm.swap(best, c);
+        }
+        let pivot = a[c * p + c];
+        for r in c + 1..p {
+            let f = a[r * p + c] / pivot;
+            a[r * p + c] = f;
+            if f != 0.0 {
+                for k in c + 1..p {
+                    a[r * p + k] -= f * a[c * p + k];
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Solves `A x = b` for the factors of [`lu_factor`], `b` given in `x` (overwritten).
+pub fn lu_solve(a: &[f64], perm: &[usize], p: usize, x: &mut [f64], tmp: &mut [f64]) {
+    for i in 0..p {
+        tmp[i] = x[perm[i]];
+    }
+    for i in 0..p {
+        let mut s = tmp[i];
+        for k in 0..i {
+            s -= a[i * p + k] * tmp[k];
+        }
+        tmp[i] = s;
+    }
+    for i in (0..p).rev() {
+        let mut s = tmp[i];
+        for k in i + 1..p {
+            s -= a[i * p + k] * tmp[k];
+        }
+        tmp[i] = s / a[i * p + i];
+    }
+    x[..p].copy_from_slice(&tmp[..p]);
+}
+
+/// Solves `A x = e_c` for the factors of [`lu_factor`] into `x`.
+fn lu_solve_unit(a: &[f64], perm: &[usize], p: usize, c: usize, x: &mut [f64]) {
+    for i in 0..p {
+        x[i] = if perm[i] == c { 1.0 } else { 0.0 };
+    }
+    for i in 0..p {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= a[i * p + k] * x[k];
+        }
+        x[i] = s;
+    }
+    for i in (0..p).rev() {
+        let mut s = x[i];
+        for k in i + 1..p {
+            s -= a[i * p + k] * x[k];
+        }
+        x[i] = s / a[i * p + i];
+    }
+}
+
+/// For p vectors in R^p (`n == dims`): a `y` with `V^T y = -1`, so that `y . v_j = -1` for
+/// every j, from a fresh LU factorisation; `None` where the factorisation breaks down.
+pub fn equal_level_direction(vectors: &[f64], dims: usize, s: &mut CertScratch) -> Option<Vec<f64>> {
+    let p = dims;
+    s.prepare(p);
+    // Row j of V^T y = -1 is v_j . y = -1: the matrix is the vectors' rows as they are.
+    s.lu[..p * p].copy_from_slice(&vectors[..p * p]);
+    if !lu_factor(&mut s.lu[..p * p], &mut s.perm[..p], p) {
+        return None;
+    }
+    let mut y = vec![-1.0; p];
+    lu_solve(&s.lu[..p * p], &s.perm[..p], p, &mut y, &mut s.column[..p]);
+    Some(y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_simplex_around_zero_is_proven_interior_and_a_shifted_one_is_not() {
+        // v_1 = (1, 0), v_2 = (-1, 1), v_3 = (-1, -1): 0 = 2 v_1 + v_2 + v_3 (all positive).
+        let v = [1.0, 0.0, -1.0, 1.0, -1.0, -1.0];
+        let mut s = CertScratch::default();
+        assert!(proves_interior(&v, 2, 3, &[0.5, 0.25, 0.25], &[0, 1], &mut s));
+        // Weights that leave a residual larger than the smallest basic weight: not proven.
+        assert!(!proves_interior(&v, 2, 3, &[0.5, 0.25, 1e-3], &[1, 2], &mut s));
+        // A zero weight is never a proof.
+        assert!(!proves_interior(&v, 2, 3, &[0.5, 0.0, 0.25], &[0, 1], &mut s));
+        // A singular basis (v_1 twice) cannot carry the correction.
+        let twice = [1.0, 0.0, 1.0, 0.0, -1.0, 1.0, -1.0, -1.0];
+        assert!(!proves_interior(&twice, 2, 4, &[0.5, 0.5, 0.5, 0.5], &[0, 1], &mut s));
+    }
+
+    #[test]
+    fn separation_needs_every_dot_product_below_zero() {
+        let v = [1.0, 1.0, 1.0, -0.5];
+        assert!(separates(&v, 2, 2, &[-1.0, 0.0]));
+        assert!(!separates(&v, 2, 2, &[0.0, -1.0]));
+        // An exact zero (a boundary set) is not a strict separation.
+        assert!(!separates(&[1.0, 0.0, 0.0, 1.0], 2, 2, &[-1.0, 0.0]));
+    }
+
+    #[test]
+    fn equal_level_direction_solves_the_system() {
+        let v = [2.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 4.0];
+        let mut s = CertScratch::default();
+        let y = equal_level_direction(&v, 3, &mut s).unwrap();
+        for j in 0..3 {
+            let dot: f64 = (0..3).map(|i| v[j * 3 + i] * y[i]).sum();
+            assert!((dot + 1.0).abs() < 1e-14, "{dot}");
+        }
+        assert!(separates(&v, 3, 3, &y));
+        assert!(equal_level_direction(&[1.0, 2.0, 2.0, 4.0], 2, &mut s).is_none());
+    }
+}

@@ -1,0 +1,632 @@
+//! The n-dimensional test as the CPU runs it: the LP of `cpu::interior_nd` (the WGSL
+//! kernels' mirror, which stays line for line what the kernels do), with less work and with
+//! certified verdicts.
+//!
+//! Against the mirror:
+//! 1. **Early stop.** Phase 1 ends at a vertex with weights `lambda = mu + t 1`; phase 2 can
+//!    only raise t. Where that vertex already has `t > MARGIN_TOL` the verdict is `interior`
+//!    and the LP stops ([`MarginMode::Verdict`]); the margin reported is then that vertex's
+//!    t, a lower bound on t* ([`Verdict::margin_is_bound`]). [`MarginMode::Exact`] runs
+//!    phase 2 as the mirror does and reports t* itself.
+//! 2. **Rank from the basis.** A phase-1 basis free of artificials is p independent columns,
+//!    so the rank elimination runs only where an artificial stays basic or phase 1 finds the
+//!    LP infeasible (there it tells `degenerate` from `outside`).
+//! 3. **Certificates** (`cpu::certificate`). An `interior` verdict is proven by weights
+//!    `w > 0` with `V w = 0` on p independent vectors, an `outside` verdict by a direction y
+//!    with `y . v_j < 0` for all j (from the LP's duals), both checked with rigorous
+//!    floating-point bounds on the input vectors. A verdict whose certificate does not verify
+//!    is [`Certainty::Uncertain`]: its class is still the floating-point one, and the callers
+//!    count it apart. `boundary` (|t*| within the band) and `degenerate` (rank below p by the
+//!    elimination's tolerance) are tolerance verdicts by definition ([`Certainty::Tolerance`]).
+//!
+//! The verdicts are the mirror's wherever phase 2 is not needed to decide them, and otherwise
+//! the same computation; only the skipped rank test (a set the elimination calls rank-deficient
+//! but the simplex finds a full basis in, pivots between `PIVOT_TOL` and `RANK_REL_TOL`) can
+//! differ.
+
+use super::certificate::{CertScratch, equal_level_direction, proves_interior, separates};
+use super::interior_nd::{
+    FEASIBILITY_TOL, INPUT_GRID, InteriorNdParams, MARGIN_TOL, PIVOT_CAP_FACTOR, PIVOT_TOL, class_of_margin, normalise,
+    pivot, rank, setup_tableau, simplex,
+};
+use crate::class::{Class, Hull};
+use rayon::prelude::*;
+
+/// How far a classification takes the LP.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MarginMode {
+    /// Stop as soon as the class is decided (the margin of `interior` is a lower bound).
+    Verdict,
+    /// Always solve to the optimum: the margin is t* (as in the mirror).
+    Exact,
+}
+
+/// Whether a verdict is proven.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Certainty {
+    /// Its certificate verified with rigorous error bounds (or it holds exactly: fewer than p
+    /// vectors are degenerate).
+    Certified,
+    /// `boundary` or `degenerate`: decided by a tolerance band, not by a certificate.
+    Tolerance,
+    /// An `interior` or `outside` verdict whose certificate did not verify: floating point
+    /// cannot tell here.
+    Uncertain,
+    /// Not checked (the classification was asked for without certificates).
+    Unchecked,
+}
+
+/// The verdict on one point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Verdict {
+    pub class: Class,
+    /// t* (or, where `margin_is_bound`, a lower bound on it); minus infinity where 0 is not in
+    /// the affine hull; 0 for degenerate sets.
+    pub margin: f64,
+    pub margin_is_bound: bool,
+    pub certainty: Certainty,
+}
+
+impl Verdict {
+    fn new(class: Class, margin: f64, certainty: Certainty) -> Verdict {
+        Verdict {
+            class,
+            margin,
+            margin_is_bound: false,
+            certainty,
+        }
+    }
+
+    /// Whether the verdict counts as decided (certified or a tolerance class).
+    pub fn decided(&self) -> bool {
+        matches!(self.certainty, Certainty::Certified | Certainty::Tolerance)
+    }
+}
+
+/// What proves (or would prove) the last verdict: recorded by every classification, cheap
+/// (O(p) numbers), and checked later by [`verify`] on the same vectors.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Evidence {
+    kind: EvidenceKind,
+    /// Mode count of the classification it belongs to.
+    n: usize,
+    /// `interior`: the vertex's t.
+    t: f64,
+    /// `interior`: the basic column of each row.
+    basis: Vec<usize>,
+    /// `interior`: the basic mu of each row; `outside`: the separating direction y.
+    values: Vec<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum EvidenceKind {
+    /// Nothing to check: the verdict holds exactly (fewer than p vectors).
+    #[default]
+    Exact,
+    /// A tolerance class (`boundary`, `degenerate`).
+    Tolerance,
+    /// `interior` with weights from a basis.
+    Interior,
+    /// `outside` with a direction from the duals.
+    Outside,
+    /// `outside` for p independent vectors (the direction comes from a fresh factorisation).
+    Square,
+    /// An `interior` vertex with an artificial still basic: no basis to prove it on.
+    Unprovable,
+}
+
+impl Evidence {
+    fn set(&mut self, kind: EvidenceKind, n: usize) {
+        self.kind = kind;
+        self.n = n;
+    }
+}
+
+/// Scratch memory of one worker, grown to the largest problem seen.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    unit: Vec<f64>,
+    elim: Vec<f64>,
+    tableau: Vec<f64>,
+    pivot_row: Vec<f64>,
+    basis: Vec<usize>,
+    /// Weights for the interior certificate.
+    weights: Vec<f64>,
+    cert: CertScratch,
+    /// The evidence of the last classification.
+    pub evidence: Evidence,
+    /// Pivots taken by the last LP (both phases), for tests and benchmarks.
+    pub pivots: usize,
+    /// Whether the last LP hit the pivot cap (never expected).
+    pub capped: bool,
+}
+
+impl Workspace {
+    pub fn new() -> Workspace {
+        Workspace::default()
+    }
+
+    fn prepare(&mut self, dims: usize, n: usize) {
+        let width = n + dims + 1;
+        grow(&mut self.unit, n * dims);
+        grow(&mut self.elim, n * dims);
+        grow(&mut self.tableau, (dims + 2) * width);
+        grow(&mut self.pivot_row, width);
+        grow(&mut self.weights, n);
+        grow(&mut self.evidence.values, dims);
+        if self.basis.len() < dims {
+            self.basis.resize(dims, 0);
+        }
+        if self.evidence.basis.len() < dims {
+            self.evidence.basis.resize(dims, 0);
+        }
+    }
+}
+
+fn grow(v: &mut Vec<f64>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
+    }
+}
+
+/// Classifies the first `n` vectors of `vectors` (rows of `dims`), with its certificate
+/// checked when `check` (otherwise `Certainty::Unchecked`, and `ws.evidence` holds what
+/// [`verify`] can check later).
+pub fn classify(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, check: bool, ws: &mut Workspace) -> Verdict {
+    let mut v = classify_unchecked(vectors, dims, n, mode, ws);
+    if check {
+        v.certainty = verify(vectors, dims, &ws.evidence.clone(), ws);
+    }
+    v
+}
+
+fn classify_unchecked(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict {
+    debug_assert!(vectors.len() >= n * dims && dims >= 1);
+    ws.prepare(dims, n);
+    ws.pivots = 0;
+    ws.capped = false;
+    let vectors = &vectors[..n * dims];
+    normalise(vectors, dims, &mut ws.unit[..n * dims]);
+    if n < dims {
+        ws.evidence.set(EvidenceKind::Exact, n);
+        return Verdict::new(Class::Degenerate, 0.0, Certainty::Certified);
+    }
+    if n == dims {
+        // p vectors: degenerate, or independent and then 0 is not in their affine hull.
+        if rank(&ws.unit[..n * dims], dims, n, &mut ws.elim[..n * dims]) < dims {
+            ws.evidence.set(EvidenceKind::Tolerance, n);
+            return Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance);
+        }
+        ws.evidence.set(EvidenceKind::Square, n);
+        return Verdict::new(Class::Outside, f64::NEG_INFINITY, Certainty::Unchecked);
+    }
+    solve(dims, n, mode, ws)
+}
+
+/// Checks `evidence` (recorded by a classification of the first `evidence.n` of `vectors`).
+pub fn verify(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Workspace) -> Certainty {
+    let n = evidence.n;
+    let vectors = &vectors[..n * dims];
+    let proven = match evidence.kind {
+        EvidenceKind::Exact => return Certainty::Certified,
+        EvidenceKind::Tolerance => return Certainty::Tolerance,
+        EvidenceKind::Unprovable => false,
+        EvidenceKind::Square => {
+            equal_level_direction(vectors, dims, &mut ws.cert).is_some_and(|y| separates(vectors, dims, n, &y))
+        }
+        EvidenceKind::Outside => separates(vectors, dims, n, &evidence.values[..dims]),
+        EvidenceKind::Interior => {
+            ws.prepare(dims, n);
+            let w = &mut ws.weights[..n];
+            w.fill(evidence.t);
+            for i in 0..dims {
+                w[evidence.basis[i]] += evidence.values[i];
+            }
+            for (j, wj) in w.iter_mut().enumerate() {
+                // The unit vector is v_j / |v_j| (rounded): weight lambda_j / |v_j| on v_j.
+                let norm = vectors[j * dims..(j + 1) * dims]
+                    .iter()
+                    .map(|x| x * x)
+                    .sum::<f64>()
+                    .sqrt();
+                if norm > 0.0 {
+                    *wj /= norm;
+                }
+            }
+            proves_interior(
+                vectors,
+                dims,
+                n,
+                &ws.weights[..n],
+                &evidence.basis[..dims],
+                &mut ws.cert,
+            )
+        }
+    };
+    if proven {
+        Certainty::Certified
+    } else {
+        Certainty::Uncertain
+    }
+}
+
+/// The LP for `n > dims` (module docs), on the unit vectors in `ws.unit`.
+fn solve(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict {
+    let width = n + dims + 1;
+    let rhs = width - 1;
+    let (phase2, phase1) = (dims, dims + 1);
+    let inv_n = 1.0 / n as f64;
+    let tab = &mut ws.tableau[..(dims + 2) * width];
+    setup_tableau(&ws.unit[..n * dims], dims, n, tab, &mut ws.basis[..dims]);
+    let cap = PIVOT_CAP_FACTOR * (dims + n);
+    let (p1, c1) = simplex(tab, &mut ws.pivot_row, &mut ws.basis, dims, width, phase1, n, cap);
+    ws.pivots += p1;
+    ws.capped |= c1;
+    let infeasible = -tab[phase1 * width + rhs] > FEASIBILITY_TOL;
+    let artificial_basic = ws.basis[..dims].iter().any(|&b| b >= n);
+    if (infeasible || artificial_basic) && rank(&ws.unit[..n * dims], dims, n, &mut ws.elim[..n * dims]) < dims {
+        ws.evidence.set(EvidenceKind::Tolerance, n);
+        return Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance);
+    }
+    if infeasible {
+        // Phase-1 duals pi_i = 1 - d(artificial i): a direction separating 0 from the hull.
+        duals(
+            &ws.unit[..n * dims],
+            dims,
+            n,
+            |i| 1.0 - tab[phase1 * width + n + i],
+            &mut ws.evidence.values,
+        );
+        ws.evidence.set(EvidenceKind::Outside, n);
+        return Verdict::new(Class::Outside, f64::NEG_INFINITY, Certainty::Unchecked);
+    }
+    let t1 = (1.0 + tab[phase2 * width + rhs]) * inv_n;
+    if mode == MarginMode::Verdict && !artificial_basic && t1 > MARGIN_TOL {
+        record_vertex(ws, dims, n, t1);
+        return Verdict {
+            margin_is_bound: true,
+            ..Verdict::new(Class::Interior, t1, Certainty::Unchecked)
+        };
+    }
+    let tab = &mut ws.tableau[..(dims + 2) * width];
+    drive_out_artificials(tab, &mut ws.pivot_row, &mut ws.basis, dims, n, &mut ws.pivots);
+    let (p2, c2) = simplex(tab, &mut ws.pivot_row, &mut ws.basis, dims, width, phase2, n, cap);
+    ws.pivots += p2;
+    ws.capped |= c2;
+    let margin = (1.0 + tab[phase2 * width + rhs]) * inv_n;
+    let class = class_of_margin(margin);
+    match class {
+        Class::Interior => record_vertex(ws, dims, n, margin),
+        Class::Outside => {
+            // Phase-2 duals pi_i = -d(artificial i): y . u_j <= N t* < 0 for every j.
+            duals(
+                &ws.unit[..n * dims],
+                dims,
+                n,
+                |i| -tab[phase2 * width + n + i],
+                &mut ws.evidence.values,
+            );
+            ws.evidence.set(EvidenceKind::Outside, n);
+        }
+        _ => {
+            ws.evidence.set(EvidenceKind::Tolerance, n);
+            return Verdict::new(class, margin, Certainty::Tolerance);
+        }
+    }
+    Verdict::new(class, margin, Certainty::Unchecked)
+}
+
+/// Records the current vertex (basis, basic mu, t) as the evidence of `interior`.
+fn record_vertex(ws: &mut Workspace, dims: usize, n: usize, t: f64) {
+    let width = n + dims + 1;
+    let e = &mut ws.evidence;
+    e.t = t;
+    let mut provable = true;
+    for i in 0..dims {
+        provable &= ws.basis[i] < n;
+        e.basis[i] = ws.basis[i];
+        e.values[i] = ws.tableau[i * width + width - 1];
+    }
+    let kind = if provable {
+        EvidenceKind::Interior
+    } else {
+        EvidenceKind::Unprovable
+    };
+    e.set(kind, n);
+}
+
+/// Artificials still basic (at zero) swapped for a mu column of their row where it has one,
+/// as in the mirror.
+fn drive_out_artificials(
+    tab: &mut [f64],
+    pivot_row: &mut [f64],
+    basis: &mut [usize],
+    dims: usize,
+    n: usize,
+    pivots: &mut usize,
+) {
+    let width = n + dims + 1;
+    for i in 0..dims {
+        if basis[i] < n {
+            continue;
+        }
+        let mut best = PIVOT_TOL;
+        let mut col = usize::MAX;
+        for j in 0..n {
+            let x = tab[i * width + j].abs();
+            if x > best {
+                best = x;
+                col = j;
+            }
+        }
+        if col != usize::MAX {
+            pivot(tab, pivot_row, dims + 2, width, i, col);
+            basis[i] = col;
+            *pivots += 1;
+        }
+    }
+}
+
+/// The direction y = S pi in the coordinates of the vectors, from the duals `pi(i)` of the
+/// constraint rows (row i of the tableau is signed by `S_ii`, as `setup_tableau` does).
+fn duals(unit: &[f64], dims: usize, n: usize, pi: impl Fn(usize) -> f64, y: &mut [f64]) {
+    let inv_n = 1.0 / n as f64;
+    for i in 0..dims {
+        let mut mean = 0.0;
+        for j in 0..n {
+            mean += unit[j * dims + i];
+        }
+        mean *= inv_n;
+        let sign = if mean > 0.0 { -1.0 } else { 1.0 };
+        y[i] = sign * pi(i);
+    }
+}
+
+/// The result of a threshold search on one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Search {
+    /// The verdict on all `hi` vectors.
+    pub top: Verdict,
+    /// The smallest N whose first N vectors count under the hull (floating-point verdicts).
+    pub first: Option<u32>,
+    /// The mode counts `uncertain.0..uncertain.1` whose verdict no certificate decides (empty
+    /// where both sides of the threshold are decided; by monotonicity a decided verdict at N
+    /// decides every N beyond it on its side).
+    pub uncertain: (u32, u32),
+}
+
+/// Evidence kept across the probes of a search: the smallest controllable N probed and the
+/// largest one not controllable.
+#[derive(Clone, Debug, Default)]
+pub struct SearchScratch {
+    above: Evidence,
+    below: Evidence,
+}
+
+/// The smallest N in `lo..=hi` whose first N vectors count under `hull`, by binary search
+/// (the verdict is monotone in N), with the verdicts on either side of it certified when
+/// `check`: where one is uncertain, the search walks on from it until a decided verdict.
+pub fn first_controllable(
+    vectors: &[f64],
+    dims: usize,
+    (lo, hi): (u32, u32),
+    hull: Hull,
+    check: bool,
+    ws: &mut Workspace,
+    keep: &mut SearchScratch,
+) -> Search {
+    let probe = |ws: &mut Workspace, n: u32| classify_unchecked(vectors, dims, n as usize, MarginMode::Verdict, ws);
+    let mut top = probe(ws, hi);
+    // No set of N <= p vectors has 0 in its hull with full rank (dimension bound).
+    let lo = lo.max(dims as u32 + 1);
+    if lo > hi || !hull.counts(top.class) {
+        if check {
+            top.certainty = verify(vectors, dims, &ws.evidence.clone(), ws);
+        }
+        let uncertain = if top.certainty == Certainty::Uncertain {
+            (hi, hi + 1)
+        } else {
+            (0, 0)
+        };
+        return Search {
+            top,
+            first: None,
+            uncertain,
+        };
+    }
+    keep.above.clone_from(&ws.evidence);
+    keep.below.set(EvidenceKind::Exact, lo as usize - 1);
+    let (mut a, mut b) = (lo, hi);
+    while a < b {
+        let mid = a + (b - a) / 2;
+        if hull.counts(probe(ws, mid).class) {
+            b = mid;
+            keep.above.clone_from(&ws.evidence);
+        } else {
+            a = mid + 1;
+            keep.below.clone_from(&ws.evidence);
+        }
+    }
+    let first = b;
+    if !check {
+        return Search {
+            top,
+            first: Some(first),
+            uncertain: (0, 0),
+        };
+    }
+    // The smallest N >= first with a decided verdict, and the largest N < first (the
+    // dimension bound decides N < lo exactly).
+    let mut upper = first;
+    let mut evidence = keep.above.clone();
+    let mut decided = verify(vectors, dims, &evidence, ws);
+    while decided == Certainty::Uncertain && upper < hi {
+        upper += 1;
+        probe(ws, upper);
+        evidence.clone_from(&ws.evidence);
+        decided = verify(vectors, dims, &evidence, ws);
+    }
+    if decided == Certainty::Uncertain {
+        upper = hi + 1;
+    }
+    let mut lower = first - 1;
+    evidence.clone_from(&keep.below);
+    while lower >= lo && verify(vectors, dims, &evidence, ws) == Certainty::Uncertain {
+        lower -= 1;
+        if lower >= lo {
+            probe(ws, lower);
+            evidence.clone_from(&ws.evidence);
+        }
+    }
+    // A decided controllable verdict at upper <= hi decides the top one (monotone in N).
+    top.certainty = if upper > hi {
+        Certainty::Uncertain
+    } else if top.class == Class::Boundary {
+        Certainty::Tolerance
+    } else {
+        decided
+    };
+    Search {
+        top,
+        first: Some(first),
+        uncertain: if upper == lower + 1 { (0, 0) } else { (lower + 1, upper) },
+    }
+}
+
+/// `codes[2 s]` of a sample whose class (the low byte) is not certified.
+pub const UNCERTAIN_FLAG: u32 = 1 << 8;
+
+/// The dispatch of `cpu::interior_nd::interior_nd` (same bindings) on this path: every
+/// sample of `params` in parallel, each verdict stopped as soon as it is decided, so that the
+/// margin of an `interior` verdict is a lower bound on t*. With `spans` (two u32 per
+/// sample) the verdicts are certified: a sample whose class is uncertain gets
+/// [`UNCERTAIN_FLAG`] in its code, and `spans` the mode counts `[from, to)` no certificate
+/// decides (empty: 0, 0).
+pub fn interior_nd(
+    params: &InteriorNdParams,
+    vectors: &[f64],
+    indices: &[u32],
+    codes: &mut [u32],
+    margins: &mut [f64],
+    spans: Option<&mut [u32]>,
+) {
+    let dims = params.dims as usize;
+    let (stride, n) = (params.stride as usize, params.n_hi as usize);
+    let hull = if params.closed != 0 { Hull::Closed } else { Hull::Strict };
+    let samples = params.samples as usize;
+    let check = spans.is_some();
+    let mut none = Vec::new();
+    let spans = match spans {
+        Some(s) => &mut s[..2 * samples],
+        None => {
+            none.resize(2 * samples, 0u32);
+            &mut none[..]
+        }
+    };
+    codes[..2 * samples]
+        .par_chunks_mut(2)
+        .zip(margins[..samples].par_iter_mut())
+        .zip(spans.par_chunks_mut(2))
+        .enumerate()
+        .for_each_init(
+            || (Workspace::new(), SearchScratch::default(), vec![0.0; n * dims]),
+            |(ws, keep, set), (sample, ((code, margin), span))| {
+                let own: &[f64] = if params.input == INPUT_GRID {
+                    for i in 0..dims {
+                        let k = indices[sample * dims + i] as usize;
+                        for j in 0..n {
+                            set[j * dims + i] = vectors[(k - 1) * stride + j];
+                        }
+                    }
+                    set
+                } else {
+                    &vectors[sample * stride * dims..(sample * stride + n) * dims]
+                };
+                let search = if params.search != 0 {
+                    first_controllable(own, dims, (params.n_lo, params.n_hi), hull, check, ws, keep)
+                } else {
+                    let top = classify(own, dims, n, MarginMode::Verdict, check, ws);
+                    let uncertain = if top.certainty == Certainty::Uncertain {
+                        (n as u32, n as u32 + 1)
+                    } else {
+                        (0, 0)
+                    };
+                    Search {
+                        top,
+                        first: None,
+                        uncertain,
+                    }
+                };
+                let flag = if search.top.certainty == Certainty::Uncertain {
+                    UNCERTAIN_FLAG
+                } else {
+                    0
+                };
+                code[0] = search.top.class as u32 | flag;
+                code[1] = search.first.unwrap_or(0);
+                *margin = search.top.margin;
+                span[0] = search.uncertain.0;
+                span[1] = search.uncertain.1;
+            },
+        );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn verdict(vs: &[&[f64]], mode: MarginMode) -> Verdict {
+        let dims = vs[0].len();
+        let flat: Vec<f64> = vs.iter().flat_map(|v| v.iter().copied()).collect();
+        classify(&flat, dims, vs.len(), mode, true, &mut Workspace::new())
+    }
+
+    #[test]
+    fn small_cases_by_hand_with_their_certificates() {
+        let tri: [&[f64]; 3] = [&[1.0, 0.0], &[-0.5, 0.75f64.sqrt()], &[-0.5, -0.75f64.sqrt()]];
+        let exact = verdict(&tri, MarginMode::Exact);
+        assert_eq!((exact.class, exact.certainty), (Class::Interior, Certainty::Certified));
+        assert!(
+            (exact.margin - 1.0 / 3.0).abs() < 1e-12 && !exact.margin_is_bound,
+            "{exact:?}"
+        );
+        let early = verdict(&tri, MarginMode::Verdict);
+        assert_eq!((early.class, early.certainty), (Class::Interior, Certainty::Certified));
+        assert!(
+            early.margin > MARGIN_TOL && early.margin <= exact.margin + 1e-15,
+            "{early:?}"
+        );
+        let boundary = verdict(&[&[1.0, 0.0], &[-1.0, 0.0], &[0.0, 1.0]], MarginMode::Verdict);
+        assert_eq!(
+            (boundary.class, boundary.certainty),
+            (Class::Boundary, Certainty::Tolerance)
+        );
+        let cone = verdict(&[&[1.0, 0.0], &[1.0, 1.0], &[0.0, 1.0]], MarginMode::Verdict);
+        assert_eq!((cone.class, cone.certainty), (Class::Outside, Certainty::Certified));
+        let line = verdict(&[&[1.0, 2.0], &[-2.0, -4.0]], MarginMode::Verdict);
+        assert_eq!(line.class, Class::Degenerate);
+        let few = verdict(&[&[1.0, 0.0, 0.0], &[-1.0, 0.0, 0.0]], MarginMode::Verdict);
+        assert_eq!((few.class, few.certainty), (Class::Degenerate, Certainty::Certified));
+        let independent = verdict(
+            &[&[1.0, 0.0, 0.0], &[0.0, 1.0, 0.0], &[-1.0, -1.0, 1e-9]],
+            MarginMode::Verdict,
+        );
+        assert_eq!(
+            (independent.class, independent.certainty),
+            (Class::Outside, Certainty::Certified)
+        );
+        let affine = verdict(&[&[1.0, 0.0], &[1.0, 1.0]], MarginMode::Verdict);
+        assert_eq!((affine.class, affine.certainty), (Class::Outside, Certainty::Certified));
+        // Infeasible LP (N > p, the affine hull misses 0): outside, with a phase-1 certificate.
+        let r = 0.75f64.sqrt();
+        let circle: [&[f64]; 4] = [&[r, 0.0, 0.5], &[0.0, r, 0.5], &[-r, 0.0, 0.5], &[0.0, -r, 0.5]];
+        let far = verdict(&circle, MarginMode::Verdict);
+        assert_eq!((far.class, far.margin), (Class::Outside, f64::NEG_INFINITY));
+        assert_eq!(far.certainty, Certainty::Certified);
+        let shifted = verdict(&[&[1.0, 0.1], &[1.0, 1.0], &[1.0, -1.0]], MarginMode::Verdict);
+        assert_eq!(
+            (shifted.class, shifted.certainty),
+            (Class::Outside, Certainty::Certified)
+        );
+    }
+}
