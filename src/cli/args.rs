@@ -215,6 +215,10 @@ pub struct BenchArgs {
     /// Path of the Python peer.
     #[arg(long, value_name = "PATH", default_value = "../shared/peers/paper_method.py")]
     pub peer_path: PathBuf,
+    /// Path of the LP peer that `--peer` runs beside the sweep suite's p = 60 and p = 30
+    /// rows (HiGHS's dual simplex through highspy: needs python3 with numpy and highspy).
+    #[arg(long, value_name = "PATH", default_value = "../shared/peers/highs_tuned.py")]
+    pub lp_peer_path: PathBuf,
     /// Repetitions of each workload; the median is reported.
     #[arg(long, value_name = "R", default_value = "5", value_parser = clap::value_parser!(u32).range(1..=100))]
     pub repeat: u32,

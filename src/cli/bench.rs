@@ -122,6 +122,13 @@ pub fn bench_command(args: &BenchArgs, request: &gridmap::backend::BackendPolicy
             "no such file: --peer runs this Python script (../shared/peers/paper_method.py from the project's root)",
         ));
     }
+    if args.peer && args.suite != BenchSuite::Grid && !args.lp_peer_path.is_file() {
+        return Err(super::error::usage(
+            "--lp-peer-path",
+            args.lp_peer_path.display(),
+            "no such file: --peer with the sweep suite runs this Python script (../shared/peers/highs_tuned.py from the project's root)",
+        ));
+    }
     let mut entries = Vec::new();
     if args.suite != BenchSuite::Grid {
         entries.extend(sweep_bench(args, request)?);
@@ -454,6 +461,9 @@ struct SweepReport {
     rows: Vec<SweepRow>,
     #[serde(skip_serializing_if = "Option::is_none")]
     peer: Option<SweepPeer>,
+    /// The LP peer (`highs_tuned.py`), with `--peer`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    lp_peer: Vec<LpPeerRow>,
 }
 
 #[derive(Serialize)]
@@ -503,6 +513,16 @@ fn time_sweeps(
     repeat: u32,
     rows: &mut Vec<SweepRow>,
 ) -> Result<f64, AppError> {
+    let large_search = SweepSpec {
+        modes: (large.particles.1 + 1, large.modes.1),
+        ..large.clone()
+    };
+    let medium = SweepSpec {
+        particles: (30, 30),
+        modes: (64, 64),
+        samples: 10_000,
+        ..large.clone()
+    };
     use gridmap::sweep::{Method, SweepSpec, run_sweep, run_wendel};
     let mut sweep_row = |what: &str, spec: &SweepSpec, method: Method, repeat: u32| -> Result<f64, AppError> {
         if let Err(why) = backend.nd_fits(spec.particles.1, spec.modes.1) {
@@ -548,6 +568,13 @@ fn time_sweeps(
         repeat.min(3),
     )?;
     sweep_row("p=60, N=600, 1000 continuous samples", large, Method::Direct, 1)?;
+    sweep_row(
+        "threshold search p=60, N=61..600, 1000 continuous samples",
+        &large_search,
+        Method::Threshold,
+        1,
+    )?;
+    sweep_row(LP_PEER_SMALL, &medium, Method::Direct, 1)?;
     if let Err(why) = backend.nd_fits(30, 64) {
         super::note(&format!("skipping wendel p=30, N=64 on {name}: {why}"));
         return Ok(rate);
@@ -566,6 +593,57 @@ fn time_sweeps(
         controllable: counts.get(gridmap::class::Class::Interior),
     });
     Ok(rate)
+}
+
+/// The workloads the LP peer (`highs_tuned.py`) runs too: (name, p, N, samples per
+/// `--peer-samples`).
+const LP_PEER_LARGE: &str = "p=60, N=600, 1000 continuous samples";
+const LP_PEER_SMALL: &str = "p=30, N=64, 10^4 continuous samples";
+
+/// One workload of the LP peer.
+#[derive(Serialize)]
+struct LpPeerRow {
+    workload: &'static str,
+    samples: u64,
+    ms_per_test: f64,
+    iterations_per_test: f64,
+    /// Its interior count (on its own samples, not gridmap's).
+    interior: u64,
+}
+
+/// The LP peer (`--lp-peer-path`, HiGHS's dual simplex through highspy, one thread) on the
+/// p = 60 / N = 600 and p = 30 / N = 64 continuous workloads, `args.peer_samples` and 50 times
+/// as many samples.
+fn run_lp_peer(args: &BenchArgs) -> Result<Vec<LpPeerRow>, AppError> {
+    let mut out = Vec::new();
+    for (workload, p, n, samples) in [
+        (LP_PEER_LARGE, 60, 600, args.peer_samples),
+        (LP_PEER_SMALL, 30, 64, 50 * args.peer_samples),
+    ] {
+        let run = Command::new("python3")
+            .arg(&args.lp_peer_path)
+            .args(["--particles", &p.to_string(), "--modes", &n.to_string()])
+            .args(["--samples", &samples.to_string(), "--seed", "1"])
+            .output()
+            .map_err(|e| AppError::Failed(format!("--lp-peer-path: cannot run python3: {e}")))?;
+        if !run.status.success() {
+            return Err(AppError::Failed(format!(
+                "--lp-peer-path: {} failed (it needs python3 with numpy and highspy): {}",
+                args.lp_peer_path.display(),
+                String::from_utf8_lossy(&run.stderr).lines().last().unwrap_or("")
+            )));
+        }
+        let v: serde_json::Value = serde_json::from_slice(&run.stdout)
+            .map_err(|e| AppError::Failed(format!("--lp-peer-path: unreadable output: {e}")))?;
+        out.push(LpPeerRow {
+            workload,
+            samples,
+            ms_per_test: v["ms_per_test"].as_f64().unwrap_or(f64::NAN),
+            iterations_per_test: v["iterations_per_test"].as_f64().unwrap_or(f64::NAN),
+            interior: v["interior"].as_u64().unwrap_or(0),
+        });
+    }
+    Ok(out)
 }
 
 /// The Python peer's sweep on `args.peer_samples` samples per (p, N), beside gridmap's rate.
@@ -648,11 +726,13 @@ fn sweep_bench(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> R
     } else {
         None
     };
+    let lp_peer = if args.peer { run_lp_peer(args)? } else { Vec::new() };
     let report = SweepReport {
         machine: machine(),
         threads: rayon::current_num_threads(),
         rows,
         peer,
+        lp_peer,
     };
     let mut entries = entries_of(
         report
@@ -667,6 +747,17 @@ fn sweep_bench(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> R
             what: "paper sweep p=2..10, N=2..20, 3000 grid samples (threshold search)".into(),
             seconds: p.full_sweep_s,
             rate: p.tests_per_s,
+            unit: "tests",
+        });
+    }
+    for l in &report.lp_peer {
+        // Its rate per test, its time scaled to the workload's sample count.
+        let samples = if l.workload == LP_PEER_LARGE { 1000.0 } else { 10_000.0 };
+        entries.push(Entry {
+            engine: "peer".into(),
+            what: l.workload.into(),
+            seconds: l.ms_per_test * 1e-3 * samples,
+            rate: 1e3 / l.ms_per_test,
             unit: "tests",
         });
     }
@@ -715,6 +806,24 @@ fn print_sweep_report(report: &SweepReport) -> Result<(), AppError> {
             p.tests_per_s,
             p.full_sweep_s,
             p.speedup
+        );
+    }
+    for l in &report.lp_peer {
+        let cpu = report
+            .rows
+            .iter()
+            .find(|r| r.workload == format!("cpu: {}", l.workload))
+            .map_or(f64::NAN, |r| 1e3 * r.seconds / r.tests as f64);
+        say!(
+            "LP peer (HiGHS dual simplex via highspy, 1 thread), {}: {:.3} ms/test on {} samples, {:.0} iterations/test; \
+             gridmap's CPU path {:.3} ms/test on {} threads: {:.1}x per core",
+            l.workload,
+            l.ms_per_test,
+            l.samples,
+            l.iterations_per_test,
+            cpu,
+            report.threads,
+            l.ms_per_test / (cpu * report.threads as f64)
         );
     }
     Ok(())

@@ -102,17 +102,20 @@ pub fn proves_interior(
     for (k, &j) in basic.iter().enumerate() {
         s.basis[k * dims..(k + 1) * dims].copy_from_slice(&vectors[j * dims..(j + 1) * dims]);
     }
-    let Some(inverse_norm) = inverse_norm_bound(dims, s) else {
+    if !factor_basis(dims, s) {
         return false;
+    }
+    let holds = |inverse_norm: f64| {
+        let correction = up(inverse_norm * rho, 1);
+        basic.iter().all(|&j| w[j] > correction)
     };
-    let correction = up(inverse_norm * rho, 1);
-    basic.iter().all(|&j| w[j] > correction)
+    // The O(p^2) bound from the factors first; the O(p^3) one where that is too loose.
+    factor_inverse_norm_bound(dims, s).is_some_and(holds) || inverse_norm_bound(dims, s).is_some_and(holds)
 }
 
-/// A rigorous bound on `||V_B^-1||_inf` for the matrix in `s.basis` (column-major), or `None`
-/// where it cannot be shown nonsingular: `||X|| / (1 - ||I - X V_B||)` for the approximate
-/// inverse X from a partially pivoted LU factorisation.
-fn inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
+/// The LU factors of `V_B` (in `s.basis`, column-major) into `s.lu` and `s.perm`; false where
+/// a pivot is exactly zero.
+fn factor_basis(dims: usize, s: &mut CertScratch) -> bool {
     let p = dims;
     // Row-major copy of V_B for the factorisation: lu[i * p + k] = V_B[i][k].
     for i in 0..p {
@@ -120,9 +123,66 @@ fn inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
             s.lu[i * p + k] = s.basis[k * p + i];
         }
     }
-    if !lu_factor(&mut s.lu[..p * p], &mut s.perm[..p], p) {
+    lu_factor(&mut s.lu[..p * p], &mut s.perm[..p], p)
+}
+
+/// A rigorous bound on `||V_B^-1||_inf` in O(p^2) from the computed factors `L U = P V_B + F`:
+/// `|F| <= gamma(p) |L| |U|` (Higham, Theorem 9.3), and for a triangular T,
+/// `||T^-1|| <= ||M(T)^-1 e||` with M(T) its comparison matrix (|diagonal|, minus |off-diagonal|),
+/// whose inverse is nonnegative. With `beta >= ||U^-1|| ||L^-1||`:
+/// `||V_B^-1|| <= beta / (1 - beta ||F||)` where `beta ||F|| < 1`. Often loose where the
+/// factors are far from diagonally dominant; `None` there or where it does not apply.
+fn factor_inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
+    let p = dims;
+    let a = &s.lu[..p * p];
+    let x = &mut s.column[..p];
+    let g = gamma(p + 3);
+    // M(U) x = e by back substitution, every step rounded up.
+    let mut u_norm: f64 = 0.0;
+    for i in (0..p).rev() {
+        let mut num = 1.0;
+        for k in i + 1..p {
+            num += a[i * p + k].abs() * x[k];
+        }
+        x[i] = up(num * (1.0 + g) / a[i * p + i].abs(), p);
+        u_norm = u_norm.max(x[i]);
+    }
+    // M(L) x = e (unit diagonal) by forward substitution.
+    let mut l_norm: f64 = 0.0;
+    for i in 0..p {
+        let mut sum = 1.0;
+        for k in 0..i {
+            sum += a[i * p + k].abs() * x[k];
+        }
+        x[i] = up(sum * (1.0 + g), p);
+        l_norm = l_norm.max(x[i]);
+    }
+    // ||F|| <= gamma(p) || |L| (|U| e) ||, |L| with its unit diagonal.
+    for i in 0..p {
+        x[i] = up(a[i * p + i..(i + 1) * p].iter().map(|v| v.abs()).sum::<f64>(), p);
+    }
+    let mut f_norm: f64 = 0.0;
+    for i in 0..p {
+        let mut sum = x[i];
+        for k in 0..i {
+            sum += a[i * p + k].abs() * x[k];
+        }
+        f_norm = f_norm.max(up(sum, p));
+    }
+    let beta = up(u_norm * l_norm, 1);
+    let f_norm = up(gamma(p) * f_norm, 1);
+    let product = up(beta * f_norm, 1);
+    if !(product < 1.0) || !beta.is_finite() {
         return None;
     }
+    Some(up(beta / ((1.0 - product) * (1.0 - gamma(2))), 1))
+}
+
+/// A rigorous bound on `||V_B^-1||_inf` for the matrix in `s.basis` (column-major, factored
+/// by [`factor_basis`]), or `None` where it cannot be shown nonsingular:
+/// `||X|| / (1 - ||I - X V_B||)` for the approximate inverse X from the factors (O(p^3)).
+fn inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
+    let p = dims;
     // X = V_B^-1, row by row from the columns of the identity: X e_c solves V_B x = e_c.
     for c in 0..p {
         lu_solve_unit(&s.lu[..p * p], &s.perm[..p], p, c, &mut s.column[..p]);
@@ -292,5 +352,31 @@ mod tests {
         }
         assert!(separates(&v, 3, 3, &y));
         assert!(equal_level_direction(&[1.0, 2.0, 2.0, 4.0], 2, &mut s).is_none());
+    }
+}
+
+#[cfg(test)]
+mod bound_tests {
+    use super::*;
+
+    /// Both inverse-norm bounds hold against the exact inverse of a small matrix, and the
+    /// O(p^2) one is the looser.
+    #[test]
+    fn both_inverse_norm_bounds_bound_the_inverse() {
+        // V_B = [[2, 1], [1, 3]] (column-major the same, symmetric): inverse [[3, -1], [-1, 2]] / 5.
+        let mut s = CertScratch::default();
+        s.prepare(2);
+        s.basis[..4].copy_from_slice(&[2.0, 1.0, 1.0, 3.0]);
+        assert!(factor_basis(2, &mut s));
+        let exact = 4.0 / 5.0;
+        let cheap = factor_inverse_norm_bound(2, &mut s).unwrap();
+        let full = inverse_norm_bound(2, &mut s).unwrap();
+        assert!(cheap >= exact && full >= exact, "{cheap} {full}");
+        assert!(full < exact * 1.000001, "{full}");
+        // A nearly singular matrix: the bounds grow with the inverse.
+        s.basis[..4].copy_from_slice(&[1.0, 1.0, 1.0, 1.0 + 1e-9]);
+        assert!(factor_basis(2, &mut s));
+        let full = inverse_norm_bound(2, &mut s).unwrap();
+        assert!(full > 1e9, "{full}");
     }
 }

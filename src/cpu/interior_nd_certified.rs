@@ -135,6 +135,8 @@ pub struct Workspace {
     cert: CertScratch,
     /// The evidence of the last classification.
     pub evidence: Evidence,
+    /// Whether the last classification ran the rank elimination.
+    rank_tested: bool,
     /// Pivots taken by the last LP (both phases), for tests and benchmarks.
     pub pivots: usize,
     /// Whether the last LP hit the pivot cap (never expected).
@@ -176,6 +178,14 @@ pub fn classify(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, check:
     let mut v = classify_unchecked(vectors, dims, n, mode, ws);
     if check {
         v.certainty = verify(vectors, dims, &ws.evidence.clone(), ws);
+        if v.certainty == Certainty::Uncertain && v.class == Class::Interior && !ws.rank_tested {
+            // Unproven interior: the rank test the basis stood in for decides as the mirror.
+            ws.rank_tested = true;
+            if rank(&ws.unit[..n * dims], dims, n, &mut ws.elim[..n * dims]) < dims {
+                ws.evidence.set(EvidenceKind::Tolerance, n);
+                return Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance);
+            }
+        }
     }
     v
 }
@@ -185,6 +195,7 @@ fn classify_unchecked(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, 
     ws.prepare(dims, n);
     ws.pivots = 0;
     ws.capped = false;
+    ws.rank_tested = false;
     let vectors = &vectors[..n * dims];
     normalise(vectors, dims, &mut ws.unit[..n * dims]);
     if n < dims {
@@ -264,10 +275,10 @@ fn solve(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict
     ws.capped |= c1;
     let infeasible = -tab[phase1 * width + rhs] > FEASIBILITY_TOL;
     let artificial_basic = ws.basis[..dims].iter().any(|&b| b >= n);
-    if (infeasible || artificial_basic) && rank(&ws.unit[..n * dims], dims, n, &mut ws.elim[..n * dims]) < dims {
-        ws.evidence.set(EvidenceKind::Tolerance, n);
+    if (infeasible || artificial_basic) && rank_deficient(dims, n, ws) {
         return Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance);
     }
+    let tab = &ws.tableau[..(dims + 2) * width];
     if infeasible {
         // Phase-1 duals pi_i = 1 - d(artificial i): a direction separating 0 from the hull.
         duals(
@@ -295,6 +306,12 @@ fn solve(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict
     ws.capped |= c2;
     let margin = (1.0 + tab[phase2 * width + rhs]) * inv_n;
     let class = class_of_margin(margin);
+    // Only an interior verdict stands without the rank test (its basis, and its certificate,
+    // show p independent vectors); the others are the mirror's, degenerate first.
+    if class != Class::Interior && !ws.rank_tested && rank_deficient(dims, n, ws) {
+        return Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance);
+    }
+    let tab = &ws.tableau[..(dims + 2) * width];
     match class {
         Class::Interior => record_vertex(ws, dims, n, margin),
         Class::Outside => {
@@ -314,6 +331,17 @@ fn solve(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict
         }
     }
     Verdict::new(class, margin, Certainty::Unchecked)
+}
+
+/// The rank elimination of the mirror: whether the unit vectors span less than R^p (then the
+/// evidence is a tolerance verdict's).
+fn rank_deficient(dims: usize, n: usize, ws: &mut Workspace) -> bool {
+    ws.rank_tested = true;
+    let deficient = rank(&ws.unit[..n * dims], dims, n, &mut ws.elim[..n * dims]) < dims;
+    if deficient {
+        ws.evidence.set(EvidenceKind::Tolerance, n);
+    }
+    deficient
 }
 
 /// Records the current vertex (basis, basic mu, t) as the evidence of `interior`.
