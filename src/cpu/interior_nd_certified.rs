@@ -26,8 +26,8 @@
 
 use super::certificate::{CertScratch, equal_level_direction, proves_interior, separates};
 use super::interior_nd::{
-    FEASIBILITY_TOL, INPUT_GRID, InteriorNdParams, MARGIN_TOL, PIVOT_CAP_FACTOR, PIVOT_TOL, class_of_margin, normalise,
-    pivot, rank, setup_tableau, simplex,
+    COST_TOL, DEGENERATE_STEP, DEGENERATE_STREAK, FEASIBILITY_TOL, INPUT_GRID, InteriorNdParams, MARGIN_TOL,
+    PIVOT_CAP_FACTOR, PIVOT_TOL, class_of_margin, normalise, rank, setup_tableau,
 };
 use crate::class::{Class, Hull};
 use rayon::prelude::*;
@@ -407,6 +407,79 @@ fn duals(unit: &[f64], dims: usize, n: usize, pi: impl Fn(usize) -> f64, y: &mut
         mean *= inv_n;
         let sign = if mean > 0.0 { -1.0 } else { 1.0 };
         y[i] = sign * pi(i);
+    }
+}
+
+/// The mirror's simplex (`cpu::interior_nd`, same rules, same bits) with its row updates in
+/// the CPU's widest vector unit (`cpu::simd`): minimises the objective in row `obj` over the
+/// first `cols` columns; returns the pivots taken and whether the cap stopped it.
+#[allow(clippy::too_many_arguments)]
+fn simplex(
+    tab: &mut [f64],
+    pivot_row: &mut [f64],
+    basis: &mut [usize],
+    rows: usize,
+    width: usize,
+    obj: usize,
+    cols: usize,
+    cap: usize,
+) -> (usize, bool) {
+    let rhs = width - 1;
+    let mut streak = 0;
+    for taken in 0..cap {
+        let bland = streak >= DEGENERATE_STREAK;
+        let mut col = usize::MAX;
+        let mut best = -COST_TOL;
+        for (j, &d) in tab[obj * width..obj * width + cols].iter().enumerate() {
+            if d < best {
+                col = j;
+                if bland {
+                    break;
+                }
+                best = d;
+            }
+        }
+        if col == usize::MAX {
+            return (taken, false);
+        }
+        // Ratio test; ties go to the smallest basic index (Bland's leaving rule).
+        let mut row = usize::MAX;
+        let mut best_ratio = f64::INFINITY;
+        for i in 0..rows {
+            let a = tab[i * width + col];
+            if a > PIVOT_TOL {
+                let ratio = (tab[i * width + rhs] / a).max(0.0);
+                if ratio < best_ratio || (ratio == best_ratio && basis[i] < basis[row]) {
+                    best_ratio = ratio;
+                    row = i;
+                }
+            }
+        }
+        if row == usize::MAX {
+            return (taken, false);
+        }
+        streak = if best_ratio <= DEGENERATE_STEP { streak + 1 } else { 0 };
+        pivot(tab, pivot_row, rows + 2, width, row, col);
+        basis[row] = col;
+    }
+    (cap, true)
+}
+
+/// The mirror's Gauss-Jordan pivot on (`r`, `c`) over all `rows_total` rows.
+fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    let inv = 1.0 / tab[r * width + c];
+    let pivot_row = &mut pivot_row[..width];
+    for (p, t) in pivot_row.iter_mut().zip(&mut tab[r * width..(r + 1) * width]) {
+        *p = *t * inv;
+        *t = *p;
+    }
+    tab[r * width + c] = 1.0;
+    for (i, row) in tab[..rows_total * width].chunks_exact_mut(width).enumerate() {
+        let f = row[c];
+        if i != r && f != 0.0 {
+            super::simd::row_update(row, f, pivot_row);
+            row[c] = 0.0;
+        }
     }
 }
 

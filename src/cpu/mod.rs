@@ -5,3 +5,4 @@ pub mod certificate;
 pub mod interior2d;
 pub mod interior_nd;
 pub mod interior_nd_certified;
+pub mod simd;
