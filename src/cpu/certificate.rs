@@ -87,16 +87,21 @@ pub fn proves_interior(
         return false;
     }
     s.prepare(dims);
-    // The residual r = V w and its rigorous bound rho >= ||r||_inf.
+    // The residual r = V w and its rigorous bound rho >= ||r||_inf (sums in the vectors'
+    // order, row by row: r in `column`, the absolute sums in `inverse`'s first row).
+    let (r, abs) = (&mut s.column[..dims], &mut s.inverse[..dims]);
+    r.fill(0.0);
+    abs.fill(0.0);
+    for (j, v) in vectors[..n * dims].chunks_exact(dims).enumerate() {
+        for i in 0..dims {
+            let x = w[j] * v[i];
+            r[i] += x;
+            abs[i] += x.abs();
+        }
+    }
     let mut rho: f64 = 0.0;
     for i in 0..dims {
-        let (mut r, mut abs) = (0.0, 0.0);
-        for j in 0..n {
-            let x = w[j] * vectors[j * dims + i];
-            r += x;
-            abs += x.abs();
-        }
-        rho = rho.max(r.abs() + gamma(n) * up(abs, n));
+        rho = rho.max(r[i].abs() + gamma(n) * up(abs[i], n));
     }
     let rho = up(rho, 2);
     for (k, &j) in basic.iter().enumerate() {

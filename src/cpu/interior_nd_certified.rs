@@ -177,7 +177,7 @@ fn grow(v: &mut Vec<f64>, len: usize) {
 pub fn classify(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, check: bool, ws: &mut Workspace) -> Verdict {
     let mut v = classify_unchecked(vectors, dims, n, mode, ws);
     if check {
-        v.certainty = verify(vectors, dims, &ws.evidence.clone(), ws);
+        v.certainty = verify_own(vectors, dims, ws);
         if v.certainty == Certainty::Uncertain && v.class == Class::Interior && !ws.rank_tested {
             // Unproven interior: the rank test the basis stood in for decides as the mirror.
             ws.rank_tested = true;
@@ -214,6 +214,14 @@ fn classify_unchecked(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, 
     solve(dims, n, mode, ws)
 }
 
+/// [`verify`] on the workspace's own evidence (taken out and put back: no copy).
+fn verify_own(vectors: &[f64], dims: usize, ws: &mut Workspace) -> Certainty {
+    let evidence = std::mem::take(&mut ws.evidence);
+    let certainty = verify(vectors, dims, &evidence, ws);
+    ws.evidence = evidence;
+    certainty
+}
+
 /// Checks `evidence` (recorded by a classification of the first `evidence.n` of `vectors`).
 pub fn verify(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Workspace) -> Certainty {
     let n = evidence.n;
@@ -227,7 +235,7 @@ pub fn verify(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Worksp
         }
         EvidenceKind::Outside => separates(vectors, dims, n, &evidence.values[..dims]),
         EvidenceKind::Interior => {
-            ws.prepare(dims, n);
+            grow(&mut ws.weights, n);
             let w = &mut ws.weights[..n];
             w.fill(evidence.t);
             for i in 0..dims {
@@ -522,7 +530,7 @@ pub fn first_controllable(
     let lo = lo.max(dims as u32 + 1);
     if lo > hi || !hull.counts(top.class) {
         if check {
-            top.certainty = verify(vectors, dims, &ws.evidence.clone(), ws);
+            top.certainty = verify_own(vectors, dims, ws);
         }
         let uncertain = if top.certainty == Certainty::Uncertain {
             (hi, hi + 1)
