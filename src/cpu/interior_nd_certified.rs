@@ -19,10 +19,13 @@
 //!    count it apart. `boundary` (|t*| within the band) and `degenerate` (rank below p by the
 //!    elimination's tolerance) are tolerance verdicts by definition ([`Certainty::Tolerance`]).
 //!
-//! The verdicts are the mirror's wherever phase 2 is not needed to decide them, and otherwise
-//! the same computation; only the skipped rank test (a set the elimination calls rank-deficient
-//! but the simplex finds a full basis in, pivots between `PIVOT_TOL` and `RANK_REL_TOL`) can
-//! differ.
+//! The class is the LP's whether or not it is checked (the certificate only labels it). It is
+//! the mirror's except where the skipped rank test would have said `degenerate`: a set whose
+//! elimination pivots fall below `RANK_REL_TOL` but whose simplex reaches an interior vertex on
+//! a full basis is `interior` here, either certified (then the mirror's `degenerate` was the
+//! tolerance's artefact: the vectors as given do span R^p positively) or uncertain (the
+//! ill-conditioned band, p = 60 with N = 61..64 or so). Every other verdict runs the rank test
+//! as the mirror does, first.
 
 use super::certificate::{CertScratch, equal_level_direction, proves_interior, separates};
 use super::interior_nd::{
@@ -177,15 +180,8 @@ fn grow(v: &mut Vec<f64>, len: usize) {
 pub fn classify(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, check: bool, ws: &mut Workspace) -> Verdict {
     let mut v = classify_unchecked(vectors, dims, n, mode, ws);
     if check {
+        // The class is the LP's either way: the certificate only says whether it is proven.
         v.certainty = verify_own(vectors, dims, ws);
-        if v.certainty == Certainty::Uncertain && v.class == Class::Interior && !ws.rank_tested {
-            // Unproven interior: the rank test the basis stood in for decides as the mirror.
-            ws.rank_tested = true;
-            if rank(&ws.unit[..n * dims], dims, n, &mut ws.elim[..n * dims]) < dims {
-                ws.evidence.set(EvidenceKind::Tolerance, n);
-                return Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance);
-            }
-        }
     }
     v
 }
