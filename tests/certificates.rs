@@ -144,8 +144,7 @@ fn the_ill_conditioned_band_is_uncertain_and_counted() {
         let got = classify(&v, 60, 600, MarginMode::Verdict, true, &mut ws);
         assert_eq!((got.class, got.certainty), (Class::Interior, Certainty::Certified));
     }
-    // The same samples through the sweep (direct, N = 61..63): counted per N, and the
-    // threshold search certifies by monotonicity what a single N cannot.
+    // The same samples through the sweep (direct, N = 61..63): counted per N.
     let spec = SweepSpec {
         particles: (60, 60),
         modes: (61, 63),
@@ -163,11 +162,35 @@ fn the_ill_conditioned_band_is_uncertain_and_counted() {
     let direct = run_sweep(&Backend::Cpu, &spec, (0, 40), Method::Direct, &|_| {}).unwrap();
     let counted: u64 = direct.iter().map(|c| c.uncertain.unwrap()).sum();
     assert_eq!(counted as usize, uncertain, "{direct:?}");
-    let search = run_sweep(&Backend::Cpu, &spec, (0, 40), Method::Threshold, &|_| {}).unwrap();
-    for (d, s) in direct.iter().zip(&search) {
-        assert_eq!(d.controllable, s.controllable);
-        assert!(s.uncertain.unwrap() <= d.uncertain.unwrap(), "{d:?} {s:?}");
+}
+
+#[test]
+fn certified_verdicts_never_contradict_the_threshold_search() {
+    // Per sample over N = 61..72: the search's threshold and its uncertain span against the
+    // checked verdict at every N. Outside the span the search decides every N (by
+    // monotonicity from its two certified sides); no certified verdict may say otherwise, and
+    // inside the span the search claims nothing.
+    let (lo, hi) = (61u32, 72u32);
+    let mut ws = Workspace::new();
+    let mut keep = SearchScratch::default();
+    let (mut spans, mut certified) = (0, 0);
+    for v in band(hi as usize, 30) {
+        let s = first_controllable(&v, 60, (lo, hi), Hull::Strict, true, &mut ws, &mut keep);
+        spans += (s.uncertain.0 < s.uncertain.1) as usize;
+        for n in lo..=hi {
+            if (s.uncertain.0..s.uncertain.1).contains(&n) {
+                continue;
+            }
+            let claimed = s.first.is_some_and(|f| n >= f);
+            let got = classify(&v, 60, n as usize, MarginMode::Verdict, true, &mut ws);
+            if got.certainty == Certainty::Certified {
+                certified += 1;
+                assert_eq!(got.class == Class::Interior, claimed, "N = {n}: {s:?} {got:?}");
+            }
+        }
     }
+    assert!(certified > 100, "only {certified} certified verdicts");
+    assert!(spans > 0, "no sample with an uncertain span");
 }
 
 #[test]

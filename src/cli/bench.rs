@@ -633,7 +633,10 @@ fn run_lp_peer(args: &BenchArgs) -> Result<Vec<LpPeerRow>, AppError> {
                 String::from_utf8_lossy(&run.stderr).lines().last().unwrap_or("")
             )));
         }
-        let v: serde_json::Value = serde_json::from_slice(&run.stdout)
+        // HiGHS prints its banner on stdout too: the result is the last line.
+        let stdout = String::from_utf8_lossy(&run.stdout);
+        let line = stdout.lines().rev().find(|l| l.starts_with('{')).unwrap_or("");
+        let v: serde_json::Value = serde_json::from_str(line)
             .map_err(|e| AppError::Failed(format!("--lp-peer-path: unreadable output: {e}")))?;
         out.push(LpPeerRow {
             workload,
