@@ -469,8 +469,22 @@ fn simplex(
     (cap, true)
 }
 
-/// The mirror's Gauss-Jordan pivot on (`r`, `c`) over all `rows_total` rows.
+/// Rows at least this wide get the wide vector units; shorter ones the portable loop, inlined
+/// (a call per row costs more than it saves there).
+const WIDE_ROW: usize = 64;
+
+/// The mirror's Gauss-Jordan pivot on (`r`, `c`) over all `rows_total` rows, compiled for the
+/// CPU's widest vector unit where the rows are long (`cpu::simd`; the same bits either way).
 fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    if width >= WIDE_ROW {
+        super::simd::widest(|| pivot_body(tab, pivot_row, rows_total, width, r, c));
+    } else {
+        pivot_body(tab, pivot_row, rows_total, width, r, c);
+    }
+}
+
+#[inline(always)]
+fn pivot_body(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     let inv = 1.0 / tab[r * width + c];
     let pivot_row = &mut pivot_row[..width];
     for (p, t) in pivot_row.iter_mut().zip(&mut tab[r * width..(r + 1) * width]) {
@@ -506,6 +520,7 @@ pub struct Search {
 pub struct SearchScratch {
     above: Evidence,
     below: Evidence,
+    walk: Evidence,
 }
 
 /// The smallest N in `lo..=hi` whose first N vectors count under `hull`, by binary search
@@ -563,20 +578,21 @@ pub fn first_controllable(
     // The smallest N >= first with a decided verdict, and the largest N < first (the
     // dimension bound decides N < lo exactly).
     let mut upper = first;
-    let mut evidence = keep.above.clone();
-    let mut decided = verify(vectors, dims, &evidence, ws);
+    let evidence = &mut keep.walk;
+    evidence.clone_from(&keep.above);
+    let mut decided = verify(vectors, dims, evidence, ws);
     while decided == Certainty::Uncertain && upper < hi {
         upper += 1;
         probe(ws, upper);
         evidence.clone_from(&ws.evidence);
-        decided = verify(vectors, dims, &evidence, ws);
+        decided = verify(vectors, dims, evidence, ws);
     }
     if decided == Certainty::Uncertain {
         upper = hi + 1;
     }
     let mut lower = first - 1;
     evidence.clone_from(&keep.below);
-    while lower >= lo && verify(vectors, dims, &evidence, ws) == Certainty::Uncertain {
+    while lower >= lo && verify(vectors, dims, evidence, ws) == Certainty::Uncertain {
         lower -= 1;
         if lower >= lo {
             probe(ws, lower);
