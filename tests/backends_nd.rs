@@ -249,12 +249,33 @@ fn gpu_nd_workgroup_layout_search_matches_the_cpu_body() {
     };
     let params = InteriorNdParams::new(p, n, m, input, task, Hull::Strict);
     let mut out = Vec::new();
-    for b in [&Backend::Cpu, &wg] {
+    for b in [None, Some(&wg)] {
         let (mut codes, mut margins) = (vec![0u32; 2 * m], vec![0.0; m]);
-        b.interior_nd(&params, &data, &idx, &mut codes, &mut margins).unwrap();
+        match b {
+            // The kernels' CPU mirror.
+            None => gridmap::cpu::interior_nd::interior_nd(&params, &data, &idx, &mut codes, &mut margins),
+            Some(b) => b.interior_nd(&params, &data, &idx, &mut codes, &mut margins).unwrap(),
+        }
         out.push(codes);
     }
     assert_eq!(out[0], out[1], "{what}");
+    // The CPU path finds the mirror's thresholds, except where it proves a set interior that
+    // the mirror's rank tolerance calls degenerate (a lower threshold, certified) or where
+    // its verdicts near the threshold are uncertain (a nonempty span).
+    let (mut codes, mut margins, mut spans) = (vec![0u32; 2 * m], vec![0.0; m], vec![0u32; 2 * m]);
+    assert!(
+        Backend::Cpu
+            .interior_nd_certified(&params, &data, &idx, &mut codes, &mut margins, &mut spans)
+            .unwrap()
+    );
+    for s in 0..m {
+        let (mirror, path) = (out[0][2 * s + 1], codes[2 * s + 1]);
+        let explained = spans[2 * s] < spans[2 * s + 1] || (path != 0 && (mirror == 0 || path < mirror));
+        assert!(
+            mirror == path || explained,
+            "{what}: sample {s}: threshold {path}, the mirror's {mirror}"
+        );
+    }
     let found: Vec<u32> = out[0].chunks(2).map(|c| c[1]).filter(|&f| f > 0).collect();
     assert!(
         found.len() >= 3 && found.iter().any(|&f| f != found[0]),

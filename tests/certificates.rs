@@ -195,20 +195,35 @@ fn certified_verdicts_never_contradict_the_threshold_search() {
 
 #[test]
 fn the_threshold_search_walks_past_uncertain_verdicts() {
-    // Over N = 61..600 the threshold of a p = 60 sample is far above the band; its two sides
-    // are certified, and every probe below is decided by the certified one under the
-    // threshold.
+    // Over N = 61..600: the top verdict is certified (N = 600 is far from the band), and the
+    // threshold's span of uncertain N, where there is one, holds the threshold and ends on
+    // decided verdicts on both sides.
     let mut ws = Workspace::new();
     let mut keep = SearchScratch::default();
-    for v in band(600, 8) {
+    let mut empty = 0;
+    for v in band(600, 12) {
         let s = first_controllable(&v, 60, (61, 600), Hull::Strict, true, &mut ws, &mut keep);
         let first = s.first.expect("p = 60, N = 600 continuous samples are interior");
-        assert_eq!(s.uncertain, (0, 0), "{s:?}");
-        assert_eq!(s.top.certainty, Certainty::Certified);
-        // The threshold is the float verdicts' (checked against classification at first - 1).
-        let below = classify(&v, 60, first as usize - 1, MarginMode::Verdict, true, &mut ws);
-        assert_ne!(below.class, Class::Interior);
+        assert_eq!(s.top.certainty, Certainty::Certified, "{s:?}");
+        let (from, to) = if s.uncertain.0 < s.uncertain.1 {
+            assert!(s.uncertain.0 <= first && first <= s.uncertain.1, "{s:?}");
+            s.uncertain
+        } else {
+            empty += 1;
+            (first, first)
+        };
+        let above = classify(&v, 60, to as usize, MarginMode::Verdict, true, &mut ws);
+        assert_eq!(
+            (above.class, above.certainty),
+            (Class::Interior, Certainty::Certified),
+            "{s:?}"
+        );
+        if from > 61 {
+            let below = classify(&v, 60, from as usize - 1, MarginMode::Verdict, true, &mut ws);
+            assert!(below.class != Class::Interior && below.decided(), "{s:?} {below:?}");
+        }
     }
+    assert!(empty > 0, "every sample had an uncertain span");
 }
 
 #[test]

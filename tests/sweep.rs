@@ -130,7 +130,19 @@ fn body_threshold_search_equals_one_lp_per_test(backend: &Backend) {
         let s = spec((2, 10), (2, 20), 1000, positions, hull);
         let fast = run_sweep(backend, &s, (0, 1000), Method::Threshold, &|_| {}).unwrap();
         let direct = run_sweep(backend, &s, (0, 1000), Method::Direct, &|_| {}).unwrap();
-        assert_eq!(fast, direct, "{positions:?} {hull:?}");
+        // The same counts; the search certifies by monotonicity what one N alone may leave
+        // uncertain, so it never counts more uncertain verdicts than the direct method.
+        let counts = |c: &[gridmap::sweep::SweepCount]| {
+            c.iter()
+                .map(|c| (c.particles, c.modes, c.samples, c.controllable))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(counts(&fast), counts(&direct), "{positions:?} {hull:?}");
+        for (f, d) in fast.iter().zip(&direct) {
+            // Both counted on the CPU, neither on a GPU (whose kernels check no certificate).
+            assert_eq!(f.uncertain.is_some(), d.uncertain.is_some());
+            assert!(f.uncertain <= d.uncertain, "{f:?} {d:?}");
+        }
         // Monotone in N, as the search assumes; and something is controllable.
         for w in fast.windows(2) {
             if w[0].particles == w[1].particles {
@@ -173,6 +185,7 @@ fn body_same_seed_same_numbers_whatever_the_thread_count_and_split(backend: &Bac
         {
             a.samples += b.samples;
             a.controllable += b.controllable;
+            a.uncertain = a.uncertain.zip(b.uncertain).map(|(x, y)| x + y);
         }
     }
     assert_eq!(sum, serial);

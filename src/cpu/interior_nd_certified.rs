@@ -469,35 +469,17 @@ fn simplex(
     (cap, true)
 }
 
-/// Rows at least this wide get the wide vector units; shorter ones the portable loop, inlined
-/// (a call per row costs more than it saves there).
+/// Rows at least this wide get the wide vector units; shorter ones the portable pivot,
+/// inlined (the dispatch costs more than it saves there).
 const WIDE_ROW: usize = 64;
 
 /// The mirror's Gauss-Jordan pivot on (`r`, `c`) over all `rows_total` rows, compiled for the
 /// CPU's widest vector unit where the rows are long (`cpu::simd`; the same bits either way).
 fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     if width >= WIDE_ROW {
-        super::simd::widest(|| pivot_body(tab, pivot_row, rows_total, width, r, c));
+        super::simd::pivot(tab, pivot_row, rows_total, width, r, c);
     } else {
-        pivot_body(tab, pivot_row, rows_total, width, r, c);
-    }
-}
-
-#[inline(always)]
-fn pivot_body(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
-    let inv = 1.0 / tab[r * width + c];
-    let pivot_row = &mut pivot_row[..width];
-    for (p, t) in pivot_row.iter_mut().zip(&mut tab[r * width..(r + 1) * width]) {
-        *p = *t * inv;
-        *t = *p;
-    }
-    tab[r * width + c] = 1.0;
-    for (i, row) in tab[..rows_total * width].chunks_exact_mut(width).enumerate() {
-        let f = row[c];
-        if i != r && f != 0.0 {
-            super::simd::row_update(row, f, pivot_row);
-            row[c] = 0.0;
-        }
+        super::simd::pivot_portable(tab, pivot_row, rows_total, width, r, c);
     }
 }
 

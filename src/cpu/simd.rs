@@ -1,45 +1,55 @@
-//! Code of the CPU path compiled for the widest vector unit the CPU has, chosen at run time
-//! (AVX-512F, AVX2, else the portable build), for the simplex's row updates. The row update is
-//! a loop of separate multiplies and subtractions, which Rust does not fuse into FMAs, so
-//! every width gives the portable loop's bits; a test checks it.
+//! The CPU path's Gauss-Jordan pivot compiled for the widest vector unit the CPU has, chosen at
+//! run time (AVX-512F, AVX2, else the portable build). Its row update is a loop of separate
+//! multiplies and subtractions, which Rust does not fuse into FMAs, so every width gives the
+//! portable build's bits; a test checks it.
 
-/// Runs `body` compiled for the widest vector unit the CPU has: the closure is inlined into a
-/// function built with AVX-512F or AVX2 enabled, chosen at run time, or runs as it is.
-#[inline(always)]
-pub fn widest<R>(body: impl FnOnce() -> R) -> R {
+/// The pivot of `cpu::interior_nd` (the mirror's, same operations in the same order) on
+/// (`r`, `c`) over the first `rows_total` rows of `width` of `tab`.
+pub fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has AVX-512F (checked just above).
-            return unsafe { with_avx512(body) };
+            return unsafe { pivot_avx512(tab, pivot_row, rows_total, width, r, c) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { with_avx2(body) };
+            return unsafe { pivot_avx2(tab, pivot_row, rows_total, width, r, c) };
         }
     }
-    body()
+    pivot_portable(tab, pivot_row, rows_total, width, r, c);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-#[inline]
-unsafe fn with_avx512<R>(body: impl FnOnce() -> R) -> R {
-    body()
+unsafe fn pivot_avx512(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    pivot_portable(tab, pivot_row, rows_total, width, r, c);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn with_avx2<R>(body: impl FnOnce() -> R) -> R {
-    body()
+unsafe fn pivot_avx2(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    pivot_portable(tab, pivot_row, rows_total, width, r, c);
 }
 
-/// `dst[k] -= f * src[k]` for every k (inlined into its caller, and so into `widest`'s).
+/// The portable build (inlined into the wide ones, which compile it for their unit).
 #[inline(always)]
-pub fn row_update(dst: &mut [f64], f: f64, src: &[f64]) {
-    for (d, s) in dst.iter_mut().zip(src) {
-        *d -= f * *s;
+pub fn pivot_portable(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    let inv = 1.0 / tab[r * width + c];
+    let pivot_row = &mut pivot_row[..width];
+    for (p, t) in pivot_row.iter_mut().zip(&mut tab[r * width..(r + 1) * width]) {
+        *p = *t * inv;
+        *t = *p;
+    }
+    tab[r * width + c] = 1.0;
+    for (i, row) in tab[..rows_total * width].chunks_exact_mut(width).enumerate() {
+        let f = row[c];
+        if i != r && f != 0.0 {
+            for (d, s) in row.iter_mut().zip(&*pivot_row) {
+                *d -= f * *s;
+            }
+            row[c] = 0.0;
+        }
     }
 }
 
@@ -49,31 +59,42 @@ mod tests {
 
     #[test]
     fn every_width_gives_the_portable_bits() {
-        let src: Vec<f64> = (0..1003).map(|k| ((k * 7919) % 1000) as f64 / 997.0 - 0.4).collect();
-        let start: Vec<f64> = (0..1003).map(|k| ((k * 104729) % 1000) as f64 / 991.0 - 0.6).collect();
-        let f = 0.123456789012345;
-        let mut want = start.clone();
-        row_update(&mut want, f, &src);
-        let mut got = start.clone();
-        widest(|| row_update(&mut got, f, &src));
-        assert_eq!(got, want);
+        let (rows, width) = (13, 257);
+        let start: Vec<f64> = (0..rows * width)
+            .map(|k| ((k * 104729) % 1000) as f64 / 991.0 - 0.6)
+            .collect();
+        let run = |f: &dyn Fn(&mut [f64], &mut [f64])| {
+            let mut tab = start.clone();
+            let mut row = vec![0.0; width];
+            f(&mut tab, &mut row);
+            tab
+        };
+        let want = run(&|t, p| pivot_portable(t, p, rows, width, 3, 17));
+        assert_eq!(run(&|t, p| pivot(t, p, rows, width, 3, 17)), want);
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx2") {
-                let mut got = start.clone();
                 // SAFETY: the CPU has AVX2 (checked just above).
-                unsafe { with_avx2(|| row_update(&mut got, f, &src)) };
-                assert_eq!(got, want);
+                assert_eq!(run(&|t, p| unsafe { pivot_avx2(t, p, rows, width, 3, 17) }), want);
             }
             if std::arch::is_x86_feature_detected!("avx512f") {
-                let mut got = start.clone();
                 // SAFETY: the CPU has AVX-512F (checked just above).
-                unsafe { with_avx512(|| row_update(&mut got, f, &src)) };
-                assert_eq!(got, want);
+                assert_eq!(run(&|t, p| unsafe { pivot_avx512(t, p, rows, width, 3, 17) }), want);
             }
         }
-        // The comparison sees a difference: fused multiply-adds do not give these bits.
-        let fused: Vec<f64> = start.iter().zip(&src).map(|(d, s)| (-f).mul_add(*s, *d)).collect();
+        // The comparison sees a difference: the same pivot with fused multiply-adds.
+        let fused = run(&|t, p| {
+            let inv = 1.0 / t[3 * width + 17];
+            for k in 0..width {
+                p[k] = t[3 * width + k] * inv;
+            }
+            for i in (0..rows).filter(|&i| i != 3) {
+                let f = t[i * width + 17];
+                for k in 0..width {
+                    t[i * width + k] = (-f).mul_add(p[k], t[i * width + k]);
+                }
+            }
+        });
         assert_ne!(fused, want);
     }
 }
