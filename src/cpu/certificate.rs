@@ -13,7 +13,7 @@
 //! Error bounds follow Higham, "Accuracy and Stability of Numerical Algorithms", ch. 3: a
 //! dot product of length k computed in floating point is within `gamma(k) sum |x_i y_i|` of
 //! the exact one, `gamma(k) = k u / (1 - k u)`, u = 2^-53. Every bound computed here is
-//! itself rounded, so each is inflated by a further `1 + gamma(k + 2)` ([`up`]).
+//! itself rounded, so each is inflated by a further `1 + gamma(k + 2)`.
 
 /// The unit roundoff of f64.
 const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
@@ -83,7 +83,7 @@ pub fn proves_interior(
     basic: &[usize],
     s: &mut CertScratch,
 ) -> bool {
-    if w[..n].iter().any(|&x| !(x > 0.0)) || basic.len() != dims {
+    if w[..n].iter().any(|&x| x.is_nan() || x <= 0.0) || basic.len() != dims {
         return false;
     }
     s.prepare(dims);
@@ -177,7 +177,7 @@ fn factor_inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
     let beta = up(u_norm * l_norm, 1);
     let f_norm = up(gamma(p) * f_norm, 1);
     let product = up(beta * f_norm, 1);
-    if !(product < 1.0) || !beta.is_finite() {
+    if product.is_nan() || product >= 1.0 || !beta.is_finite() {
         return None;
     }
     Some(up(beta / ((1.0 - product) * (1.0 - gamma(2))), 1))
@@ -216,7 +216,7 @@ fn inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
         x_norm = x_norm.max(xi.iter().map(|x| x.abs()).sum::<f64>());
     }
     let x_norm = up(x_norm, p);
-    if !(alpha < 1.0) {
+    if alpha.is_nan() || alpha >= 1.0 {
         return None;
     }
     // 1 - alpha rounded down, the quotient up.
