@@ -1,0 +1,100 @@
+//! The CPU path's Gauss-Jordan pivot compiled for the widest vector unit the CPU has, chosen at
+//! run time (AVX-512F, AVX2, else the portable build). Its row update is a loop of separate
+//! multiplies and subtractions, which Rust does not fuse into FMAs, so every width gives the
+//! portable build's bits; a test checks it.
+
+/// The pivot of `cpu::interior_nd` (the mirror's, same operations in the same order) on
+/// (`r`, `c`) over the first `rows_total` rows of `width` of `tab`.
+pub fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked just above).
+            return unsafe { pivot_avx512(tab, pivot_row, rows_total, width, r, c) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { pivot_avx2(tab, pivot_row, rows_total, width, r, c) };
+        }
+    }
+    pivot_portable(tab, pivot_row, rows_total, width, r, c);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn pivot_avx512(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    pivot_portable(tab, pivot_row, rows_total, width, r, c);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pivot_avx2(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    pivot_portable(tab, pivot_row, rows_total, width, r, c);
+}
+
+/// The portable build (inlined into the wide ones, which compile it for their unit).
+#[inline(always)]
+pub fn pivot_portable(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    let inv = 1.0 / tab[r * width + c];
+    let pivot_row = &mut pivot_row[..width];
+    for (p, t) in pivot_row.iter_mut().zip(&mut tab[r * width..(r + 1) * width]) {
+        *p = *t * inv;
+        *t = *p;
+    }
+    tab[r * width + c] = 1.0;
+    for (i, row) in tab[..rows_total * width].chunks_exact_mut(width).enumerate() {
+        let f = row[c];
+        if i != r && f != 0.0 {
+            for (d, s) in row.iter_mut().zip(&*pivot_row) {
+                *d -= f * *s;
+            }
+            row[c] = 0.0;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_width_gives_the_portable_bits() {
+        let (rows, width) = (13, 257);
+        let start: Vec<f64> = (0..rows * width)
+            .map(|k| ((k * 104729) % 1000) as f64 / 991.0 - 0.6)
+            .collect();
+        let run = |f: &dyn Fn(&mut [f64], &mut [f64])| {
+            let mut tab = start.clone();
+            let mut row = vec![0.0; width];
+            f(&mut tab, &mut row);
+            tab
+        };
+        let want = run(&|t, p| pivot_portable(t, p, rows, width, 3, 17));
+        assert_eq!(run(&|t, p| pivot(t, p, rows, width, 3, 17)), want);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                assert_eq!(run(&|t, p| unsafe { pivot_avx2(t, p, rows, width, 3, 17) }), want);
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above).
+                assert_eq!(run(&|t, p| unsafe { pivot_avx512(t, p, rows, width, 3, 17) }), want);
+            }
+        }
+        // The comparison sees a difference: the same pivot with fused multiply-adds.
+        let fused = run(&|t, p| {
+            let inv = 1.0 / t[3 * width + 17];
+            for k in 0..width {
+                p[k] = t[3 * width + k] * inv;
+            }
+            for i in (0..rows).filter(|&i| i != 3) {
+                let f = t[i * width + 17];
+                for k in 0..width {
+                    t[i * width + k] = (-f).mul_add(p[k], t[i * width + k]);
+                }
+            }
+        });
+        assert_ne!(fused, want);
+    }
+}
