@@ -290,7 +290,10 @@ fn a_run_killed_mid_write_leaves_the_old_file() {
             // preflight check, which has the same name and is removed at once, and the freeze
             // came before the write began (the old table, untouched). Either way nothing is lost.
             let lines = fs::read_to_string(&csv).unwrap().lines().count();
-            assert!(lines == 1 + 1999 * 1999 || fs::read(&csv).unwrap() == b"old table\n", "{lines} lines");
+            assert!(
+                lines == 1 + 1999 * 1999 || fs::read(&csv).unwrap() == b"old table\n",
+                "{lines} lines"
+            );
             fs::write(&csv, b"old table\n").unwrap();
         }
     }
