@@ -63,10 +63,10 @@ pub enum FieldGraphError {
 fn stable_sets(t: &Tabulated, k: u32, scales: &[f64]) -> Result<Vec<Vec<(f64, (f64, f64))>>, FieldError> {
     let p = t.profile(k)?;
     let (lo, hi) = p.range();
+    let zeros = p.zeros();
     Ok(scales
         .iter()
         .map(|&s| {
-            let zeros = p.zeros();
             let xs: Vec<(f64, bool)> = zeros.iter().map(|z| (z.x_um, s * z.slope_per_s < 0.0)).collect();
             (0..xs.len())
                 .filter(|&i| xs[i].1)
