@@ -44,6 +44,7 @@ pub mod region;
 pub mod reproduce;
 pub mod sampling;
 pub mod statistics;
+pub mod steer;
 pub mod sweep;
 pub mod trajectory;
 pub mod units;

@@ -56,8 +56,9 @@ pub enum Command {
     /// count N, the share of sampled states that are locally controllable, with 95 % Wilson
     /// score intervals. Shardable (--shard K/M, then `gridmap merge`).
     Sweep(SweepArgs),
-    /// Adds up the parts of a sharded sweep (`gridmap sweep --shard K/M -o part.json`) into
-    /// the result of the unsharded sweep.
+    /// Adds up the parts of a sharded sweep (`gridmap sweep --shard K/M -o part.json`) or of a
+    /// sharded steering study (`gridmap steer --trials K --shard K/M -o part.json`) into the
+    /// result of the unsharded run.
     Merge(MergeArgs),
     /// Checks the n-dimensional test against Wendel's theorem: the share of N Gaussian vectors
     /// in R^P that positively span, measured, with its Wilson interval and the exact value.
@@ -78,6 +79,17 @@ pub enum Command {
     /// Control authority over the two-particle grid: the speed (um/s) mode mixing can give in
     /// the worst direction (0 where not locally controllable).
     Authority(AuthorityArgs),
+    /// Closed-loop steering, simulated: from --from to --to, a controller (lp: the fastest mix
+    /// of modes exactly toward the target; greedy: the single mode whose one-step prediction
+    /// lands nearest) picks what to play each --step, the plant moves (exact dynamics, with
+    /// Brownian motion and tracking noise if asked). With --trials K: the success rate S over
+    /// random start/target pairs beside the controllable share R, per (p, N) and policy.
+    Steer(SteerArgs),
+    /// A long-running controller for a lab's own tracking loop: one JSON request per tracked
+    /// frame ({"positions_um": [...], "targets_um": [...]}) on stdin or a TCP socket, one JSON
+    /// reply per line ({"mode": u, "weights": [...], "speed_um_s": ..., "margin": ...,
+    /// "controllable": ...}). Bad requests get {"error": "..."} and the controller keeps serving.
+    Controller(ControllerArgs),
     /// Measured or simulated mode fields (the input of --field): write the ideal model in the
     /// input format (`field export`), or plot a file's profiles and equilibria (`field show`).
     #[command(subcommand)]
@@ -382,9 +394,131 @@ pub struct SweepArgs {
     pub direct: bool,
 }
 
+/// What the controller believes and how it steers, shared by `steer` and `controller`.
+#[derive(Args, Debug, Clone)]
+pub struct ControlArgs {
+    /// The policy: lp (the fastest mix of modes moving the state exactly toward the target,
+    /// a linear program; where none exists, the single mode with the best angle to the
+    /// target) or greedy (the single mode whose exact one-step prediction lands nearest the
+    /// target). With --trials, a comma list runs each (lp,greedy).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "lp")]
+    pub policy: Vec<gridmap::steer::policy::Policy>,
+    /// Control step: the controller decides once per step (a tracked frame), s (or ms).
+    #[arg(long, value_name = "DURATION", default_value = "0.2s", value_parser = duration_arg)]
+    pub step: f64,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    #[command(flatten)]
+    pub field: FieldArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct SteerArgs {
+    /// Start state X1,X2,...: lengths (100um) or scaled coordinates in ]0,1[. One run; not
+    /// with --trials.
+    #[arg(long, value_name = "X1,X2,...", value_parser = position_list, allow_hyphen_values = true, required_unless_present = "trials", conflicts_with = "trials")]
+    pub from: Option<PositionList>,
+    /// Target state, as --from.
+    #[arg(long, value_name = "X1,X2,...", value_parser = position_list, allow_hyphen_values = true, required_unless_present = "trials", conflicts_with = "trials")]
+    pub to: Option<PositionList>,
+    /// Modes 1..N; with --trials a range FROM-TO (each N is a row of the study).
+    #[arg(long, value_name = "N|FROM-TO", default_value = "5", value_parser = mode_range)]
+    pub modes: (u32, u32),
+    #[command(flatten)]
+    pub control: ControlArgs,
+    /// How weights become motion. multiplex: one mode at a time, each --substep, chosen by a
+    /// duty-cycle accumulator (what a one-frequency source does); continuous: the weighted
+    /// average of the modes' velocities for the whole step (the limit of fast switching).
+    #[arg(long, value_enum, default_value_t = gridmap::steer::simulate::Mixing::Multiplex)]
+    pub mixing: gridmap::steer::simulate::Mixing,
+    /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen).
+    #[arg(long, value_name = "DURATION", default_value = "20ms", value_parser = duration_arg)]
+    pub substep: f64,
+    /// Reached when every particle is within this distance of its target.
+    #[arg(long, value_name = "LEN", default_value = "5um", value_parser = length_arg)]
+    pub tolerance: LengthArg,
+    /// Give up after this long (simulated time).
+    #[arg(long, value_name = "DURATION", default_value = "600s", value_parser = duration_arg)]
+    pub timeout: f64,
+    /// Brownian motion of the particles, D = k_B T / (6 pi eta a_i) (about 0.3 um per 0.2 s
+    /// for a 1 um particle in water).
+    #[arg(long, value_enum, default_value_t = OnOff::Off)]
+    pub brownian: OnOff,
+    /// Temperature of the fluid for the Brownian motion, K.
+    #[arg(long, value_name = "T", default_value = "298K", value_parser = temperature_arg)]
+    pub temperature: f64,
+    /// Standard deviation of the tracked positions the controller sees, per coordinate.
+    #[arg(long, value_name = "LEN", default_value = "0um", value_parser = length_arg)]
+    pub tracking_noise: LengthArg,
+    /// The plant's field, where it differs from the controller's (--field, or the ideal
+    /// modes): model error. Read like --field (units from its header, or --field-units).
+    #[arg(long, value_name = "FILE")]
+    pub plant_field: Option<PathBuf>,
+    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
+    pub seed: u64,
+    /// Run K trials per (p, N) and policy between random start/target pairs (trial k starts
+    /// at the sample k of `gridmap sweep`) and report the success rate S beside R.
+    #[arg(long, value_name = "K", value_parser = sample_count)]
+    pub trials: Option<u64>,
+    /// With --trials: particle counts p, a range FROM-TO or one count.
+    #[arg(long, value_name = "P|FROM-TO", default_value = "2", value_parser = particle_range, requires = "trials")]
+    pub particles: (u32, u32),
+    /// With --trials: where the starts lie (as `gridmap sweep --positions`).
+    #[arg(long, value_enum, default_value_t = Positions::Continuous, requires = "trials")]
+    pub positions: Positions,
+    /// With --trials: where the targets lie. same-side: uniform, then moved to the start's side
+    /// of every node common to all modes (for modes 1..N the channel's middle, which no
+    /// noise-free trajectory crosses); anywhere: uniform over the channel.
+    #[arg(long, value_enum, default_value_t = gridmap::steer::trials::Targets::SameSide, requires = "trials")]
+    pub targets: gridmap::steer::trials::Targets,
+    /// The grid of --positions grid and of the map under the path in the figure.
+    #[command(flatten)]
+    pub spacing: SpacingArg,
+    /// One run: the path over the local-controllability map as PNG (two particles), or the
+    /// coordinates against time (more). With --trials: S against R and against 1 - p/N; with
+    /// --shard, this part's counts as JSON (for `gridmap merge`).
+    #[arg(short, long, value_name = "PATH")]
+    pub output: Option<PathBuf>,
+    /// One run: one row per control step (time, positions, modes played, weights, margin).
+    /// With --trials: one row per (p, N, policy).
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+    /// With --trials: run only the K-th of M disjoint parts of the trials and write it to -o.
+    #[arg(long, value_name = "K/M", value_parser = shard, requires_all = ["output", "trials"])]
+    pub shard: Option<(u64, u64)>,
+    /// Print one JSON object instead of the text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Args, Debug)]
+pub struct ControllerArgs {
+    /// Modes 1..N the controller may play (a request may ask for fewer with "modes").
+    #[arg(long, value_name = "N", default_value = "5", value_parser = mode_count, allow_hyphen_values = true)]
+    pub modes: u32,
+    /// Number of particles the field's physics describes (their radii: --radii).
+    #[arg(long, value_name = "P", default_value = "2", value_parser = particle_count)]
+    pub particles: u32,
+    #[command(flatten)]
+    pub control: ControlArgs,
+    /// Serve JSON lines on a TCP socket at ADDRESS (e.g. 127.0.0.1:7878) instead of stdin and
+    /// stdout, one client at a time.
+    #[arg(long, value_name = "ADDRESS")]
+    pub listen: Option<String>,
+    /// With --listen: stop after this many connections (default: serve until killed).
+    #[arg(long, value_name = "K")]
+    pub connections: Option<u64>,
+}
+
 #[derive(Args, Debug)]
 pub struct MergeArgs {
-    /// The part files written by `gridmap sweep --shard K/M -o PART`.
+    /// The part files written by `gridmap sweep --shard K/M -o PART` (or `gridmap steer --trials`).
     #[arg(value_name = "PARTS", required = true)]
     pub parts: Vec<PathBuf>,
     /// Where to write the merged result (JSON, the records of `gridmap sweep --json`).
@@ -495,6 +629,33 @@ fn particle_range(s: &str) -> Result<(u32, u32), String> {
 
 fn mode_range(s: &str) -> Result<(u32, u32), String> {
     range_of(s, mode_count)
+}
+
+/// A duration: `0.2s`, `20ms`, `10min` (a bare number is seconds), positive and at most a year.
+fn duration_arg(s: &str) -> Result<f64, String> {
+    let v = parse_with_units(s, "s", &[("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("min", 60.0), ("h", 3600.0)])
+        .map_err(|e| e.to_string())?;
+    if !(v > 0.0) {
+        return Err(format!("a duration must be positive, got {s}"));
+    }
+    if v > MAX_HOLD_S {
+        return Err(format!("'{s}' is longer than a year"));
+    }
+    Ok(v)
+}
+
+/// A temperature: `298K`, `25C` (a bare number is kelvin), above 0 K.
+fn temperature_arg(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let v = if let Some(c) = t.strip_suffix('C') {
+        parse_number(c).map_err(|e| e.to_string())? + 273.15
+    } else {
+        parse_number(t.strip_suffix('K').unwrap_or(t)).map_err(|e| e.to_string())?
+    };
+    if !(v > 0.0 && v < 1e4) {
+        return Err(format!("a temperature must be above 0 K (and below 10^4 K), got {s}"));
+    }
+    Ok(v)
 }
 
 fn sample_count(s: &str) -> Result<u64, String> {

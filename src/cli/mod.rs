@@ -12,6 +12,7 @@ pub mod map;
 pub mod ndmap;
 pub mod options;
 pub mod reproduce;
+pub mod steer;
 pub mod sweep;
 
 use args::{AdaptersArgs, Cli, Command};
@@ -138,6 +139,10 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             cpu_only(&policy, "trajectory").and_then(|()| global::trajectory_command(&args))
         }
         Some(Command::Graph(args)) => cpu_only(&policy, "graph").and_then(|()| global::graph_command(&args)),
+        Some(Command::Steer(args)) => cpu_only(&policy, "steer").and_then(|()| steer::steer_command(&args)),
+        Some(Command::Controller(args)) => {
+            cpu_only(&policy, "controller").and_then(|()| steer::controller_command(&args))
+        }
         Some(Command::Potential(args)) => {
             cpu_only(&policy, "potential").and_then(|()| global::potential_command(&args))
         }

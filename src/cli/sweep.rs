@@ -229,10 +229,17 @@ pub fn merge_command(args: &MergeArgs) -> Result<(), AppError> {
         plan.input("PARTS", part);
     }
     check_outputs(&plan)?;
-    let mut parts = Vec::new();
+    let mut texts = Vec::new();
     for path in &args.parts {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| usage("PARTS", &name, format!("cannot read it: {e}")))?;
+        texts.push((name, text));
+    }
+    if let Some(done) = super::steer::merge_trials(args, &texts) {
+        return done;
+    }
+    let mut parts = Vec::new();
+    for (name, text) in texts {
         let part = SweepPart::from_json(&text).map_err(|why| usage("PARTS", &name, why))?;
         parts.push((name, part));
     }

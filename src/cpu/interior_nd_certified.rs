@@ -369,7 +369,7 @@ fn record_vertex(ws: &mut Workspace, dims: usize, n: usize, t: f64) {
 
 /// Artificials still basic (at zero) swapped for a mu column of their row where it has one,
 /// as in the mirror.
-fn drive_out_artificials(
+pub(crate) fn drive_out_artificials(
     tab: &mut [f64],
     pivot_row: &mut [f64],
     basis: &mut [usize],
@@ -418,7 +418,7 @@ fn duals(unit: &[f64], dims: usize, n: usize, pi: impl Fn(usize) -> f64, y: &mut
 /// the CPU's widest vector unit (`cpu::simd`): minimises the objective in row `obj` over the
 /// first `cols` columns; returns the pivots taken and whether the cap stopped it.
 #[allow(clippy::too_many_arguments)]
-fn simplex(
+pub(crate) fn simplex(
     tab: &mut [f64],
     pivot_row: &mut [f64],
     basis: &mut [usize],

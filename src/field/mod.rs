@@ -166,6 +166,12 @@ impl Profile {
     pub fn peak(&self) -> f64 {
         self.peak
     }
+
+    /// The largest slope |dv/dX| of the interpolant, 1/s.
+    pub fn max_slope(&self) -> f64 {
+        let (x, v) = (&self.x_um, &self.velocity_um_s);
+        (1..x.len()).fold(0.0, |m: f64, k| m.max(((v[k] - v[k - 1]) / (x[k] - x[k - 1])).abs()))
+    }
 }
 
 /// A field read from data.

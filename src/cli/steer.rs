@@ -1,0 +1,718 @@
+//! `gridmap steer` (one closed-loop run, or a study with --trials) and `gridmap controller`
+//! (one decision per request, for a lab's own tracking loop).
+
+use super::args::{ControlArgs, ControllerArgs, FieldArgs, MergeArgs, OnOff, SteerArgs};
+use super::error::{AppError, usage};
+use super::options::{Contrast, field_error, first_modes, grid, state};
+use super::{Progress, check_outputs, print_json, say, write_figure, write_file};
+use gridmap::analysis::{Visit, run_map_on};
+use gridmap::backend::Backend;
+use gridmap::equilibria::to_f64;
+use gridmap::field::Field;
+use gridmap::model::{ModeSet, Physics};
+use gridmap::output::preflight::OutputPlan;
+use gridmap::output::steer_png::{RunLabels, coordinates_over_time, path_over_map, trials_figure};
+use gridmap::sampling::stream;
+use gridmap::steer::policy::{Controller, Multiplexer, Policy};
+use gridmap::steer::simulate::{Mixing, Noise, Run, Setup, run};
+use gridmap::steer::trials::{Cell, CellReport, Study, correlation, run_cell, stream_tag};
+use gridmap::steer::{Model, diffusion_um2_s};
+use gridmap::sweep::shard_range;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::{BufRead, Write};
+
+/// The physics, the controller's model and the plant's for `p` particles and modes 1..n.
+fn models(args: &SteerArgs, p: usize, n: u32) -> Result<(Physics, Model, Model), AppError> {
+    let modes = first_modes("--modes", n)?;
+    let physics = args.control.physics.physics(p, modes.len(), Contrast::AnySign)?;
+    let controller = model_of(&args.control.field, &physics, &modes)?;
+    let plant = match &args.plant_field {
+        None => controller.clone(),
+        Some(path) => {
+            let plant_args = FieldArgs {
+                field: Some(path.clone()),
+                ..args.control.field.clone()
+            };
+            let field = plant_args.field(Some(&physics)).map_err(|e| match e {
+                AppError::Usage(m) => AppError::Usage(m.replacen("--field ", "--plant-field ", 1)),
+                other => other,
+            })?;
+            Model::new(&field, &physics, &modes).map_err(|e| match field_error(&plant_args, e) {
+                AppError::Usage(m) => AppError::Usage(m.replacen("--field", "--plant-field", 1)),
+                other => other,
+            })?
+        }
+    };
+    Ok((physics, controller, plant))
+}
+
+fn model_of(field_args: &FieldArgs, physics: &Physics, modes: &ModeSet) -> Result<Model, AppError> {
+    let field = field_args.field(Some(physics))?;
+    Model::new(&field, physics, modes).map_err(|e| field_error(field_args, e))
+}
+
+fn setup(args: &SteerArgs, physics: &Physics) -> Result<Setup, AppError> {
+    let step = args.control.step;
+    if args.substep > step {
+        return Err(usage(
+            "--substep",
+            format!("{}s", args.substep),
+            format!("is longer than the control step --step ({step} s)"),
+        ));
+    }
+    if step > args.timeout {
+        return Err(usage(
+            "--timeout",
+            format!("{}s", args.timeout),
+            format!("is shorter than one control step ({step} s)"),
+        ));
+    }
+    let steps = args.timeout / step;
+    if steps > 1e7 {
+        return Err(usage(
+            "--timeout",
+            format!("{}s", args.timeout),
+            format!("is {steps:.0} control steps of {step} s; at most 10^7"),
+        ));
+    }
+    let diffusion = match args.brownian {
+        OnOff::Off => Vec::new(),
+        OnOff::On => physics
+            .particles
+            .iter()
+            .map(|q| diffusion_um2_s(args.temperature, physics.viscosity, q.radius.micrometers()))
+            .collect(),
+    };
+    Ok(Setup {
+        step_s: step,
+        substep_s: args.substep,
+        mixing: args.mixing,
+        tolerance_um: args.tolerance.value.micrometers(),
+        timeout_s: args.timeout,
+        noise: Noise {
+            diffusion_um2_s: diffusion,
+            tracking_um: args.tracking_noise.value.micrometers(),
+        },
+    })
+}
+
+pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
+    if args.trials.is_some() {
+        return trials_command(args);
+    }
+    // clap requires --from and --to without --trials.
+    let (Some(from), Some(to)) = (&args.from, &args.to) else {
+        return Err(AppError::Usage("--from and --to are needed for one run".into()));
+    };
+    let (n0, n1) = args.modes;
+    if n0 != n1 {
+        return Err(usage("--modes", format!("{n0}-{n1}"), "one run plays one mode count: give N, not a range (ranges are for --trials)"));
+    }
+    let policy = one_policy(&args.control)?;
+    let height = args.control.physics.channel.height.value;
+    let h_um = height.micrometers();
+    let from_um: Vec<f64> = state("--from", from, height)?.iter().map(|&x| to_f64(x) * h_um).collect();
+    let to_um: Vec<f64> = state("--to", to, height)?.iter().map(|&x| to_f64(x) * h_um).collect();
+    if from_um.len() != to_um.len() {
+        return Err(usage(
+            "--to",
+            &to.text,
+            format!("has {} coordinates, --from has {}", to_um.len(), from_um.len()),
+        ));
+    }
+    let p = from_um.len();
+    let mut plan = OutputPlan::new();
+    plan.output_opt("--output", args.output.as_deref(), None)
+        .output_opt("--csv", args.csv.as_deref(), None);
+    check_outputs(&plan)?;
+    let (physics, model, plant) = models(args, p, n0)?;
+    let setup = setup(args, &physics)?;
+    let mut controller = Controller::new(model.clone(), policy, setup.step_s);
+    let mut rng = stream(args.seed, stream_tag::NOISE, p as u64, 0);
+    let r = run(&mut controller, &plant, &setup, &from_um, &to_um, &mut rng, true);
+    let barriers: Vec<String> = (0..p)
+        .filter_map(|i| {
+            plant.barrier_between(from_um[i], to_um[i]).map(|x| {
+                format!(
+                    "particle {} must cross {x} um, a node of every mode played: no mix of modes moves it across (without noise it cannot get there)",
+                    i + 1
+                )
+            })
+        })
+        .collect();
+    if let Some(path) = &args.csv {
+        write_file(path, |w| write_steps_csv(&r, &model, w))?;
+    }
+    if let Some(path) = &args.output {
+        let title = format!(
+            "steer, modes 1..{n0}, policy {}: {}",
+            policy.name(),
+            if r.reached { format!("reached in {:.1} s", r.time_s) } else { format!("not reached ({})", ending_name(&r)) }
+        );
+        let mut notes = vec![
+            format!("step {} s, {}", setup.step_s, mixing_name(setup.mixing, setup.substep_s)),
+            format!("tolerance {} \u{b5}m", setup.tolerance_um),
+            format!("path {:.1} \u{b5}m", r.path_length_um),
+            format!("smallest margin {:.2e}", r.min_margin),
+        ];
+        notes.extend(barriers.iter().map(|_| "a node of every mode lies between".to_string()));
+        let labels = RunLabels { title, notes };
+        if p == 2 {
+            let g = grid(&args.spacing, &args.control.physics.channel, 2)?;
+            let field = args.control.field.field(Some(&physics))?;
+            let map = run_map_on(&Backend::Cpu, &g, &first_modes("--modes", n0)?, &field, Visit::Classes, &|_| {})
+                .map_err(|e| AppError::Failed(e.to_string()))?;
+            let classes = map.classes.unwrap_or_default();
+            write_figure(path, path_over_map(&g, &classes, &r, setup.tolerance_um, &labels))?;
+        } else {
+            write_figure(path, coordinates_over_time(&r, h_um, &labels))?;
+        }
+    }
+    let report = SteerReport {
+        policy,
+        modes: n0,
+        mixing: setup.mixing,
+        step_s: setup.step_s,
+        substep_s: setup.substep_s,
+        tolerance_um: setup.tolerance_um,
+        brownian: args.brownian == OnOff::On,
+        tracking_noise_um: setup.noise.tracking_um,
+        seed: args.seed,
+        steps: r.steps.len(),
+        schedule: r.schedule(),
+        replay: replay_text(&r.schedule()),
+        unreachable: barriers.clone(),
+        run: &r,
+    };
+    if args.json {
+        return print_json(&report);
+    }
+    say!(
+        "{} from ({}) um to ({}) um: {}",
+        policy.name(),
+        join(&r.from_um, 1),
+        join(&r.to_um, 1),
+        if r.reached { format!("reached in {:.2} s ({} control steps)", r.time_s, r.steps.len()) } else { format!("NOT reached: {} after {:.2} s", ending_name(&r), r.time_s) }
+    );
+    say!("end state ({}) um, largest distance to the target {:.3} um (tolerance {} um)", join(&r.end_um, 3), r.end_error_um, setup.tolerance_um);
+    say!(
+        "path length {:.1} um; smallest margin along the path {:.3e}; locally controllable at {:.1} % of the steps",
+        r.path_length_um,
+        r.min_margin,
+        100.0 * r.controllable_share
+    );
+    for b in &barriers {
+        say!("unreachable: {b}");
+    }
+    say!("modes played: {} runs; replay with `gridmap trajectory --from {} --schedule {}`", report.schedule.len(), join(&r.from_um, 6).replace(", ", "um,") + "um", if report.replay.len() > 200 { "... (see --json)".to_string() } else { report.replay.clone() });
+    for path in [&args.output, &args.csv].into_iter().flatten() {
+        say!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn one_policy(control: &ControlArgs) -> Result<Policy, AppError> {
+    match control.policy.as_slice() {
+        [p] => Ok(*p),
+        more => Err(usage(
+            "--policy",
+            more.iter().map(|p| p.name()).collect::<Vec<_>>().join(","),
+            "one run (and the controller) uses one policy; lists are for --trials",
+        )),
+    }
+}
+
+fn ending_name(r: &Run) -> &'static str {
+    match r.ending {
+        gridmap::steer::simulate::Ending::Reached => "reached",
+        gridmap::steer::simulate::Ending::Timeout => "timeout",
+        gridmap::steer::simulate::Ending::Stuck => "stuck: nothing moves the state closer",
+    }
+}
+
+fn mixing_name(m: Mixing, substep: f64) -> String {
+    match m {
+        Mixing::Multiplex => format!("multiplexed every {substep} s"),
+        Mixing::Continuous => "continuous mix".to_string(),
+    }
+}
+
+fn join(v: &[f64], digits: usize) -> String {
+    v.iter().map(|x| format!("{x:.digits$}")).collect::<Vec<_>>().join(", ")
+}
+
+/// The schedule in `gridmap trajectory --schedule` form.
+fn replay_text(schedule: &[(u32, f64)]) -> String {
+    schedule
+        .iter()
+        .map(|(u, t)| format!("{u}:{t:e}s"))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+#[derive(Serialize)]
+struct SteerReport<'a> {
+    policy: Policy,
+    modes: u32,
+    mixing: Mixing,
+    step_s: f64,
+    substep_s: f64,
+    tolerance_um: f64,
+    brownian: bool,
+    tracking_noise_um: f64,
+    seed: u64,
+    steps: usize,
+    /// The modes played as (mode, seconds), silence left out.
+    schedule: Vec<(u32, f64)>,
+    /// The same as `gridmap trajectory --schedule` reads it.
+    replay: String,
+    unreachable: Vec<String>,
+    #[serde(flatten)]
+    run: &'a Run,
+}
+
+fn write_steps_csv(r: &Run, model: &Model, w: &mut impl Write) -> std::io::Result<()> {
+    let p = r.from_um.len();
+    let mut header = vec!["step".to_string(), "t_s".to_string()];
+    header.extend((1..=p).map(|i| format!("x{i}_um")));
+    header.extend((1..=p).map(|i| format!("seen{i}_um")));
+    header.extend(["played".to_string(), "rule".to_string()]);
+    header.extend(model.modes().iter().map(|u| format!("w{u}")));
+    header.extend(["speed_um_s".to_string(), "margin".to_string(), "controllable".to_string()]);
+    writeln!(w, "{}", header.join(","))?;
+    for (k, s) in r.steps.iter().enumerate() {
+        let mut row = vec![k.to_string(), format!("{}", s.t_s)];
+        row.extend(s.x_um.iter().map(|x| format!("{x}")));
+        row.extend(s.seen_um.iter().map(|x| format!("{x}")));
+        row.push(
+            s.played
+                .iter()
+                .map(|(u, t)| format!("{u}:{t}"))
+                .collect::<Vec<_>>()
+                .join(" "),
+        );
+        row.push(serde_json::to_value(s.decision.rule).map_or(String::new(), |v| v.as_str().unwrap_or("").to_string()));
+        row.extend(s.decision.weights.iter().map(|x| format!("{x}")));
+        row.extend([
+            format!("{}", s.decision.speed_um_s),
+            format!("{}", s.decision.margin),
+            s.decision.controllable.to_string(),
+        ]);
+        writeln!(w, "{}", row.join(","))?;
+    }
+    writeln!(w, "end,{},{}", r.time_s, join(&r.end_um, 9).replace(", ", ","))
+}
+
+/// What must match for parts of a study to merge: every flag that changes a number.
+fn study_key(args: &SteerArgs, physics_text: String, fields: String) -> BTreeMap<String, String> {
+    let mut k = BTreeMap::new();
+    let mut put = |name: &str, v: String| {
+        k.insert(name.to_string(), v);
+    };
+    put("particles", format!("{:?}", args.particles));
+    put("modes", format!("{:?}", args.modes));
+    put("policy", format!("{:?}", args.control.policy));
+    put("step_s", args.control.step.to_string());
+    put("substep_s", args.substep.to_string());
+    put("mixing", format!("{:?}", args.mixing));
+    put("tolerance_um", args.tolerance.value.micrometers().to_string());
+    put("timeout_s", args.timeout.to_string());
+    put("brownian", format!("{:?}", args.brownian));
+    put("temperature_k", args.temperature.to_string());
+    put("tracking_noise_um", args.tracking_noise.value.micrometers().to_string());
+    put("seed", args.seed.to_string());
+    put("trials", args.trials.unwrap_or(0).to_string());
+    put("positions", args.positions.name().to_string());
+    put("targets", format!("{:?}", args.targets));
+    put("spacing_um", args.spacing.spacing.value.micrometers().to_string());
+    put("physics", physics_text);
+    put("fields", fields);
+    k
+}
+
+const PART_FORMAT: &str = "gridmap steer trials part";
+
+#[derive(Serialize, Deserialize)]
+struct TrialPart {
+    format: String,
+    key: BTreeMap<String, String>,
+    shard: (u64, u64),
+    cells: Vec<Cell>,
+}
+
+fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
+    let trials = args.trials.unwrap_or(1);
+    let (p0, p1) = args.particles;
+    let (n0, n1) = args.modes;
+    let mut policies = args.control.policy.clone();
+    policies.dedup();
+    let mut plan = OutputPlan::new();
+    plan.output_opt("--output", args.output.as_deref(), None)
+        .output_opt("--csv", args.csv.as_deref(), None);
+    check_outputs(&plan)?;
+    let range = match args.shard {
+        Some((k, m)) => shard_range(trials, k, m),
+        None => (0, trials),
+    };
+    let cells_total = (p1 - p0 + 1) as u64 * (n1 - n0 + 1) as u64 * policies.len() as u64;
+    let bar = Progress::new(
+        cells_total * (range.1 - range.0),
+        (cells_total * (range.1 - range.0)) as f64 * (args.timeout / args.control.step) * 1e3,
+        "steering",
+    );
+    let mut cells = Vec::new();
+    let mut physics_text = String::new();
+    let mut fields = String::new();
+    for p in p0..=p1 {
+        for n in n0..=n1 {
+            let (physics, model, plant) = models(args, p as usize, n)?;
+            if physics_text.is_empty() {
+                physics_text = format!("{:?}", physics);
+                fields = format!(
+                    "{} / {}",
+                    fingerprint(&args.control.field, &physics),
+                    args.plant_field.as_ref().map_or("same".to_string(), |f| f.display().to_string())
+                );
+            }
+            let study = Study {
+                setup: setup(args, &physics)?,
+                positions: args.positions,
+                grid: grid(&args.spacing, &args.control.physics.channel, p as usize)?,
+                targets: args.targets,
+                seed: args.seed,
+                trials,
+            };
+            for &policy in &policies {
+                cells.push(run_cell(&study, &model, &plant, policy, range, &|k| bar.tick(k)));
+            }
+        }
+    }
+    drop(bar);
+    if let Some((k, m)) = args.shard {
+        // clap requires -o with --shard.
+        let path = args.output.as_ref().expect("--shard requires --output");
+        let part = TrialPart {
+            format: PART_FORMAT.into(),
+            key: study_key(args, physics_text, fields),
+            shard: (k, m),
+            cells,
+        };
+        write_file(path, |w| {
+            serde_json::to_writer(&mut *w, &part).map_err(std::io::Error::other)?;
+            writeln!(w)
+        })?;
+        say!("wrote part {k} of {m} (trials {}..{}) to {}", range.0, range.1, path.display());
+        return Ok(());
+    }
+    finish_study(&cells, args.output.as_deref(), args.csv.as_deref(), args.json, &format!("{trials} trials per row"))
+}
+
+fn fingerprint(field: &FieldArgs, physics: &Physics) -> String {
+    match field.field(Some(physics)) {
+        Ok(Field::Tabulated(t)) => t.fingerprint(),
+        _ => "ideal".to_string(),
+    }
+}
+
+#[derive(Serialize)]
+struct StudyReport<'a> {
+    cells: &'a [CellReport],
+    /// Pearson's r of S against R over the rows, per policy.
+    correlation_s_r: BTreeMap<&'static str, Option<f64>>,
+}
+
+fn finish_study(
+    cells: &[Cell],
+    output: Option<&std::path::Path>,
+    csv: Option<&std::path::Path>,
+    json: bool,
+    what: &str,
+) -> Result<(), AppError> {
+    let reports: Vec<CellReport> = cells.iter().map(CellReport::new).collect();
+    let mut corr = BTreeMap::new();
+    for policy in [Policy::Lp, Policy::Greedy] {
+        let pairs: Vec<(f64, f64)> = reports
+            .iter()
+            .filter(|r| r.cell.policy == policy)
+            .map(|r| (r.controllable, r.success))
+            .collect();
+        if !pairs.is_empty() {
+            corr.insert(policy.name(), correlation(&pairs));
+        }
+    }
+    if let Some(path) = csv {
+        write_file(path, |w| {
+            writeln!(w, "particles,modes,policy,trials,successes,S,S_lo,S_hi,controllable_starts,R,R_lo,R_hi,one_minus_p_over_n,stuck,mean_success_time_s")?;
+            for r in &reports {
+                let c = &r.cell;
+                writeln!(
+                    w,
+                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                    c.particles,
+                    c.modes,
+                    c.policy.name(),
+                    c.trials,
+                    c.successes,
+                    r.success,
+                    r.success_ci95.0,
+                    r.success_ci95.1,
+                    c.controllable_starts,
+                    r.controllable,
+                    r.controllable_ci95.0,
+                    r.controllable_ci95.1,
+                    r.one_minus_p_over_n,
+                    c.stuck,
+                    r.mean_success_time_s.map_or(String::new(), |t| t.to_string())
+                )?;
+            }
+            Ok(())
+        })?;
+    }
+    if let Some(path) = output {
+        let notes: Vec<String> = corr
+            .iter()
+            .map(|(p, r)| format!("r(S, R), {p}: {}", r.map_or("n/a".into(), |r| format!("{r:.3}"))))
+            .chain([what.to_string()])
+            .collect();
+        write_figure(path, trials_figure(&reports, "steering trials", &notes))?;
+    }
+    if json {
+        return print_json(&StudyReport {
+            cells: &reports,
+            correlation_s_r: corr,
+        });
+    }
+    say!("steering trials ({what}); S: success rate, R: locally controllable share of the starts, 95 % Wilson intervals");
+    say!("   p     N  policy  trials         S [95 % CI]          R [95 % CI]   1-p/N  stuck  mean time (s)");
+    for r in &reports {
+        let c = &r.cell;
+        say!(
+            "{:>4}  {:>4}  {:<6}  {:>6}  {:>6.3} [{:.3}, {:.3}]  {:>6.3} [{:.3}, {:.3}]  {:>6.3}  {:>5}  {}",
+            c.particles,
+            c.modes,
+            c.policy.name(),
+            c.trials,
+            r.success,
+            r.success_ci95.0,
+            r.success_ci95.1,
+            r.controllable,
+            r.controllable_ci95.0,
+            r.controllable_ci95.1,
+            r.one_minus_p_over_n,
+            c.stuck,
+            r.mean_success_time_s.map_or("-".into(), |t| format!("{t:.1}"))
+        );
+    }
+    for (p, r) in &corr {
+        say!("correlation of S with R over the rows, {p}: {}", r.map_or("n/a (fewer than 3 rows or no spread)".into(), |r| format!("{r:.3}")));
+    }
+    for path in [output, csv].into_iter().flatten() {
+        say!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// `gridmap merge` on parts of a steering study: `None` when the first part is not one.
+pub fn merge_trials(args: &MergeArgs, texts: &[(String, String)]) -> Option<Result<(), AppError>> {
+    let first: serde_json::Value = serde_json::from_str(&texts.first()?.1).ok()?;
+    if first.get("format").and_then(|f| f.as_str()) != Some(PART_FORMAT) {
+        return None;
+    }
+    Some(merge_parts(args, texts))
+}
+
+fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppError> {
+    let mut parts = Vec::new();
+    for (name, text) in texts {
+        let part: TrialPart = serde_json::from_str(text)
+            .map_err(|e| usage("PARTS", name, format!("not a part written by `gridmap steer --trials --shard`: {e}")))?;
+        parts.push((name, part));
+    }
+    let (_, first) = &parts[0];
+    let m = first.shard.1;
+    let mut seen = vec![false; m as usize];
+    let mut cells: Vec<Cell> = first.cells.iter().map(|c| Cell { trials: 0, successes: 0, controllable_starts: 0, stuck: 0, success_time_s: 0.0, ..c.clone() }).collect();
+    for (name, part) in &parts {
+        if part.key != first.key {
+            let differs: Vec<&String> = part.key.keys().filter(|k| part.key.get(*k) != first.key.get(*k)).collect();
+            return Err(usage("PARTS", name, format!("is a part of another study (it differs in {differs:?})")));
+        }
+        let (k, mk) = part.shard;
+        if mk != m || k == 0 || k > m {
+            return Err(usage("PARTS", name, format!("is part {k} of {mk}, the first part is of {m}")));
+        }
+        if std::mem::replace(&mut seen[k as usize - 1], true) {
+            return Err(usage("PARTS", name, format!("part {k} of {m} is given twice")));
+        }
+        if part.cells.len() != cells.len() {
+            return Err(usage("PARTS", name, "has other rows than the first part"));
+        }
+        for (c, add) in cells.iter_mut().zip(&part.cells) {
+            c.add(add);
+        }
+    }
+    if let Some(missing) = seen.iter().position(|s| !s) {
+        return Err(AppError::Usage(format!("merge: part {} of {m} is missing", missing + 1)));
+    }
+    let reports: Vec<CellReport> = cells.iter().map(CellReport::new).collect();
+    write_file(&args.output, |w| {
+        serde_json::to_writer(&mut *w, &reports).map_err(std::io::Error::other)?;
+        writeln!(w)
+    })?;
+    finish_study(&cells, args.plot.as_deref(), args.csv.as_deref(), false, &format!("merged from {} parts", parts.len()))?;
+    say!("wrote {}", args.output.display());
+    Ok(())
+}
+
+/// One request of the controller's protocol.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Request {
+    positions_um: Vec<f64>,
+    targets_um: Vec<f64>,
+    #[serde(default)]
+    modes: Option<u32>,
+    #[serde(default)]
+    policy: Option<Policy>,
+    #[serde(default)]
+    id: Option<serde_json::Value>,
+}
+
+#[derive(Serialize)]
+struct Reply<'a> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    id: Option<&'a serde_json::Value>,
+    /// The mode to play for this step (null: silence), from the duty-cycle accumulator.
+    mode: Option<u32>,
+    weights: &'a [f64],
+    speed_um_s: f64,
+    margin: Option<f64>,
+    controllable: bool,
+    rule: gridmap::steer::policy::Rule,
+}
+
+/// The controller's state: one controller (and multiplexer) per mode count asked for.
+struct Server {
+    model: Model,
+    policy: Policy,
+    step_s: f64,
+    per_n: BTreeMap<usize, (Controller, Multiplexer)>,
+}
+
+impl Server {
+    fn answer(&mut self, line: &str) -> String {
+        match self.try_answer(line) {
+            Ok(text) => text,
+            Err(why) => serde_json::json!({ "error": why }).to_string(),
+        }
+    }
+
+    fn try_answer(&mut self, line: &str) -> Result<String, String> {
+        let req: Request = serde_json::from_str(line.trim()).map_err(|e| format!("bad request: {e}"))?;
+        let p = self.model.particles();
+        let h = self.model.height_um();
+        for (name, v) in [("positions_um", &req.positions_um), ("targets_um", &req.targets_um)] {
+            if v.len() != p {
+                return Err(format!("{name} has {} values; the controller steers {p} particles", v.len()));
+            }
+            if let Some(bad) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0 && **x <= h)) {
+                return Err(format!("{name} holds {bad}, not a position inside the channel (0..{h} um)"));
+            }
+        }
+        let all = self.model.modes().len();
+        let n = match req.modes {
+            None => all,
+            Some(k) if k >= 1 && k as usize <= all => k as usize,
+            Some(k) => return Err(format!("modes {k}: the controller holds modes 1..{all}")),
+        };
+        let (model, policy, step) = (&self.model, self.policy, self.step_s);
+        let (controller, mux) = self
+            .per_n
+            .entry(n)
+            .or_insert_with(|| (Controller::new(model.first(n), policy, step), Multiplexer::new()));
+        let d = controller.decide(&req.positions_um, &req.targets_um, req.policy);
+        let mode = mux.next(&d.weights).map(|j| controller.model.modes()[j]);
+        let reply = Reply {
+            id: req.id.as_ref(),
+            mode,
+            weights: &d.weights,
+            speed_um_s: d.speed_um_s,
+            margin: d.margin.is_finite().then_some(d.margin),
+            controllable: d.controllable,
+            rule: d.rule,
+        };
+        serde_json::to_string(&reply).map_err(|e| e.to_string())
+    }
+
+    /// Answers every line of `input` on `output`, one reply per line, flushed each time.
+    fn serve(&mut self, input: impl BufRead, mut output: impl Write) -> std::io::Result<u64> {
+        let mut count = 0;
+        for line in input.lines() {
+            let line = match line {
+                Ok(l) => l,
+                Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
+                    writeln!(output, "{}", serde_json::json!({ "error": "bad request: not UTF-8" }))?;
+                    output.flush()?;
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
+            writeln!(output, "{}", self.answer(&line))?;
+            output.flush()?;
+            count += 1;
+        }
+        Ok(count)
+    }
+}
+
+pub fn controller_command(args: &ControllerArgs) -> Result<(), AppError> {
+    let policy = one_policy(&args.control)?;
+    let modes = first_modes("--modes", args.modes)?;
+    let physics = args
+        .control
+        .physics
+        .physics(args.particles as usize, modes.len(), Contrast::AnySign)?;
+    let model = model_of(&args.control.field, &physics, &modes)?;
+    let mut server = Server {
+        model,
+        policy,
+        step_s: args.control.step,
+        per_n: BTreeMap::new(),
+    };
+    let Some(address) = &args.listen else {
+        let stdin = std::io::stdin();
+        server.serve(stdin.lock(), std::io::stdout().lock()).map_err(AppError::Stdout)?;
+        return Ok(());
+    };
+    let listener = std::net::TcpListener::bind(address)
+        .map_err(|e| usage("--listen", address, format!("cannot listen there: {e}")))?;
+    let local = listener.local_addr().map_err(|e| AppError::Failed(e.to_string()))?;
+    eprintln!("listening on {local}");
+    let mut served = 0u64;
+    for stream in listener.incoming() {
+        let stream = match stream {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("note: a connection failed: {e}");
+                continue;
+            }
+        };
+        let _ = stream.set_nodelay(true);
+        let reader = match stream.try_clone() {
+            Ok(r) => std::io::BufReader::new(r),
+            Err(e) => {
+                eprintln!("note: a connection failed: {e}");
+                continue;
+            }
+        };
+        if let Err(e) = server.serve(reader, std::io::BufWriter::new(stream)) {
+            eprintln!("note: the connection ended: {e}");
+        }
+        served += 1;
+        if args.connections.is_some_and(|k| served >= k) {
+            break;
+        }
+    }
+    Ok(())
+}

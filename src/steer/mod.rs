@@ -1,0 +1,259 @@
+//! Steering: what an experimenter does once the map says a configuration is controllable.
+//! A camera tracks the particles, a controller picks the mode (or the mix of modes) to play for
+//! a short step, the loop repeats (issue 15; README "Steering").
+//!
+//! - `Model`: the modes' velocity fields seen by each particle, ideal (`A_i u sin(2 pi u x)`,
+//!   DESIGN.md section 1) or tabulated (`field::Tabulated`), with each mode's exact flow.
+//! - `lp`: the fastest mix of modes that moves the state exactly toward a target.
+//! - `policy`: the controllers (`lp`, `greedy`) and the duty-cycle multiplexer that turns a mix
+//!   into one mode at a time, as hardware plays it.
+//! - `simulate`: the closed loop against a plant (exact dynamics, Brownian motion, tracking
+//!   noise, and a plant field that may differ from the controller's).
+//! - `trials`: success rates over random start/target pairs, beside the controllable share R.
+
+pub mod lp;
+pub mod policy;
+pub mod simulate;
+pub mod trials;
+
+use crate::dynamics::{Coefficients, position};
+use crate::field::{Field, FieldError, Tabulated, particle_scale};
+use crate::model::{ModeSet, Physics};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// Boltzmann's constant, J/K.
+pub const BOLTZMANN: f64 = 1.380_649e-23;
+
+/// The modes' velocities for a set of particles, and their exact flows.
+#[derive(Clone, Debug)]
+pub struct Model {
+    height_um: f64,
+    modes: Vec<u32>,
+    kind: Kind,
+}
+
+#[derive(Clone, Debug)]
+enum Kind {
+    /// `a[j][i]`: `A_{i,u}` (1/s, scaled coordinates) of particle `i` under the `j`-th mode.
+    Ideal { a: Vec<Vec<f64>> },
+    /// The reference particle's profiles, times `scales[i]` for particle `i`.
+    Tabulated { table: Arc<Tabulated>, scales: Vec<f64> },
+}
+
+impl Model {
+    /// The paper's field: particle `i` under mode `u` moves at `H A_{i,u} u sin(2 pi u X / H)`.
+    pub fn ideal(physics: &Physics, modes: &ModeSet) -> Model {
+        let c = Coefficients::new(physics, modes);
+        Model {
+            height_um: physics.height.micrometers(),
+            modes: modes.modes().to_vec(),
+            kind: Kind::Ideal {
+                a: modes.modes().iter().map(|&u| c.of_mode(u).to_vec()).collect(),
+            },
+        }
+    }
+
+    /// The ideal field or a tabulated one (checked to cover the channel for every mode).
+    pub fn new(field: &Field, physics: &Physics, modes: &ModeSet) -> Result<Model, FieldError> {
+        let Some(t) = field.tabulated() else {
+            return Ok(Model::ideal(physics, modes));
+        };
+        let Field::Tabulated(table) = field else { unreachable!() };
+        let h = physics.height.micrometers();
+        for &u in modes.modes() {
+            field.check_channel(h, u)?;
+        }
+        Ok(Model {
+            height_um: h,
+            modes: modes.modes().to_vec(),
+            kind: Kind::Tabulated {
+                table: table.clone(),
+                scales: (0..physics.particles.len())
+                    .map(|i| particle_scale(physics, i, t.reference_radius_um))
+                    .collect(),
+            },
+        })
+    }
+
+    /// The same model with only its first `n` modes (`n` at least 1, at most all).
+    pub fn first(&self, n: usize) -> Model {
+        let n = n.clamp(1, self.modes.len());
+        Model {
+            height_um: self.height_um,
+            modes: self.modes[..n].to_vec(),
+            kind: match &self.kind {
+                Kind::Ideal { a } => Kind::Ideal { a: a[..n].to_vec() },
+                other => other.clone(),
+            },
+        }
+    }
+
+    pub fn height_um(&self) -> f64 {
+        self.height_um
+    }
+
+    pub fn modes(&self) -> &[u32] {
+        &self.modes
+    }
+
+    pub fn particles(&self) -> usize {
+        match &self.kind {
+            Kind::Ideal { a } => a.first().map_or(0, Vec::len),
+            Kind::Tabulated { scales, .. } => scales.len(),
+        }
+    }
+
+    pub fn is_ideal(&self) -> bool {
+        matches!(self.kind, Kind::Ideal { .. })
+    }
+
+    /// Velocity (um/s) of particle `i` at `x_um` under the `j`-th mode.
+    pub fn velocity(&self, j: usize, i: usize, x_um: f64) -> f64 {
+        match &self.kind {
+            Kind::Ideal { a } => {
+                let u = self.modes[j] as f64;
+                self.height_um * a[j][i] * u * (2.0 * PI * u * x_um / self.height_um).sin()
+            }
+            // `new` checked that every mode covers the channel (or that outside is zero), and
+            // positions stay inside it, so the lookup does not fail; a wall is still.
+            Kind::Tabulated { table, scales } => {
+                scales[i] * table.velocity(self.modes[j], x_um).unwrap_or(0.0)
+            }
+        }
+    }
+
+    /// Every mode's velocity at the state `x_um`: `out[j * p + i]` for particle `i` under the
+    /// `j`-th mode (the layout of `cpu::interior_nd`).
+    pub fn velocities(&self, x_um: &[f64], out: &mut [f64]) {
+        let p = x_um.len();
+        for j in 0..self.modes.len() {
+            for (i, &x) in x_um.iter().enumerate() {
+                out[j * p + i] = self.velocity(j, i, x);
+            }
+        }
+    }
+
+    /// The state after `t` seconds of the `j`-th mode alone, exact (closed form for the ideal
+    /// field, exact for the interpolant of a tabulated one).
+    pub fn flow(&self, j: usize, x_um: &mut [f64], t: f64) {
+        match &self.kind {
+            Kind::Ideal { a } => {
+                let h = self.height_um;
+                for (i, x) in x_um.iter_mut().enumerate() {
+                    *x = position(*x / h, self.modes[j], a[j][i], t) * h;
+                }
+            }
+            Kind::Tabulated { table, scales } => {
+                // `new` checked that the mode exists.
+                let profile = table.profile(self.modes[j]).expect("mode checked by Model::new");
+                for (i, x) in x_um.iter_mut().enumerate() {
+                    *x = profile.flow(*x, scales[i], t);
+                }
+            }
+        }
+    }
+
+    /// The largest rate |d v / d X| (1/s) of the mix `weights` over the channel, an upper
+    /// bound on how fast nearby trajectories separate: it sets the integration step of the
+    /// continuous mix.
+    pub fn stiffness(&self, weights: &[f64]) -> f64 {
+        let mut total = 0.0;
+        for (j, &w) in weights.iter().enumerate() {
+            if w <= 0.0 {
+                continue;
+            }
+            let rate = match &self.kind {
+                Kind::Ideal { a } => {
+                    let u = self.modes[j] as f64;
+                    let amax = a[j].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    2.0 * PI * amax * u * u
+                }
+                Kind::Tabulated { table, scales } => {
+                    let smax = scales.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    table.profile(self.modes[j]).map_or(0.0, |p| smax * p.max_slope())
+                }
+            };
+            total += w * rate;
+        }
+        total
+    }
+
+    /// A point strictly between `a_um` and `b_um` where every mode of the model is still (a
+    /// node of all of them): no mix of modes moves a particle across it. The ideal field's
+    /// common nodes are `X = k H / (2 g)`, `g` the greatest common divisor of the modes (for
+    /// modes 1..N, the channel's middle `H / 2`). For a tabulated field, the zeros of the first
+    /// mode where every other mode's velocity is exactly 0 too.
+    pub fn barrier_between(&self, a_um: f64, b_um: f64) -> Option<f64> {
+        let (lo, hi) = if a_um < b_um { (a_um, b_um) } else { (b_um, a_um) };
+        match &self.kind {
+            Kind::Ideal { .. } => {
+                let g = self.modes.iter().fold(0u32, |g, &u| num_integer::gcd(g, u)) as f64;
+                let step = self.height_um / (2.0 * g);
+                let first = (lo / step).floor() + 1.0;
+                let x = first * step;
+                (x < hi && x < self.height_um).then_some(x)
+            }
+            Kind::Tabulated { table, .. } => {
+                let first = table.profile(self.modes[0]).ok()?;
+                first.zeros().into_iter().map(|z| z.x_um).find(|&x| {
+                    x > lo
+                        && x < hi
+                        && self.modes[1..]
+                            .iter()
+                            .all(|&u| table.velocity(u, x).map_or(true, |v| v == 0.0))
+                })
+            }
+        }
+    }
+}
+
+/// The diffusion coefficient `k_B T / (6 pi eta a)` of a sphere of radius `radius_um`, um^2/s.
+pub fn diffusion_um2_s(temperature_k: f64, viscosity_pa_s: f64, radius_um: f64) -> f64 {
+    BOLTZMANN * temperature_k / (6.0 * PI * viscosity_pa_s * radius_um * 1e-6) * 1e12
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn brownian_step_of_a_micron_particle_in_water_is_a_third_of_a_micron() {
+        // The issue's figure: about 0.3 um per 0.2 s step for a 1 um particle in water.
+        let d = diffusion_um2_s(298.0, 0.89e-3, 1.0);
+        let rms = (2.0 * d * 0.2).sqrt();
+        assert!((0.25..0.35).contains(&rms), "{rms}");
+    }
+
+    #[test]
+    fn the_ideal_barrier_is_the_middle_for_modes_from_one_and_finer_for_even_sets() {
+        let physics = Physics::with_defaults(2, 5).unwrap();
+        let m = Model::ideal(&physics, &ModeSet::first(5).unwrap());
+        assert_eq!(m.barrier_between(100.0, 500.0), Some(400.0));
+        assert_eq!(m.barrier_between(100.0, 300.0), None);
+        assert_eq!(m.barrier_between(500.0, 700.0), None);
+        let even = Model::ideal(
+            &Physics::with_defaults(2, 2).unwrap(),
+            &ModeSet::parse_list("2,4").unwrap(),
+        );
+        assert_eq!(even.barrier_between(100.0, 300.0), Some(200.0));
+    }
+
+    #[test]
+    fn the_ideal_flow_moves_along_the_velocity() {
+        let physics = Physics::with_defaults(2, 3).unwrap();
+        let m = Model::ideal(&physics, &ModeSet::first(3).unwrap());
+        let x0 = [100.0, 300.0];
+        let mut v = [0.0; 6];
+        m.velocities(&x0, &mut v);
+        let dt = 1e-4;
+        for j in 0..3 {
+            let mut x = x0;
+            m.flow(j, &mut x, dt);
+            for i in 0..2 {
+                let numeric = (x[i] - x0[i]) / dt;
+                assert!((numeric - v[j * 2 + i]).abs() <= 1e-3 * v[j * 2 + i].abs() + 1e-9);
+            }
+        }
+    }
+}

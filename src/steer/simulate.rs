@@ -1,0 +1,303 @@
+//! The closed loop, simulated: each control step the controller sees the state (with tracking
+//! noise), decides, and the plant moves under what is played.
+//!
+//! Mixing, how a decision's weights become motion:
+//! - `Multiplex` (what hardware does): the step is cut into sub-steps; each plays one mode, or
+//!   nothing, chosen by the duty-cycle accumulator (`policy::Multiplexer`), through the mode's
+//!   exact flow. As the sub-step shrinks this converges to the continuous mix (a test).
+//! - `Continuous` (the averaging limit): the state follows `dx/dt = sum_u w_u f_u(x)` for the
+//!   whole step, integrated by classical Runge-Kutta with at least 16 steps and at most 0.2 /
+//!   (the mix's largest rate |dv/dX|) seconds each.
+//!
+//! The plant is a `Model` that may differ from the controller's (model error, `--plant-field`).
+//! Brownian motion adds `sqrt(2 D h)` times a standard normal per particle per plant interval
+//! `h` (a sub-step, or the whole step for the continuous mix), `D = k_B T / (6 pi eta a)`;
+//! walls reflect. Every random number comes from one stream per run (`sampling::stream`), so
+//! a seed gives the same run on every machine.
+
+use super::Model;
+use super::policy::{Controller, Decision, Multiplexer, Rule, distance};
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Mixing {
+    /// One mode per sub-step, by duty-cycle accumulation (hardware).
+    Multiplex,
+    /// The weighted average of the modes' velocities (the limit of fast switching).
+    Continuous,
+}
+
+/// Noise in the loop.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Noise {
+    /// Per particle, um^2/s; empty for no Brownian motion.
+    pub diffusion_um2_s: Vec<f64>,
+    /// Standard deviation of each tracked coordinate, um.
+    pub tracking_um: f64,
+}
+
+impl Noise {
+    pub fn is_off(&self) -> bool {
+        self.diffusion_um2_s.iter().all(|&d| d == 0.0) && self.tracking_um == 0.0
+    }
+}
+
+/// How a run is set up.
+#[derive(Clone, Debug)]
+pub struct Setup {
+    pub step_s: f64,
+    /// Sub-step of the multiplexed mix, s.
+    pub substep_s: f64,
+    pub mixing: Mixing,
+    /// Reached when every particle is within this distance of its target, um.
+    pub tolerance_um: f64,
+    pub timeout_s: f64,
+    pub noise: Noise,
+}
+
+/// One control step as recorded.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepRecord {
+    /// Time at the start of the step, s.
+    pub t_s: f64,
+    /// The true state at the start of the step, um.
+    pub x_um: Vec<f64>,
+    /// What the controller saw, um.
+    pub seen_um: Vec<f64>,
+    #[serde(flatten)]
+    pub decision: Decision,
+    /// What the plant played: (mode, seconds) runs in order; mode 0 is silence.
+    pub played: Vec<(u32, f64)>,
+}
+
+/// Why a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Ending {
+    Reached,
+    Timeout,
+    /// Noise off and nothing moves the state closer (or the state stopped moving).
+    Stuck,
+}
+
+/// A simulated run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Run {
+    pub reached: bool,
+    pub ending: Ending,
+    /// Time of the end (the step at which the target was reached), s.
+    pub time_s: f64,
+    /// Length of the path in R^p, um (the sum of the plant's moves).
+    pub path_length_um: f64,
+    pub from_um: Vec<f64>,
+    pub to_um: Vec<f64>,
+    pub end_um: Vec<f64>,
+    /// The largest |x_i - target_i| at the end, um.
+    pub end_error_um: f64,
+    /// The smallest margin t* seen along the path (the controller's view).
+    pub min_margin: f64,
+    /// The share of steps at a locally controllable state.
+    pub controllable_share: f64,
+    /// Every control step (kept by `run` only when asked to record; not in the JSON).
+    #[serde(skip)]
+    pub steps: Vec<StepRecord>,
+}
+
+impl Run {
+    /// The modes played in order as (mode, seconds), silence left out and repeats joined:
+    /// replayed with the plant's exact flows (noise off), they give the same end state.
+    pub fn schedule(&self) -> Vec<(u32, f64)> {
+        let mut out: Vec<(u32, f64)> = Vec::new();
+        for &(u, t) in self.steps.iter().flat_map(|s| &s.played) {
+            if u == 0 {
+                continue;
+            }
+            match out.last_mut() {
+                Some((v, total)) if *v == u => *total += t,
+                _ => out.push((u, t)),
+            }
+        }
+        out
+    }
+}
+
+/// The largest per-particle distance.
+pub fn max_error(x: &[f64], target: &[f64]) -> f64 {
+    x.iter().zip(target).fold(0.0, |m, (a, b)| m.max((a - b).abs()))
+}
+
+/// The closed loop from `from_um` to `to_um`: `controller` decides on what it sees, `plant`
+/// moves. `record` keeps every step (a trial keeps none).
+pub fn run(
+    controller: &mut Controller,
+    plant: &Model,
+    setup: &Setup,
+    from_um: &[f64],
+    to_um: &[f64],
+    rng: &mut StdRng,
+    record: bool,
+) -> Run {
+    let p = from_um.len();
+    let h = plant.height_um();
+    let mut x = from_um.to_vec();
+    let mut seen = x.clone();
+    let mut mux = Multiplexer::new();
+    let mut t = 0.0;
+    let mut length = 0.0;
+    let mut min_margin = f64::INFINITY;
+    let (mut steps, mut controllable) = (0usize, 0usize);
+    let mut records = Vec::new();
+    let max_steps = (setup.timeout_s / setup.step_s).ceil() as usize;
+    let substeps = ((setup.step_s / setup.substep_s).round() as usize).max(1);
+    let sub = setup.step_s / substeps as f64;
+    let quiet = setup.noise.is_off();
+    let ending = loop {
+        if max_error(&x, to_um) <= setup.tolerance_um {
+            break Ending::Reached;
+        }
+        if steps >= max_steps {
+            break Ending::Timeout;
+        }
+        for i in 0..p {
+            seen[i] = (x[i] + setup.noise.tracking_um * gauss(rng)).clamp(0.0, h);
+        }
+        let decision = controller.decide(&seen, to_um, None);
+        min_margin = min_margin.min(decision.margin);
+        controllable += decision.controllable as usize;
+        steps += 1;
+        let before = x.clone();
+        let mut played: Vec<(u32, f64)> = Vec::new();
+        let mut add = |u: u32, dt: f64| match played.last_mut() {
+            Some((v, total)) if *v == u => *total += dt,
+            _ => played.push((u, dt)),
+        };
+        match setup.mixing {
+            Mixing::Multiplex => {
+                for _ in 0..substeps {
+                    let start = x.clone();
+                    match mux.next(&decision.weights) {
+                        Some(j) => {
+                            plant.flow(j, &mut x, sub);
+                            add(plant.modes()[j], sub);
+                        }
+                        None => add(0, sub),
+                    }
+                    brownian(&mut x, &setup.noise, sub, h, rng);
+                    length += distance(&start, &x);
+                }
+            }
+            Mixing::Continuous => {
+                integrate_mix(plant, &decision.weights, &mut x, setup.step_s);
+                for (j, &w) in decision.weights.iter().enumerate() {
+                    if w > 0.0 {
+                        add(plant.modes()[j], w * setup.step_s);
+                    }
+                }
+                brownian(&mut x, &setup.noise, setup.step_s, h, rng);
+                length += distance(&before, &x);
+            }
+        }
+        let stuck = quiet && (decision.rule == Rule::Stuck || x == before);
+        if record {
+            records.push(StepRecord {
+                t_s: t,
+                x_um: before,
+                seen_um: seen.clone(),
+                decision,
+                played,
+            });
+        }
+        t += setup.step_s;
+        if stuck {
+            break Ending::Stuck;
+        }
+    };
+    Run {
+        reached: ending == Ending::Reached,
+        ending,
+        time_s: t,
+        path_length_um: length,
+        from_um: from_um.to_vec(),
+        to_um: to_um.to_vec(),
+        end_error_um: max_error(&x, to_um),
+        end_um: x,
+        min_margin,
+        controllable_share: controllable as f64 / steps.max(1) as f64,
+        steps: records,
+    }
+}
+
+fn gauss(rng: &mut StdRng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+/// Brownian displacement over `dt`, reflected at the walls 0 and `h`.
+fn brownian(x: &mut [f64], noise: &Noise, dt: f64, h: f64, rng: &mut StdRng) {
+    if noise.diffusion_um2_s.is_empty() {
+        return;
+    }
+    for (xi, &d) in x.iter_mut().zip(&noise.diffusion_um2_s) {
+        let mut v = *xi + (2.0 * d * dt).sqrt() * gauss(rng);
+        if v < 0.0 {
+            v = -v;
+        }
+        if v > h {
+            v = 2.0 * h - v;
+        }
+        *xi = v.clamp(0.0, h);
+    }
+}
+
+/// `dx/dt = sum_j w_j f_j(x)` over `duration`, by classical Runge-Kutta.
+pub fn integrate_mix(model: &Model, weights: &[f64], x: &mut [f64], duration: f64) {
+    let rate = model.stiffness(weights);
+    if rate == 0.0 {
+        return;
+    }
+    let count = ((duration * rate / 0.2).ceil() as usize).clamp(16, 1_000_000);
+    let dt = duration / count as f64;
+    let p = x.len();
+    let f = |y: &[f64], out: &mut [f64]| {
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = weights
+                .iter()
+                .enumerate()
+                .filter(|(_, w)| **w > 0.0)
+                .map(|(j, w)| w * model.velocity(j, i, y[i]))
+                .sum();
+        }
+    };
+    let (mut k1, mut k2, mut k3, mut k4, mut y) = (vec![0.0; p], vec![0.0; p], vec![0.0; p], vec![0.0; p], vec![0.0; p]);
+    for _ in 0..count {
+        f(x, &mut k1);
+        for i in 0..p {
+            y[i] = x[i] + 0.5 * dt * k1[i];
+        }
+        f(&y, &mut k2);
+        for i in 0..p {
+            y[i] = x[i] + 0.5 * dt * k2[i];
+        }
+        f(&y, &mut k3);
+        for i in 0..p {
+            y[i] = x[i] + dt * k3[i];
+        }
+        f(&y, &mut k4);
+        for i in 0..p {
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+}
+
+/// Replays a schedule of (mode, seconds) with the model's exact flows from `from_um`.
+pub fn replay(model: &Model, from_um: &[f64], schedule: &[(u32, f64)]) -> Vec<f64> {
+    let mut x = from_um.to_vec();
+    for &(u, t) in schedule {
+        if let Some(j) = model.modes().iter().position(|&m| m == u) {
+            model.flow(j, &mut x, t);
+        }
+    }
+    x
+}
