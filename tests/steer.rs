@@ -158,13 +158,14 @@ fn the_paper_defaults_reach_a_reachable_target_and_the_path_replays() {
         let theirs = end[i].as_f64().unwrap() * 800.0;
         assert!((ours - theirs).abs() < 1e-3, "particle {i}: {ours} vs {theirs}");
     }
-    // Negative control: the schedule without its first run ends elsewhere.
+    // Negative control: the schedule without its first run ends farther off than the
+    // tolerance above.
     let (_, rest) = replay.split_once(',').unwrap();
     let t = json_of(&["trajectory", "--from", "100um,300um", "--schedule", rest, "--json"]);
     let moved = (0..2)
         .map(|i| (v["end_um"][i].as_f64().unwrap() - t["trajectories"][0]["final"]["x"][i].as_f64().unwrap() * 800.0).abs())
         .fold(0.0, f64::max);
-    assert!(moved > 1e-2, "{moved}");
+    assert!(moved > 1e-3, "{moved}");
 }
 
 #[test]
@@ -337,4 +338,23 @@ fn the_tracking_loop_over_loopback_tcp() {
     assert_eq!(s["transport"], "tcp");
     assert_eq!(s["good_request_errors"], 0, "{s}");
     assert_eq!(s["malformed_answered_with_error"], 10, "{s}");
+}
+
+#[test]
+fn the_recorded_schedule_replays_to_the_same_end_state_in_the_library() {
+    let model = paper_model(5);
+    let mut c = Controller::new(model.clone(), Policy::Lp, 0.2);
+    let mut rng = stream(1, 0, 0, 0);
+    let r = run(&mut c, &model, &quiet(Mixing::Multiplex, 0.2, 0.02, 600.0), &[100.0, 300.0], &[300.0, 200.0], &mut rng, true);
+    assert!(r.reached);
+    // Sub-step by sub-step, bit for bit.
+    let played: Vec<(u32, f64)> = r.steps.iter().flat_map(|s| s.played.iter().copied()).collect();
+    assert_eq!(gridmap::steer::simulate::replay(&model, &r.from_um, &played), r.end_um);
+    // The joined schedule: the same up to rounding stretched by the flow.
+    let end = gridmap::steer::simulate::replay(&model, &r.from_um, &r.schedule());
+    let gap = (0..2).map(|i| (end[i] - r.end_um[i]).abs()).fold(0.0, f64::max);
+    assert!(gap < 1e-3, "{gap}");
+    // Negative control: one sub-step left out ends elsewhere.
+    let short = gridmap::steer::simulate::replay(&model, &r.from_um, &played[1..]);
+    assert_ne!(short, r.end_um);
 }

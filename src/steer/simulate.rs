@@ -69,7 +69,7 @@ pub struct StepRecord {
     pub seen_um: Vec<f64>,
     #[serde(flatten)]
     pub decision: Decision,
-    /// What the plant played: (mode, seconds) runs in order; mode 0 is silence.
+    /// What the plant played: (mode, seconds) per sub-step in order; mode 0 is silence.
     pub played: Vec<(u32, f64)>,
 }
 
@@ -107,8 +107,12 @@ pub struct Run {
 }
 
 impl Run {
-    /// The modes played in order as (mode, seconds), silence left out and repeats joined:
-    /// replayed with the plant's exact flows (noise off), they give the same end state.
+    /// The modes played in order as (mode, seconds), silence left out and repeats joined (the
+    /// form `gridmap trajectory --schedule` takes). Replayed with the exact flows (noise off)
+    /// they give the same end state up to rounding, which the flow can stretch: where a mix
+    /// holds a particle between two modes that both push it away from their cell borders, the
+    /// open-loop replay drifts from the closed-loop path (5e-5 um after 54 s for the paper's
+    /// example; README "Steering"). `played` in order replays bit for bit.
     pub fn schedule(&self) -> Vec<(u32, f64)> {
         let mut out: Vec<(u32, f64)> = Vec::new();
         for &(u, t) in self.steps.iter().flat_map(|s| &s.played) {
@@ -170,10 +174,9 @@ pub fn run(
         steps += 1;
         let before = x.clone();
         let mut played: Vec<(u32, f64)> = Vec::new();
-        let mut add = |u: u32, dt: f64| match played.last_mut() {
-            Some((v, total)) if *v == u => *total += dt,
-            _ => played.push((u, dt)),
-        };
+        // Each sub-step as played, unjoined: replayed in this order with the same flows, they
+        // give the same state bit for bit.
+        let mut add = |u: u32, dt: f64| played.push((u, dt));
         match setup.mixing {
             Mixing::Multiplex => {
                 for _ in 0..substeps {
