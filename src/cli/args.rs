@@ -307,7 +307,10 @@ pub enum BenchSuite {
     Grid,
     /// The sampled p-particle workloads: the paper's sweep, p = 60 / N = 600, Wendel.
     Sweep,
-    /// Both.
+    /// Steering: the controller's latency per decision (p = 2 / N = 10, p = 60 / N = 600) and
+    /// a 1,000-trial p = 2 study.
+    Steer,
+    /// All of them.
     All,
 }
 
@@ -457,7 +460,9 @@ pub struct SteerArgs {
     #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
     pub seed: u64,
     /// Run K trials per (p, N) and policy between random start/target pairs (trial k starts
-    /// at the sample k of `gridmap sweep`) and report the success rate S beside R.
+    /// at the sample k of `gridmap sweep`) and report the success rate S beside R. Without
+    /// --radii the particles' radii are the sweep's (1 um, 2 um, then uniform in [1, 2] um from
+    /// the seed): particles of equal radius keep their order under every mode.
     #[arg(long, value_name = "K", value_parser = sample_count)]
     pub trials: Option<u64>,
     /// With --trials: particle counts p, a range FROM-TO or one count.

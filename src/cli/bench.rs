@@ -122,7 +122,7 @@ pub fn bench_command(args: &BenchArgs, request: &gridmap::backend::BackendPolicy
             "no such file: --peer runs this Python script (../shared/peers/paper_method.py from the project's root)",
         ));
     }
-    if args.peer && args.suite != BenchSuite::Grid && !args.lp_peer_path.is_file() {
+    if args.peer && matches!(args.suite, BenchSuite::Sweep | BenchSuite::All) && !args.lp_peer_path.is_file() {
         return Err(super::error::usage(
             "--lp-peer-path",
             args.lp_peer_path.display(),
@@ -130,11 +130,14 @@ pub fn bench_command(args: &BenchArgs, request: &gridmap::backend::BackendPolicy
         ));
     }
     let mut entries = Vec::new();
-    if args.suite != BenchSuite::Grid {
+    if matches!(args.suite, BenchSuite::Sweep | BenchSuite::All) {
         entries.extend(sweep_bench(args, request)?);
     }
-    if args.suite != BenchSuite::Sweep {
+    if matches!(args.suite, BenchSuite::Grid | BenchSuite::All) {
         entries.extend(grid_bench(args, request)?);
+    }
+    if matches!(args.suite, BenchSuite::Steer | BenchSuite::All) {
+        entries.extend(steer_bench(args)?);
     }
     if !args.json {
         print_summary(&entries)?;
@@ -941,4 +944,111 @@ fn print_sweep_report(report: &SweepReport) -> Result<(), AppError> {
         );
     }
     Ok(())
+}
+
+/// Steering on the CPU: the median time of one controller decision (lp, one thread: the margin
+/// and the LP at a random state toward a random target, as `gridmap controller` answers a
+/// request, without the JSON), and the wall time of a 1,000-trial p = 2 study on every thread.
+fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
+    use gridmap::sampling::{Positions, continuous_point};
+    use gridmap::steer::Model;
+    use gridmap::steer::policy::{Controller, Policy};
+    use gridmap::steer::simulate::{Mixing, Noise, Setup};
+    use gridmap::steer::trials::{Study, Targets, run_cell};
+    let failed = |e: &dyn std::fmt::Display| AppError::Failed(format!("steering benchmark failed: {e}"));
+    let mut entries = Vec::new();
+    for (p, n, decisions) in [(2usize, 10u32, 2000usize), (60, 600, 40)] {
+        let physics = gridmap::model::Physics::with_defaults(p, n as usize).map_err(|e| failed(&e))?;
+        let modes = ModeSet::first(n).map_err(|e| failed(&e))?;
+        let mut c = Controller::new(Model::ideal(&physics, &modes), Policy::Lp, 0.2);
+        // Independent random states (every LP starts cold), then a tracked path: each state
+        // 0.5 um from the last along the line to the target, as a tracking loop sees them
+        // (the LP starts from the last basis).
+        let (mut x, mut t) = (vec![0.0; p], vec![0.0; p]);
+        let mut velocities = vec![0.0; p * n as usize];
+        let mut ws = gridmap::cpu::interior_nd_certified::Workspace::new();
+        let (mut cold, mut warm, mut margin) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..decisions as u64 {
+            continuous_point(11, p, k, &mut x);
+            continuous_point(12, p, k, &mut t);
+            let (xu, tu): (Vec<f64>, Vec<f64>) = (x.iter().map(|v| v * 800.0).collect(), t.iter().map(|v| v * 800.0).collect());
+            c.reset();
+            let start = Instant::now();
+            std::hint::black_box(c.decide(&xu, &tu, None));
+            cold.push(start.elapsed());
+            c.model.velocities(&xu, &mut velocities);
+            let start = Instant::now();
+            std::hint::black_box(gridmap::cpu::interior_nd_certified::classify(
+                &velocities,
+                p,
+                n as usize,
+                gridmap::cpu::interior_nd_certified::MarginMode::Verdict,
+                false,
+                &mut ws,
+            ));
+            margin.push(start.elapsed());
+        }
+        continuous_point(11, p, 0, &mut x);
+        continuous_point(12, p, 0, &mut t);
+        let (mut xu, tu): (Vec<f64>, Vec<f64>) = (x.iter().map(|v| v * 800.0).collect(), t.iter().map(|v| v * 800.0).collect());
+        c.reset();
+        for _ in 0..decisions {
+            let start = Instant::now();
+            std::hint::black_box(c.decide(&xu, &tu, None));
+            warm.push(start.elapsed());
+            let dist = xu.iter().zip(&tu).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+            for (a, b) in xu.iter_mut().zip(&tu) {
+                *a += 0.5 * (b - *a) / dist.max(0.5);
+            }
+        }
+        for (what, v) in [
+            ("controller decision, independent states", cold),
+            ("controller decision, along a tracked path", warm),
+            ("of which the margin (independent states)", margin),
+        ] {
+            let m = median(v).as_secs_f64();
+            entries.push(Entry {
+                engine: "cpu".into(),
+                what: format!("{what}, p={p}, N={n}, lp, 1 thread (median of {decisions})"),
+                seconds: m,
+                rate: 1.0 / m,
+                unit: "decisions",
+            });
+        }
+    }
+    let physics = gridmap::model::Physics::with_defaults(2, 5).map_err(|e| failed(&e))?;
+    let model = Model::ideal(&physics, &ModeSet::first(5).map_err(|e| failed(&e))?);
+    let study = Study {
+        setup: Setup {
+            step_s: 0.2,
+            substep_s: 0.02,
+            mixing: Mixing::Multiplex,
+            tolerance_um: 5.0,
+            timeout_s: 600.0,
+            noise: Noise::default(),
+        },
+        positions: Positions::Continuous,
+        grid: Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(super::error::failed)?,
+        targets: Targets::SameSide,
+        seed: 1,
+        trials: 1000,
+    };
+    let (t, cell) = time(args.repeat, || run_cell(&study, &model, &model, Policy::Lp, (0, 1000), &|_| {}));
+    entries.push(Entry {
+        engine: "cpu".into(),
+        what: format!(
+            "steering study, p=2, N=5, 1,000 trials, lp, {} threads (S = {:.3})",
+            rayon::current_num_threads(),
+            cell.successes as f64 / 1000.0
+        ),
+        seconds: t.as_secs_f64(),
+        rate: 1000.0 / t.as_secs_f64(),
+        unit: "trials",
+    });
+    if !args.json {
+        for e in &entries {
+            say!("{}: {} ({:.3e} {}/s)", e.what, short_time(e.seconds), e.rate, e.unit);
+        }
+    }
+    Ok(entries)
 }

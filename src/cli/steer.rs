@@ -23,9 +23,24 @@ use std::collections::BTreeMap;
 use std::io::{BufRead, Write};
 
 /// The physics, the controller's model and the plant's for `p` particles and modes 1..n.
+/// A study without --radii draws them as the sweep does (1 um, 2 um, then uniform in
+/// [1, 2] um from the seed): particles of equal radius keep their order, which would rule out
+/// most random targets (README "Steering").
 fn models(args: &SteerArgs, p: usize, n: u32) -> Result<(Physics, Model, Model), AppError> {
     let modes = first_modes("--modes", n)?;
-    let physics = args.control.physics.physics(p, modes.len(), Contrast::AnySign)?;
+    let mut physics_args = args.control.physics.clone();
+    if args.trials.is_some() && physics_args.radii.is_none() {
+        let values = gridmap::sampling::sweep_radii_um(args.seed, p)
+            .iter()
+            .map(|r| gridmap::units::Length::parse(&format!("{r:.9}um")))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| AppError::Failed(format!("sweep radii: {e}")))?;
+        physics_args.radii = Some(super::args::LengthList {
+            text: "the sweep's radii".into(),
+            values,
+        });
+    }
+    let physics = physics_args.physics(p, modes.len(), Contrast::AnySign)?;
     let controller = model_of(&args.control.field, &physics, &modes)?;
     let plant = match &args.plant_field {
         None => controller.clone(),
@@ -131,16 +146,7 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     let mut controller = Controller::new(model.clone(), policy, setup.step_s);
     let mut rng = stream(args.seed, stream_tag::NOISE, p as u64, 0);
     let r = run(&mut controller, &plant, &setup, &from_um, &to_um, &mut rng, true);
-    let barriers: Vec<String> = (0..p)
-        .filter_map(|i| {
-            plant.barrier_between(from_um[i], to_um[i]).map(|x| {
-                format!(
-                    "particle {} must cross {x} um, a node of every mode played: no mix of modes moves it across (without noise it cannot get there)",
-                    i + 1
-                )
-            })
-        })
-        .collect();
+    let barriers = plant.obstacles(&from_um, &to_um);
     if let Some(path) = &args.csv {
         write_file(path, |w| write_steps_csv(&r, &model, w))?;
     }
@@ -156,7 +162,9 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
             format!("path {:.1} \u{b5}m", r.path_length_um),
             format!("smallest margin {:.2e}", r.min_margin),
         ];
-        notes.extend(barriers.iter().map(|_| "a node of every mode lies between".to_string()));
+        if !barriers.is_empty() {
+            notes.push("unreachable without noise: see the text output".to_string());
+        }
         let labels = RunLabels { title, notes };
         if p == 2 {
             let g = grid(&args.spacing, &args.control.physics.channel, 2)?;
@@ -203,7 +211,7 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
         100.0 * r.controllable_share
     );
     for b in &barriers {
-        say!("unreachable: {b}");
+        say!("unreachable without noise: {b}");
     }
     say!("modes played: {} runs; replay with `gridmap trajectory --from {} --schedule {}`", report.schedule.len(), join(&r.from_um, 6).replace(", ", "um,") + "um", if report.replay.len() > 200 { "... (see --json)".to_string() } else { report.replay.clone() });
     for path in [&args.output, &args.csv].into_iter().flatten() {
@@ -588,6 +596,8 @@ struct Reply<'a> {
     weights: &'a [f64],
     speed_um_s: f64,
     margin: Option<f64>,
+    /// The margin is a lower bound (a locally controllable state: the test stops once sure).
+    margin_is_bound: bool,
     controllable: bool,
     rule: gridmap::steer::policy::Rule,
 }
@@ -639,6 +649,7 @@ impl Server {
             weights: &d.weights,
             speed_um_s: d.speed_um_s,
             margin: d.margin.is_finite().then_some(d.margin),
+            margin_is_bound: d.margin_is_bound,
             controllable: d.controllable,
             rule: d.rule,
         };

@@ -208,6 +208,63 @@ impl Model {
     }
 }
 
+impl Model {
+    /// Whether particles `i` and `k` move alike under every mode (equal radius and contrast):
+    /// then `x_i = x_k` is invariant, and for the ideal field `x_i + x_k = H` too.
+    fn alike(&self, i: usize, k: usize) -> bool {
+        match &self.kind {
+            Kind::Ideal { a } => a.iter().all(|row| row[i] == row[k]),
+            Kind::Tabulated { scales, .. } => scales[i] == scales[k],
+        }
+    }
+
+    /// Why no noise-free trajectory goes from `from_um` to `to_um`, one sentence per reason:
+    /// a node of every mode between a particle's start and target (`barrier_between`), or two
+    /// particles that move alike and would have to change order (or, in the ideal field, cross
+    /// their mirror line `x_i + x_k = H`): both sets are invariant under every mode, so no
+    /// schedule crosses them. Empty where none of these applies (which does not prove the
+    /// target reachable).
+    pub fn obstacles(&self, from_um: &[f64], to_um: &[f64]) -> Vec<String> {
+        let mut out = Vec::new();
+        for (i, (&a, &b)) in from_um.iter().zip(to_um).enumerate() {
+            if let Some(x) = self.barrier_between(a, b) {
+                out.push(format!(
+                    "particle {} must cross {x} um, a node of every mode played: no mix of modes moves it across",
+                    i + 1
+                ));
+            }
+        }
+        let h = self.height_um;
+        let side = |v: f64| if v > 0.0 { 1 } else if v < 0.0 { -1 } else { 0 };
+        for i in 0..from_um.len() {
+            for k in i + 1..from_um.len() {
+                if !self.alike(i, k) {
+                    continue;
+                }
+                if side(from_um[i] - from_um[k]) != side(to_um[i] - to_um[k]) {
+                    out.push(format!(
+                        "particles {} and {} move alike (same radius and contrast), so they keep their order (x{} - x{} keeps its sign)",
+                        i + 1,
+                        k + 1,
+                        i + 1,
+                        k + 1
+                    ));
+                }
+                if self.is_ideal() && side(from_um[i] + from_um[k] - h) != side(to_um[i] + to_um[k] - h) {
+                    out.push(format!(
+                        "particles {} and {} move alike, so they stay on their side of the mirror line x{} + x{} = {h} um",
+                        i + 1,
+                        k + 1,
+                        i + 1,
+                        k + 1
+                    ));
+                }
+            }
+        }
+        out
+    }
+}
+
 /// The diffusion coefficient `k_B T / (6 pi eta a)` of a sphere of radius `radius_um`, um^2/s.
 pub fn diffusion_um2_s(temperature_k: f64, viscosity_pa_s: f64, radius_um: f64) -> f64 {
     BOLTZMANN * temperature_k / (6.0 * PI * viscosity_pa_s * radius_um * 1e-6) * 1e12

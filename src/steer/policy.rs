@@ -64,8 +64,11 @@ pub struct Decision {
     /// The speed toward the target of the full-step mix (before scaling down near the
     /// target), um/s; the component along the target direction for single-mode rules.
     pub speed_um_s: f64,
-    /// The signed margin t* of the n-dimensional test at the seen state (DESIGN.md section 2).
+    /// The signed margin t* of the n-dimensional test at the seen state (DESIGN.md section 2);
+    /// for a locally controllable state a lower bound on it (`margin_is_bound`: the test stops
+    /// once the verdict is certain, `cpu::interior_nd_certified::MarginMode::Verdict`).
     pub margin: f64,
+    pub margin_is_bound: bool,
     /// Whether the seen state is locally controllable (`interior`).
     pub controllable: bool,
     pub rule: Rule,
@@ -99,6 +102,12 @@ impl Controller {
         }
     }
 
+    /// Forgets what earlier decisions leave behind (the LP's warm basis), so that a new run
+    /// does not depend on the runs before it.
+    pub fn reset(&mut self) {
+        self.lp.forget();
+    }
+
     /// The decision for a step from the seen state `seen_um` toward `target_um`, under the
     /// controller's policy (or `policy` where given).
     pub fn decide(&mut self, seen_um: &[f64], target_um: &[f64], policy: Option<Policy>) -> Decision {
@@ -106,11 +115,12 @@ impl Controller {
         let n = self.model.modes().len();
         self.velocities.resize(n * p, 0.0);
         self.model.velocities(seen_um, &mut self.velocities);
-        let verdict = classify(&self.velocities, p, n, MarginMode::Exact, false, &mut self.nd);
+        let verdict = classify(&self.velocities, p, n, MarginMode::Verdict, false, &mut self.nd);
         let mut decision = Decision {
             weights: vec![0.0; n],
             speed_um_s: 0.0,
             margin: verdict.margin,
+            margin_is_bound: verdict.margin_is_bound,
             controllable: verdict.class == Class::Interior,
             rule: Rule::Arrived,
         };

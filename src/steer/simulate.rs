@@ -144,6 +144,7 @@ pub fn run(
     rng: &mut StdRng,
     record: bool,
 ) -> Run {
+    controller.reset();
     let p = from_um.len();
     let h = plant.height_um();
     let mut x = from_um.to_vec();
