@@ -20,7 +20,11 @@ fn gridmap() -> Command {
 
 fn json_of(args: &[&str]) -> Value {
     let out = gridmap().args(args).output().unwrap();
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
@@ -68,7 +72,11 @@ fn the_lp_policy_finds_clarabels_fastest_mix() {
         let theirs = clarabel_speed(&f, dims, n, &d);
         match (ours, theirs) {
             (Some(mix), Some(s)) if s > 1e-6 => {
-                assert!((mix.speed_um_s - s).abs() <= 1e-6 * s.max(1.0), "case {k}: {} vs {s}", mix.speed_um_s);
+                assert!(
+                    (mix.speed_um_s - s).abs() <= 1e-6 * s.max(1.0),
+                    "case {k}: {} vs {s}",
+                    mix.speed_um_s
+                );
                 // The weights are a mix that moves exactly along d at that speed.
                 let total: f64 = mix.weights.iter().sum();
                 assert!((total - 1.0).abs() < 1e-9 && mix.weights.iter().all(|&w| w >= 0.0));
@@ -85,7 +93,10 @@ fn the_lp_policy_finds_clarabels_fastest_mix() {
         }
     }
     // Both kinds occur, so the comparison is not vacuous on either side.
-    assert!(agree > 200 && none_both > 50, "agree {agree}, neither {none_both}, skipped {skipped}");
+    assert!(
+        agree > 200 && none_both > 50,
+        "agree {agree}, neither {none_both}, skipped {skipped}"
+    );
 }
 
 #[test]
@@ -100,7 +111,10 @@ fn a_mix_scaled_away_from_the_optimum_is_told_apart_by_the_oracle() {
 }
 
 fn paper_model(n: u32) -> Model {
-    Model::ideal(&Physics::with_defaults(2, n as usize).unwrap(), &ModeSet::first(n).unwrap())
+    Model::ideal(
+        &Physics::with_defaults(2, n as usize).unwrap(),
+        &ModeSet::first(n).unwrap(),
+    )
 }
 
 fn quiet(mixing: Mixing, step: f64, substep: f64, timeout: f64) -> Setup {
@@ -121,7 +135,16 @@ fn multiplexing_converges_to_the_continuous_mix_as_the_substep_shrinks() {
     let one_step = |mixing, substep| {
         let mut c = Controller::new(model.clone(), Policy::Lp, 0.2);
         let mut rng = stream(1, 0, 0, 0);
-        run(&mut c, &model, &quiet(mixing, 0.2, substep, 0.2), &from, &to, &mut rng, false).end_um
+        run(
+            &mut c,
+            &model,
+            &quiet(mixing, 0.2, substep, 0.2),
+            &from,
+            &to,
+            &mut rng,
+            false,
+        )
+        .end_um
     };
     let continuous = one_step(Mixing::Continuous, 0.2);
     let errors: Vec<f64> = [0.2, 0.02, 0.002, 0.0002]
@@ -142,7 +165,16 @@ fn multiplexing_converges_to_the_continuous_mix_as_the_substep_shrinks() {
 
 #[test]
 fn the_paper_defaults_reach_a_reachable_target_and_the_path_replays() {
-    let v = json_of(&["steer", "--from", "100um,300um", "--to", "300um,200um", "--modes", "5", "--json"]);
+    let v = json_of(&[
+        "steer",
+        "--from",
+        "100um,300um",
+        "--to",
+        "300um,200um",
+        "--modes",
+        "5",
+        "--json",
+    ]);
     assert_eq!(v["reached"], true, "{v}");
     assert!(v["end_error_um"].as_f64().unwrap() <= 5.0);
     assert!(v["unreachable"].as_array().unwrap().is_empty());
@@ -163,7 +195,9 @@ fn the_paper_defaults_reach_a_reachable_target_and_the_path_replays() {
     let (_, rest) = replay.split_once(',').unwrap();
     let t = json_of(&["trajectory", "--from", "100um,300um", "--schedule", rest, "--json"]);
     let moved = (0..2)
-        .map(|i| (v["end_um"][i].as_f64().unwrap() - t["trajectories"][0]["final"]["x"][i].as_f64().unwrap() * 800.0).abs())
+        .map(|i| {
+            (v["end_um"][i].as_f64().unwrap() - t["trajectories"][0]["final"]["x"][i].as_f64().unwrap() * 800.0).abs()
+        })
         .fold(0.0, f64::max);
     assert!(moved > 1e-3, "{moved}");
 }
@@ -175,7 +209,18 @@ fn a_target_across_the_middle_is_not_claimed_reached() {
     for (from, to, particle) in [("100um,300um", "500um,200um", 1), ("100um,300um", "100um,500um", 2)] {
         for policy in ["lp", "greedy"] {
             let v = json_of(&[
-                "steer", "--from", from, "--to", to, "--modes", "5", "--policy", policy, "--timeout", "60s", "--json",
+                "steer",
+                "--from",
+                from,
+                "--to",
+                to,
+                "--modes",
+                "5",
+                "--policy",
+                policy,
+                "--timeout",
+                "60s",
+                "--json",
             ]);
             assert_eq!(v["reached"], false, "{from} -> {to}, {policy}: {v}");
             let why = v["unreachable"][0].as_str().unwrap();
@@ -188,7 +233,16 @@ fn a_target_across_the_middle_is_not_claimed_reached() {
 fn greedy_either_reaches_or_says_it_is_stuck_and_the_csv_has_every_step() {
     // Greedy plays whole steps of one mode: it can stop short where no single mode's step
     // lands nearer. Then it must say so, not claim success.
-    let g = json_of(&["steer", "--from", "100um,300um", "--to", "300um,200um", "--policy", "greedy", "--json"]);
+    let g = json_of(&[
+        "steer",
+        "--from",
+        "100um,300um",
+        "--to",
+        "300um,200um",
+        "--policy",
+        "greedy",
+        "--json",
+    ]);
     let err = g["end_error_um"].as_f64().unwrap();
     match g["ending"].as_str().unwrap() {
         "reached" => assert!(err <= 5.0),
@@ -198,22 +252,44 @@ fn greedy_either_reaches_or_says_it_is_stuck_and_the_csv_has_every_step() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("steps.csv");
     let v = json_of(&[
-        "steer", "--from", "100um,300um", "--to", "300um,200um", "--csv", csv.to_str().unwrap(), "--json",
+        "steer",
+        "--from",
+        "100um,300um",
+        "--to",
+        "300um,200um",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
     ]);
     assert_eq!(v["reached"], true, "{v}");
     let text = std::fs::read_to_string(&csv).unwrap();
     let rows = text.lines().count();
     // A header, one row per control step, the end row.
     assert_eq!(rows as u64, v["steps"].as_u64().unwrap() + 2);
-    assert!(text.lines().next().unwrap().starts_with("step,t_s,x1_um,x2_um,seen1_um"));
+    assert!(
+        text.lines()
+            .next()
+            .unwrap()
+            .starts_with("step,t_s,x1_um,x2_um,seen1_um")
+    );
 }
 
 #[test]
 fn brownian_runs_are_deterministic_for_a_seed_and_differ_across_seeds() {
     let args = |seed: &'static str| {
         json_of(&[
-            "steer", "--from", "100um,300um", "--to", "300um,200um", "--brownian", "on", "--tracking-noise", "0.5um",
-            "--seed", seed, "--json",
+            "steer",
+            "--from",
+            "100um,300um",
+            "--to",
+            "300um,200um",
+            "--brownian",
+            "on",
+            "--tracking-noise",
+            "0.5um",
+            "--seed",
+            seed,
+            "--json",
         ])
     };
     let (a, b, c) = (args("3"), args("3"), args("4"));
@@ -224,14 +300,36 @@ fn brownian_runs_are_deterministic_for_a_seed_and_differ_across_seeds() {
 #[test]
 fn trials_measure_r_on_the_sweeps_positions_and_shards_merge_exactly() {
     let dir = tempfile::tempdir().unwrap();
-    let base = ["steer", "--trials", "60", "--particles", "2", "--modes", "3-5", "--policy", "lp,greedy", "--timeout", "120s"];
+    let base = [
+        "steer",
+        "--trials",
+        "60",
+        "--particles",
+        "2",
+        "--modes",
+        "3-5",
+        "--policy",
+        "lp,greedy",
+        "--timeout",
+        "120s",
+    ];
     let whole = json_of(&[&base[..], &["--json"]].concat());
     let cells = whole["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 6);
     // R is the sweep's controllable share on the same positions (continuous, same seed).
     let part = dir.path().join("sweep.json");
     let out = gridmap()
-        .args(["sweep", "--particles", "2", "--modes", "3-5", "--samples", "60", "--positions", "continuous"])
+        .args([
+            "sweep",
+            "--particles",
+            "2",
+            "--modes",
+            "3-5",
+            "--samples",
+            "60",
+            "--positions",
+            "continuous",
+        ])
         .args(["--shard", "1/1", "-o", part.to_str().unwrap()])
         .output()
         .unwrap();
@@ -293,7 +391,11 @@ fn the_controller_answers_every_line_and_keeps_serving_after_bad_ones() {
     ]
     .join("\n")
         + "\n";
-    let out = gridmap().args(["controller", "--modes", "5"]).write_stdin(input).output().unwrap();
+    let out = gridmap()
+        .args(["controller", "--modes", "5"])
+        .write_stdin(input)
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let replies: Vec<Value> = String::from_utf8(out.stdout)
         .unwrap()
@@ -345,7 +447,15 @@ fn the_recorded_schedule_replays_to_the_same_end_state_in_the_library() {
     let model = paper_model(5);
     let mut c = Controller::new(model.clone(), Policy::Lp, 0.2);
     let mut rng = stream(1, 0, 0, 0);
-    let r = run(&mut c, &model, &quiet(Mixing::Multiplex, 0.2, 0.02, 600.0), &[100.0, 300.0], &[300.0, 200.0], &mut rng, true);
+    let r = run(
+        &mut c,
+        &model,
+        &quiet(Mixing::Multiplex, 0.2, 0.02, 600.0),
+        &[100.0, 300.0],
+        &[300.0, 200.0],
+        &mut rng,
+        true,
+    );
     assert!(r.reached);
     // Sub-step by sub-step, bit for bit.
     let played: Vec<(u32, f64)> = r.steps.iter().flat_map(|s| s.played.iter().copied()).collect();

@@ -638,8 +638,12 @@ fn mode_range(s: &str) -> Result<(u32, u32), String> {
 
 /// A duration: `0.2s`, `20ms`, `10min` (a bare number is seconds), positive and at most a year.
 fn duration_arg(s: &str) -> Result<f64, String> {
-    let v = parse_with_units(s, "s", &[("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("min", 60.0), ("h", 3600.0)])
-        .map_err(|e| e.to_string())?;
+    let v = parse_with_units(
+        s,
+        "s",
+        &[("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("min", 60.0), ("h", 3600.0)],
+    )
+    .map_err(|e| e.to_string())?;
     if !(v > 0.0) {
         return Err(format!("a duration must be positive, got {s}"));
     }

@@ -971,7 +971,10 @@ fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
         for k in 0..decisions as u64 {
             continuous_point(11, p, k, &mut x);
             continuous_point(12, p, k, &mut t);
-            let (xu, tu): (Vec<f64>, Vec<f64>) = (x.iter().map(|v| v * 800.0).collect(), t.iter().map(|v| v * 800.0).collect());
+            let (xu, tu): (Vec<f64>, Vec<f64>) = (
+                x.iter().map(|v| v * 800.0).collect(),
+                t.iter().map(|v| v * 800.0).collect(),
+            );
             c.reset();
             let start = Instant::now();
             std::hint::black_box(c.decide(&xu, &tu, None));
@@ -990,7 +993,10 @@ fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
         }
         continuous_point(11, p, 0, &mut x);
         continuous_point(12, p, 0, &mut t);
-        let (mut xu, tu): (Vec<f64>, Vec<f64>) = (x.iter().map(|v| v * 800.0).collect(), t.iter().map(|v| v * 800.0).collect());
+        let (mut xu, tu): (Vec<f64>, Vec<f64>) = (
+            x.iter().map(|v| v * 800.0).collect(),
+            t.iter().map(|v| v * 800.0).collect(),
+        );
         c.reset();
         for _ in 0..decisions {
             let start = Instant::now();
@@ -1033,7 +1039,9 @@ fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
         seed: 1,
         trials: 1000,
     };
-    let (t, cell) = time(args.repeat, || run_cell(&study, &model, &model, Policy::Lp, (0, 1000), &|_| {}));
+    let (t, cell) = time(args.repeat, || {
+        run_cell(&study, &model, &model, Policy::Lp, (0, 1000), &|_| {})
+    });
     entries.push(Entry {
         engine: "cpu".into(),
         what: format!(

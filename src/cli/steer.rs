@@ -122,12 +122,19 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     };
     let (n0, n1) = args.modes;
     if n0 != n1 {
-        return Err(usage("--modes", format!("{n0}-{n1}"), "one run plays one mode count: give N, not a range (ranges are for --trials)"));
+        return Err(usage(
+            "--modes",
+            format!("{n0}-{n1}"),
+            "one run plays one mode count: give N, not a range (ranges are for --trials)",
+        ));
     }
     let policy = one_policy(&args.control)?;
     let height = args.control.physics.channel.height.value;
     let h_um = height.micrometers();
-    let from_um: Vec<f64> = state("--from", from, height)?.iter().map(|&x| to_f64(x) * h_um).collect();
+    let from_um: Vec<f64> = state("--from", from, height)?
+        .iter()
+        .map(|&x| to_f64(x) * h_um)
+        .collect();
     let to_um: Vec<f64> = state("--to", to, height)?.iter().map(|&x| to_f64(x) * h_um).collect();
     if from_um.len() != to_um.len() {
         return Err(usage(
@@ -154,10 +161,18 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
         let title = format!(
             "steer, modes 1..{n0}, policy {}: {}",
             policy.name(),
-            if r.reached { format!("reached in {:.1} s", r.time_s) } else { format!("not reached ({})", ending_name(&r)) }
+            if r.reached {
+                format!("reached in {:.1} s", r.time_s)
+            } else {
+                format!("not reached ({})", ending_name(&r))
+            }
         );
         let mut notes = vec![
-            format!("step {} s, {}", setup.step_s, mixing_name(setup.mixing, setup.substep_s)),
+            format!(
+                "step {} s, {}",
+                setup.step_s,
+                mixing_name(setup.mixing, setup.substep_s)
+            ),
             format!("tolerance {} \u{b5}m", setup.tolerance_um),
             format!("path {:.1} \u{b5}m", r.path_length_um),
             format!("smallest margin {:.2e}", r.min_margin),
@@ -169,8 +184,15 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
         if p == 2 {
             let g = grid(&args.spacing, &args.control.physics.channel, 2)?;
             let field = args.control.field.field(Some(&physics))?;
-            let map = run_map_on(&Backend::Cpu, &g, &first_modes("--modes", n0)?, &field, Visit::Classes, &|_| {})
-                .map_err(|e| AppError::Failed(e.to_string()))?;
+            let map = run_map_on(
+                &Backend::Cpu,
+                &g,
+                &first_modes("--modes", n0)?,
+                &field,
+                Visit::Classes,
+                &|_| {},
+            )
+            .map_err(|e| AppError::Failed(e.to_string()))?;
             let classes = map.classes.unwrap_or_default();
             write_figure(path, path_over_map(&g, &classes, &r, setup.tolerance_um, &labels))?;
         } else {
@@ -201,9 +223,18 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
         policy.name(),
         join(&r.from_um, 1),
         join(&r.to_um, 1),
-        if r.reached { format!("reached in {:.2} s ({} control steps)", r.time_s, r.steps.len()) } else { format!("NOT reached: {} after {:.2} s", ending_name(&r), r.time_s) }
+        if r.reached {
+            format!("reached in {:.2} s ({} control steps)", r.time_s, r.steps.len())
+        } else {
+            format!("NOT reached: {} after {:.2} s", ending_name(&r), r.time_s)
+        }
     );
-    say!("end state ({}) um, largest distance to the target {:.3} um (tolerance {} um)", join(&r.end_um, 3), r.end_error_um, setup.tolerance_um);
+    say!(
+        "end state ({}) um, largest distance to the target {:.3} um (tolerance {} um)",
+        join(&r.end_um, 3),
+        r.end_error_um,
+        setup.tolerance_um
+    );
     say!(
         "path length {:.1} um; smallest margin along the path {:.3e}; locally controllable at {:.1} % of the steps",
         r.path_length_um,
@@ -213,7 +244,16 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     for b in &barriers {
         say!("unreachable without noise: {b}");
     }
-    say!("modes played: {} runs; replay with `gridmap trajectory --from {} --schedule {}`", report.schedule.len(), join(&r.from_um, 6).replace(", ", "um,") + "um", if report.replay.len() > 200 { "... (see --json)".to_string() } else { report.replay.clone() });
+    say!(
+        "modes played: {} runs; replay with `gridmap trajectory --from {} --schedule {}`",
+        report.schedule.len(),
+        join(&r.from_um, 6).replace(", ", "um,") + "um",
+        if report.replay.len() > 200 {
+            "... (see --json)".to_string()
+        } else {
+            report.replay.clone()
+        }
+    );
     for path in [&args.output, &args.csv].into_iter().flatten() {
         say!("wrote {}", path.display());
     }
@@ -287,7 +327,11 @@ fn write_steps_csv(r: &Run, model: &Model, w: &mut impl Write) -> std::io::Resul
     header.extend((1..=p).map(|i| format!("seen{i}_um")));
     header.extend(["played".to_string(), "rule".to_string()]);
     header.extend(model.modes().iter().map(|u| format!("w{u}")));
-    header.extend(["speed_um_s".to_string(), "margin".to_string(), "controllable".to_string()]);
+    header.extend([
+        "speed_um_s".to_string(),
+        "margin".to_string(),
+        "controllable".to_string(),
+    ]);
     writeln!(w, "{}", header.join(","))?;
     for (k, s) in r.steps.iter().enumerate() {
         let mut row = vec![k.to_string(), format!("{}", s.t_s)];
@@ -380,7 +424,9 @@ fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
                 fields = format!(
                     "{} / {}",
                     fingerprint(&args.control.field, &physics),
-                    args.plant_field.as_ref().map_or("same".to_string(), |f| f.display().to_string())
+                    args.plant_field
+                        .as_ref()
+                        .map_or("same".to_string(), |f| f.display().to_string())
                 );
             }
             let study = Study {
@@ -410,10 +456,21 @@ fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
             serde_json::to_writer(&mut *w, &part).map_err(std::io::Error::other)?;
             writeln!(w)
         })?;
-        say!("wrote part {k} of {m} (trials {}..{}) to {}", range.0, range.1, path.display());
+        say!(
+            "wrote part {k} of {m} (trials {}..{}) to {}",
+            range.0,
+            range.1,
+            path.display()
+        );
         return Ok(());
     }
-    finish_study(&cells, args.output.as_deref(), args.csv.as_deref(), args.json, &format!("{trials} trials per row"))
+    finish_study(
+        &cells,
+        args.output.as_deref(),
+        args.csv.as_deref(),
+        args.json,
+        &format!("{trials} trials per row"),
+    )
 }
 
 fn fingerprint(field: &FieldArgs, physics: &Physics) -> String {
@@ -451,7 +508,10 @@ fn finish_study(
     }
     if let Some(path) = csv {
         write_file(path, |w| {
-            writeln!(w, "particles,modes,policy,trials,successes,S,S_lo,S_hi,controllable_starts,R,R_lo,R_hi,one_minus_p_over_n,stuck,mean_success_time_s")?;
+            writeln!(
+                w,
+                "particles,modes,policy,trials,successes,S,S_lo,S_hi,controllable_starts,R,R_lo,R_hi,one_minus_p_over_n,stuck,mean_success_time_s"
+            )?;
             for r in &reports {
                 let c = &r.cell;
                 writeln!(
@@ -491,7 +551,9 @@ fn finish_study(
             correlation_s_r: corr,
         });
     }
-    say!("steering trials ({what}); S: success rate, R: locally controllable share of the starts, 95 % Wilson intervals");
+    say!(
+        "steering trials ({what}); S: success rate, R: locally controllable share of the starts, 95 % Wilson intervals"
+    );
     say!("   p     N  policy  trials         S [95 % CI]          R [95 % CI]   1-p/N  stuck  mean time (s)");
     for r in &reports {
         let c = &r.cell;
@@ -513,7 +575,10 @@ fn finish_study(
         );
     }
     for (p, r) in &corr {
-        say!("correlation of S with R over the rows, {p}: {}", r.map_or("n/a (fewer than 3 rows or no spread)".into(), |r| format!("{r:.3}")));
+        say!(
+            "correlation of S with R over the rows, {p}: {}",
+            r.map_or("n/a (fewer than 3 rows or no spread)".into(), |r| format!("{r:.3}"))
+        );
     }
     for path in [output, csv].into_iter().flatten() {
         say!("wrote {}", path.display());
@@ -533,22 +598,50 @@ pub fn merge_trials(args: &MergeArgs, texts: &[(String, String)]) -> Option<Resu
 fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppError> {
     let mut parts = Vec::new();
     for (name, text) in texts {
-        let part: TrialPart = serde_json::from_str(text)
-            .map_err(|e| usage("PARTS", name, format!("not a part written by `gridmap steer --trials --shard`: {e}")))?;
+        let part: TrialPart = serde_json::from_str(text).map_err(|e| {
+            usage(
+                "PARTS",
+                name,
+                format!("not a part written by `gridmap steer --trials --shard`: {e}"),
+            )
+        })?;
         parts.push((name, part));
     }
     let (_, first) = &parts[0];
     let m = first.shard.1;
     let mut seen = vec![false; m as usize];
-    let mut cells: Vec<Cell> = first.cells.iter().map(|c| Cell { trials: 0, successes: 0, controllable_starts: 0, stuck: 0, success_time_s: 0.0, ..c.clone() }).collect();
+    let mut cells: Vec<Cell> = first
+        .cells
+        .iter()
+        .map(|c| Cell {
+            trials: 0,
+            successes: 0,
+            controllable_starts: 0,
+            stuck: 0,
+            success_time_s: 0.0,
+            ..c.clone()
+        })
+        .collect();
     for (name, part) in &parts {
         if part.key != first.key {
-            let differs: Vec<&String> = part.key.keys().filter(|k| part.key.get(*k) != first.key.get(*k)).collect();
-            return Err(usage("PARTS", name, format!("is a part of another study (it differs in {differs:?})")));
+            let differs: Vec<&String> = part
+                .key
+                .keys()
+                .filter(|k| part.key.get(*k) != first.key.get(*k))
+                .collect();
+            return Err(usage(
+                "PARTS",
+                name,
+                format!("is a part of another study (it differs in {differs:?})"),
+            ));
         }
         let (k, mk) = part.shard;
         if mk != m || k == 0 || k > m {
-            return Err(usage("PARTS", name, format!("is part {k} of {mk}, the first part is of {m}")));
+            return Err(usage(
+                "PARTS",
+                name,
+                format!("is part {k} of {mk}, the first part is of {m}"),
+            ));
         }
         if std::mem::replace(&mut seen[k as usize - 1], true) {
             return Err(usage("PARTS", name, format!("part {k} of {m} is given twice")));
@@ -561,14 +654,23 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
         }
     }
     if let Some(missing) = seen.iter().position(|s| !s) {
-        return Err(AppError::Usage(format!("merge: part {} of {m} is missing", missing + 1)));
+        return Err(AppError::Usage(format!(
+            "merge: part {} of {m} is missing",
+            missing + 1
+        )));
     }
     let reports: Vec<CellReport> = cells.iter().map(CellReport::new).collect();
     write_file(&args.output, |w| {
         serde_json::to_writer(&mut *w, &reports).map_err(std::io::Error::other)?;
         writeln!(w)
     })?;
-    finish_study(&cells, args.plot.as_deref(), args.csv.as_deref(), false, &format!("merged from {} parts", parts.len()))?;
+    finish_study(
+        &cells,
+        args.plot.as_deref(),
+        args.csv.as_deref(),
+        false,
+        &format!("merged from {} parts", parts.len()),
+    )?;
     say!("wrote {}", args.output.display());
     Ok(())
 }
@@ -624,10 +726,15 @@ impl Server {
         let h = self.model.height_um();
         for (name, v) in [("positions_um", &req.positions_um), ("targets_um", &req.targets_um)] {
             if v.len() != p {
-                return Err(format!("{name} has {} values; the controller steers {p} particles", v.len()));
+                return Err(format!(
+                    "{name} has {} values; the controller steers {p} particles",
+                    v.len()
+                ));
             }
             if let Some(bad) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0 && **x <= h)) {
-                return Err(format!("{name} holds {bad}, not a position inside the channel (0..{h} um)"));
+                return Err(format!(
+                    "{name} holds {bad}, not a position inside the channel (0..{h} um)"
+                ));
             }
         }
         let all = self.model.modes().len();
@@ -693,7 +800,9 @@ pub fn controller_command(args: &ControllerArgs) -> Result<(), AppError> {
     };
     let Some(address) = &args.listen else {
         let stdin = std::io::stdin();
-        server.serve(stdin.lock(), std::io::stdout().lock()).map_err(AppError::Stdout)?;
+        server
+            .serve(stdin.lock(), std::io::stdout().lock())
+            .map_err(AppError::Stdout)?;
         return Ok(());
     };
     let listener = std::net::TcpListener::bind(address)

@@ -26,7 +26,13 @@ fn finish(w: u32, h: u32, buf: Vec<u8>) -> RgbImage {
 
 /// The path of a two-particle run in the (x1, x2) plane over the map of `classes` (strict
 /// hull) on `grid`, with start, target and the tolerance box.
-pub fn path_over_map(grid: &Grid, classes: &[u8], run: &Run, tolerance_um: f64, labels: &RunLabels) -> io::Result<RgbImage> {
+pub fn path_over_map(
+    grid: &Grid,
+    classes: &[u8],
+    run: &Run,
+    tolerance_um: f64,
+    labels: &RunLabels,
+) -> io::Result<RgbImage> {
     ensure_font();
     let (w, h) = (1180u32, 860u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
@@ -63,16 +69,21 @@ pub fn path_over_map(grid: &Grid, classes: &[u8], run: &Run, tolerance_um: f64, 
         root.draw(&PathElement::new(points, BLACK.stroke_width(2)))
             .map_err(plot_error)?;
         let (sx, sy) = to_px(&run.from_um);
-        root.draw(&Circle::new((sx, sy), 7, WHITE.filled())).map_err(plot_error)?;
-        root.draw(&Circle::new((sx, sy), 7, BLACK.stroke_width(2))).map_err(plot_error)?;
+        root.draw(&Circle::new((sx, sy), 7, WHITE.filled()))
+            .map_err(plot_error)?;
+        root.draw(&Circle::new((sx, sy), 7, BLACK.stroke_width(2)))
+            .map_err(plot_error)?;
         let lo = to_px(&[run.to_um[0] - tolerance_um, run.to_um[1] - tolerance_um]);
         let hi = to_px(&[run.to_um[0] + tolerance_um, run.to_um[1] + tolerance_um]);
         let (tx, ty) = to_px(&run.to_um);
         let r = ((hi.0 - lo.0) / 2).max(5);
         root.draw(&Rectangle::new([(tx - r, ty - r), (tx + r, ty + r)], WHITE.filled()))
             .map_err(plot_error)?;
-        root.draw(&Rectangle::new([(tx - r, ty - r), (tx + r, ty + r)], BLACK.stroke_width(2)))
-            .map_err(plot_error)?;
+        root.draw(&Rectangle::new(
+            [(tx - r, ty - r), (tx + r, ty + r)],
+            BLACK.stroke_width(2),
+        ))
+        .map_err(plot_error)?;
         root.present().map_err(plot_error)?;
     }
     Ok(finish(w, h, buf))
@@ -88,10 +99,20 @@ pub fn coordinates_over_time(run: &Run, h_um: f64, labels: &RunLabels) -> io::Re
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         let (left, right) = root.split_horizontally(880);
         let t_end = run.time_s.max(1e-9);
-        let mut c = chart(&left, &labels.title, 0.0..t_end, 0.0..h_um, ("time (s)", "position (\u{b5}m)"))?;
+        let mut c = chart(
+            &left,
+            &labels.title,
+            0.0..t_end,
+            0.0..h_um,
+            ("time (s)", "position (\u{b5}m)"),
+        )?;
         let p = run.from_um.len();
         for i in 0..p {
-            let colour = if i < PALETTE.len() { rgb(PALETTE[i]) } else { RGBColor(170, 170, 170) };
+            let colour = if i < PALETTE.len() {
+                rgb(PALETTE[i])
+            } else {
+                RGBColor(170, 170, 170)
+            };
             let mut line: Vec<(f64, f64)> = run.steps.iter().map(|s| (s.t_s, s.x_um[i])).collect();
             line.push((run.time_s, run.end_um[i]));
             c.draw_series(LineSeries::new(line, colour.stroke_width(2)))
@@ -127,14 +148,24 @@ pub fn trials_figure(cells: &[CellReport], title: &str, notes: &[String]) -> io:
         policies.sort_by_key(|p| p.name());
         policies.dedup();
         let panels: [(&_, String, &str, fn(&CellReport) -> f64); 2] = [
-            (&a, format!("{title}: S against R"), "R, locally controllable share of the starts", |c| c.controllable),
-            (&b, format!("{title}: S against 1 - p/N"), "1 - p/N", |c| c.one_minus_p_over_n.max(0.0)),
+            (
+                &a,
+                format!("{title}: S against R"),
+                "R, locally controllable share of the starts",
+                |c| c.controllable,
+            ),
+            (&b, format!("{title}: S against 1 - p/N"), "1 - p/N", |c| {
+                c.one_minus_p_over_n.max(0.0)
+            }),
         ];
         for (area, caption, x_desc, x_of) in panels {
             let mut c = chart(area, &caption, 0.0..1.0, 0.0..1.0, (x_desc, "S, success rate"))?;
             let diagonal = (0..25).map(|k| {
                 let s = k as f64 / 25.0;
-                PathElement::new(vec![(s, s), (s + 0.02, s + 0.02)], RGBColor(120, 120, 120).stroke_width(1))
+                PathElement::new(
+                    vec![(s, s), (s + 0.02, s + 0.02)],
+                    RGBColor(120, 120, 120).stroke_width(1),
+                )
             });
             c.draw_series(diagonal).map_err(plot_error)?;
             for (k, policy) in policies.iter().enumerate() {
@@ -142,11 +173,17 @@ pub fn trials_figure(cells: &[CellReport], title: &str, notes: &[String]) -> io:
                 let mine: Vec<&CellReport> = cells.iter().filter(|c| c.cell.policy == *policy).collect();
                 c.draw_series(mine.iter().map(|r| {
                     let x = x_of(r);
-                    PathElement::new(vec![(x, r.success_ci95.0), (x, r.success_ci95.1)], colour.stroke_width(1))
+                    PathElement::new(
+                        vec![(x, r.success_ci95.0), (x, r.success_ci95.1)],
+                        colour.stroke_width(1),
+                    )
                 }))
                 .map_err(plot_error)?;
-                c.draw_series(mine.iter().map(|r| Circle::new((x_of(r), r.success), 4, colour.filled())))
-                    .map_err(plot_error)?;
+                c.draw_series(
+                    mine.iter()
+                        .map(|r| Circle::new((x_of(r), r.success), 4, colour.filled())),
+                )
+                .map_err(plot_error)?;
             }
         }
         let entries: Vec<([u8; 3], String)> = policies
@@ -154,7 +191,10 @@ pub fn trials_figure(cells: &[CellReport], title: &str, notes: &[String]) -> io:
             .enumerate()
             .map(|(k, p)| (PALETTE[k % PALETTE.len()], format!("policy {}", p.name())))
             .collect();
-        let mut all_notes = vec!["bars: 95 % Wilson interval of S".to_string(), "dashed: S = x".to_string()];
+        let mut all_notes = vec![
+            "bars: 95 % Wilson interval of S".to_string(),
+            "dashed: S = x".to_string(),
+        ];
         all_notes.extend(notes.iter().cloned());
         legend(&right, "Legend", &entries, &all_notes, 80)?;
         root.present().map_err(plot_error)?;

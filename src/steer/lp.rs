@@ -209,7 +209,20 @@ mod tests {
         let mut starts = 0;
         for k in 0..200 {
             let e = k as f64 * 1e-3;
-            let f = [1.0 + e, 0.1, -0.9, 0.4 - e, 0.2, -1.0, 0.3 + e, 0.8, -0.5, -0.5 + e, 0.7, -0.2];
+            let f = [
+                1.0 + e,
+                0.1,
+                -0.9,
+                0.4 - e,
+                0.2,
+                -1.0,
+                0.3 + e,
+                0.8,
+                -0.5,
+                -0.5 + e,
+                0.7,
+                -0.2,
+            ];
             let d = [(0.6f64 + e).cos(), (0.6f64 + e).sin()];
             let a = fastest_toward(&f, 2, 6, &d, &mut warm).unwrap();
             starts += warm.started_warm as usize;

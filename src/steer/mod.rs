@@ -117,9 +117,7 @@ impl Model {
             }
             // `new` checked that every mode covers the channel (or that outside is zero), and
             // positions stay inside it, so the lookup does not fail; a wall is still.
-            Kind::Tabulated { table, scales } => {
-                scales[i] * table.velocity(self.modes[j], x_um).unwrap_or(0.0)
-            }
+            Kind::Tabulated { table, scales } => scales[i] * table.velocity(self.modes[j], x_um).unwrap_or(0.0),
         }
     }
 
@@ -235,7 +233,15 @@ impl Model {
             }
         }
         let h = self.height_um;
-        let side = |v: f64| if v > 0.0 { 1 } else if v < 0.0 { -1 } else { 0 };
+        let side = |v: f64| {
+            if v > 0.0 {
+                1
+            } else if v < 0.0 {
+                -1
+            } else {
+                0
+            }
+        };
         for i in 0..from_um.len() {
             for k in i + 1..from_um.len() {
                 if !self.alike(i, k) {

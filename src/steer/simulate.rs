@@ -274,7 +274,8 @@ pub fn integrate_mix(model: &Model, weights: &[f64], x: &mut [f64], duration: f6
                 .sum();
         }
     };
-    let (mut k1, mut k2, mut k3, mut k4, mut y) = (vec![0.0; p], vec![0.0; p], vec![0.0; p], vec![0.0; p], vec![0.0; p]);
+    let (mut k1, mut k2, mut k3, mut k4, mut y) =
+        (vec![0.0; p], vec![0.0; p], vec![0.0; p], vec![0.0; p], vec![0.0; p]);
     for _ in 0..count {
         f(x, &mut k1);
         for i in 0..p {
