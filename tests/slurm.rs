@@ -231,3 +231,57 @@ fn the_job_array_and_its_merge_equal_the_unsharded_sweep() {
     assert!(!refused.exists(), "the refused merge wrote {}", refused.display());
     assert!(!dir.join("sweep.png").exists(), "PLOT= still drew sweep.png");
 }
+
+/// The steering study the array runs: small, so that it takes seconds.
+const STUDY: [(&str, &str); 6] = [
+    ("PARTICLES", "2"),
+    ("MODES", "3-6"),
+    ("TRIALS", "80"),
+    ("POLICY", "lp,greedy"),
+    ("SEED", "7"),
+    ("TIMEOUT", "120s"),
+];
+
+fn unsharded_study(seed: &str) -> Vec<u8> {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_gridmap"));
+    cmd.arg("steer");
+    for (name, value) in STUDY {
+        let value = if name == "SEED" { seed } else { value };
+        cmd.arg(format!("--{}", name.to_lowercase())).arg(value);
+    }
+    let out = cmd.arg("--json").output().unwrap();
+    assert!(out.status.success(), "unsharded study: {}", text(&out.stderr));
+    out.stdout
+}
+
+#[test]
+fn the_steering_array_and_its_merge_equal_the_unsharded_study() {
+    if cluster().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.path();
+    let array = format!("--array=1-{SHARDS}");
+    let mut cmd = sbatch(dir, "steer.sbatch", &["--wait", &array, "--cpus-per-task=1"]);
+    cmd.envs(STUDY);
+    let (ok, array_id) = submit_and_wait(cmd, "steer.sbatch");
+    let logs: String = (1..=SHARDS)
+        .map(|k| std::fs::read_to_string(dir.join(format!("gridmap-steer-{array_id}_{k}.out"))).unwrap_or_default())
+        .collect();
+    assert!(ok, "the steering array failed:\n{logs}");
+    assert!(logs.contains(&format!("part {SHARDS}/{SHARDS} on ")), "{logs}");
+    let merged = dir.join("steer.json");
+    let mut cmd = sbatch(dir, "merge.sbatch", &["--wait"]);
+    cmd.env("RESULT", &merged).env("PLOT", dir.join("steer.png"));
+    let (ok, merge_id) = submit_and_wait(cmd, "merge.sbatch");
+    let log = std::fs::read_to_string(dir.join(format!("gridmap-merge-{merge_id}.out"))).unwrap_or_default();
+    assert!(ok, "the merge of the study failed:\n{log}");
+    let merged_bytes = read_bytes(&merged);
+    assert!(
+        merged_bytes == unsharded_study("7"),
+        "the merged study differs from the unsharded one:\n{}\n{log}",
+        text(&merged_bytes)
+    );
+    assert_ne!(merged_bytes, unsharded_study("8"), "the comparison cannot see a change of seed");
+    assert!(read_bytes(&dir.join("steer.png")).starts_with(b"\x89PNG"));
+}

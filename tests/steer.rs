@@ -362,12 +362,12 @@ fn trials_measure_r_on_the_sweeps_positions_and_shards_merge_exactly() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Byte for byte what the unsharded study prints with --json.
     let m: Value = serde_json::from_str(&std::fs::read_to_string(&merged).unwrap()).unwrap();
-    for (a, b) in cells.iter().zip(m.as_array().unwrap()) {
-        for key in ["successes", "controllable_starts", "trials", "stuck"] {
-            assert_eq!(a[key], b[key], "{key}");
-        }
-    }
+    assert_eq!(m, whole);
+    // Negative control: the comparison sees another seed.
+    let other = json_of(&[&base[..], &["--seed", "2", "--json"]].concat());
+    assert_ne!(other, whole);
     // A part given twice is refused.
     let out = gridmap()
         .arg("merge")

@@ -464,13 +464,12 @@ fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
         );
         return Ok(());
     }
-    finish_study(
-        &cells,
-        args.output.as_deref(),
-        args.csv.as_deref(),
-        args.json,
-        &format!("{trials} trials per row"),
-    )
+    let outputs = StudyOutputs {
+        figure: args.output.as_deref(),
+        csv: args.csv.as_deref(),
+        json: if args.json { Json::Stdout } else { Json::None },
+    };
+    finish_study(&cells, outputs, &format!("{trials} trials per row"))
 }
 
 fn fingerprint(field: &FieldArgs, physics: &Physics) -> String {
@@ -487,13 +486,21 @@ struct StudyReport<'a> {
     correlation_s_r: BTreeMap<&'static str, Option<f64>>,
 }
 
-fn finish_study(
-    cells: &[Cell],
-    output: Option<&std::path::Path>,
-    csv: Option<&std::path::Path>,
-    json: bool,
-    what: &str,
-) -> Result<(), AppError> {
+/// Where a study's results go: the figure, the table, the JSON (stdout, or a file for merge).
+struct StudyOutputs<'a> {
+    figure: Option<&'a std::path::Path>,
+    csv: Option<&'a std::path::Path>,
+    json: Json<'a>,
+}
+
+enum Json<'a> {
+    None,
+    Stdout,
+    File(&'a std::path::Path),
+}
+
+fn finish_study(cells: &[Cell], outputs: StudyOutputs, what: &str) -> Result<(), AppError> {
+    let (output, csv) = (outputs.figure, outputs.csv);
     let reports: Vec<CellReport> = cells.iter().map(CellReport::new).collect();
     let mut corr = BTreeMap::new();
     for policy in [Policy::Lp, Policy::Greedy] {
@@ -545,11 +552,18 @@ fn finish_study(
             .collect();
         write_figure(path, trials_figure(&reports, "steering trials", &notes))?;
     }
-    if json {
-        return print_json(&StudyReport {
-            cells: &reports,
-            correlation_s_r: corr,
-        });
+    let report = StudyReport {
+        cells: &reports,
+        correlation_s_r: corr.clone(),
+    };
+    match outputs.json {
+        Json::Stdout => return print_json(&report),
+        // The merged result: the same line `--json` prints for the unsharded study.
+        Json::File(path) => write_file(path, |w| {
+            serde_json::to_writer(&mut *w, &report).map_err(std::io::Error::other)?;
+            writeln!(w)
+        })?,
+        Json::None => {}
     }
     say!(
         "steering trials ({what}); S: success rate, R: locally controllable share of the starts, 95 % Wilson intervals"
@@ -618,7 +632,7 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
             successes: 0,
             controllable_starts: 0,
             stuck: 0,
-            success_time_s: 0.0,
+            success_steps: 0,
             ..c.clone()
         })
         .collect();
@@ -659,19 +673,12 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
             missing + 1
         )));
     }
-    let reports: Vec<CellReport> = cells.iter().map(CellReport::new).collect();
-    write_file(&args.output, |w| {
-        serde_json::to_writer(&mut *w, &reports).map_err(std::io::Error::other)?;
-        writeln!(w)
-    })?;
-    finish_study(
-        &cells,
-        args.plot.as_deref(),
-        args.csv.as_deref(),
-        false,
-        &format!("merged from {} parts", parts.len()),
-    )?;
-    say!("wrote {}", args.output.display());
+    let outputs = StudyOutputs {
+        figure: args.plot.as_deref(),
+        csv: args.csv.as_deref(),
+        json: Json::File(&args.output),
+    };
+    finish_study(&cells, outputs, &format!("merged from {} parts", parts.len()))?;    say!("wrote {}", args.output.display());
     Ok(())
 }
 

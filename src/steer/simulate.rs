@@ -88,6 +88,8 @@ pub enum Ending {
 pub struct Run {
     pub reached: bool,
     pub ending: Ending,
+    /// Control steps taken.
+    pub control_steps: usize,
     /// Time of the end (the step at which the target was reached), s.
     pub time_s: f64,
     /// Length of the path in R^p, um (the sum of the plant's moves).
@@ -214,7 +216,7 @@ pub fn run(
                 played,
             });
         }
-        t += setup.step_s;
+        t = steps as f64 * setup.step_s;
         if stuck {
             break Ending::Stuck;
         }
@@ -222,6 +224,7 @@ pub fn run(
     Run {
         reached: ending == Ending::Reached,
         ending,
+        control_steps: steps,
         time_s: t,
         path_length_um: length,
         from_um: from_um.to_vec(),

@@ -122,8 +122,10 @@ pub struct Cell {
     pub controllable_starts: u64,
     /// Runs that ended stuck (noise off, nothing moves the state closer).
     pub stuck: u64,
-    /// Sum of the times of the successes, s.
-    pub success_time_s: f64,
+    /// Control steps of the successes, summed (an integer, so that parts merge exactly).
+    pub success_steps: u64,
+    /// The control step, s.
+    pub step_s: f64,
 }
 
 impl Cell {
@@ -132,7 +134,7 @@ impl Cell {
         self.successes += other.successes;
         self.controllable_starts += other.controllable_starts;
         self.stuck += other.stuck;
-        self.success_time_s += other.success_time_s;
+        self.success_steps += other.success_steps;
     }
 }
 
@@ -149,7 +151,7 @@ pub fn run_cell(
 ) -> Cell {
     let p = plant.particles();
     let n = controller_model.modes().len();
-    let results: Vec<(bool, bool, Ending, f64)> = (range.0..range.1)
+    let results: Vec<(bool, bool, Ending, u64)> = (range.0..range.1)
         .into_par_iter()
         .map_init(
             || {
@@ -166,7 +168,7 @@ pub fn run_cell(
                 let mut rng = stream(study.seed, stream_tag::NOISE, p as u64, k);
                 let r = run(controller, plant, &study.setup, &from, &to, &mut rng, false);
                 tick(1);
-                (r.reached, start_ok, r.ending, r.time_s)
+                (r.reached, start_ok, r.ending, r.control_steps as u64)
             },
         )
         .collect();
@@ -178,14 +180,15 @@ pub fn run_cell(
         successes: 0,
         controllable_starts: 0,
         stuck: 0,
-        success_time_s: 0.0,
+        success_steps: 0,
+        step_s: study.setup.step_s,
     };
     for (reached, start_ok, ending, t) in results {
         cell.successes += reached as u64;
         cell.controllable_starts += start_ok as u64;
         cell.stuck += (ending == Ending::Stuck) as u64;
         if reached {
-            cell.success_time_s += t;
+            cell.success_steps += t;
         }
     }
     cell
@@ -217,7 +220,8 @@ impl CellReport {
             controllable: cell.controllable_starts as f64 / n,
             controllable_ci95: wilson_interval(cell.controllable_starts, cell.trials, Z_95),
             one_minus_p_over_n: 1.0 - cell.particles as f64 / cell.modes as f64,
-            mean_success_time_s: (cell.successes > 0).then(|| cell.success_time_s / cell.successes as f64),
+            mean_success_time_s: (cell.successes > 0)
+                .then(|| cell.success_steps as f64 * cell.step_s / cell.successes as f64),
             cell: cell.clone(),
         }
     }
