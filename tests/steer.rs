@@ -468,3 +468,61 @@ fn the_recorded_schedule_replays_to_the_same_end_state_in_the_library() {
     let short = gridmap::steer::simulate::replay(&model, &r.from_um, &played[1..]);
     assert_ne!(short, r.end_um);
 }
+
+/// The ideal field of modes 1..5 exported at 1 um, its velocities times `factor`.
+fn exported_field(dir: &std::path::Path, name: &str, factor: f64) -> std::path::PathBuf {
+    let ideal = dir.join("ideal.csv");
+    let out = gridmap()
+        .args(["field", "export", "--modes", "5", "--spacing", "1um", "-o", ideal.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&ideal).unwrap();
+    let scaled: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if !l.starts_with(|c: char| c.is_ascii_digit()) {
+                return l.to_string();
+            }
+            let mut cells = l.split(',');
+            let x = cells.next().unwrap().to_string();
+            std::iter::once(x)
+                .chain(cells.map(|v| format!("{}", v.trim().parse::<f64>().unwrap() * factor)))
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect();
+    let path = dir.join(name);
+    std::fs::write(&path, scaled.join("\n") + "\n").unwrap();
+    path
+}
+
+#[test]
+fn a_plant_on_another_field_is_model_error_the_loop_absorbs() {
+    let dir = tempfile::tempdir().unwrap();
+    let same = exported_field(dir.path(), "same.csv", 1.0);
+    let weak = exported_field(dir.path(), "weak.csv", 0.6);
+    let base = ["steer", "--from", "100um,300um", "--to", "300um,200um", "--json"];
+    let ideal = json_of(&base);
+    let time = |v: &Value| v["time_s"].as_f64().unwrap();
+    // The plant on the exported ideal field (linear between 1 um samples): the same run, up to
+    // the interpolation.
+    let matched = json_of(&[&base[..], &["--plant-field", same.to_str().unwrap()]].concat());
+    assert_eq!(matched["reached"], true);
+    assert!((time(&matched) - time(&ideal)).abs() <= 0.05 * time(&ideal), "{} vs {}", time(&matched), time(&ideal));
+    // A plant 40 % weaker than the controller believes: still reached in closed loop, later.
+    let slow = json_of(&[&base[..], &["--plant-field", weak.to_str().unwrap()]].concat());
+    assert_eq!(slow["reached"], true, "{slow}");
+    assert!(time(&slow) > 1.2 * time(&ideal), "{} vs {}", time(&slow), time(&ideal));
+    // The controller on the field too (both tabulated).
+    let both = json_of(&[&base[..], &["--field", same.to_str().unwrap()]].concat());
+    assert_eq!(both["reached"], true);
+    // A bad plant file is refused with the flag's name.
+    let out = gridmap()
+        .args(&base[..5])
+        .args(["--plant-field", dir.path().join("missing.csv").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: --plant-field"), "{}", String::from_utf8_lossy(&out.stderr));
+}
