@@ -40,6 +40,7 @@ pub mod graph_report;
 pub mod grid;
 pub mod model;
 pub mod output;
+pub mod plan;
 pub mod region;
 pub mod reproduce;
 pub mod sampling;

@@ -71,6 +71,10 @@ pub enum Command {
     /// The controllability graph over the assignable stable equilibria E^N, its strongly
     /// connected components, and regions checked against it (section III of the paper).
     Graph(GraphArgs),
+    /// The shortest-time open-loop schedule of modes from a start to a target equilibrium
+    /// over the controllability graph (Dijkstra), checked by simulating it in closed form;
+    /// refuses a target no chain of edges reaches, saying why.
+    Plan(PlanArgs),
     /// The Gorkov potential of two particles under one mode, with the equilibria marked.
     Potential(PotentialArgs),
     /// The mode vectors f_u(x) and their convex hull at one state, for several mode counts.
@@ -909,4 +913,75 @@ fn robust_k(text: &str) -> Result<f64, String> {
         return Err(format!("'{text}' is not a number of standard deviations in 0..1e6"));
     }
     Ok(k)
+}
+
+/// A start or target of `gridmap plan`: an equilibrium label or a state.
+#[derive(Clone, Debug)]
+pub enum PlanPoint {
+    /// `E6(3,2)`.
+    Label(String, gridmap::equilibria::Equilibrium),
+    State(PositionList),
+}
+
+fn plan_point(s: &str) -> Result<PlanPoint, String> {
+    if s.trim_start().starts_with(['E', 'e']) {
+        gridmap::plan::parse_label(s).map(|e| PlanPoint::Label(s.trim().to_string(), e))
+    } else {
+        position_list(s).map(PlanPoint::State)
+    }
+}
+
+fn plan_tolerance(s: &str) -> Result<f64, String> {
+    let v = parse_number(s).map_err(|e| e.to_string())?;
+    if !(1e-14..=1e-3).contains(&v) {
+        return Err(format!(
+            "a tolerance is a fraction of H from 1e-14 (near the rounding of the coordinates) to 1e-3, got {s}"
+        ));
+    }
+    Ok(v)
+}
+
+#[derive(Args, Debug)]
+pub struct PlanArgs {
+    /// Start: an equilibrium label such as E3(1,1) (mode 3, cells 1 and 1: (1/6, 1/6)), or a
+    /// state X1,X2 in scaled coordinates (1/6) or lengths (100um). A start that is not a
+    /// vertex of G_N first settles under the fastest mode (or --first-mode).
+    #[arg(long, value_name = "E3(1,1)|X1,X2", required = true, value_parser = plan_point, allow_hyphen_values = true)]
+    pub from: PlanPoint,
+    /// Target: a vertex of G_N, as a label (E6(3,2)) or its exact coordinates (5/12,1/4, or
+    /// lengths such as 500um,200um).
+    #[arg(long, value_name = "E6(3,2)|X1,X2", required = true, value_parser = plan_point, allow_hyphen_values = true)]
+    pub to: PlanPoint,
+    /// Modes 1..N: the graph G_N over E^N, the union of E_1..E_N.
+    #[arg(long, value_name = "N", default_value = "9", value_parser = mode_count, allow_hyphen_values = true)]
+    pub modes: u32,
+    /// Number of particles (the dimension of the state).
+    #[arg(long, value_name = "2|3", default_value = "2", value_parser = clap::value_parser!(u32).range(2..=3))]
+    pub particles: u32,
+    /// Also use the one-switch edges: play u, switch to k while the trajectory is inside
+    /// R_k(q). The switch time is the fastest of 65 times in the middle 80 % of the window.
+    #[arg(long)]
+    pub switching: bool,
+    /// Settle the start under mode K first [default: the fastest mode, for a start that is
+    /// not a vertex; none for a vertex].
+    #[arg(long, value_name = "K", value_parser = mode_count, allow_hyphen_values = true)]
+    pub first_mode: Option<u32>,
+    /// Per-hop tolerance as a fraction of H: each mode is held until every coordinate is
+    /// within TOL of the hop's equilibrium (1e-10 H = 0.08 pm at H = 800 um: far below any
+    /// measurement, so that the end of the simulated schedule lands within 1e-9 of the target).
+    #[arg(long, value_name = "TOL", default_value = "1e-10", value_parser = plan_tolerance, allow_hyphen_values = true)]
+    pub tolerance: f64,
+    #[command(flatten)]
+    pub physics: PhysicsArgs,
+    /// Write the path in the (X1, X2) plane in um, with the equilibria visited, as PNG (two
+    /// particles).
+    #[arg(short, long, value_name = "PATH")]
+    pub output: Option<PathBuf>,
+    /// Write the schedule: step,mode,duration_s,t_start_s,t_end_s,from,to.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+    /// Print one JSON object (schedule, total time, verified end state, components) instead
+    /// of the text.
+    #[arg(long)]
+    pub json: bool,
 }

@@ -11,6 +11,7 @@ pub mod global;
 pub mod map;
 pub mod ndmap;
 pub mod options;
+pub mod plan;
 pub mod reproduce;
 pub mod sweep;
 
@@ -138,6 +139,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
             cpu_only(&policy, "trajectory").and_then(|()| global::trajectory_command(&args))
         }
         Some(Command::Graph(args)) => cpu_only(&policy, "graph").and_then(|()| global::graph_command(&args)),
+        Some(Command::Plan(args)) => cpu_only(&policy, "plan").and_then(|()| plan::plan_command(&args)),
         Some(Command::Potential(args)) => {
             cpu_only(&policy, "potential").and_then(|()| global::potential_command(&args))
         }

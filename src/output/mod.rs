@@ -9,6 +9,7 @@ pub mod graph_png;
 pub mod heatmap;
 pub mod hull_png;
 pub mod map_png;
+pub mod plan_png;
 pub mod plot2d;
 pub mod preflight;
 pub mod sweep_png;
