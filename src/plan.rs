@@ -25,6 +25,7 @@ use crate::graph::{ControllabilityGraph, Sccs, Witness};
 use crate::region::{Region, report};
 use petgraph::graph::{DiGraph, NodeIndex};
 use serde::Serialize;
+use std::cell::OnceCell;
 use std::time::Instant;
 
 /// The default per-hop tolerance (scaled): every coordinate within `1e-10 H` of the hop's
@@ -43,16 +44,6 @@ pub const END_SLACK: f64 = 2.0;
 
 /// Candidate switch times per window.
 pub const SWITCH_SAMPLES: usize = 65;
-
-/// What to plan.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PlanOptions {
-    /// Per-hop tolerance, scaled (a fraction of H).
-    pub tolerance: f64,
-    /// The mode a start settles under first (any start); `None`: the fastest, for a start
-    /// that is not a vertex.
-    pub first_mode: Option<u32>,
-}
 
 /// Why there is no plan.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -374,91 +365,6 @@ pub struct Timing {
     pub verify_ms: f64,
 }
 
-/// The search graph: the graph's vertices, an extra source for a start that is not one, an
-/// edge per graph edge timed as in the module doc.
-fn search_graph(
-    graph: &ControllabilityGraph,
-    coefficients: &Coefficients,
-    start: &[Fraction],
-    options: &PlanOptions,
-) -> Result<(Vec<Hop>, Option<usize>), PlanError> {
-    let tol = options.tolerance;
-    let n = graph.spec.modes;
-    let start_vertex = graph.find(&Equilibrium(start.to_vec()));
-    let mut hops = Vec::with_capacity(graph.edges.len() + n as usize);
-    // The first settle, from the start as given: under the mode asked for, or for a start
-    // that is not a vertex under each mode, the fastest per vertex reached.
-    let first: Vec<u32> = match options.first_mode {
-        Some(k) if k < 1 || k > n => return Err(PlanError::NoSuchMode { mode: k, modes: n }),
-        Some(k) => vec![k],
-        None if start_vertex.is_some() => vec![],
-        None => (1..=n).collect(),
-    };
-    let mut source = start_vertex;
-    for k in first {
-        let region = RegionOfAttraction::containing(start, k);
-        if region.is_none() && options.first_mode.is_some() {
-            return Err(PlanError::OnBorder {
-                point: Equilibrium(start.to_vec()).to_string(),
-                mode: k,
-            });
-        }
-        // The cube of mode k <= N holds one point of E_k: a vertex.
-        let Some(q) = region.and_then(|r| graph.find(&r.equilibrium())) else {
-            continue;
-        };
-        if Some(q) == start_vertex {
-            // A stable equilibrium of mode k stays where it is.
-            continue;
-        }
-        source = None;
-        let t = settle_time(&exact(start), k, coefficients, tol);
-        match hops.iter_mut().find(|h: &&mut Hop| h.to == q) {
-            Some(h) if h.cost() <= t => {}
-            Some(h) => *h = settle_hop(None, q, k, t),
-            None => hops.push(settle_hop(None, q, k, t)),
-        }
-    }
-    for e in &graph.edges {
-        let x = &graph.vertices[e.from].0;
-        let hop = match e.witness {
-            Witness::Settle { .. } => {
-                let Some((k, t)) = best_settle(graph, coefficients, x, e.to, tol) else {
-                    continue;
-                };
-                settle_hop(Some(e.from), e.to, k, t)
-            }
-            Witness::Switch {
-                mode,
-                switch_to,
-                enter_s,
-                exit_s,
-            } => {
-                let Some(region) = RegionOfAttraction::containing(&graph.vertices[e.to].0, switch_to) else {
-                    continue;
-                };
-                let Some(d) = best_switch(coefficients, x, (mode, &region), (enter_s, exit_s), tol) else {
-                    continue;
-                };
-                Hop {
-                    from: Some(e.from),
-                    to: e.to,
-                    how: Move::Switch {
-                        mode,
-                        switch_to,
-                        at_s: d[0],
-                    },
-                    durations: d,
-                }
-            }
-            // The paper's hand-drawn edges have no dynamics to time.
-            Witness::Paper => continue,
-        };
-        hops.push(hop);
-    }
-    Ok((hops, source))
-}
-
 fn settle_hop(from: Option<usize>, to: usize, mode: u32, t: f64) -> Hop {
     Hop {
         from,
@@ -468,84 +374,202 @@ fn settle_hop(from: Option<usize>, to: usize, mode: u32, t: f64) -> Hop {
     }
 }
 
-/// The shortest-time plan from `start` to `target` over `graph` (built with `coefficients`,
-/// modes `1..=N`), run from the start to check it.
-///
-/// ```
-/// use gridmap::dynamics::Coefficients;
-/// use gridmap::equilibria::{Equilibrium, frac};
-/// use gridmap::graph::{ControllabilityGraph, GraphSpec};
-/// use gridmap::model::{ModeSet, Physics};
-/// use gridmap::plan::{PlanOptions, plan, DEFAULT_TOLERANCE};
-/// let spec = GraphSpec { modes: 9, particles: 2, switching: true, paper_edges: false };
-/// let a = Coefficients::new(&Physics::with_defaults(2, 9).unwrap(), &ModeSet::first(9).unwrap());
-/// let g = ControllabilityGraph::build(spec, Some(&a)).unwrap();
-/// let options = PlanOptions { tolerance: DEFAULT_TOLERANCE, first_mode: None };
-/// let p = plan(&g, &g.sccs(), &a, &[frac(1, 6), frac(1, 6)], &Equilibrium::of_mode(6, &[3, 2]), 800.0, &options).unwrap();
-/// assert!(p.verified.error < 1e-9);
-/// ```
-pub fn plan(
-    graph: &ControllabilityGraph,
-    sccs: &Sccs,
-    coefficients: &Coefficients,
-    start: &[Fraction],
-    target: &Equilibrium,
+/// Plans over one graph: each edge is timed the first time a search reaches it, and the
+/// times are kept for later plans.
+pub struct Planner<'a> {
+    graph: &'a ControllabilityGraph,
+    sccs: &'a Sccs,
+    coefficients: &'a Coefficients,
     height_um: f64,
-    options: &PlanOptions,
-) -> Result<Plan, PlanError> {
-    let modes = graph.spec.modes;
-    let goal = graph.find(target).ok_or_else(|| PlanError::NotAVertex {
-        label: target.label(),
-        point: target.to_string(),
-        modes,
-    })?;
-    let started = Instant::now();
-    let (hops, source) = search_graph(graph, coefficients, start, options)?;
-    let nv = graph.vertices.len();
-    let mut g = DiGraph::<(), usize>::with_capacity(nv + 1, hops.len());
-    for _ in 0..=nv {
-        g.add_node(());
+    tolerance: f64,
+    /// Per graph edge: its hop, or `None` where it cannot be timed (a paper edge, a window of
+    /// no usable length).
+    timed: Vec<OnceCell<Option<Hop>>>,
+}
+
+/// A search edge: a graph edge, or the start's first settle.
+#[derive(Clone, Copy, Debug)]
+enum Via {
+    Graph(usize),
+    Start(usize),
+}
+
+impl<'a> Planner<'a> {
+    /// Plans over `graph` (its SCCs `sccs`, built with `coefficients` for modes `1..=N`),
+    /// every hop held until each coordinate is within `tolerance` (scaled) of its vertex.
+    pub fn new(
+        graph: &'a ControllabilityGraph,
+        sccs: &'a Sccs,
+        coefficients: &'a Coefficients,
+        height_um: f64,
+        tolerance: f64,
+    ) -> Planner<'a> {
+        Planner {
+            graph,
+            sccs,
+            coefficients,
+            height_um,
+            tolerance,
+            timed: (0..graph.edges.len()).map(|_| OnceCell::new()).collect(),
+        }
     }
-    let node = |v: Option<usize>| NodeIndex::new(v.unwrap_or(nv));
-    for (i, h) in hops.iter().enumerate() {
-        g.add_edge(node(h.from), node(Some(h.to)), i);
+
+    /// Graph edge `i`, timed as in the module doc.
+    fn hop(&self, i: usize) -> Option<Hop> {
+        *self.timed[i].get_or_init(|| {
+            let (graph, tol) = (self.graph, self.tolerance);
+            let e = &graph.edges[i];
+            let x = &graph.vertices[e.from].0;
+            match e.witness {
+                Witness::Settle { .. } => best_settle(graph, self.coefficients, x, e.to, tol)
+                    .map(|(k, t)| settle_hop(Some(e.from), e.to, k, t)),
+                Witness::Switch {
+                    mode,
+                    switch_to,
+                    enter_s,
+                    exit_s,
+                } => {
+                    let region = RegionOfAttraction::containing(&graph.vertices[e.to].0, switch_to)?;
+                    let d = best_switch(self.coefficients, x, (mode, &region), (enter_s, exit_s), tol)?;
+                    Some(Hop {
+                        from: Some(e.from),
+                        to: e.to,
+                        how: Move::Switch {
+                            mode,
+                            switch_to,
+                            at_s: d[0],
+                        },
+                        durations: d,
+                    })
+                }
+                // The paper's hand-drawn edges have no dynamics to time.
+                Witness::Paper => None,
+            }
+        })
     }
-    let source_node = node(source);
-    let found = petgraph::algo::astar(
-        &g,
-        source_node,
-        |v| v == NodeIndex::new(goal),
-        |e| hops[*e.weight()].cost(),
-        |_| 0.0,
-    );
-    let search_ms = started.elapsed().as_secs_f64() * 1e3;
-    let Some((_, path)) = found else {
-        return Err(PlanError::Unreachable(Box::new(unreachable(
-            graph, sccs, &hops, source, start, goal,
-        ))));
-    };
-    // At most one search edge joins two nodes (the graph's edges are distinct pairs, the
-    // start's are one per vertex), so the node path names the edges.
-    let used: Vec<Hop> = path
-        .windows(2)
-        .filter_map(|w| g.find_edge(w[0], w[1]).map(|e| hops[g[e]]))
-        .collect();
-    let started = Instant::now();
-    let mut p = realise(graph, coefficients, start, goal, &used, height_um, options.tolerance);
-    p.timing.search_ms = search_ms;
-    p.timing.verify_ms = started.elapsed().as_secs_f64() * 1e3;
-    // The start's component: its own, or that of the vertex it first settles into.
-    let from_vertex = used.first().map_or(goal, |h| h.from.unwrap_or(h.to));
-    let (a, b) = (sccs.of_vertex[from_vertex], sccs.of_vertex[goal]);
-    p.components = Components {
-        from_scc: a,
-        from_scc_size: sccs.components[a].len(),
-        to_scc: b,
-        to_scc_size: sccs.components[b].len(),
-        same: a == b,
-        scc_count: sccs.components.len(),
-    };
-    Ok(p)
+
+    /// The first settles from `start` (under `first_mode`, or for a start that is not a
+    /// vertex under each mode, the fastest per vertex reached), and the search's source:
+    /// the start's vertex when it needs no first settle.
+    fn first_settles(&self, start: &[Fraction], first_mode: Option<u32>) -> Result<(Vec<Hop>, Option<usize>), PlanError> {
+        let graph = self.graph;
+        let n = graph.spec.modes;
+        let start_vertex = graph.find(&Equilibrium(start.to_vec()));
+        let first: Vec<u32> = match first_mode {
+            Some(k) if k < 1 || k > n => return Err(PlanError::NoSuchMode { mode: k, modes: n }),
+            Some(k) => vec![k],
+            None if start_vertex.is_some() => vec![],
+            None => (1..=n).collect(),
+        };
+        let mut hops: Vec<Hop> = Vec::new();
+        let mut source = start_vertex;
+        for k in first {
+            let region = RegionOfAttraction::containing(start, k);
+            if region.is_none() && first_mode.is_some() {
+                return Err(PlanError::OnBorder {
+                    point: Equilibrium(start.to_vec()).to_string(),
+                    mode: k,
+                });
+            }
+            // The cube of mode k <= N holds one point of E_k: a vertex.
+            let Some(q) = region.and_then(|r| graph.find(&r.equilibrium())) else {
+                continue;
+            };
+            if Some(q) == start_vertex {
+                // A stable equilibrium of mode k stays where it is.
+                continue;
+            }
+            source = None;
+            let t = settle_time(&exact(start), k, self.coefficients, self.tolerance);
+            match hops.iter_mut().find(|h| h.to == q) {
+                Some(h) if h.cost() <= t => {}
+                Some(h) => *h = settle_hop(None, q, k, t),
+                None => hops.push(settle_hop(None, q, k, t)),
+            }
+        }
+        Ok((hops, source))
+    }
+
+    /// The shortest-time plan from `start` to `target`, run from the start to check it.
+    ///
+    /// ```
+    /// use gridmap::dynamics::Coefficients;
+    /// use gridmap::equilibria::{Equilibrium, frac};
+    /// use gridmap::graph::{ControllabilityGraph, GraphSpec};
+    /// use gridmap::model::{ModeSet, Physics};
+    /// use gridmap::plan::{DEFAULT_TOLERANCE, Planner};
+    /// let spec = GraphSpec { modes: 9, particles: 2, switching: true, paper_edges: false };
+    /// let a = Coefficients::new(&Physics::with_defaults(2, 9).unwrap(), &ModeSet::first(9).unwrap());
+    /// let g = ControllabilityGraph::build(spec, Some(&a)).unwrap();
+    /// let sccs = g.sccs();
+    /// let planner = Planner::new(&g, &sccs, &a, 800.0, DEFAULT_TOLERANCE);
+    /// let p = planner.plan(&[frac(1, 6), frac(1, 6)], &Equilibrium::of_mode(6, &[3, 2]), None).unwrap();
+    /// assert!(p.verified.error < 1e-9);
+    /// ```
+    pub fn plan(&self, start: &[Fraction], target: &Equilibrium, first_mode: Option<u32>) -> Result<Plan, PlanError> {
+        let (graph, sccs) = (self.graph, self.sccs);
+        let goal = graph.find(target).ok_or_else(|| PlanError::NotAVertex {
+            label: target.label(),
+            point: target.to_string(),
+            modes: graph.spec.modes,
+        })?;
+        let started = Instant::now();
+        let (firsts, source) = self.first_settles(start, first_mode)?;
+        let nv = graph.vertices.len();
+        let mut g = DiGraph::<(), Via>::with_capacity(nv + 1, graph.edges.len() + firsts.len());
+        for _ in 0..=nv {
+            g.add_node(());
+        }
+        let node = |v: Option<usize>| NodeIndex::new(v.unwrap_or(nv));
+        for (i, h) in firsts.iter().enumerate() {
+            g.add_edge(node(None), node(Some(h.to)), Via::Start(i));
+        }
+        for (i, e) in graph.edges.iter().enumerate() {
+            if e.witness != Witness::Paper {
+                g.add_edge(node(Some(e.from)), node(Some(e.to)), Via::Graph(i));
+            }
+        }
+        let hop = |via: Via| match via {
+            Via::Start(i) => Some(firsts[i]),
+            Via::Graph(i) => self.hop(i),
+        };
+        let found = petgraph::algo::astar(
+            &g,
+            node(source),
+            |v| v == NodeIndex::new(goal),
+            |e| hop(*e.weight()).map_or(f64::INFINITY, |h| h.cost()),
+            |_| 0.0,
+        )
+        .filter(|(cost, _)| cost.is_finite());
+        let search_ms = started.elapsed().as_secs_f64() * 1e3;
+        let Some((_, path)) = found else {
+            return Err(PlanError::Unreachable(Box::new(unreachable(
+                graph, sccs, &firsts, source, start, goal,
+            ))));
+        };
+        // At most one search edge joins two nodes (the graph's edges are distinct pairs, the
+        // start's are one per vertex), so the node path names the edges.
+        let used: Vec<Hop> = path
+            .windows(2)
+            .filter_map(|w| g.find_edge(w[0], w[1]).and_then(|e| hop(g[e])))
+            .collect();
+        let started = Instant::now();
+        let mut p = realise(graph, self.coefficients, start, goal, &used, self.height_um, self.tolerance);
+        p.timing.search_ms = search_ms;
+        p.timing.verify_ms = started.elapsed().as_secs_f64() * 1e3;
+        // The start's component: its own, or that of the vertex it first settles into.
+        let from_vertex = used.first().map_or(goal, |h| h.from.unwrap_or(h.to));
+        let (a, b) = (sccs.of_vertex[from_vertex], sccs.of_vertex[goal]);
+        p.components = Components {
+            from_scc: a,
+            from_scc_size: sccs.components[a].len(),
+            to_scc: b,
+            to_scc_size: sccs.components[b].len(),
+            same: a == b,
+            scc_count: sccs.components.len(),
+        };
+        Ok(p)
+    }
 }
 
 /// The schedule of the hops, its simulation from the start, and the reports.

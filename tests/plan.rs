@@ -9,11 +9,13 @@ use gridmap::dynamics::Coefficients;
 use gridmap::equilibria::{Equilibrium, Fraction, frac};
 use gridmap::graph::{ControllabilityGraph, GraphSpec};
 use gridmap::model::{ModeSet, Physics};
-use gridmap::plan::{DEFAULT_TOLERANCE, Plan, PlanError, PlanOptions, plan};
+use gridmap::graph::Sccs;
+use gridmap::plan::{DEFAULT_TOLERANCE, Move, PlanError, Planner};
 use gridmap::region::Region;
 
-/// G_N of the paper's two particles under the model's default physics, as `gridmap plan` builds it.
-fn graph(n: u32, switching: bool) -> (ControllabilityGraph, Coefficients) {
+/// G_N of the paper's two particles under the model's default physics, as `gridmap plan`
+/// builds it, with its SCCs.
+fn graph(n: u32, switching: bool) -> (ControllabilityGraph, Sccs, Coefficients) {
     let spec = GraphSpec {
         modes: n,
         particles: 2,
@@ -21,15 +23,13 @@ fn graph(n: u32, switching: bool) -> (ControllabilityGraph, Coefficients) {
         paper_edges: false,
     };
     let a = Coefficients::new(&Physics::with_defaults(2, n as usize).unwrap(), &ModeSet::first(n).unwrap());
-    (ControllabilityGraph::build(spec, Some(&a)).unwrap(), a)
+    let g = ControllabilityGraph::build(spec, Some(&a)).unwrap();
+    let sccs = g.sccs();
+    (g, sccs, a)
 }
 
-fn plan_on(g: &(ControllabilityGraph, Coefficients), from: &[Fraction], to: &Equilibrium) -> Result<Plan, PlanError> {
-    let options = PlanOptions {
-        tolerance: DEFAULT_TOLERANCE,
-        first_mode: None,
-    };
-    plan(&g.0, &g.0.sccs(), &g.1, from, to, 800.0, &options)
+fn planner(g: &(ControllabilityGraph, Sccs, Coefficients), tolerance: f64) -> Planner<'_> {
+    Planner::new(&g.0, &g.1, &g.2, 800.0, tolerance)
 }
 
 const E3_11: [Fraction; 2] = [Fraction::new_raw(1, 6), Fraction::new_raw(1, 6)];
@@ -40,13 +40,14 @@ fn n9_plans_to_every_lower_triangle_vertex_end_within_1e_9() {
     let triangle = Region::parse("triangle", 2).unwrap();
     let targets: Vec<&Equilibrium> = g.0.vertices.iter().filter(|v| triangle.contains(&v.0)).collect();
     assert!(targets.len() >= 20, "{}", targets.len());
+    let planner = planner(&g, DEFAULT_TOLERANCE);
     for target in targets {
-        let p = plan_on(&g, &E3_11, target).unwrap();
+        let p = planner.plan(&E3_11, target, None).unwrap();
         let v = &p.verified;
         assert!(v.error < 1e-9, "{}: ends {:e} away", target.label(), v.error);
         assert!(v.reached && v.switches_inside, "{}: {v:?}", target.label());
         // Leaving the diagonal x1 = x2 takes a switching edge.
-        assert!(p.hops.iter().any(|h| matches!(h.how, gridmap::plan::Move::Switch { .. })));
+        assert!(p.hops.iter().any(|h| matches!(h.how, Move::Switch { .. })));
         let sum: f64 = p.schedule.iter().map(|s| s.duration_s).sum();
         assert!((sum - p.total_time_s).abs() <= 1e-9 * sum, "{sum} vs {}", p.total_time_s);
         assert_eq!(p.schedule.last().unwrap().to, target.label());
@@ -58,27 +59,24 @@ fn the_looser_tolerance_ends_farther_away() {
     // Negative control for the 1e-9 check: the end error follows the per-hop tolerance.
     let g = graph(9, true);
     let target = Equilibrium::of_mode(6, &[3, 2]);
-    let loose = PlanOptions {
-        tolerance: 1e-4,
-        first_mode: None,
-    };
-    let p = plan(&g.0, &g.0.sccs(), &g.1, &E3_11, &target, 800.0, &loose).unwrap();
+    let p = planner(&g, 1e-4).plan(&E3_11, &target, None).unwrap();
     assert!(p.verified.error > 1e-9, "{:e}", p.verified.error);
     assert!(p.verified.reached && p.verified.max_coordinate_error <= 2e-4);
-    let tight = plan_on(&g, &E3_11, &target).unwrap();
+    let tight = planner(&g, DEFAULT_TOLERANCE).plan(&E3_11, &target, None).unwrap();
     assert!(tight.total_time_s > p.total_time_s);
 }
 
 #[test]
 fn more_edges_never_make_a_plan_slower() {
     // Inside the lower triangle (one SCC with Step-1 edges alone for N = 9) both graphs plan.
-    let (step1, switching) = (graph(9, false), graph(9, true));
+    let (g1, g2) = (graph(9, false), graph(9, true));
+    let (step1, switching) = (planner(&g1, DEFAULT_TOLERANCE), planner(&g2, DEFAULT_TOLERANCE));
     let from = Equilibrium::of_mode(6, &[3, 1]);
     let triangle = Region::parse("triangle", 2).unwrap();
     let mut faster = 0;
-    for target in step1.0.vertices.iter().filter(|v| triangle.contains(&v.0) && **v != from) {
-        let a = plan_on(&step1, &from.0, target).unwrap();
-        let b = plan_on(&switching, &from.0, target).unwrap();
+    for target in g1.0.vertices.iter().filter(|v| triangle.contains(&v.0) && **v != from) {
+        let a = step1.plan(&from.0, target, None).unwrap();
+        let b = switching.plan(&from.0, target, None).unwrap();
         assert!(b.total_time_s <= a.total_time_s * (1.0 + 1e-12), "{}", target.label());
         assert!(a.verified.error < 1e-9 && b.verified.error < 1e-9);
         faster += usize::from(b.total_time_s < a.total_time_s * 0.999);
@@ -91,7 +89,8 @@ fn more_edges_never_make_a_plan_slower() {
 fn across_the_middle_line_is_refused_naming_both_components() {
     let g = graph(9, true);
     // E6(3,5) = (5/12, 3/4): across x2 = 1/2 from E3(1,1).
-    let Err(PlanError::Unreachable(why)) = plan_on(&g, &E3_11, &Equilibrium::of_mode(6, &[3, 5])) else {
+    let across = planner(&g, DEFAULT_TOLERANCE).plan(&E3_11, &Equilibrium::of_mode(6, &[3, 5]), None);
+    let Err(PlanError::Unreachable(why)) = across else {
         panic!("planned across x2 = 1/2");
     };
     assert_eq!(why.invariant.as_deref(), Some("x2 <= 1/2"));
@@ -101,7 +100,9 @@ fn across_the_middle_line_is_refused_naming_both_components() {
         assert!(text.contains(part), "{text}");
     }
     // Without switching edges the diagonal itself is the wall (Step 1 keeps x1 = x2).
-    let Err(PlanError::Unreachable(why)) = plan_on(&graph(9, false), &E3_11, &Equilibrium::of_mode(6, &[3, 2])) else {
+    let g1 = graph(9, false);
+    let off_diagonal = planner(&g1, DEFAULT_TOLERANCE).plan(&E3_11, &Equilibrium::of_mode(6, &[3, 2]), None);
+    let Err(PlanError::Unreachable(why)) = off_diagonal else {
         panic!("left the diagonal with Step-1 edges");
     };
     assert_eq!(why.invariant.as_deref(), Some("x1 = x2"), "{why}");
@@ -112,7 +113,7 @@ fn a_start_off_the_vertices_settles_first() {
     let g = graph(9, false);
     let from = [frac(3, 10), frac(1, 5)];
     assert!(g.0.find(&Equilibrium(from.to_vec())).is_none());
-    let p = plan_on(&g, &from, &Equilibrium::of_mode(6, &[3, 2])).unwrap();
+    let p = planner(&g, DEFAULT_TOLERANCE).plan(&from, &Equilibrium::of_mode(6, &[3, 2]), None).unwrap();
     assert_eq!(p.schedule[0].from, "(3/10, 1/5)");
     assert!(p.verified.error < 1e-9);
 }

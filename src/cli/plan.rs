@@ -11,7 +11,7 @@ use gridmap::graph::GraphSpec;
 use gridmap::graph_report::GraphAnalysis;
 use gridmap::model::defaults;
 use gridmap::output::plan_png;
-use gridmap::plan::{Plan, PlanError, PlanOptions, plan};
+use gridmap::plan::{Plan, PlanError, Planner};
 use gridmap::units::Length;
 
 /// The exact point of `--from`/`--to`, with `particles` coordinates.
@@ -96,12 +96,14 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), AppError> {
     check_files(&[("--output", args.output.as_deref()), ("--csv", args.csv.as_deref())])?;
 
     let g = GraphAnalysis::run(spec, &physics, &[]).map_err(failed)?;
-    let options = PlanOptions {
-        tolerance: args.tolerance,
-        first_mode: args.first_mode,
-    };
-    let h_um = physics.height.micrometers();
-    let mut p = plan(&g.graph, &g.sccs, &g.coefficients, &from, &to, h_um, &options).map_err(|e| match e {
+    let planner = Planner::new(
+        &g.graph,
+        &g.sccs,
+        &g.coefficients,
+        physics.height.micrometers(),
+        args.tolerance,
+    );
+    let mut p = planner.plan(&from, &to, args.first_mode).map_err(|e| match e {
         PlanError::OnBorder { mode, .. } => usage("--first-mode", mode, e),
         PlanError::NoSuchMode { mode, .. } => usage("--first-mode", mode, e),
         PlanError::NotAVertex { .. } => usage("--to", to.to_string(), e),
