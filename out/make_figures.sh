@@ -31,6 +31,11 @@ $B graph --modes 9 "${R[@]}" --json > graph_N9.json
 $B graph --modes 9 --paper-edges "${R[@]}" --json > graph_N9_paper.json
 $B graph --modes 9 --switching "${R[@]}" --json > graph_N9_switching.json
 $B graph --modes 9 --particles 3 --switching --region diagonal --region x3-half > graph_N9_3particles_switching.txt
+# Beyond the paper: a shortest-time plan over G_9 with switching edges, and one refused
+# across x2 = 1/2.
+$B plan --from 'E3(1,1)' --to 'E6(3,2)' --switching -o plan_N9_switching.png --csv plan_N9_switching.csv > plan_N9_switching.txt
+$B plan --from 'E3(1,1)' --to 'E6(3,2)' --switching --json > plan_N9_switching.json
+$B plan --from 'E3(1,1)' --to 'E6(3,5)' --switching 2> plan_N9_refused.txt || true
 # Beyond the paper: control authority for N = 5.
 $B authority --modes 5 -o authority_N5.png
 $B authority --modes 5 --json > authority_N5.json

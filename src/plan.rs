@@ -52,7 +52,9 @@ pub enum PlanError {
     NotAVertex { label: String, point: String, modes: u32 },
     #[error("mode {mode} is not in 1..{modes}")]
     NoSuchMode { mode: u32, modes: u32 },
-    #[error("the start {point} lies on a cell border of mode {mode} (an unstable equilibrium of it): mode {mode} does not move it into a region of attraction")]
+    #[error(
+        "the start {point} lies on a cell border of mode {mode} (an unstable equilibrium of it): mode {mode} does not move it into a region of attraction"
+    )]
     OnBorder { point: String, mode: u32 },
     #[error("{0}")]
     Unreachable(Box<Unreachable>),
@@ -83,19 +85,23 @@ impl std::fmt::Display for Unreachable {
             .from_sccs
             .iter()
             .zip(&self.from_scc_sizes)
-            .map(|(c, s)| format!("SCC {c} ({s} vertices)"))
+            .map(|(&c, &s)| scc(c, s))
             .collect();
         write!(
             f,
-            "no plan from {} to {}: the start is in {} and the target in SCC {} ({} vertices), and no chain of edges joins them: {}",
+            "no plan from {} to {}: the start is in {} and the target in {}, and no chain of edges joins them: {}",
             self.from,
             self.to,
             sccs.join(", "),
-            self.to_scc,
-            self.to_scc_size,
+            scc(self.to_scc, self.to_scc_size),
             self.why
         )
     }
+}
+
+/// `SCC 3 (20 vertices)`.
+pub fn scc(id: usize, size: usize) -> String {
+    format!("SCC {id} ({size} vert{})", if size == 1 { "ex" } else { "ices" })
 }
 
 /// One move through the graph.
@@ -162,9 +168,7 @@ fn best_settle(
     tol: f64,
 ) -> Option<(u32, f64)> {
     (1..=graph.spec.modes)
-        .filter(|&k| {
-            RegionOfAttraction::containing(x, k).is_some_and(|r| graph.find(&r.equilibrium()) == Some(q))
-        })
+        .filter(|&k| RegionOfAttraction::containing(x, k).is_some_and(|r| graph.find(&r.equilibrium()) == Some(q)))
         .map(|k| (k, settle_time(&exact(x), k, coefficients, tol)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
 }
@@ -233,18 +237,19 @@ fn invariant_candidates(particles: usize) -> Vec<(String, Invariance)> {
 }
 
 /// Why the region `definition` is invariant, in words.
-fn invariant_why(definition: &str, kind: Invariance, switching: bool) -> String {
+fn invariant_why(definition: &str, kind: Invariance, switching: bool, particles: usize) -> String {
     let axis = definition.split(' ').next().unwrap_or(definition);
+    let line = if particles == 2 { "line" } else { "hyperplane" };
     match kind {
         Invariance::MiddleSide => format!(
-            "every mode has a node at {axis} = 1/2 (H/2) in the ideal field, so no trajectory crosses the line {axis} = 1/2 (no edge leads out of {definition})"
+            "every mode has a node at {axis} = 1/2 (H/2) in the ideal field, so no trajectory crosses the {line} {axis} = 1/2 (no edge leads out of {definition})"
         ),
         Invariance::MiddleLine => format!(
-            "{axis} = 1/2 is a node of every mode (H/2) in the ideal field, so no trajectory leaves the line {axis} = 1/2"
+            "{axis} = 1/2 is a node of every mode (H/2) in the ideal field, so no trajectory leaves the {line} {axis} = 1/2"
         ),
-        Invariance::Pair if switching => format!(
-            "no edge leads out of {definition}, switching edges included (particles with equal A_i move alike)"
-        ),
+        Invariance::Pair if switching => {
+            format!("no edge leads out of {definition}, switching edges included (particles with equal A_i move alike)")
+        }
         Invariance::Pair => format!(
             "no edge leads out of {definition}: every mode sends particles in one cell (or mirrored cells) to one equilibrium (or mirrored ones) and keeps their order; switching edges (--switching) can leave it where the particles' A_i differ"
         ),
@@ -451,7 +456,11 @@ impl<'a> Planner<'a> {
     /// The first settles from `start` (under `first_mode`, or for a start that is not a
     /// vertex under each mode, the fastest per vertex reached), and the search's source:
     /// the start's vertex when it needs no first settle.
-    fn first_settles(&self, start: &[Fraction], first_mode: Option<u32>) -> Result<(Vec<Hop>, Option<usize>), PlanError> {
+    fn first_settles(
+        &self,
+        start: &[Fraction],
+        first_mode: Option<u32>,
+    ) -> Result<(Vec<Hop>, Option<usize>), PlanError> {
         let graph = self.graph;
         let n = graph.spec.modes;
         let start_vertex = graph.find(&Equilibrium(start.to_vec()));
@@ -554,7 +563,15 @@ impl<'a> Planner<'a> {
             .filter_map(|w| g.find_edge(w[0], w[1]).and_then(|e| hop(g[e])))
             .collect();
         let started = Instant::now();
-        let mut p = realise(graph, self.coefficients, start, goal, &used, self.height_um, self.tolerance);
+        let mut p = realise(
+            graph,
+            self.coefficients,
+            start,
+            goal,
+            &used,
+            self.height_um,
+            self.tolerance,
+        );
         p.timing.search_ms = search_ms;
         p.timing.verify_ms = started.elapsed().as_secs_f64() * 1e3;
         // The start's component: its own, or that of the vertex it first settles into.
@@ -724,16 +741,18 @@ fn unreachable(
         seen.iter().filter(|s| **s).count()
     };
     let target = &graph.vertices[goal];
-    let invariant = invariant_candidates(graph.spec.particles).into_iter().find(|(text, _)| {
-        Region::parse(text, graph.spec.particles).is_ok_and(|r| {
-            r.contains(start)
-                && firsts.iter().all(|&v| r.contains(&graph.vertices[v].0))
-                && !r.contains(&target.0)
-                && report(graph, sccs, &r).invariant
-        })
-    });
+    let invariant = invariant_candidates(graph.spec.particles)
+        .into_iter()
+        .find(|(text, _)| {
+            Region::parse(text, graph.spec.particles).is_ok_and(|r| {
+                r.contains(start)
+                    && firsts.iter().all(|&v| r.contains(&graph.vertices[v].0))
+                    && !r.contains(&target.0)
+                    && report(graph, sccs, &r).invariant
+            })
+        });
     let why = match &invariant {
-        Some((d, kind)) => invariant_why(d, *kind, graph.spec.switching),
+        Some((d, kind)) => invariant_why(d, *kind, graph.spec.switching, graph.spec.particles),
         None => format!(
             "the {reachable} vertices reachable from the start do not include it{}",
             if graph.spec.switching {

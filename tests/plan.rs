@@ -7,9 +7,9 @@ mod common;
 use common::{gridmap_bin as gridmap, gridmap_json as json};
 use gridmap::dynamics::Coefficients;
 use gridmap::equilibria::{Equilibrium, Fraction, frac};
+use gridmap::graph::Sccs;
 use gridmap::graph::{ControllabilityGraph, GraphSpec};
 use gridmap::model::{ModeSet, Physics};
-use gridmap::graph::Sccs;
 use gridmap::plan::{DEFAULT_TOLERANCE, Move, PlanError, Planner};
 use gridmap::region::Region;
 
@@ -22,7 +22,10 @@ fn graph(n: u32, switching: bool) -> (ControllabilityGraph, Sccs, Coefficients) 
         switching,
         paper_edges: false,
     };
-    let a = Coefficients::new(&Physics::with_defaults(2, n as usize).unwrap(), &ModeSet::first(n).unwrap());
+    let a = Coefficients::new(
+        &Physics::with_defaults(2, n as usize).unwrap(),
+        &ModeSet::first(n).unwrap(),
+    );
     let g = ControllabilityGraph::build(spec, Some(&a)).unwrap();
     let sccs = g.sccs();
     (g, sccs, a)
@@ -49,7 +52,11 @@ fn n9_plans_to_every_lower_triangle_vertex_end_within_1e_9() {
         // Leaving the diagonal x1 = x2 takes a switching edge.
         assert!(p.hops.iter().any(|h| matches!(h.how, Move::Switch { .. })));
         let sum: f64 = p.schedule.iter().map(|s| s.duration_s).sum();
-        assert!((sum - p.total_time_s).abs() <= 1e-9 * sum, "{sum} vs {}", p.total_time_s);
+        assert!(
+            (sum - p.total_time_s).abs() <= 1e-9 * sum,
+            "{sum} vs {}",
+            p.total_time_s
+        );
         assert_eq!(p.schedule.last().unwrap().to, target.label());
     }
 }
@@ -113,7 +120,9 @@ fn a_start_off_the_vertices_settles_first() {
     let g = graph(9, false);
     let from = [frac(3, 10), frac(1, 5)];
     assert!(g.0.find(&Equilibrium(from.to_vec())).is_none());
-    let p = planner(&g, DEFAULT_TOLERANCE).plan(&from, &Equilibrium::of_mode(6, &[3, 2]), None).unwrap();
+    let p = planner(&g, DEFAULT_TOLERANCE)
+        .plan(&from, &Equilibrium::of_mode(6, &[3, 2]), None)
+        .unwrap();
     assert_eq!(p.schedule[0].from, "(3/10, 1/5)");
     assert!(p.verified.error < 1e-9);
 }
@@ -123,7 +132,12 @@ fn the_cli_plan_replays_through_trajectory() {
     let out = json(&["plan", "--from", "E3(1,1)", "--to", "E6(3,2)", "--switching"]);
     let v = &out["verified"];
     assert!(v["error"].as_f64().unwrap() < 1e-9, "{v}");
-    assert!(out["replay"].as_str().unwrap().starts_with("gridmap trajectory --from 1/6,1/6 --schedule "));
+    assert!(
+        out["replay"]
+            .as_str()
+            .unwrap()
+            .starts_with("gridmap trajectory --from 1/6,1/6 --schedule ")
+    );
     let schedule = out["trajectory_schedule"].as_str().unwrap();
     let t = json(&["trajectory", "--from", "1/6,1/6", "--schedule", schedule]);
     let end = &t["trajectories"][0]["final"]["x"];
@@ -131,9 +145,7 @@ fn the_cli_plan_replays_through_trajectory() {
         let (a, b) = (end[i].as_f64().unwrap(), v["end"][i].as_f64().unwrap());
         assert!((a - b).abs() < 1e-15, "replay ends at {a}, plan at {b}");
     }
-    assert!(
-        (t["trajectories"][0]["t_final_s"].as_f64().unwrap() - out["total_time_s"].as_f64().unwrap()).abs() < 1e-9
-    );
+    assert!((t["trajectories"][0]["t_final_s"].as_f64().unwrap() - out["total_time_s"].as_f64().unwrap()).abs() < 1e-9);
 }
 
 #[test]
@@ -172,7 +184,10 @@ fn the_cli_writes_the_figure_and_csv_and_refuses_bad_input() {
     assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
     assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
     let table = std::fs::read_to_string(&csv).unwrap();
-    assert!(table.starts_with("step,mode,duration_s,t_start_s,t_end_s,from,to\n1,"), "{table}");
+    assert!(
+        table.starts_with("step,mode,duration_s,t_start_s,t_end_s,from,to\n1,"),
+        "{table}"
+    );
     for (args, code, says) in [
         (vec!["--to", "E12(1,1)"], 2, "--to"),
         (vec!["--to", "E6(3,7)"], 2, "--to"),

@@ -11,7 +11,7 @@ use gridmap::graph::GraphSpec;
 use gridmap::graph_report::GraphAnalysis;
 use gridmap::model::defaults;
 use gridmap::output::plan_png;
-use gridmap::plan::{Plan, PlanError, Planner};
+use gridmap::plan::{Plan, PlanError, Planner, scc};
 use gridmap::units::Length;
 
 /// The exact point of `--from`/`--to`, with `particles` coordinates.
@@ -65,7 +65,10 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), AppError> {
     // A point of E^N is in E_k for its smallest k, so this is the graph's vertex test.
     if to.first_mode().is_none_or(|(k, _)| k > args.modes) {
         let hint = match to.first_mode() {
-            Some((k, _)) => format!("{} is a stable equilibrium of mode {k}: use --modes {k} or more", to.label()),
+            Some((k, _)) => format!(
+                "{} is a stable equilibrium of mode {k}: use --modes {k} or more",
+                to.label()
+            ),
             None => "not a stable equilibrium of any mode (each coordinate (2i-1)/(2k) for one k)".to_string(),
         };
         return Err(usage(
@@ -171,7 +174,11 @@ fn print_plan(p: &Plan, g: &GraphAnalysis) -> Result<(), AppError> {
     say!(
         "plan over G_{}{} ({} particles; {} vertices, {} edges, {} SCCs): from {} = {} to {} = {}",
         p.modes,
-        if p.switching { " with switching edges" } else { ", Step-1 edges" },
+        if p.switching {
+            " with switching edges"
+        } else {
+            ", Step-1 edges"
+        },
         p.particles,
         g.graph.vertices.len(),
         g.graph.edges.len(),
@@ -200,11 +207,12 @@ fn print_plan(p: &Plan, g: &GraphAnalysis) -> Result<(), AppError> {
         );
     }
     let where_ = if c.same {
-        format!("start and target both in SCC {} ({} vertices)", c.to_scc, c.to_scc_size)
+        format!("start and target both in {}", scc(c.to_scc, c.to_scc_size))
     } else {
         format!(
-            "start in SCC {} ({} vertices), target in SCC {} ({} vertices): a one-way trip",
-            c.from_scc, c.from_scc_size, c.to_scc, c.to_scc_size
+            "start in {}, target in {}: a one-way trip",
+            scc(c.from_scc, c.from_scc_size),
+            scc(c.to_scc, c.to_scc_size)
         )
     };
     say!(

@@ -49,15 +49,19 @@ pub fn figure(plan: &Plan) -> io::Result<RgbImage> {
                 .map_err(plot_error)?;
             entries.push((
                 colour,
-                format!("step {}: mode {} for {:.2} s, to {}", s + 1, step.mode, step.duration_s, step.to),
+                format!(
+                    "step {}: mode {} for {:.2} s, to {}",
+                    s + 1,
+                    step.mode,
+                    step.duration_s,
+                    step.to
+                ),
             ));
         }
         let font = (FONT, 15).into_font();
         let mark = |p: &[f64], label: String, size: i32, filled: bool| {
             let style = if filled { BLACK.filled() } else { BLACK.stroke_width(2) };
-            EmptyElement::at((p[0], p[1]))
-                + Circle::new((0, 0), size, style)
-                + Text::new(label, (8, -18), font.clone())
+            EmptyElement::at((p[0], p[1])) + Circle::new((0, 0), size, style) + Text::new(label, (8, -18), font.clone())
         };
         let mut marks = vec![mark(&plan.from.x_um, format!("start {}", plan.from.label), 6, true)];
         for hop in &plan.hops {
