@@ -69,12 +69,15 @@ pub struct Unreachable {
     /// The SCCs (ids as in `gridmap graph --json`) the start is in or first settles into.
     pub from_sccs: Vec<usize>,
     pub from_scc_sizes: Vec<usize>,
+    /// The vertices a start that is not one first settles into (none for a vertex).
+    pub first_settles: Vec<String>,
     pub to_scc: usize,
     pub to_scc_size: usize,
     /// Vertices reachable from the start.
     pub reachable: usize,
-    /// A region holding the start but not the target that no edge leaves, if one of the
-    /// candidates is (the lines and half-planes of x_i = 1/2, then diagonals and orders).
+    /// A region holding the start (or every vertex it first settles into) but not the
+    /// target that no edge leaves, if one of the candidates is (the lines and half-planes of
+    /// x_i = 1/2, then diagonals and orders).
     pub invariant: Option<String>,
     pub why: String,
 }
@@ -89,13 +92,31 @@ impl std::fmt::Display for Unreachable {
             .collect();
         write!(
             f,
-            "no plan from {} to {}: the start is in {} and the target in {}, and no chain of edges joins them: {}",
+            "no plan from {} to {}: the start {} and the target in {}, and no chain of edges joins them: {}",
             self.from,
             self.to,
-            sccs.join(", "),
+            if self.first_settles.is_empty() {
+                format!("is in {}", sccs.join(", "))
+            } else {
+                format!(
+                    "first settles into {}, in {},",
+                    self.first_settles.join(", "),
+                    sccs.join(", ")
+                )
+            },
             scc(self.to_scc, self.to_scc_size),
             self.why
         )
+    }
+}
+
+/// A vertex's label (`E6(3,2)`), or the coordinates of a point that is not one.
+fn name(graph: &ControllabilityGraph, x: &[Fraction]) -> String {
+    let e = Equilibrium(x.to_vec());
+    if graph.find(&e).is_some() {
+        e.label()
+    } else {
+        e.to_string()
     }
 }
 
@@ -299,7 +320,7 @@ impl PointReport {
         let e = Equilibrium(x.to_vec());
         let v = e.as_f64();
         PointReport {
-            label: e.label(),
+            label: name(graph, x),
             x_um: v.iter().map(|x| x * h_um).collect(),
             x: v,
             exact: e.exact(),
@@ -601,7 +622,7 @@ fn realise(
 ) -> Plan {
     let label = |v: Option<usize>| match v {
         Some(v) => graph.vertices[v].label(),
-        None => Equilibrium(start.to_vec()).label(),
+        None => name(graph, start),
     };
     let mut steps = Vec::new();
     let mut rows = Vec::new();
@@ -745,8 +766,7 @@ fn unreachable(
         .into_iter()
         .find(|(text, _)| {
             Region::parse(text, graph.spec.particles).is_ok_and(|r| {
-                r.contains(start)
-                    && firsts.iter().all(|&v| r.contains(&graph.vertices[v].0))
+                firsts.iter().all(|&v| r.contains(&graph.vertices[v].0))
                     && !r.contains(&target.0)
                     && report(graph, sccs, &r).invariant
             })
@@ -763,10 +783,15 @@ fn unreachable(
         ),
     };
     Unreachable {
-        from: Equilibrium(start.to_vec()).label(),
+        from: name(graph, start),
         to: target.label(),
         from_scc_sizes: from_sccs.iter().map(|&c| sccs.components[c].len()).collect(),
         from_sccs,
+        first_settles: if source.is_none() {
+            firsts.iter().map(|&v| graph.vertices[v].label()).collect()
+        } else {
+            Vec::new()
+        },
         to_scc: sccs.of_vertex[goal],
         to_scc_size: sccs.components[sccs.of_vertex[goal]].len(),
         reachable,
