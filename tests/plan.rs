@@ -204,6 +204,12 @@ fn the_cli_writes_the_figure_and_csv_and_refuses_bad_input() {
         assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
         assert!(err.contains(says) && err.lines().count() == 1, "{args:?}: {err}");
     }
+    let out = gridmap()
+        .args(["--backend", "gpu", "plan", "--from", "E3(1,1)", "--to", "E6(3,2)"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no GPU kernel"));
     // (3/10, 1/5): 1/5 lies on a border of mode 5.
     let out = gridmap()
         .args(["plan", "--from", "0.3,0.2", "--to", "E6(3,2)", "--first-mode", "5"])
