@@ -386,8 +386,10 @@ pub struct Verification {
 pub struct Timing {
     /// Building the graph and its SCCs, ms (filled in by the caller that built it).
     pub graph_ms: f64,
-    /// Timing every edge and the Dijkstra search, ms.
+    /// Timing the edges the search reached and the Dijkstra search, ms.
     pub search_ms: f64,
+    /// Graph edges timed so far (each once, when a search first reaches it).
+    pub edges_timed: usize,
     pub verify_ms: f64,
 }
 
@@ -594,6 +596,7 @@ impl<'a> Planner<'a> {
             self.tolerance,
         );
         p.timing.search_ms = search_ms;
+        p.timing.edges_timed = self.timed.iter().filter(|c| c.get().is_some()).count();
         p.timing.verify_ms = started.elapsed().as_secs_f64() * 1e3;
         // The start's component: its own, or that of the vertex it first settles into.
         let from_vertex = used.first().map_or(goal, |h| h.from.unwrap_or(h.to));

@@ -242,8 +242,10 @@ fn print_plan(p: &Plan, g: &GraphAnalysis) -> Result<(), AppError> {
     );
     say!("  replay: {}", p.replay);
     say!(
-        "  graph {:.1} ms, edge times and search {:.1} ms, simulation {:.2} ms",
+        "  graph {:.1} ms, edge times ({} of {} edges) and search {:.1} ms, simulation {:.2} ms",
         p.timing.graph_ms,
+        p.timing.edges_timed,
+        g.graph.edges.len(),
         p.timing.search_ms,
         p.timing.verify_ms
     );
