@@ -11,6 +11,7 @@ pub mod global;
 pub mod map;
 pub mod ndmap;
 pub mod options;
+pub mod plan;
 pub mod reproduce;
 pub mod steer;
 pub mod sweep;
@@ -143,6 +144,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
         Some(Command::Controller(args)) => {
             cpu_only(&policy, "controller").and_then(|()| steer::controller_command(&args))
         }
+        Some(Command::Plan(args)) => cpu_only(&policy, "plan").and_then(|()| plan::plan_command(&args)),
         Some(Command::Potential(args)) => {
             cpu_only(&policy, "potential").and_then(|()| global::potential_command(&args))
         }
