@@ -282,6 +282,10 @@ fn the_steering_array_and_its_merge_equal_the_unsharded_study() {
         "the merged study differs from the unsharded one:\n{}\n{log}",
         text(&merged_bytes)
     );
-    assert_ne!(merged_bytes, unsharded_study("8"), "the comparison cannot see a change of seed");
+    assert_ne!(
+        merged_bytes,
+        unsharded_study("8"),
+        "the comparison cannot see a change of seed"
+    );
     assert!(read_bytes(&dir.join("steer.png")).starts_with(b"\x89PNG"));
 }

@@ -473,7 +473,16 @@ fn the_recorded_schedule_replays_to_the_same_end_state_in_the_library() {
 fn exported_field(dir: &std::path::Path, name: &str, factor: f64) -> std::path::PathBuf {
     let ideal = dir.join("ideal.csv");
     let out = gridmap()
-        .args(["field", "export", "--modes", "5", "--spacing", "1um", "-o", ideal.to_str().unwrap()])
+        .args([
+            "field",
+            "export",
+            "--modes",
+            "5",
+            "--spacing",
+            "1um",
+            "-o",
+            ideal.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -509,7 +518,12 @@ fn a_plant_on_another_field_is_model_error_the_loop_absorbs() {
     // the interpolation.
     let matched = json_of(&[&base[..], &["--plant-field", same.to_str().unwrap()]].concat());
     assert_eq!(matched["reached"], true);
-    assert!((time(&matched) - time(&ideal)).abs() <= 0.05 * time(&ideal), "{} vs {}", time(&matched), time(&ideal));
+    assert!(
+        (time(&matched) - time(&ideal)).abs() <= 0.05 * time(&ideal),
+        "{} vs {}",
+        time(&matched),
+        time(&ideal)
+    );
     // A plant 40 % weaker than the controller believes: still reached in closed loop, later.
     let slow = json_of(&[&base[..], &["--plant-field", weak.to_str().unwrap()]].concat());
     assert_eq!(slow["reached"], true, "{slow}");
@@ -524,5 +538,9 @@ fn a_plant_on_another_field_is_model_error_the_loop_absorbs() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: --plant-field"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).starts_with("error: --plant-field"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -678,7 +678,8 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
         csv: args.csv.as_deref(),
         json: Json::File(&args.output),
     };
-    finish_study(&cells, outputs, &format!("merged from {} parts", parts.len()))?;    say!("wrote {}", args.output.display());
+    finish_study(&cells, outputs, &format!("merged from {} parts", parts.len()))?;
+    say!("wrote {}", args.output.display());
     Ok(())
 }
 
