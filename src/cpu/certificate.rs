@@ -41,17 +41,30 @@ pub struct CertScratch {
     inverse: Vec<f64>,
     /// A p-vector.
     column: Vec<f64>,
+    /// `V_B` and `|V_B|` row-major, and two p-vectors, for the O(p^3) bound.
+    rows: Vec<f64>,
+    rows_abs: Vec<f64>,
+    prod: Vec<f64>,
+    mag: Vec<f64>,
 }
 
 impl CertScratch {
     fn prepare(&mut self, dims: usize) {
-        for v in [&mut self.basis, &mut self.lu, &mut self.inverse] {
+        for v in [
+            &mut self.basis,
+            &mut self.lu,
+            &mut self.inverse,
+            &mut self.rows,
+            &mut self.rows_abs,
+        ] {
             if v.len() < dims * dims {
                 v.resize(dims * dims, 0.0);
             }
         }
-        if self.column.len() < dims {
-            self.column.resize(dims, 0.0);
+        for v in [&mut self.column, &mut self.prod, &mut self.mag] {
+            if v.len() < dims {
+                v.resize(dims, 0.0);
+            }
         }
         if self.perm.len() < dims {
             self.perm.resize(dims, 0);
@@ -188,29 +201,73 @@ fn factor_inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
 /// `||X|| / (1 - ||I - X V_B||)` for the approximate inverse X from the factors (O(p^3)).
 fn inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
     let p = dims;
-    // X = V_B^-1, row by row from the columns of the identity: X e_c solves V_B x = e_c.
-    for c in 0..p {
-        lu_solve_unit(&s.lu[..p * p], &s.perm[..p], p, c, &mut s.column[..p]);
-        for i in 0..p {
-            s.inverse[i * p + c] = s.column[i];
+    // X = U^-1 L^-1 P on whole rows (each step an update of a row of length p by another:
+    // vectorisable, no chain of dependent sums).
+    let lu = &s.lu[..p * p];
+    let x = &mut s.inverse[..p * p];
+    x.fill(0.0);
+    for i in 0..p {
+        x[i * p + s.perm[i]] = 1.0;
+    }
+    for i in 1..p {
+        let (done, rest) = x.split_at_mut(i * p);
+        let row = &mut rest[..p];
+        for k in 0..i {
+            let f = lu[i * p + k];
+            if f != 0.0 {
+                for (t, v) in row.iter_mut().zip(&done[k * p..(k + 1) * p]) {
+                    *t -= f * *v;
+                }
+            }
         }
     }
-    // alpha >= ||I - X V_B||_inf and ||X||_inf, both rounded up.
+    for i in (0..p).rev() {
+        let (head, done) = x.split_at_mut((i + 1) * p);
+        let row = &mut head[i * p..];
+        for k in i + 1..p {
+            let f = lu[i * p + k];
+            if f != 0.0 {
+                let other = &done[(k - i - 1) * p..(k - i) * p];
+                for (t, v) in row.iter_mut().zip(other) {
+                    *t -= f * *v;
+                }
+            }
+        }
+        let d = lu[i * p + i];
+        row.iter_mut().for_each(|t| *t /= d);
+    }
+    // V_B and |V_B| row-major, for X V_B row by row as sums of scaled rows.
+    for l in 0..p {
+        for k in 0..p {
+            let v = s.basis[k * p + l];
+            s.rows[l * p + k] = v;
+            s.rows_abs[l * p + k] = v.abs();
+        }
+    }
+    // alpha >= ||I - X V_B||_inf and ||X||_inf, both rounded up. Each entry of X V_B is a dot
+    // product of length p (in whatever order its terms are summed), within gamma(p) of the
+    // sum of its terms' magnitudes (|X| |V_B|).
     let (mut alpha, mut x_norm): (f64, f64) = (0.0, 0.0);
     let g = gamma(p + 1);
+    let (prod, mag) = (&mut s.prod[..p], &mut s.mag[..p]);
     for i in 0..p {
         let xi = &s.inverse[i * p..(i + 1) * p];
+        prod.fill(0.0);
+        mag.fill(0.0);
+        for (l, &xl) in xi.iter().enumerate() {
+            if xl != 0.0 {
+                let axl = xl.abs();
+                let (vr, va) = (&s.rows[l * p..(l + 1) * p], &s.rows_abs[l * p..(l + 1) * p]);
+                for k in 0..p {
+                    prod[k] += xl * vr[k];
+                    mag[k] += axl * va[k];
+                }
+            }
+        }
         let mut row = 0.0;
         for k in 0..p {
-            let col = &s.basis[k * p..(k + 1) * p];
-            let (mut dot, mut abs) = (0.0, 0.0);
-            for l in 0..p {
-                let x = xi[l] * col[l];
-                dot += x;
-                abs += x.abs();
-            }
-            let e = if i == k { 1.0 - dot } else { -dot };
-            row += e.abs() + g * up(abs, p);
+            let e = if i == k { 1.0 - prod[k] } else { -prod[k] };
+            row += e.abs() + g * up(mag[k], p);
         }
         alpha = alpha.max(up(row, p));
         x_norm = x_norm.max(xi.iter().map(|x| x.abs()).sum::<f64>());
@@ -280,27 +337,6 @@ pub fn lu_solve(a: &[f64], perm: &[usize], p: usize, x: &mut [f64], tmp: &mut [f
         tmp[i] = s / a[i * p + i];
     }
     x[..p].copy_from_slice(&tmp[..p]);
-}
-
-/// Solves `A x = e_c` for the factors of [`lu_factor`] into `x`.
-fn lu_solve_unit(a: &[f64], perm: &[usize], p: usize, c: usize, x: &mut [f64]) {
-    for i in 0..p {
-        x[i] = if perm[i] == c { 1.0 } else { 0.0 };
-    }
-    for i in 0..p {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= a[i * p + k] * x[k];
-        }
-        x[i] = s;
-    }
-    for i in (0..p).rev() {
-        let mut s = x[i];
-        for k in i + 1..p {
-            s -= a[i * p + k] * x[k];
-        }
-        x[i] = s / a[i * p + i];
-    }
 }
 
 /// For p vectors in R^p (`n == dims`): a `y` with `V^T y = -1`, so that `y . v_j = -1` for

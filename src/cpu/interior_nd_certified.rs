@@ -19,6 +19,12 @@
 //!    count it apart. `boundary` (|t*| within the band) and `degenerate` (rank below p by the
 //!    elimination's tolerance) are tolerance verdicts by definition ([`Certainty::Tolerance`]).
 //!
+//! 4. **The revised dual simplex** (`cpu::dual_simplex`) for p >= [`DUAL_MIN_DIMS`]: one
+//!    phase from the artificial basis, dual steepest edge, the constraint matrix read-only, the
+//!    result re-checked on fresh factors; it reaches interior verdicts at the optimum (exact
+//!    margin) and stops outside verdicts early (the margin an upper bound). Where it gives up
+//!    (never seen) the dense tableau solves the LP.
+//!
 //! The class is the LP's whether or not it is checked (the certificate only labels it). It is
 //! the mirror's except where the skipped rank test would have said `degenerate`: a set whose
 //! elimination pivots fall below `RANK_REL_TOL` but whose simplex reaches an interior vertex on
@@ -28,6 +34,7 @@
 //! as the mirror does, first.
 
 use super::certificate::{CertScratch, equal_level_direction, proves_interior, separates};
+use super::dual_simplex::{DualWorkspace, Outcome, Problem};
 use super::interior_nd::{
     COST_TOL, DEGENERATE_STEP, DEGENERATE_STREAK, FEASIBILITY_TOL, INPUT_GRID, InteriorNdParams, MARGIN_TOL,
     PIVOT_CAP_FACTOR, PIVOT_TOL, class_of_margin, normalise, rank, setup_tableau,
@@ -63,7 +70,8 @@ pub enum Certainty {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Verdict {
     pub class: Class,
-    /// t* (or, where `margin_is_bound`, a lower bound on it); minus infinity where 0 is not in
+    /// t* (or, where `margin_is_bound`, a bound on it toward zero: a lower bound for
+    /// `interior`, an upper bound for `outside`); minus infinity where 0 is not in
     /// the affine hull; 0 for degenerate sets.
     pub margin: f64,
     pub margin_is_bound: bool,
@@ -136,6 +144,14 @@ pub struct Workspace {
     /// Weights for the interior certificate.
     weights: Vec<f64>,
     cert: CertScratch,
+    /// The revised dual simplex's constraint matrix (`dims x n`, row-major), right-hand side
+    /// and memory.
+    matrix: Vec<f64>,
+    rhs: Vec<f64>,
+    dual: DualWorkspace,
+    /// LPs the dual simplex handed back to the dense tableau (cap or singular basis), since
+    /// the workspace was made.
+    pub fallbacks: usize,
     /// The evidence of the last classification.
     pub evidence: Evidence,
     /// Whether the last classification ran the rank elimination.
@@ -159,6 +175,8 @@ impl Workspace {
         grow(&mut self.pivot_row, width);
         grow(&mut self.weights, n);
         grow(&mut self.evidence.values, dims);
+        grow(&mut self.matrix, dims * n);
+        grow(&mut self.rhs, dims);
         if self.basis.len() < dims {
             self.basis.resize(dims, 0);
         }
@@ -265,8 +283,121 @@ pub fn verify(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Worksp
     }
 }
 
+/// From this many dimensions on, the LP runs on the revised dual simplex
+/// (`cpu::dual_simplex`); below, on the dense two-phase tableau, which is faster there
+/// (`bench --suite sweep`) and is the kernels' own algorithm.
+pub const DUAL_MIN_DIMS: usize = 8;
+
 /// The LP for `n > dims` (module docs), on the unit vectors in `ws.unit`.
 fn solve(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict {
+    if dims >= DUAL_MIN_DIMS {
+        if let Some(v) = solve_dual(dims, n, mode, ws) {
+            return v;
+        }
+        ws.fallbacks += 1;
+    }
+    solve_dense(dims, n, mode, ws)
+}
+
+/// The LP on the revised dual simplex: `minimise sum mu subject to sum_j mu_j (u_j - c) = -c,
+/// mu >= 0` (no row signs: its artificials are fixed at zero, so either sign of the right-hand
+/// side is infeasible for them alike). `None` where the solver gave up (the caller falls back
+/// to the dense tableau).
+///
+/// Its verdicts, against the dense path's:
+/// - interior: always at the optimum, so the margin is t* itself (not a bound);
+/// - outside, in `MarginMode::Verdict`: as soon as the objective passes `1 + N MARGIN_TOL`
+///   (then t* < -MARGIN_TOL), with the margin an upper bound on t* (`margin_is_bound`); the
+///   duals prove it (`y . u_j <= 1 - sum mu < 0`);
+/// - infeasible: outside, with the solver's Farkas ray as the separating direction;
+/// - the rank test runs where the dense path runs it (every verdict but interior on a basis
+///   free of artificials).
+fn solve_dual(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Option<Verdict> {
+    let inv_n = 1.0 / n as f64;
+    let unit = &ws.unit[..n * dims];
+    let a = &mut ws.matrix[..dims * n];
+    for i in 0..dims {
+        let mut mean = 0.0;
+        for j in 0..n {
+            mean += unit[j * dims + i];
+        }
+        mean *= inv_n;
+        ws.rhs[i] = -mean;
+        for (j, x) in a[i * n..(i + 1) * n].iter_mut().enumerate() {
+            *x = unit[j * dims + i] - mean;
+        }
+    }
+    let lp = Problem {
+        a: &ws.matrix[..dims * n],
+        b: &ws.rhs[..dims],
+        m: dims,
+        n,
+    };
+    let limit = match mode {
+        MarginMode::Verdict => 1.0 + n as f64 * MARGIN_TOL,
+        MarginMode::Exact => f64::INFINITY,
+    };
+    let outcome = ws.dual.solve(lp, limit, PIVOT_CAP_FACTOR * (dims + n));
+    ws.pivots += ws.dual.pivots;
+    let artificial_basic = ws.dual.artificial_basic();
+    let margin = (1.0 - ws.dual.objective()) * inv_n;
+    match outcome {
+        Outcome::Failed => None,
+        Outcome::Infeasible => {
+            if rank_deficient(dims, n, ws) {
+                return Some(Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance));
+            }
+            ws.dual.ray(&mut ws.evidence.values[..dims]);
+            ws.evidence.set(EvidenceKind::Outside, n);
+            Some(Verdict::new(Class::Outside, f64::NEG_INFINITY, Certainty::Unchecked))
+        }
+        Outcome::Above => {
+            if rank_deficient(dims, n, ws) {
+                return Some(Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance));
+            }
+            ws.dual.duals(&mut ws.evidence.values[..dims]);
+            ws.evidence.set(EvidenceKind::Outside, n);
+            Some(Verdict {
+                margin_is_bound: true,
+                ..Verdict::new(Class::Outside, margin, Certainty::Unchecked)
+            })
+        }
+        Outcome::Optimal => {
+            let class = class_of_margin(margin);
+            if (class != Class::Interior || artificial_basic) && rank_deficient(dims, n, ws) {
+                return Some(Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance));
+            }
+            match class {
+                Class::Interior => {
+                    let e = &mut ws.evidence;
+                    e.t = margin;
+                    for i in 0..dims {
+                        e.basis[i] = ws.dual.basis[i];
+                        e.values[i] = ws.dual.xb[i];
+                    }
+                    let kind = if artificial_basic {
+                        EvidenceKind::Unprovable
+                    } else {
+                        EvidenceKind::Interior
+                    };
+                    e.set(kind, n);
+                }
+                Class::Outside => {
+                    ws.dual.duals(&mut ws.evidence.values[..dims]);
+                    ws.evidence.set(EvidenceKind::Outside, n);
+                }
+                _ => {
+                    ws.evidence.set(EvidenceKind::Tolerance, n);
+                    return Some(Verdict::new(class, margin, Certainty::Tolerance));
+                }
+            }
+            Some(Verdict::new(class, margin, Certainty::Unchecked))
+        }
+    }
+}
+
+/// The LP on the dense two-phase tableau of the mirror (module docs).
+fn solve_dense(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict {
     let width = n + dims + 1;
     let rhs = width - 1;
     let (phase2, phase1) = (dims, dims + 1);

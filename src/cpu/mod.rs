@@ -2,6 +2,7 @@
 //! same name. They are the fallback where no GPU works and the oracle of the GPU path.
 
 pub mod certificate;
+pub mod dual_simplex;
 pub mod interior2d;
 pub mod interior_nd;
 pub mod interior_nd_certified;

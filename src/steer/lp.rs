@@ -9,15 +9,17 @@
 //! ```
 //!
 //! With `c = w / s` it is the standard form `minimise sum c subject to F c = d, c >= 0`, so
-//! `s = 1 / sum c` and `w = c s`. The same dense two-phase simplex as the n-dimensional test
-//! solves it (`cpu::interior_nd_certified`: Dantzig's rule, Bland's after a degenerate run, the
-//! artificials of phase 1 driven out), on the columns `f_u / S` with `S` the largest |f_u|.
-//! Phase 1 left with artificials above `FEASIBILITY_TOL`: `d` is not in the cone of the
-//! `f_u`, no mix moves the state along `d` (`None`).
+//! `s = 1 / sum c` and `w = c s`: the shape of the n-dimensional test's LP, solved by the same
+//! revised dual simplex (`cpu::dual_simplex`) on the columns `f_u / S` with `S` the largest
+//! |f_u|. Infeasible (a Farkas ray): `d` is not in the cone of the `f_u`, no mix moves the
+//! state along `d` (`None`). Where the dual simplex gives up (never seen) the dense two-phase
+//! tableau of `cpu::interior_nd_certified` solves it (Dantzig's rule, Bland's after a
+//! degenerate run, the artificials of phase 1 driven out).
 //!
 //! Checked against clarabel's interior-point solution in `tests/steer.rs`.
 
-use crate::cpu::interior_nd::{FEASIBILITY_TOL, PIVOT_CAP_FACTOR, PIVOT_TOL, pivot};
+use crate::cpu::dual_simplex::{DualWorkspace, Outcome, Problem};
+use crate::cpu::interior_nd::{FEASIBILITY_TOL, PIVOT_CAP_FACTOR};
 use crate::cpu::interior_nd_certified::{drive_out_artificials, simplex};
 
 /// A mix of modes and the speed it moves the state at along the asked direction.
@@ -36,6 +38,11 @@ pub struct Mix {
 /// is near its last, so the basis often stays optimal).
 #[derive(Default, Debug, Clone)]
 pub struct Workspace {
+    /// `F / S`, row-major `dims x n`, and the dual simplex's memory.
+    matrix: Vec<f64>,
+    dual: DualWorkspace,
+    /// Solves the dual simplex handed to the dense tableau.
+    pub fallbacks: usize,
     tableau: Vec<f64>,
     pivot_row: Vec<f64>,
     basis: Vec<usize>,
@@ -68,32 +75,6 @@ impl Workspace {
     }
 }
 
-/// Pivots the columns of `warm` into the basis of a fresh tableau (rows whose basic variable is
-/// still an artificial, largest pivot first). `false` where a column has no usable pivot or
-/// the basic solution is infeasible: the caller starts cold.
-fn start_warm(tab: &mut [f64], ws_rows: (&mut [f64], &mut [usize]), dims: usize, n: usize, warm: &[usize]) -> bool {
-    let (pivot_row, basis) = ws_rows;
-    let width = n + dims + 1;
-    let rhs = width - 1;
-    for &j in warm {
-        let mut best = PIVOT_TOL;
-        let mut row = usize::MAX;
-        for i in 0..dims {
-            let a = tab[i * width + j].abs();
-            if basis[i] >= n && a > best {
-                best = a;
-                row = i;
-            }
-        }
-        if row == usize::MAX {
-            return false;
-        }
-        pivot(tab, pivot_row, dims + 2, width, row, j);
-        basis[row] = j;
-    }
-    (0..dims).all(|i| tab[i * width + rhs] >= -FEASIBILITY_TOL)
-}
-
 /// The fastest mix of the `n` velocities `f` (`f[j * dims + i]`) along the unit vector `d`,
 /// or `None` where no mix moves the state along `d` (or every velocity is zero).
 pub fn fastest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], ws: &mut Workspace) -> Option<Mix> {
@@ -103,24 +84,58 @@ pub fn fastest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], ws: &mut Work
     if !(scale > 0.0) || n == 0 {
         return None;
     }
+    ws.matrix.resize(dims * n, 0.0);
+    for i in 0..dims {
+        for j in 0..n {
+            ws.matrix[i * n + j] = f[j * dims + i] / scale;
+        }
+    }
+    let lp = Problem {
+        a: &ws.matrix,
+        b: &d[..dims],
+        m: dims,
+        n,
+    };
+    let cap = PIVOT_CAP_FACTOR * (dims + n);
+    let warm = ws.warm.take().filter(|w| w.0 == dims && w.1 == n && ws.worth_trying());
+    let (outcome, started_warm) = match &warm {
+        Some((_, _, columns)) => {
+            ws.tries += 1;
+            let (outcome, held) = ws.dual.solve_from(lp, columns, f64::INFINITY, cap);
+            ws.hits += held as u32;
+            (outcome, held)
+        }
+        None => (ws.dual.solve(lp, f64::INFINITY, cap), false),
+    };
+    ws.started_warm = started_warm;
+    match outcome {
+        Outcome::Optimal => {
+            let mut c = vec![0.0; n];
+            for (i, &b) in ws.dual.basis.iter().enumerate() {
+                if b < n {
+                    c[b] = ws.dual.xb[i].max(0.0);
+                }
+            }
+            if ws.dual.basis.iter().all(|&b| b < n) {
+                ws.warm = Some((dims, n, ws.dual.basis.clone()));
+            }
+            mix_of(c, scale, ws.dual.pivots)
+        }
+        Outcome::Infeasible | Outcome::Above => None,
+        Outcome::Failed => {
+            ws.fallbacks += 1;
+            fastest_toward_dense(f, dims, n, d, scale, ws)
+        }
+    }
+}
+
+/// The same LP on the dense two-phase tableau (the dual simplex's fallback).
+fn fastest_toward_dense(f: &[f64], dims: usize, n: usize, d: &[f64], scale: f64, ws: &mut Workspace) -> Option<Mix> {
     let width = n + dims + 1;
     let rhs = width - 1;
     let (phase2, phase1) = (dims, dims + 1);
     ws.pivot_row.resize(width, 0.0);
     ws.basis.resize(dims, 0);
-    let warm = ws.warm.take().filter(|w| w.0 == dims && w.1 == n && ws.worth_trying());
-    if let Some((_, _, columns)) = &warm {
-        fill_tableau(f, dims, n, d, scale, ws);
-        let tab = &mut ws.tableau[..];
-        ws.tries += 1;
-        if start_warm(tab, (&mut ws.pivot_row, &mut ws.basis), dims, n, columns) {
-            ws.hits += 1;
-            ws.started_warm = true;
-            let cap = PIVOT_CAP_FACTOR * (dims + n);
-            let (p2, _) = simplex(tab, &mut ws.pivot_row, &mut ws.basis, dims, width, phase2, n, cap);
-            return finish(ws, dims, n, scale, dims + p2);
-        }
-    }
     ws.started_warm = false;
     fill_tableau(f, dims, n, d, scale, ws);
     let tab = &mut ws.tableau[..];
@@ -172,12 +187,17 @@ fn finish(ws: &mut Workspace, dims: usize, n: usize, scale: f64, pivots: usize) 
             c[b] = tab[i * width + rhs].max(0.0);
         }
     }
+    if ws.basis.iter().all(|&b| b < n) {
+        ws.warm = Some((dims, n, ws.basis.clone()));
+    }
+    mix_of(c, scale, pivots)
+}
+
+/// The mix of the optimal `c` (`None` where it is all zero).
+fn mix_of(c: Vec<f64>, scale: f64, pivots: usize) -> Option<Mix> {
     let sum: f64 = c.iter().sum();
     if !(sum > 0.0) {
         return None;
-    }
-    if ws.basis.iter().all(|&b| b < n) {
-        ws.warm = Some((dims, n, ws.basis.clone()));
     }
     Some(Mix {
         weights: c.iter().map(|v| v / sum).collect(),
@@ -230,6 +250,43 @@ mod tests {
             assert!((a.speed_um_s - b.speed_um_s).abs() <= 1e-12 * b.speed_um_s, "{k}");
         }
         assert!(starts > 150, "{starts}");
+    }
+
+    #[test]
+    fn the_dual_simplex_and_the_dense_tableau_agree() {
+        let mut state = 11u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+        };
+        let (mut both, mut neither) = (0, 0);
+        for trial in 0..400 {
+            let dims = 2 + trial % 6;
+            let n = 1 + (trial * 5) % 30;
+            let f: Vec<f64> = (0..n * dims).map(|_| next()).collect();
+            let raw: Vec<f64> = (0..dims).map(|_| next()).collect();
+            let len = raw.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let d: Vec<f64> = raw.iter().map(|x| x / len).collect();
+            let dual = fastest_toward(&f, dims, n, &d, &mut Workspace::new());
+            let scale = (0..n)
+                .map(|j| f[j * dims..(j + 1) * dims].iter().map(|v| v * v).sum::<f64>().sqrt())
+                .fold(0.0, f64::max);
+            let dense = fastest_toward_dense(&f, dims, n, &d, scale, &mut Workspace::new());
+            match (dual, dense) {
+                (Some(a), Some(b)) => {
+                    both += 1;
+                    assert!(
+                        (a.speed_um_s - b.speed_um_s).abs() <= 1e-9 * b.speed_um_s,
+                        "{trial}: {a:?} {b:?}"
+                    );
+                }
+                (None, None) => neither += 1,
+                (a, b) => panic!("{trial}: dual {a:?}, dense {b:?}"),
+            }
+        }
+        assert!(both > 50 && neither > 50, "{both} {neither}");
     }
 
     #[test]
