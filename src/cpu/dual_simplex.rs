@@ -38,6 +38,12 @@
 /// A basic variable more than this out of its bounds is infeasible (the constraints' scale:
 /// unit vectors, weights summing to at most 1).
 pub const PRIMAL_TOL: f64 = 1e-9;
+/// An artificial basic at more than this (in magnitude) is driven out. Far below
+/// `PRIMAL_TOL`: an artificial left at 1e-10 relaxes its row by that much, and near-degenerate
+/// sets have duals large enough (1e6 and more) to move the optimum by 1e-4 through it. One
+/// that cannot be driven out (no entry of its row can pivot) and is within `PRIMAL_TOL` is left
+/// basic (`stuck`): the callers treat a basic artificial as a possibly dependent row.
+pub const ARTIFICIAL_TOL: f64 = 1e-13;
 /// Reduced costs down to minus this count as nonnegative (the Harris tolerance).
 pub const DUAL_TOL: f64 = 1e-9;
 /// A pivot-row entry at or below this does not enter.
@@ -81,6 +87,8 @@ pub struct DualWorkspace {
     pub basis: Vec<usize>,
     /// Per column of A, whether it is basic.
     basic: Vec<bool>,
+    /// Per row, an artificial within `PRIMAL_TOL` that no column can replace (left basic).
+    stuck: Vec<bool>,
     /// The LU factors of the basis (`m x m`) and their row permutation, from the last rebuild.
     lu: Vec<f64>,
     perm: Vec<usize>,
@@ -134,6 +142,8 @@ impl DualWorkspace {
         self.basis.resize(m, 0);
         self.basic.clear();
         self.basic.resize(n, false);
+        self.stuck.clear();
+        self.stuck.resize(m, false);
         self.pivots = 0;
         self.refactors = 0;
     }
@@ -214,7 +224,7 @@ impl DualWorkspace {
         let x = self.xb[i];
         if self.basis[i] >= self.n {
             // An artificial: fixed at zero.
-            if x.abs() > PRIMAL_TOL { x } else { 0.0 }
+            if x.abs() > ARTIFICIAL_TOL && !self.stuck[i] { x } else { 0.0 }
         } else if x < -PRIMAL_TOL {
             x
         } else {
@@ -289,6 +299,11 @@ impl DualWorkspace {
         }
         match self.ratio_test(n, sign) {
             Some(q) => Step::Pivot(row, q),
+            None if self.basis[row] >= n && self.xb[row].abs() <= PRIMAL_TOL => {
+                // An artificial within tolerance that no column replaces: left basic.
+                self.stuck[row] = true;
+                Step::Again
+            }
             None => {
                 for (y, r) in self.ray[..m].iter_mut().zip(&self.rho[..m]) {
                     *y = sign * r;
@@ -319,6 +334,7 @@ impl DualWorkspace {
             }
             let (row, q) = match self.next_step(lp, limit) {
                 Step::Pivot(row, q) => (row, q),
+                Step::Again => continue,
                 Step::Exit(outcome) if fresh => return outcome,
                 Step::Exit(_) => {
                     rechecks += 1;
@@ -553,6 +569,8 @@ impl DualWorkspace {
 enum Step {
     Exit(Outcome),
     Pivot(usize, usize),
+    /// Price again (a row was set aside).
+    Again,
 }
 
 /// `x <- B^-1 x` from `P B = L U` (`lu` row-major: L below the diagonal, unit diagonal

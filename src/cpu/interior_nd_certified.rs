@@ -152,6 +152,8 @@ pub struct Workspace {
     /// LPs the dual simplex handed back to the dense tableau (cap or singular basis), since
     /// the workspace was made.
     pub fallbacks: usize,
+    /// Which LP algorithm runs (for comparisons; `Auto` by default).
+    pub algorithm: Algorithm,
     /// The evidence of the last classification.
     pub evidence: Evidence,
     /// Whether the last classification ran the rank elimination.
@@ -283,14 +285,33 @@ pub fn verify(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Worksp
     }
 }
 
+/// Which algorithm solves the LP.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Algorithm {
+    /// The dual simplex from [`DUAL_MIN_DIMS`] dimensions on, the dense tableau below.
+    #[default]
+    Auto,
+    /// Always the dense two-phase tableau (the kernels' algorithm).
+    Dense,
+    /// Always the revised dual simplex (the dense tableau only where it gives up).
+    Dual,
+}
+
 /// From this many dimensions on, the LP runs on the revised dual simplex
-/// (`cpu::dual_simplex`); below, on the dense two-phase tableau, which is faster there
-/// (`bench --suite sweep`) and is the kernels' own algorithm.
-pub const DUAL_MIN_DIMS: usize = 8;
+/// (`cpu::dual_simplex`); below, on the dense two-phase tableau, which is the kernels' own
+/// algorithm and was as fast or faster there. Measured on 300 continuous samples, one thread,
+/// dense : dual time per test: p = 10 / N = 20 1 : 1.13, p = 30 / N = 64 1 : 1.6, p = 40 /
+/// N = 80 1.9 : 1, p = 40 / N = 400 1 : 1, p = 60 / N = 600 1.2 : 1.
+pub const DUAL_MIN_DIMS: usize = 40;
 
 /// The LP for `n > dims` (module docs), on the unit vectors in `ws.unit`.
 fn solve(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict {
-    if dims >= DUAL_MIN_DIMS {
+    let dual = match ws.algorithm {
+        Algorithm::Auto => dims >= DUAL_MIN_DIMS,
+        Algorithm::Dense => false,
+        Algorithm::Dual => true,
+    };
+    if dual {
         if let Some(v) = solve_dual(dims, n, mode, ws) {
             return v;
         }
@@ -808,6 +829,59 @@ pub fn interior_nd(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Both algorithms on the same samples: every pair of certified verdicts agrees.
+    fn compare(dims: usize, n: usize, samples: u64, gaussian: bool, flip: bool) -> (usize, usize, usize) {
+        let (mut dense, mut dual) = (Workspace::new(), Workspace::new());
+        dense.algorithm = Algorithm::Dense;
+        dual.algorithm = Algorithm::Dual;
+        let mut v = vec![0.0; n * dims];
+        let mut x = vec![0.0; dims];
+        let (mut both, mut differ, mut interior) = (0, 0, 0);
+        for k in 0..samples {
+            if gaussian {
+                crate::sampling::gaussian_vectors(3, dims, n, k, &mut v);
+            } else {
+                crate::sampling::continuous_point(3, dims, k, &mut x);
+                crate::sampling::continuous_vectors(&x, n, &mut v);
+            }
+            let a = classify(&v, dims, n, MarginMode::Verdict, true, &mut dense);
+            if flip {
+                // The negative control: the dual simplex sees the first vector reversed.
+                for c in &mut v[..dims] {
+                    *c = -*c;
+                }
+            }
+            let b = classify(&v, dims, n, MarginMode::Verdict, true, &mut dual);
+            if a.certainty == Certainty::Certified && b.certainty == Certainty::Certified {
+                both += 1;
+                differ += (a.class != b.class) as usize;
+                interior += (a.class == Class::Interior) as usize;
+            }
+        }
+        (both, differ, interior)
+    }
+
+    #[test]
+    fn the_dual_simplex_agrees_with_the_dense_tableau_wherever_both_are_certified() {
+        for (dims, n, samples, gaussian) in [
+            (8, 12, 300, false),
+            (8, 16, 300, true),
+            (20, 40, 100, true),
+            (20, 40, 100, false),
+            (40, 80, 20, false),
+            (60, 100, 6, false),
+        ] {
+            let (both, differ, interior) = compare(dims, n, samples, gaussian, false);
+            assert_eq!(differ, 0, "p = {dims}, N = {n}");
+            // Most verdicts are certified on both sides, and both classes occur.
+            assert!(both * 10 >= samples as usize * 9, "p = {dims}, N = {n}: {both}");
+            assert!(interior > 0 && interior < both, "p = {dims}, N = {n}: {interior} of {both}");
+        }
+        // The comparison sees a difference: one vector reversed for the dual simplex only.
+        let (_, differ, _) = compare(8, 12, 300, false, true);
+        assert!(differ > 0);
+    }
 
     fn verdict(vs: &[&[f64]], mode: MarginMode) -> Verdict {
         let dims = vs[0].len();
