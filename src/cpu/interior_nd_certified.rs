@@ -22,8 +22,10 @@
 //! 4. **The revised dual simplex** (`cpu::dual_simplex`) for p >= [`DUAL_MIN_DIMS`]: one
 //!    phase from the artificial basis, dual steepest edge, the constraint matrix read-only, the
 //!    result re-checked on fresh factors; it reaches interior verdicts at the optimum (exact
-//!    margin) and stops outside verdicts early (the margin an upper bound). Where it gives up
-//!    (never seen) the dense tableau solves the LP.
+//!    margin) and stops outside verdicts early (the margin an upper bound). Its verdict stands
+//!    only where its certificate verifies; elsewhere (it gave up, or could not prove its
+//!    verdict: the ill-conditioned band) the dense tableau solves the LP, so that every
+//!    unproven verdict is the dense path's.
 //!
 //! The class is the LP's whether or not it is checked (the certificate only labels it). It is
 //! the mirror's except where the skipped rank test would have said `degenerate`: a set whose
@@ -149,8 +151,8 @@ pub struct Workspace {
     matrix: Vec<f64>,
     rhs: Vec<f64>,
     dual: DualWorkspace,
-    /// LPs the dual simplex handed back to the dense tableau (cap or singular basis), since
-    /// the workspace was made.
+    /// LPs the dual simplex handed back to the dense tableau (cap, singular basis, or a
+    /// verdict it could not prove), since the workspace was made.
     pub fallbacks: usize,
     /// Which LP algorithm runs (for comparisons; `Auto` by default).
     pub algorithm: Algorithm,
@@ -199,7 +201,8 @@ fn grow(v: &mut Vec<f64>, len: usize) {
 /// [`verify`] can check later).
 pub fn classify(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, check: bool, ws: &mut Workspace) -> Verdict {
     let mut v = classify_unchecked(vectors, dims, n, mode, ws);
-    if check {
+    // (A verdict of the dual simplex arrives certified: it was checked to be kept.)
+    if check && v.certainty != Certainty::Certified {
         // The class is the LP's either way: the certificate only says whether it is proven.
         v.certainty = verify_own(vectors, dims, ws);
     }
@@ -227,7 +230,7 @@ fn classify_unchecked(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, 
         ws.evidence.set(EvidenceKind::Square, n);
         return Verdict::new(Class::Outside, f64::NEG_INFINITY, Certainty::Unchecked);
     }
-    solve(dims, n, mode, ws)
+    solve(vectors, dims, n, mode, ws)
 }
 
 /// [`verify`] on the workspace's own evidence (taken out and put back: no copy).
@@ -305,17 +308,30 @@ pub enum Algorithm {
 pub const DUAL_MIN_DIMS: usize = 40;
 
 /// The LP for `n > dims` (module docs), on the unit vectors in `ws.unit`.
-fn solve(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict {
+///
+/// A verdict of the dual simplex is kept only where its certificate verifies (it is returned
+/// `Certified`); any other (uncertain, or a tolerance class) is replaced by the dense
+/// tableau's. So every verdict is either proven or the dense path's own: in the
+/// ill-conditioned band (p = 60, N = 61..70) the two algorithms' unproven verdicts differ
+/// freely, and some of the dual's there contradict a certified verdict of the dense path.
+fn solve(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict {
     let dual = match ws.algorithm {
         Algorithm::Auto => dims >= DUAL_MIN_DIMS,
         Algorithm::Dense => false,
         Algorithm::Dual => true,
     };
     if dual {
-        if let Some(v) = solve_dual(dims, n, mode, ws) {
-            return v;
+        if let Some(mut v) = solve_dual(dims, n, mode, ws) {
+            if matches!(v.class, Class::Interior | Class::Outside) {
+                v.certainty = verify_own(vectors, dims, ws);
+                if v.certainty == Certainty::Certified {
+                    return v;
+                }
+            }
         }
         ws.fallbacks += 1;
+        // (The dense path runs its own rank test: the flag says a test ran, not its result.)
+        ws.rank_tested = false;
     }
     solve_dense(dims, n, mode, ws)
 }
