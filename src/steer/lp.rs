@@ -290,6 +290,35 @@ mod tests {
     }
 
     #[test]
+    fn at_sixty_particles_and_six_hundred_modes_both_algorithms_agree() {
+        // Velocities shaped like the ideal field's (mode u scaled by u, particles by their
+        // own factor) at five random states, toward five random targets.
+        let (dims, n) = (60usize, 600usize);
+        for k in 0..5u64 {
+            let (mut x, mut t) = (vec![0.0; dims], vec![0.0; dims]);
+            crate::sampling::continuous_point(1, dims, k, &mut x);
+            crate::sampling::continuous_point(2, dims, k, &mut t);
+            let mut f = vec![0.0; dims * n];
+            crate::sampling::continuous_vectors(&x, n, &mut f);
+            for u in 0..n {
+                for i in 0..dims {
+                    f[u * dims + i] *= (u + 1) as f64 * (1.0 + i as f64 / 60.0);
+                }
+            }
+            let len = t.iter().zip(&x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+            let d: Vec<f64> = t.iter().zip(&x).map(|(a, b)| (a - b) / len).collect();
+            let mut ws = Workspace::new();
+            let dual = fastest_toward(&f, dims, n, &d, &mut ws).expect("interior: every direction has a mix");
+            let scale = (0..n)
+                .map(|j| f[j * dims..(j + 1) * dims].iter().map(|q| q * q).sum::<f64>().sqrt())
+                .fold(0.0, f64::max);
+            let dense = fastest_toward_dense(&f, dims, n, &d, scale, &mut Workspace::new()).unwrap();
+            assert!((dual.speed_um_s - dense.speed_um_s).abs() <= 1e-9 * dense.speed_um_s, "{k}");
+            assert_eq!(ws.fallbacks, 0);
+        }
+    }
+
+    #[test]
     fn a_direction_outside_the_cone_has_no_mix() {
         let f = [1.0, 0.0, 0.0, 1.0];
         assert!(fastest_toward(&f, 2, 2, &[-1.0, 0.0], &mut Workspace::new()).is_none());
