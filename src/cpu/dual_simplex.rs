@@ -56,6 +56,8 @@ const SINGULAR_TOL: f64 = 1e-13;
 /// How many times a result may fail its check on fresh factors before the solve gives up.
 const RECHECKS: usize = 4;
 
+use super::certificate::{lu_factor, lu_solve};
+
 /// How a solve ended (module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Outcome {
@@ -500,38 +502,9 @@ impl DualWorkspace {
                 scale = scale.max(v.abs());
             }
         }
-        let perm = &mut self.perm[..m];
-        for (i, p) in perm.iter_mut().enumerate() {
-            *p = i;
-        }
-        for c in 0..m {
-            let mut p = c;
-            for i in c + 1..m {
-                if lu[i * m + c].abs() > lu[p * m + c].abs() {
-                    p = i;
-                }
-            }
-            if !(lu[p * m + c].abs() > SINGULAR_TOL * scale) {
-                return false;
-            }
-            if p != c {
-                for k in 0..m {
-                    lu.swap(c * m + k, p * m + k);
-                }
-                perm.swap(c, p);
-            }
-            let inv = 1.0 / lu[c * m + c];
-            let (top, below) = lu.split_at_mut((c + 1) * m);
-            let pivot_row = &top[c * m + c + 1..(c + 1) * m];
-            for row in below.chunks_exact_mut(m) {
-                let f = row[c] * inv;
-                row[c] = f;
-                if f != 0.0 {
-                    for (x, u) in row[c + 1..].iter_mut().zip(pivot_row) {
-                        *x -= f * *u;
-                    }
-                }
-            }
+        // P B = L U (the certificates' factorisation), then a relative test of the pivots.
+        if !lu_factor(lu, &mut self.perm[..m], m) || (0..m).any(|c| !(lu[c * m + c].abs() > SINGULAR_TOL * scale)) {
+            return false;
         }
         let lu = &self.lu[..m * m];
         let perm = &self.perm[..m];
@@ -571,24 +544,6 @@ enum Step {
     Pivot(usize, usize),
     /// Price again (a row was set aside).
     Again,
-}
-
-/// `x <- B^-1 x` from `P B = L U` (`lu` row-major: L below the diagonal, unit diagonal
-/// implied; U on and above), `scratch` of length m.
-#[inline(always)]
-fn lu_solve(lu: &[f64], perm: &[usize], m: usize, x: &mut [f64], scratch: &mut [f64]) {
-    for k in 0..m {
-        scratch[k] = x[perm[k]];
-    }
-    for i in 0..m {
-        let s = dot(&lu[i * m..i * m + i], &scratch[..i]);
-        scratch[i] -= s;
-    }
-    for i in (0..m).rev() {
-        let s = dot(&lu[i * m + i + 1..(i + 1) * m], &scratch[i + 1..m]);
-        scratch[i] = (scratch[i] - s) / lu[i * m + i];
-    }
-    x[..m].copy_from_slice(&scratch[..m]);
 }
 
 /// `y <- B^-T y` from `P B = L U`: `U^T z = y`, `L^T w = z`, `y = P^T w` (`scratch` of length m).
