@@ -226,7 +226,11 @@ impl DualWorkspace {
         let x = self.xb[i];
         if self.basis[i] >= self.n {
             // An artificial: fixed at zero.
-            if x.abs() > ARTIFICIAL_TOL && !self.stuck[i] { x } else { 0.0 }
+            if x.abs() > ARTIFICIAL_TOL && !self.stuck[i] {
+                x
+            } else {
+                0.0
+            }
         } else if x < -PRIMAL_TOL {
             x
         } else {

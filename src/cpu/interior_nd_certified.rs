@@ -156,6 +156,15 @@ pub struct Workspace {
     pub fallbacks: usize,
     /// Which LP algorithm runs (for comparisons; `Auto` by default).
     pub algorithm: Algorithm,
+    /// Whether the threshold search gallops up from its lowest N before bisecting (`None`,
+    /// the default: no). Measured at p = 60, N = 61..600 it is 1.2x faster (7.3-7.5 ms a
+    /// sample against 8.5-10.5; equal at p = 30 and p = 10), but it probes other N than the
+    /// bisection, and where a `degenerate` verdict of the rank tolerance contradicts a
+    /// certified `interior` one at another N the threshold found depends on which N were
+    /// probed: on 1,000 samples at p = 60 three thresholds moved (one from 129 to 63), on
+    /// 200 at p = 40..44 two. Until tolerance verdicts are reconciled with the certificates
+    /// the default stays the bisection, whose thresholds are today's.
+    pub gallop: Option<bool>,
     /// The evidence of the last classification.
     pub evidence: Evidence,
     /// Whether the last classification ran the rank elimination.
@@ -707,6 +716,23 @@ pub fn first_controllable(
     keep.above.clone_from(&ws.evidence);
     keep.below.set(EvidenceKind::Exact, lo as usize - 1);
     let (mut a, mut b) = (lo, hi);
+    if ws.gallop.unwrap_or(false) {
+        // Galloping up from lo (steps 1, 2, 4, ...) brackets the threshold with probes at
+        // small N, where the LPs are cheap and most thresholds lie; the bisection then runs
+        // inside the bracket.
+        let mut step = 1;
+        while a < b {
+            let probe_n = (a + step - 1).min(b - 1);
+            if hull.counts(probe(ws, probe_n).class) {
+                b = probe_n;
+                keep.above.clone_from(&ws.evidence);
+                break;
+            }
+            a = probe_n + 1;
+            keep.below.clone_from(&ws.evidence);
+            step *= 2;
+        }
+    }
     while a < b {
         let mid = a + (b - a) / 2;
         if hull.counts(probe(ws, mid).class) {
@@ -879,6 +905,26 @@ mod tests {
     }
 
     #[test]
+    fn galloping_finds_the_bisection_threshold_where_every_verdict_is_certified() {
+        let (dims, hi) = (10, 24u32);
+        let mut v = vec![0.0; hi as usize * dims];
+        let (mut bisect, mut gallop) = (Workspace::new(), Workspace::new());
+        gallop.gallop = Some(true);
+        let (mut kb, mut kg) = (SearchScratch::default(), SearchScratch::default());
+        let mut spread = std::collections::BTreeSet::new();
+        for k in 0..300 {
+            crate::sampling::gaussian_vectors(5, dims, hi as usize, k, &mut v);
+            let a = first_controllable(&v, dims, (2, hi), Hull::Strict, true, &mut bisect, &mut kb);
+            let b = first_controllable(&v, dims, (2, hi), Hull::Strict, true, &mut gallop, &mut kg);
+            assert_eq!((a.first, a.uncertain), (b.first, b.uncertain), "sample {k}");
+            spread.insert(a.first);
+        }
+        // Thresholds spread over many N (and some samples have none), so both searches were
+        // exercised over their whole range.
+        assert!(spread.len() > 8 && spread.contains(&None), "{spread:?}");
+    }
+
+    #[test]
     fn the_dual_simplex_agrees_with_the_dense_tableau_wherever_both_are_certified() {
         for (dims, n, samples, gaussian) in [
             (8, 12, 300, false),
@@ -892,7 +938,10 @@ mod tests {
             assert_eq!(differ, 0, "p = {dims}, N = {n}");
             // Most verdicts are certified on both sides, and both classes occur.
             assert!(both * 10 >= samples as usize * 9, "p = {dims}, N = {n}: {both}");
-            assert!(interior > 0 && interior < both, "p = {dims}, N = {n}: {interior} of {both}");
+            assert!(
+                interior > 0 && interior < both,
+                "p = {dims}, N = {n}: {interior} of {both}"
+            );
         }
         // The comparison sees a difference: one vector reversed for the dual simplex only.
         let (_, differ, _) = compare(8, 12, 300, false, true);

@@ -313,7 +313,10 @@ mod tests {
                 .map(|j| f[j * dims..(j + 1) * dims].iter().map(|q| q * q).sum::<f64>().sqrt())
                 .fold(0.0, f64::max);
             let dense = fastest_toward_dense(&f, dims, n, &d, scale, &mut Workspace::new()).unwrap();
-            assert!((dual.speed_um_s - dense.speed_um_s).abs() <= 1e-9 * dense.speed_um_s, "{k}");
+            assert!(
+                (dual.speed_um_s - dense.speed_um_s).abs() <= 1e-9 * dense.speed_um_s,
+                "{k}"
+            );
             assert_eq!(ws.fallbacks, 0);
         }
     }
