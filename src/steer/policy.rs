@@ -64,9 +64,11 @@ pub struct Decision {
     /// The speed toward the target of the full-step mix (before scaling down near the
     /// target), um/s; the component along the target direction for single-mode rules.
     pub speed_um_s: f64,
-    /// The signed margin t* of the n-dimensional test at the seen state (DESIGN.md section 2);
-    /// for a locally controllable state a lower bound on it (`margin_is_bound`: the test stops
-    /// once the verdict is certain, `cpu::interior_nd_certified::MarginMode::Verdict`).
+    /// The signed margin t* of the n-dimensional test at the seen state (DESIGN.md section 2),
+    /// or, where `margin_is_bound`, a bound on it toward zero: a lower bound for a locally
+    /// controllable state, an upper bound (t* at most this, below zero) for one that is not
+    /// (the test stops once the verdict is certain,
+    /// `cpu::interior_nd_certified::MarginMode::Verdict`).
     pub margin: f64,
     pub margin_is_bound: bool,
     /// Whether the seen state is locally controllable (`interior`).
