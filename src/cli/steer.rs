@@ -706,7 +706,8 @@ struct Reply<'a> {
     weights: &'a [f64],
     speed_um_s: f64,
     margin: Option<f64>,
-    /// The margin is a lower bound (a locally controllable state: the test stops once sure).
+    /// The margin is a bound toward zero (the test stops once sure): a lower bound for a
+    /// locally controllable state, an upper bound for one that is not.
     margin_is_bound: bool,
     controllable: bool,
     rule: gridmap::steer::policy::Rule,
