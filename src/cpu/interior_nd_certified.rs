@@ -161,8 +161,8 @@ pub struct Workspace {
     /// sample against 8.5-10.5; equal at p = 30 and p = 10), but it probes other N than the
     /// bisection, and where a `degenerate` verdict of the rank tolerance contradicts a
     /// certified `interior` one at another N the threshold found depends on which N were
-    /// probed: on 1,000 samples at p = 60 three thresholds moved (one from 129 to 63), on
-    /// 200 at p = 40..44 two. Until tolerance verdicts are reconciled with the certificates
+    /// probed: on 1,000 samples at p = 60 at least three thresholds moved (one from 129 to
+    /// 63), on 200 per p at p = 40..44 at least three. Until tolerance verdicts are reconciled with the certificates
     /// the default stays the bisection, whose thresholds are today's.
     pub gallop: Option<bool>,
     /// The evidence of the last classification.
