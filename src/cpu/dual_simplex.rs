@@ -17,8 +17,8 @@
 //! of that inverse, against a rewrite of the whole `m x (n + m)` tableau in the dense form.
 //!
 //! Numerics. The inverse is updated in product form, so its error grows with the pivots. It is
-//! rebuilt from the basis columns by Gauss-Jordan elimination with partial pivoting every
-//! `REFACTOR_EVERY` pivots, and always before a result is returned: an optimum, an infeasible
+//! refactored from the basis columns (LU with partial pivoting, the certificates'
+//! `lu_factor`) every `REFACTOR_EVERY` pivots, on drift, and always before a result is returned: an optimum, an infeasible
 //! row or an early stop is re-checked on fresh factors (primal values `B^-1 b`, duals
 //! `1_B B^-1`, every reduced cost recomputed from `A`) and the iterations go on if it does
 //! not hold there. What the callers build on the result is then checked again with rigorous
@@ -115,7 +115,7 @@ pub struct Problem<'a> {
     pub n: usize,
 }
 
-fn grow(v: &mut Vec<f64>, len: usize) {
+pub(crate) fn grow(v: &mut Vec<f64>, len: usize) {
     if v.len() < len {
         v.resize(len, 0.0);
     }

@@ -36,7 +36,7 @@
 //! as the mirror does, first.
 
 use super::certificate::{CertScratch, equal_level_direction, proves_interior, separates};
-use super::dual_simplex::{DualWorkspace, Outcome, Problem};
+use super::dual_simplex::{DualWorkspace, Outcome, Problem, grow};
 use super::interior_nd::{
     COST_TOL, DEGENERATE_STEP, DEGENERATE_STREAK, FEASIBILITY_TOL, INPUT_GRID, InteriorNdParams, MARGIN_TOL,
     PIVOT_CAP_FACTOR, PIVOT_TOL, class_of_margin, normalise, rank, setup_tableau,
@@ -156,15 +156,15 @@ pub struct Workspace {
     pub fallbacks: usize,
     /// Which LP algorithm runs (for comparisons; `Auto` by default).
     pub algorithm: Algorithm,
-    /// Whether the threshold search gallops up from its lowest N before bisecting (`None`,
-    /// the default: no). Measured at p = 60, N = 61..600 it is 1.2x faster (7.3-7.5 ms a
-    /// sample against 8.5-10.5; equal at p = 30 and p = 10), but it probes other N than the
-    /// bisection, and where a `degenerate` verdict of the rank tolerance contradicts a
-    /// certified `interior` one at another N the threshold found depends on which N were
-    /// probed: on 1,000 samples at p = 60 at least three thresholds moved (one from 129 to
-    /// 63), on 200 per p at p = 40..44 at least three. Until tolerance verdicts are reconciled with the certificates
-    /// the default stays the bisection, whose thresholds are today's.
-    pub gallop: Option<bool>,
+    /// Whether the threshold search gallops up from its lowest N before bisecting (default:
+    /// no). Measured at p = 60, N = 61..600 it is 1.2x faster (7.3-7.5 ms a sample against
+    /// 8.5-10.5; equal at p = 30 and p = 10), but it probes other N than the bisection, and
+    /// where a `degenerate` verdict of the rank tolerance contradicts a certified `interior`
+    /// one at another N the threshold found depends on which N were probed: on 1,000 samples
+    /// at p = 60 at least three thresholds moved (one from 129 to 63), on 200 per p at
+    /// p = 40..44 at least three. Until tolerance verdicts are reconciled with the
+    /// certificates the default stays the bisection, whose thresholds are today's.
+    pub gallop: bool,
     /// The evidence of the last classification.
     pub evidence: Evidence,
     /// Whether the last classification ran the rank elimination.
@@ -196,12 +196,6 @@ impl Workspace {
         if self.evidence.basis.len() < dims {
             self.evidence.basis.resize(dims, 0);
         }
-    }
-}
-
-fn grow(v: &mut Vec<f64>, len: usize) {
-    if v.len() < len {
-        v.resize(len, 0.0);
     }
 }
 
@@ -716,7 +710,7 @@ pub fn first_controllable(
     keep.above.clone_from(&ws.evidence);
     keep.below.set(EvidenceKind::Exact, lo as usize - 1);
     let (mut a, mut b) = (lo, hi);
-    if ws.gallop.unwrap_or(false) {
+    if ws.gallop {
         // Galloping up from lo (steps 1, 2, 4, ...) brackets the threshold with probes at
         // small N, where the LPs are cheap and most thresholds lie; the bisection then runs
         // inside the bracket.
@@ -909,7 +903,7 @@ mod tests {
         let (dims, hi) = (10, 24u32);
         let mut v = vec![0.0; hi as usize * dims];
         let (mut bisect, mut gallop) = (Workspace::new(), Workspace::new());
-        gallop.gallop = Some(true);
+        gallop.gallop = true;
         let (mut kb, mut kg) = (SearchScratch::default(), SearchScratch::default());
         let mut spread = std::collections::BTreeSet::new();
         for k in 0..300 {
