@@ -100,9 +100,24 @@ pub fn proves_interior(
         return false;
     }
     s.prepare(dims);
-    // The residual r = V w and its rigorous bound rho >= ||r||_inf (sums in the vectors'
-    // order, row by row: r in `column`, the absolute sums in `inverse`'s first row).
-    let (r, abs) = (&mut s.column[..dims], &mut s.inverse[..dims]);
+    let rho = residual_bound(vectors, dims, n, w, &mut s.column[..dims], &mut s.inverse[..dims]);
+    for (k, &j) in basic.iter().enumerate() {
+        s.basis[k * dims..(k + 1) * dims].copy_from_slice(&vectors[j * dims..(j + 1) * dims]);
+    }
+    if !factor_basis(dims, s) {
+        return false;
+    }
+    let holds = |inverse_norm: f64| {
+        let correction = up(inverse_norm * rho, 1);
+        basic.iter().all(|&j| w[j] > correction)
+    };
+    // The O(p^2) bound from the factors first; the O(p^3) one where that is too loose.
+    factor_inverse_norm_bound(dims, s).is_some_and(holds) || inverse_norm_bound(dims, s).is_some_and(holds)
+}
+
+/// A rigorous bound `rho >= ||V w||_inf` (the residual summed in the vectors' order, row by
+/// row: r in `r`, the absolute sums in `abs`).
+fn residual_bound(vectors: &[f64], dims: usize, n: usize, w: &[f64], r: &mut [f64], abs: &mut [f64]) -> f64 {
     r.fill(0.0);
     abs.fill(0.0);
     for (j, v) in vectors[..n * dims].chunks_exact(dims).enumerate() {
@@ -116,19 +131,171 @@ pub fn proves_interior(
     for i in 0..dims {
         rho = rho.max(r[i].abs() + gamma(n) * up(abs[i], n));
     }
-    let rho = up(rho, 2);
-    for (k, &j) in basic.iter().enumerate() {
-        s.basis[k * dims..(k + 1) * dims].copy_from_slice(&vectors[j * dims..(j + 1) * dims]);
+    up(rho, 2)
+}
+
+/// Scratch of [`proves_interior_balanced`] (N-vectors and the Gram matrices).
+#[derive(Clone, Debug, Default)]
+pub struct BalancedScratch {
+    unit: Vec<f64>,
+    gram: Vec<f64>,
+    w: Vec<f64>,
+    f: Vec<f64>,
+    chol: Vec<f64>,
+    r: Vec<f64>,
+    abs: Vec<f64>,
+}
+
+fn grow(v: &mut Vec<f64>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
     }
-    if !factor_basis(dims, s) {
+}
+
+impl BalancedScratch {
+    /// Room for `n` vectors of `dims`, and the n-vectors of [`interior_from_gram`].
+    pub(crate) fn prepare(&mut self, dims: usize, n: usize) {
+        grow(&mut self.unit, n * dims);
+        grow(&mut self.gram, (dims + 1) * (dims + 1));
+        grow(&mut self.w, n);
+        grow(&mut self.f, n);
+        grow(&mut self.chol, dims * dims);
+        grow(&mut self.r, dims);
+        grow(&mut self.abs, dims);
+    }
+}
+
+/// Whether weights `lambda_j > 0` on the unit vectors (`cpu::projection`'s balanced weights)
+/// prove 0 interior to co {v_j}, without a basis: the unit vectors and their Gram matrix are
+/// computed here, then [`interior_from_gram`].
+pub fn proves_interior_balanced(
+    vectors: &[f64],
+    dims: usize,
+    n: usize,
+    lambda: &[f64],
+    s: &mut BalancedScratch,
+) -> bool {
+    s.prepare(dims, n);
+    let m = dims + 1;
+    super::interior_nd::normalise(&vectors[..n * dims], dims, &mut s.unit[..n * dims]);
+    super::projection::gram(&s.unit[..n * dims], dims, n, &mut s.gram[..m * m]);
+    let (unit, gram) = (std::mem::take(&mut s.unit), std::mem::take(&mut s.gram));
+    let proven = interior_from_gram(vectors, &unit[..n * dims], &gram[..m * m], m, dims, n, lambda, s);
+    (s.unit, s.gram) = (unit, gram);
+    proven
+}
+
+/// The check of [`proves_interior_balanced`] on given unit vectors `unit` (which must be
+/// `interior_nd::normalise`'s of `vectors`: checked, entry by entry) and `gram`, the lower
+/// triangle of their Gram matrix as `projection::gram` computes it (row stride `stride`; only
+/// its top-left p x p block is read). The argument, all in exact arithmetic on the floating
+/// values:
+/// - `s_j = 1 / sqrt(sum_i v_ij^2)` as `normalise` rounds it, `u_j = fl(s_j v_j)`, so
+///   `|s_j v_ij - u_ij| <= gamma(1) |u_ij|`; the weights on the input vectors are
+///   `w_j = fl(lambda_j s_j)`, and `rho >= ||V w||_inf` ([`residual_bound`]).
+/// - `M = sum_j (s_j v_j) u_j^T` against the computed Gram matrix G of the u_j:
+///   `|M - G|_ik <= gamma(N + 1) sum_j |u_ij| |u_kj|`, so (Cauchy-Schwarz on each entry, then
+///   Frobenius) `||M - G||_2 <= gamma(N + 1) sum_ij u_ij^2 =: delta`.
+/// - `lambda_min(G) >= c - gamma(p + 1) ||R||_F^2 - gamma(1) max_i |B_ii|` where the
+///   floating-point Cholesky factor R of `B = fl(G - c I)` runs to completion (Higham, Theorem
+///   10.3: `R^T R = B + dB`, `|dB| <= gamma(p + 1) |R^T| |R|`, and `R^T R` is positive
+///   semidefinite). With `ell` that bound minus delta, `sigma_min(M) >= ell > 0` (Weyl):
+///   M is nonsingular, so the v_j span R^p.
+/// - `z = M^-1 (V w)` has `||z||_2 <= sqrt(p) rho / ell`, and `d_j = s_j u_j . z` gives
+///   `V d = M z = V w`: the weights `w - d` balance the vectors exactly, and they are positive
+///   where `w_j > s_j ||u_j||_2 sqrt(p) rho / ell` for every j, which is what is checked.
+///
+/// The shift c is chosen from what the last line needs (twice it, plus the error terms), so one
+/// Cholesky factorisation (p^3 / 6) decides.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn interior_from_gram(
+    vectors: &[f64],
+    unit: &[f64],
+    gram: &[f64],
+    stride: usize,
+    dims: usize,
+    n: usize,
+    lambda: &[f64],
+    s: &mut BalancedScratch,
+) -> bool {
+    let p = dims;
+    grow(&mut s.w, n);
+    grow(&mut s.f, n);
+    grow(&mut s.chol, p * p);
+    grow(&mut s.r, p);
+    grow(&mut s.abs, p);
+    // Scales, weights on the input vectors, and f_j >= s_j ||u_j||_2; the unit vectors checked
+    // to be fl(s_j v_j), and sum u_ij^2.
+    let mut squares = 0.0;
+    for j in 0..n {
+        let v = &vectors[j * p..(j + 1) * p];
+        let u = &unit[j * p..(j + 1) * p];
+        let mut norm2 = 0.0;
+        for &x in v {
+            norm2 += x * x;
+        }
+        if !(norm2 > 0.0) {
+            return false;
+        }
+        let scale = 1.0 / norm2.sqrt();
+        let mut u2 = 0.0;
+        for (&x, &y) in v.iter().zip(u) {
+            if x * scale != y {
+                return false;
+            }
+            u2 += y * y;
+        }
+        squares += u2;
+        s.w[j] = lambda[j] * scale;
+        if !(s.w[j] > 0.0) {
+            return false;
+        }
+        s.f[j] = up(scale * up(up(u2, p).sqrt(), 1), 1);
+    }
+    let squares = up(squares, n * p);
+    let rho = residual_bound(vectors, p, n, &s.w[..n], &mut s.r[..p], &mut s.abs[..p]);
+    let root_p = up((p as f64).sqrt(), 1);
+    // What ell must reach: w_j > f_j sqrt(p) rho / ell for every j.
+    let mut need: f64 = 0.0;
+    for j in 0..n {
+        need = need.max(s.f[j] / s.w[j]);
+    }
+    let need = up(up(need, 1) * up(root_p * rho, 1), 1);
+    let delta = up(gamma(n + 1) * squares, 1);
+    let mut trace = 0.0;
+    for i in 0..p {
+        trace += gram[i * stride + i];
+    }
+    let c = 2.0 * need + 2.0 * delta + 4.0 * gamma(p + 1) * up(trace.abs(), p);
+    if !c.is_finite() {
         return false;
     }
-    let holds = |inverse_norm: f64| {
-        let correction = up(inverse_norm * rho, 1);
-        basic.iter().all(|&j| w[j] > correction)
-    };
-    // The O(p^2) bound from the factors first; the O(p^3) one where that is too loose.
-    factor_inverse_norm_bound(dims, s).is_some_and(holds) || inverse_norm_bound(dims, s).is_some_and(holds)
+    // B = fl(G - c I), lower triangle, and its Cholesky factor.
+    let chol = &mut s.chol[..p * p];
+    let mut b_max: f64 = 0.0;
+    for i in 0..p {
+        chol[i * p..i * p + i + 1].copy_from_slice(&gram[i * stride..i * stride + i + 1]);
+        chol[i * p + i] -= c;
+        b_max = b_max.max(chol[i * p + i].abs());
+    }
+    if !super::projection::cholesky(chol, p) {
+        return false;
+    }
+    let mut frobenius = 0.0;
+    for i in 0..p {
+        for &x in &chol[i * p..i * p + i + 1] {
+            frobenius += x * x;
+        }
+    }
+    let frobenius = up(frobenius, p * p);
+    let errors = up(up(gamma(p + 1) * frobenius, 1) + up(gamma(1) * b_max, 1) + delta, 3);
+    // ell = c - errors, rounded down.
+    let ell = (c - errors) * (1.0 - gamma(2));
+    if !(ell > 0.0) {
+        return false;
+    }
+    let k = up(up(root_p * rho, 1) / ell, 1);
+    (0..n).all(|j| s.w[j] > up(s.f[j] * k, 1))
 }
 
 /// The LU factors of `V_B` (in `s.basis`, column-major) into `s.lu` and `s.perm`; false where

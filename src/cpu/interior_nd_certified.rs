@@ -35,12 +35,16 @@
 //! ill-conditioned band, p = 60 with N = 61..64 or so). Every other verdict runs the rank test
 //! as the mirror does, first.
 
-use super::certificate::{CertScratch, equal_level_direction, proves_interior, separates};
+use super::certificate::{
+    BalancedScratch, CertScratch, equal_level_direction, interior_from_gram, proves_interior, proves_interior_balanced,
+    separates,
+};
 use super::dual_simplex::{DualWorkspace, Outcome, Problem, grow};
 use super::interior_nd::{
     COST_TOL, DEGENERATE_STEP, DEGENERATE_STREAK, FEASIBILITY_TOL, INPUT_GRID, InteriorNdParams, MARGIN_TOL,
     PIVOT_CAP_FACTOR, PIVOT_TOL, class_of_margin, normalise, rank, setup_tableau,
 };
+use super::projection::{ProjectionScratch, balanced_weights};
 use crate::class::{Class, Hull};
 use rayon::prelude::*;
 
@@ -126,6 +130,9 @@ enum EvidenceKind {
     Square,
     /// An `interior` vertex with an artificial still basic: no basis to prove it on.
     Unprovable,
+    /// `interior` with balanced weights (`cpu::projection`): `values` holds all N of them, on
+    /// the unit vectors (`certificate::proves_interior_balanced`).
+    Weights,
 }
 
 impl Evidence {
@@ -146,11 +153,20 @@ pub struct Workspace {
     /// Weights for the interior certificate.
     weights: Vec<f64>,
     cert: CertScratch,
+    balanced_cert: BalancedScratch,
     /// The revised dual simplex's constraint matrix (`dims x n`, row-major), right-hand side
     /// and memory.
     matrix: Vec<f64>,
     rhs: Vec<f64>,
     dual: DualWorkspace,
+    projection: ProjectionScratch,
+    /// Whether every verdict comes from an LP (default: no, balanced weights are tried first
+    /// where [`tries_balance`] says; for comparisons).
+    pub lp_only: bool,
+    /// Verdicts taken from balanced weights, and tries that fell through to the LP, since the
+    /// workspace was made.
+    pub balanced: usize,
+    pub balance_misses: usize,
     /// LPs the dual simplex handed back to the dense tableau (cap, singular basis, or a
     /// verdict it could not prove), since the workspace was made.
     pub fallbacks: usize,
@@ -256,6 +272,9 @@ pub fn verify(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Worksp
             equal_level_direction(vectors, dims, &mut ws.cert).is_some_and(|y| separates(vectors, dims, n, &y))
         }
         EvidenceKind::Outside => separates(vectors, dims, n, &evidence.values[..dims]),
+        EvidenceKind::Weights => {
+            proves_interior_balanced(vectors, dims, n, &evidence.values[..n], &mut ws.balanced_cert)
+        }
         EvidenceKind::Interior => {
             grow(&mut ws.weights, n);
             let w = &mut ws.weights[..n];
@@ -263,17 +282,7 @@ pub fn verify(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Worksp
             for i in 0..dims {
                 w[evidence.basis[i]] += evidence.values[i];
             }
-            for (j, wj) in w.iter_mut().enumerate() {
-                // The unit vector is v_j / |v_j| (rounded): weight lambda_j / |v_j| on v_j.
-                let norm = vectors[j * dims..(j + 1) * dims]
-                    .iter()
-                    .map(|x| x * x)
-                    .sum::<f64>()
-                    .sqrt();
-                if norm > 0.0 {
-                    *wj /= norm;
-                }
-            }
+            to_input_scale(vectors, dims, w);
             proves_interior(
                 vectors,
                 dims,
@@ -289,6 +298,29 @@ pub fn verify(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Worksp
     } else {
         Certainty::Uncertain
     }
+}
+
+/// Weights `lambda_j` on the unit vectors into weights `lambda_j / |v_j|` on the input vectors
+/// (the unit vector is `v_j / |v_j|`, rounded).
+fn to_input_scale(vectors: &[f64], dims: usize, w: &mut [f64]) {
+    for (wj, v) in w.iter_mut().zip(vectors.chunks_exact(dims)) {
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm > 0.0 {
+            *wj /= norm;
+        }
+    }
+}
+
+/// Whether a verdict-mode classification of `n` vectors in `dims` dimensions tries balanced
+/// weights (`cpu::projection`) before the LP: from p = 40 at N >= 1.5 p, from p = 16 at
+/// N >= 3 p. Measured per test on one thread (continuous samples; Gaussian sets in brackets),
+/// LP alone : balanced first: p = 60 / N = 600 1.29 : 0.42 ms; N = 120 0.47 : 0.21; N = 100
+/// 0.46 : 0.28; N = 85 0.40 : 0.42; p = 40 / N = 80 0.31 : 0.16; p = 16 / N = 48 0.017 : 0.014
+/// (0.014 : 0.015); p = 30 / N = 64 0.067 : 0.065 (0.061 : 0.077, where the weights are
+/// rarely all positive); p = 4 / N = 16 0.001 : 0.002. The gate depends on the size only, so
+/// the verdict and margin of a sample do not depend on what else runs.
+pub fn tries_balance(dims: usize, n: usize) -> bool {
+    (dims >= DUAL_MIN_DIMS && 2 * n >= 3 * dims) || (dims >= 16 && n >= 3 * dims)
 }
 
 /// Which algorithm solves the LP.
@@ -318,6 +350,13 @@ pub const DUAL_MIN_DIMS: usize = 40;
 /// ill-conditioned band (p = 60, N = 61..70) the two algorithms' unproven verdicts differ
 /// freely, and some of the dual's there contradict a certified verdict of the dense path.
 fn solve(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict {
+    if mode == MarginMode::Verdict && !ws.lp_only && tries_balance(dims, n) {
+        if let Some(v) = solve_balanced(vectors, dims, n, ws) {
+            ws.balanced += 1;
+            return v;
+        }
+        ws.balance_misses += 1;
+    }
     let dual = match ws.algorithm {
         Algorithm::Auto => dims >= DUAL_MIN_DIMS,
         Algorithm::Dense => false,
@@ -337,6 +376,39 @@ fn solve(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, ws: &mut Work
         ws.rank_tested = false;
     }
     solve_dense(dims, n, mode, ws)
+}
+
+/// An `interior` verdict from balanced weights, kept only where their certificate verifies;
+/// `None` sends the caller to the LP. Its margin is the smallest weight: a lower bound on t*
+/// (up to rounding), so `margin_is_bound`.
+fn solve_balanced(vectors: &[f64], dims: usize, n: usize, ws: &mut Workspace) -> Option<Verdict> {
+    let unit = &ws.unit[..n * dims];
+    let low = balanced_weights(unit, dims, n, &mut ws.projection)?;
+    let lambda = &ws.projection.weights[..n];
+    // The certificate on the Gram matrix just computed (the evidence's own check recomputes it).
+    if low <= 2.0 * MARGIN_TOL
+        || !interior_from_gram(
+            vectors,
+            unit,
+            &ws.projection.gram,
+            dims + 1,
+            dims,
+            n,
+            lambda,
+            &mut ws.balanced_cert,
+        )
+    {
+        return None;
+    }
+    let e = &mut ws.evidence;
+    grow(&mut e.values, n);
+    e.values[..n].copy_from_slice(lambda);
+    e.t = low;
+    e.set(EvidenceKind::Weights, n);
+    Some(Verdict {
+        margin_is_bound: true,
+        ..Verdict::new(Class::Interior, low, Certainty::Certified)
+    })
 }
 
 /// The LP on the revised dual simplex: `minimise sum mu subject to sum_j mu_j (u_j - c) = -c,

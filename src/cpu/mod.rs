@@ -6,4 +6,5 @@ pub mod dual_simplex;
 pub mod interior2d;
 pub mod interior_nd;
 pub mod interior_nd_certified;
+pub mod projection;
 pub mod simd;

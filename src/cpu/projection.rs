@@ -1,0 +1,241 @@
+//! Balanced weights: the cheap way to an `interior` verdict of the n-dimensional test where the
+//! hull holds 0 with room to spare (CPU only; the kernels and their mirror run the LP).
+//!
+//! The test asks for weights `lambda > 0` with `U lambda = 0` and `sum lambda = 1` (U the unit
+//! vectors as columns). Of all weights meeting the two equations, the ones closest to uniform
+//! are one least-squares step away: with `A = [U; 1^T]` and `G = A A^T` (`(p + 1)^2`),
+//! `lambda = 1/N + A^T G^-1 (b - A 1/N)`, `b = (0, ..., 0, 1)`. Where every weight of that
+//! point is positive, 0 is interior, and the weights are the certificate's (checked by
+//! `cpu::certificate::proves_interior` on the input vectors, as any other). Where some are not,
+//! a few rounds clip the point into `lambda >= 1 / (10 N)` and project it back (alternating
+//! projections, which reach the intersection where t* is at least that); and where that does
+//! not do it, the caller solves the LP. The rounds cost `O(p N)` each, the Gram matrix
+//! `O(p^2 N)` once, against some `p` simplex iterations of `O(p N)` each.
+//!
+//! Numerics: G squares the condition of A, so near-degenerate sets give inaccurate weights, or a
+//! Cholesky pivot at zero (`None`): neither can make a wrong verdict, since only a verified
+//! certificate is kept.
+
+/// Rounds of clip-and-project after the first projection.
+pub const ROUNDS: usize = 2;
+/// Refinement steps on weights found positive.
+pub const REFINE: usize = 2;
+/// The clip level of a round, times `1 / N`.
+const CLIP: f64 = 0.1;
+/// After the first projection, more than this share of negative weights gives up at once
+/// (the hull is tight or misses 0: the LP decides).
+const HOPELESS_SHARE: f64 = 0.05;
+/// A Cholesky pivot below this share of its diagonal entry counts as zero.
+const PIVOT_SHARE: f64 = 1e-12;
+
+/// Memory of [`balanced_weights`], grown to the largest problem seen.
+#[derive(Clone, Debug, Default)]
+pub struct ProjectionScratch {
+    /// `G` (lower triangle, row-major `(p + 1)^2`), and its Cholesky factor.
+    pub gram: Vec<f64>,
+    factor: Vec<f64>,
+    /// Residual, then correction (`p + 1`).
+    z: Vec<f64>,
+    /// The weights of the last projection (`N`).
+    pub weights: Vec<f64>,
+    /// The clipped point of a round (`N`).
+    point: Vec<f64>,
+    /// Rounds taken by the last call (0: the first projection did it).
+    pub rounds: usize,
+}
+
+fn grow(v: &mut Vec<f64>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
+    }
+}
+
+/// Weights on the `n` unit vectors (`unit`: n rows of `dims`) with `U lambda = 0`,
+/// `sum lambda = 1` up to rounding, in `s.weights[..n]`; returns their smallest where it is
+/// positive, `None` where no round made them all positive (or G is numerically singular).
+pub fn balanced_weights(unit: &[f64], dims: usize, n: usize, s: &mut ProjectionScratch) -> Option<f64> {
+    let m = dims + 1;
+    grow(&mut s.gram, m * m);
+    grow(&mut s.factor, m * m);
+    grow(&mut s.z, m);
+    grow(&mut s.weights, n);
+    grow(&mut s.point, n);
+    s.rounds = 0;
+    let unit = &unit[..n * dims];
+    gram(unit, dims, n, &mut s.gram[..m * m]);
+    s.factor[..m * m].copy_from_slice(&s.gram[..m * m]);
+    if !cholesky(&mut s.factor[..m * m], m) {
+        return None;
+    }
+    s.point[..n].fill(1.0 / n as f64);
+    let clip = CLIP / n as f64;
+    loop {
+        project(unit, dims, n, s);
+        let (mut low, mut negative) = (f64::INFINITY, 0usize);
+        for &w in &s.weights[..n] {
+            low = low.min(w);
+            negative += (w <= 0.0) as usize;
+        }
+        if low > 0.0 {
+            // Iterative refinement: G squares the condition of A, so the first solve leaves
+            // a residual far above rounding; projecting the weights again removes most of it.
+            for _ in 0..REFINE {
+                s.point[..n].copy_from_slice(&s.weights[..n]);
+                project(unit, dims, n, s);
+            }
+            let low = s.weights[..n].iter().fold(f64::INFINITY, |a, &w| a.min(w));
+            return (low > 0.0).then_some(low);
+        }
+        if s.rounds == ROUNDS || (s.rounds == 0 && negative as f64 > HOPELESS_SHARE * n as f64) {
+            return None;
+        }
+        s.rounds += 1;
+        for (x, &w) in s.point[..n].iter_mut().zip(&s.weights[..n]) {
+            *x = w.max(clip);
+        }
+    }
+}
+
+/// `weights = point + A^T G^-1 (b - A point)` (the projection onto the two equations).
+fn project(unit: &[f64], dims: usize, n: usize, s: &mut ProjectionScratch) {
+    let m = dims + 1;
+    let z = &mut s.z[..m];
+    z.fill(0.0);
+    let mut total = 0.0;
+    for (u, &x) in unit.chunks_exact(dims).zip(&s.point[..n]) {
+        for (zi, &ui) in z[..dims].iter_mut().zip(u) {
+            *zi -= x * ui;
+        }
+        total += x;
+    }
+    z[dims] = 1.0 - total;
+    cholesky_solve(&s.factor[..m * m], m, z);
+    let (zu, z1) = (&z[..dims], z[dims]);
+    for ((w, u), &x) in s.weights[..n]
+        .iter_mut()
+        .zip(unit.chunks_exact(dims))
+        .zip(&s.point[..n])
+    {
+        let mut dot = [0.0; 4];
+        let (uc, zc) = (u.chunks_exact(4), zu.chunks_exact(4));
+        let (ur, zr) = (uc.remainder(), zc.remainder());
+        for (a, b) in uc.zip(zc) {
+            for k in 0..4 {
+                dot[k] += a[k] * b[k];
+            }
+        }
+        let mut d = (dot[0] + dot[1]) + (dot[2] + dot[3]);
+        for (a, b) in ur.iter().zip(zr) {
+            d += a * b;
+        }
+        *w = x + z1 + d;
+    }
+}
+
+/// The lower triangle of `G = A A^T`, `A = [U; 1^T]` (row-major `m x m`, `m = dims + 1`).
+pub fn gram(unit: &[f64], dims: usize, n: usize, g: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { gram_avx2(unit, dims, n, g) };
+        }
+    }
+    gram_portable(unit, dims, n, g);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn gram_avx2(unit: &[f64], dims: usize, n: usize, g: &mut [f64]) {
+    gram_portable(unit, dims, n, g);
+}
+
+/// Vectors per pass over the triangle (a chunk of them stays in L1 while every 4 x 4 block of
+/// G takes its sums over it).
+const CHUNK: usize = 64;
+
+/// The triangle in 4 x 4 blocks, each summed in registers over a chunk of vectors (then added
+/// to G): every entry is still a sum over j in order, so one `gamma(N)` bounds its error.
+#[inline(always)]
+fn gram_portable(unit: &[f64], dims: usize, n: usize, g: &mut [f64]) {
+    let m = dims + 1;
+    let g = &mut g[..m * m];
+    g.fill(0.0);
+    for chunk in unit[..n * dims].chunks(CHUNK * dims) {
+        for i0 in (0..dims).step_by(4) {
+            let bi = 4.min(dims - i0);
+            for k0 in (0..=i0).step_by(4) {
+                let bk = 4.min(dims - k0);
+                let mut acc = [[0.0f64; 4]; 4];
+                for a in 0..bi {
+                    acc[a][..bk].copy_from_slice(&g[(i0 + a) * m + k0..(i0 + a) * m + k0 + bk]);
+                }
+                if bi == 4 && bk == 4 {
+                    for u in chunk.chunks_exact(dims) {
+                        let b: [f64; 4] = u[k0..k0 + 4].try_into().unwrap_or([0.0; 4]);
+                        let f: [f64; 4] = u[i0..i0 + 4].try_into().unwrap_or([0.0; 4]);
+                        for a in 0..4 {
+                            for l in 0..4 {
+                                acc[a][l] += f[a] * b[l];
+                            }
+                        }
+                    }
+                } else {
+                    for u in chunk.chunks_exact(dims) {
+                        for a in 0..bi {
+                            for l in 0..bk {
+                                acc[a][l] += u[i0 + a] * u[k0 + l];
+                            }
+                        }
+                    }
+                }
+                // (Entries above the diagonal of a diagonal block land in the unused upper
+                // triangle.)
+                for a in 0..bi {
+                    g[(i0 + a) * m + k0..(i0 + a) * m + k0 + bk].copy_from_slice(&acc[a][..bk]);
+                }
+            }
+        }
+        for u in chunk.chunks_exact(dims) {
+            for (x, &y) in g[dims * m..dims * m + dims].iter_mut().zip(u) {
+                *x += y;
+            }
+        }
+    }
+    g[dims * m + dims] = n as f64;
+}
+
+/// In-place Cholesky factor `G = L L^T` of the lower triangle; false where a pivot is not
+/// clearly positive.
+pub fn cholesky(g: &mut [f64], m: usize) -> bool {
+    for k in 0..m {
+        let diagonal = g[k * m + k];
+        let d = diagonal - g[k * m..k * m + k].iter().map(|x| x * x).sum::<f64>();
+        if !(d > PIVOT_SHARE * diagonal) {
+            return false;
+        }
+        let d = d.sqrt();
+        g[k * m + k] = d;
+        for i in k + 1..m {
+            let (head, tail) = g.split_at_mut(i * m);
+            let dot: f64 = tail[..k].iter().zip(&head[k * m..k * m + k]).map(|(a, b)| a * b).sum();
+            tail[k] = (tail[k] - dot) / d;
+        }
+    }
+    true
+}
+
+/// `z <- G^-1 z` from the factor of [`cholesky`].
+pub fn cholesky_solve(l: &[f64], m: usize, z: &mut [f64]) {
+    for i in 0..m {
+        let dot: f64 = l[i * m..i * m + i].iter().zip(&z[..i]).map(|(a, b)| a * b).sum();
+        z[i] = (z[i] - dot) / l[i * m + i];
+    }
+    for i in (0..m).rev() {
+        let mut s = z[i];
+        for k in i + 1..m {
+            s -= l[k * m + i] * z[k];
+        }
+        z[i] = s / l[i * m + i];
+    }
+}
