@@ -361,3 +361,71 @@ fn negative_control_a_shifted_particle_breaks_the_hyperplane_check() {
     let (wrong, _) = hyperplane_mismatches(true);
     assert!(wrong.len() > 300, "only {} mismatches", wrong.len());
 }
+
+/// Verdict-mode classifications on sizes where balanced weights are tried first
+/// (`interior_nd_certified::tries_balance`): (those decided by balanced weights, the
+/// disagreements with the oracle). The oracle sees `oracle_shift` added to every vector's first
+/// coordinate (0: the same sets).
+fn balanced_against_oracle(oracle_shift: f64) -> (usize, Vec<String>) {
+    let sizes = [
+        (16usize, 48usize, 30u64, false),
+        (20, 80, 30, true),
+        (40, 60, 6, false),
+        (60, 240, 4, false),
+    ];
+    let mut decided = 0;
+    let mut bad = Vec::new();
+    for (dims, n, samples, gaussian) in sizes {
+        assert!(gridmap::cpu::interior_nd_certified::tries_balance(dims, n));
+        let mut ws = Workspace::new();
+        let mut v = vec![0.0; n * dims];
+        let mut x = vec![0.0; dims];
+        for k in 0..samples {
+            if gaussian {
+                gaussian_vectors(31, dims, n, k, &mut v);
+            } else {
+                gridmap::sampling::continuous_point(31, dims, k, &mut x);
+                gridmap::sampling::continuous_vectors(&x, n, &mut v);
+            }
+            let before = ws.balanced;
+            let got = gridmap::cpu::interior_nd_certified::classify(&v, dims, n, MarginMode::Verdict, true, &mut ws);
+            if ws.balanced == before {
+                continue;
+            }
+            decided += 1;
+            let mut seen = v.clone();
+            seen.chunks_exact_mut(dims).for_each(|c| c[0] += oracle_shift);
+            let want = lp_oracle(&seen, dims, false);
+            // Balanced weights decide interior only, certified, with a margin that bounds t*
+            // from below.
+            let margin_bad = want
+                .margin
+                .is_none_or(|m| got.margin > m * (1.0 + MARGIN_AGREE) + 1e-12);
+            if got.class != want.class || got.certainty != Certainty::Certified || !got.margin_is_bound || margin_bad {
+                bad.push(format!(
+                    "p={dims} n={n} sample {k}: {:?} {:.3e} {:?}, oracle {:?} {:?}",
+                    got.class, got.margin, got.certainty, want.class, want.margin
+                ));
+            }
+        }
+    }
+    (decided, bad)
+}
+
+#[test]
+fn balanced_weights_agree_with_the_lp_oracle() {
+    let (decided, bad) = balanced_against_oracle(0.0);
+    assert!(decided >= 40, "{decided} decided by balanced weights");
+    assert!(
+        bad.is_empty(),
+        "{} of {decided} disagree: {:#?}",
+        bad.len(),
+        &bad[..bad.len().min(8)]
+    );
+}
+
+#[test]
+fn negative_control_the_oracle_on_shifted_sets_disagrees_with_balanced_weights() {
+    let (decided, bad) = balanced_against_oracle(0.5);
+    assert!(decided >= 40 && bad.len() * 4 >= decided, "{} of {decided}", bad.len());
+}

@@ -588,3 +588,89 @@ mod bound_tests {
         assert!(full > 1e9, "{full}");
     }
 }
+
+#[cfg(test)]
+mod balanced_tests {
+    use super::*;
+
+    /// Balanced weights of a set (the projection's own path).
+    fn weights(v: &[f64], dims: usize, n: usize) -> Option<Vec<f64>> {
+        let mut unit = vec![0.0; n * dims];
+        super::super::interior_nd::normalise(v, dims, &mut unit);
+        let mut s = super::super::projection::ProjectionScratch::default();
+        super::super::projection::balanced_weights(&unit, dims, n, &mut s).map(|_| s.weights[..n].to_vec())
+    }
+
+    #[test]
+    fn balanced_weights_prove_a_wide_hull_and_nothing_else() {
+        let mut s = BalancedScratch::default();
+        let (mut proven, mut tried) = (0, 0);
+        for k in 0..40 {
+            let (dims, n) = (5 + k % 20, 4 * (5 + k % 20));
+            let mut v = vec![0.0; n * dims];
+            crate::sampling::gaussian_vectors(11, dims, n, k as u64, &mut v);
+            let Some(w) = weights(&v, dims, n) else { continue };
+            tried += 1;
+            proven += proves_interior_balanced(&v, dims, n, &w, &mut s) as usize;
+            // The same weights on the set pushed into a half-space: 0 is outside, the
+            // residual stays, nothing is proven.
+            let mut shifted = v.clone();
+            for x in shifted.chunks_exact_mut(dims) {
+                x[0] = x[0].abs() + 0.1;
+            }
+            assert!(!proves_interior_balanced(&shifted, dims, n, &w, &mut s), "sample {k}");
+            // Weights grossly off (a residual far above any correction): not proven.
+            let mut off = w.clone();
+            off[0] += 10.0;
+            assert!(!proves_interior_balanced(&v, dims, n, &off, &mut s), "sample {k}");
+        }
+        assert!(tried >= 20 && proven == tried, "{proven} of {tried}");
+    }
+
+    #[test]
+    fn a_set_in_a_subspace_is_not_proven_however_balanced() {
+        // +-e1, +-e2 in R^3, and combinations in the same plane: V w = 0 exactly with w > 0,
+        // but the vectors span only a plane (M singular).
+        let mut v = Vec::new();
+        for (a, b) in [
+            (1.0, 0.0),
+            (-1.0, 0.0),
+            (0.0, 1.0),
+            (0.0, -1.0),
+            (0.6, 0.8),
+            (-0.6, -0.8),
+        ] {
+            v.extend_from_slice(&[a, b, 0.0]);
+        }
+        let w = vec![1.0 / 6.0; 6];
+        assert!(!proves_interior_balanced(&v, 3, 6, &w, &mut BalancedScratch::default()));
+        // The same set lifted into R^2: proven.
+        let flat: Vec<f64> = v.chunks_exact(3).flat_map(|x| [x[0], x[1]]).collect();
+        assert!(proves_interior_balanced(
+            &flat,
+            2,
+            6,
+            &w,
+            &mut BalancedScratch::default()
+        ));
+    }
+
+    #[test]
+    fn the_check_refuses_unit_vectors_that_are_not_the_inputs() {
+        let (dims, n) = (6, 30);
+        let mut v = vec![0.0; n * dims];
+        crate::sampling::gaussian_vectors(12, dims, n, 0, &mut v);
+        let w = weights(&v, dims, n).unwrap();
+        let mut unit = vec![0.0; n * dims];
+        super::super::interior_nd::normalise(&v, dims, &mut unit);
+        let m = dims + 1;
+        let mut gram = vec![0.0; m * m];
+        super::super::projection::gram(&unit, dims, n, &mut gram);
+        let mut s = BalancedScratch::default();
+        assert!(interior_from_gram(&v, &unit, &gram, m, dims, n, &w, &mut s));
+        // One unit vector off by an ulp in one entry: refused, whatever the Gram matrix says.
+        let mut bent = unit.clone();
+        bent[7] = f64::from_bits(bent[7].to_bits() + 1);
+        assert!(!interior_from_gram(&v, &bent, &gram, m, dims, n, &w, &mut s));
+    }
+}

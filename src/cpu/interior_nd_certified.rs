@@ -938,11 +938,27 @@ pub fn interior_nd(
 mod tests {
     use super::*;
 
-    /// Both algorithms on the same samples: every pair of certified verdicts agrees.
+    /// Both algorithms on the same samples (every verdict from an LP): every pair of certified
+    /// verdicts agrees.
     fn compare(dims: usize, n: usize, samples: u64, gaussian: bool, flip: bool) -> (usize, usize, usize) {
         let (mut dense, mut dual) = (Workspace::new(), Workspace::new());
         dense.algorithm = Algorithm::Dense;
         dual.algorithm = Algorithm::Dual;
+        dense.lp_only = true;
+        dual.lp_only = true;
+        compare_with(&mut dense, &mut dual, dims, n, samples, gaussian, flip)
+    }
+
+    /// `dense` and `dual` (any two configurations) on the same samples.
+    fn compare_with(
+        dense: &mut Workspace,
+        dual: &mut Workspace,
+        dims: usize,
+        n: usize,
+        samples: u64,
+        gaussian: bool,
+        flip: bool,
+    ) -> (usize, usize, usize) {
         let mut v = vec![0.0; n * dims];
         let mut x = vec![0.0; dims];
         let (mut both, mut differ, mut interior) = (0, 0, 0);
@@ -953,14 +969,14 @@ mod tests {
                 crate::sampling::continuous_point(3, dims, k, &mut x);
                 crate::sampling::continuous_vectors(&x, n, &mut v);
             }
-            let a = classify(&v, dims, n, MarginMode::Verdict, true, &mut dense);
+            let a = classify(&v, dims, n, MarginMode::Verdict, true, dense);
             if flip {
                 // The negative control: the dual simplex sees the first vector reversed.
                 for c in &mut v[..dims] {
                     *c = -*c;
                 }
             }
-            let b = classify(&v, dims, n, MarginMode::Verdict, true, &mut dual);
+            let b = classify(&v, dims, n, MarginMode::Verdict, true, dual);
             if a.certainty == Certainty::Certified && b.certainty == Certainty::Certified {
                 both += 1;
                 differ += (a.class != b.class) as usize;
@@ -968,6 +984,65 @@ mod tests {
             }
         }
         (both, differ, interior)
+    }
+
+    #[test]
+    fn balanced_weights_agree_with_the_lp_wherever_both_are_certified() {
+        for (dims, n, samples, gaussian) in [
+            (16, 48, 200, false),
+            (20, 80, 200, true),
+            (40, 60, 40, false),
+            (40, 160, 40, true),
+            (60, 240, 10, false),
+        ] {
+            assert!(tries_balance(dims, n));
+            let (mut lp, mut first) = (Workspace::new(), Workspace::new());
+            lp.lp_only = true;
+            let (both, differ, interior) = compare_with(&mut lp, &mut first, dims, n, samples, gaussian, false);
+            assert_eq!(differ, 0, "p = {dims}, N = {n}");
+            assert!(
+                both * 10 >= samples as usize * 9 && interior > 0,
+                "p = {dims}, N = {n}: {both}"
+            );
+            // Balanced weights decided a good share (and the LP side never tried them).
+            assert!(
+                first.balanced * 5 >= samples as usize,
+                "p = {dims}, N = {n}: {}",
+                first.balanced
+            );
+            assert_eq!(lp.balanced + lp.balance_misses, 0);
+        }
+        // Negative control: the balanced side sees every vector pushed along the first axis
+        // (the hull moves toward a half-space), and the comparison sees it.
+        let (dims, n) = (16, 48);
+        let (mut lp, mut first) = (Workspace::new(), Workspace::new());
+        lp.lp_only = true;
+        let mut v = vec![0.0; n * dims];
+        let mut differ = 0;
+        for k in 0..200 {
+            fill(&mut v, dims, n, k, false);
+            let a = classify(&v, dims, n, MarginMode::Verdict, true, &mut lp);
+            v.chunks_exact_mut(dims).for_each(|x| x[0] += 0.3);
+            let b = classify(&v, dims, n, MarginMode::Verdict, true, &mut first);
+            differ += (a.class != b.class) as usize;
+        }
+        assert!(differ > 0 && first.balanced > 0, "{differ}");
+        // Exact margins never come from balanced weights.
+        let mut ws = Workspace::new();
+        let mut v = vec![0.0; 48 * 16];
+        fill(&mut v, 16, 48, 0, false);
+        classify(&v, 16, 48, MarginMode::Exact, true, &mut ws);
+        assert_eq!(ws.balanced + ws.balance_misses, 0);
+    }
+
+    fn fill(v: &mut [f64], dims: usize, n: usize, k: u64, gaussian: bool) {
+        if gaussian {
+            crate::sampling::gaussian_vectors(3, dims, n, k, v);
+        } else {
+            let mut x = vec![0.0; dims];
+            crate::sampling::continuous_point(3, dims, k, &mut x);
+            crate::sampling::continuous_vectors(&x, n, v);
+        }
     }
 
     #[test]

@@ -239,3 +239,104 @@ pub fn cholesky_solve(l: &[f64], m: usize, z: &mut [f64]) {
         z[i] = s / l[i * m + i];
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    fn unit_set(dims: usize, n: usize, k: u64) -> Vec<f64> {
+        let mut v = vec![0.0; n * dims];
+        crate::sampling::gaussian_vectors(21, dims, n, k, &mut v);
+        let mut u = vec![0.0; n * dims];
+        crate::cpu::interior_nd::normalise(&v, dims, &mut u);
+        u
+    }
+
+    /// `[U; 1^T]` as nalgebra sees it.
+    fn augmented(u: &[f64], dims: usize, n: usize) -> DMatrix<f64> {
+        DMatrix::from_fn(dims + 1, n, |r, c| if r < dims { u[c * dims + r] } else { 1.0 })
+    }
+
+    #[test]
+    fn the_blocked_gram_matrix_is_nalgebras_product() {
+        // Sizes off the 4 x 4 blocks and past one chunk of vectors.
+        for (dims, n) in [(1, 3), (3, 7), (5, 64), (7, 65), (13, 200), (60, 130)] {
+            let u = unit_set(dims, n, 1);
+            let m = dims + 1;
+            let mut g = vec![0.0; m * m];
+            gram(&u, dims, n, &mut g);
+            let a = augmented(&u, dims, n);
+            let want = &a * a.transpose();
+            for i in 0..m {
+                for k in 0..=i {
+                    let e = (g[i * m + k] - want[(i, k)]).abs();
+                    assert!(e <= 1e-13 * n as f64, "p {dims} N {n} ({i}, {k}): {e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn cholesky_solves_as_nalgebra_does_and_refuses_a_singular_matrix() {
+        let (dims, n) = (9, 40);
+        let u = unit_set(dims, n, 2);
+        let m = dims + 1;
+        let mut g = vec![0.0; m * m];
+        gram(&u, dims, n, &mut g);
+        let a = augmented(&u, dims, n);
+        let full = &a * a.transpose();
+        let rhs: Vec<f64> = (0..m).map(|i| (i as f64 * 0.7).sin()).collect();
+        let want = full.clone().cholesky().unwrap().solve(&DVector::from_vec(rhs.clone()));
+        assert!(cholesky(&mut g, m));
+        let mut z = rhs;
+        cholesky_solve(&g, m, &mut z);
+        for i in 0..m {
+            assert!((z[i] - want[i]).abs() < 1e-9 * (1.0 + want[i].abs()), "{i}");
+        }
+        // Two equal vectors in R^2 and nothing else: G is singular.
+        let same = [1.0, 0.0, 1.0, 0.0];
+        let mut g = vec![0.0; 9];
+        gram(&same, 2, 2, &mut g);
+        assert!(!cholesky(&mut g, 3));
+    }
+
+    #[test]
+    fn the_first_projection_is_the_least_squares_solution_nearest_uniform() {
+        let mut s = ProjectionScratch::default();
+        let mut compared = 0;
+        for k in 0..20 {
+            let (dims, n) = (8, 40);
+            let u = unit_set(dims, n, 100 + k);
+            let got = balanced_weights(&u, dims, n, &mut s);
+            let a = augmented(&u, dims, n);
+            // lambda = 1/N + A^T (A A^T)^-1 (b - A 1/N), b = (0, .., 0, 1), through nalgebra's SVD.
+            let start = DVector::from_element(n, 1.0 / n as f64);
+            let mut b = DVector::zeros(dims + 1);
+            b[dims] = 1.0;
+            let step = a.clone().svd(true, true).solve(&(b - &a * &start), 1e-14).unwrap();
+            let want = start + step;
+            let low = want.min();
+            match got {
+                Some(w) if s.rounds == 0 => {
+                    compared += 1;
+                    assert!((w - low).abs() < 1e-12, "sample {k}");
+                    for j in 0..n {
+                        assert!((s.weights[j] - want[j]).abs() < 1e-12, "sample {k}, {j}");
+                    }
+                }
+                // Later rounds start from a clipped point: positive weights meeting both
+                // equations is all they promise.
+                Some(_) => {
+                    let w = DVector::from_column_slice(&s.weights[..n]);
+                    let r = &a * &w;
+                    assert!(r.rows(0, dims).norm() < 1e-12 && (r[dims] - 1.0).abs() < 1e-12);
+                    assert!(w.min() > 0.0);
+                }
+                // Nothing found: then the least-squares point is not all positive either.
+                None => assert!(low <= 0.0, "sample {k}: {low}"),
+            }
+        }
+        assert!(compared >= 5, "{compared}");
+    }
+}
