@@ -86,9 +86,21 @@ pub fn separates(vectors: &[f64], dims: usize, n: usize, y: &[f64]) -> bool {
     })
 }
 
-/// Whether the weights `w` (all positive) prove 0 interior to co {v_j}: the correction of the
-/// residual on the columns `basic` (p indices) keeps every weight positive.
-pub fn proves_interior(
+super::simd::wide! {
+    /// Whether the weights `w` (all positive) prove 0 interior to co {v_j}: the correction of the
+    /// residual on the columns `basic` (p indices) keeps every weight positive.
+    pub fn proves_interior => proves_interior_body(
+        vectors: &[f64],
+        dims: usize,
+        n: usize,
+        w: &[f64],
+        basic: &[usize],
+        s: &mut CertScratch,
+    ) -> bool
+}
+
+#[inline(always)]
+fn proves_interior_body(
     vectors: &[f64],
     dims: usize,
     n: usize,
@@ -117,6 +129,7 @@ pub fn proves_interior(
 
 /// A rigorous bound `rho >= ||V w||_inf` (the residual summed in the vectors' order, row by
 /// row: r in `r`, the absolute sums in `abs`).
+#[inline(always)]
 fn residual_bound(vectors: &[f64], dims: usize, n: usize, w: &[f64], r: &mut [f64], abs: &mut [f64]) -> f64 {
     r.fill(0.0);
     abs.fill(0.0);
@@ -185,30 +198,44 @@ pub fn proves_interior_balanced(
     proven
 }
 
-/// The check of [`proves_interior_balanced`] on given unit vectors `unit` (which must be
-/// `interior_nd::normalise`'s of `vectors`: checked, entry by entry) and `gram`, the lower
-/// triangle of their Gram matrix as `projection::gram` computes it (row stride `stride`; only
-/// its top-left p x p block is read). The argument, all in exact arithmetic on the floating
-/// values:
-/// - `s_j = 1 / sqrt(sum_i v_ij^2)` as `normalise` rounds it, `u_j = fl(s_j v_j)`, so
-///   `|s_j v_ij - u_ij| <= gamma(1) |u_ij|`; the weights on the input vectors are
-///   `w_j = fl(lambda_j s_j)`, and `rho >= ||V w||_inf` ([`residual_bound`]).
-/// - `M = sum_j (s_j v_j) u_j^T` against the computed Gram matrix G of the u_j:
-///   `|M - G|_ik <= gamma(N + 1) sum_j |u_ij| |u_kj|`, so (Cauchy-Schwarz on each entry, then
-///   Frobenius) `||M - G||_2 <= gamma(N + 1) sum_ij u_ij^2 =: delta`.
-/// - `lambda_min(G) >= c - gamma(p + 1) ||R||_F^2 - gamma(1) max_i |B_ii|` where the
-///   floating-point Cholesky factor R of `B = fl(G - c I)` runs to completion (Higham, Theorem
-///   10.3: `R^T R = B + dB`, `|dB| <= gamma(p + 1) |R^T| |R|`, and `R^T R` is positive
-///   semidefinite). With `ell` that bound minus delta, `sigma_min(M) >= ell > 0` (Weyl):
-///   M is nonsingular, so the v_j span R^p.
-/// - `z = M^-1 (V w)` has `||z||_2 <= sqrt(p) rho / ell`, and `d_j = s_j u_j . z` gives
-///   `V d = M z = V w`: the weights `w - d` balance the vectors exactly, and they are positive
-///   where `w_j > s_j ||u_j||_2 sqrt(p) rho / ell` for every j, which is what is checked.
-///
-/// The shift c is chosen from what the last line needs (twice it, plus the error terms), so one
-/// Cholesky factorisation (p^3 / 6) decides.
+super::simd::wide! {
+    /// The check of [`proves_interior_balanced`] on given unit vectors `unit` (which must be
+    /// `interior_nd::normalise`'s of `vectors`: checked, entry by entry) and `gram`, the lower
+    /// triangle of their Gram matrix as `projection::gram` computes it (row stride `stride`; only
+    /// its top-left p x p block is read). The argument, all in exact arithmetic on the floating
+    /// values:
+    /// - `s_j = 1 / sqrt(sum_i v_ij^2)` as `normalise` rounds it, `u_j = fl(s_j v_j)`, so
+    ///   `|s_j v_ij - u_ij| <= gamma(1) |u_ij|`; the weights on the input vectors are
+    ///   `w_j = fl(lambda_j s_j)`, and `rho >= ||V w||_inf` ([`residual_bound`]).
+    /// - `M = sum_j (s_j v_j) u_j^T` against the computed Gram matrix G of the u_j:
+    ///   `|M - G|_ik <= gamma(N + 1) sum_j |u_ij| |u_kj|`, so (Cauchy-Schwarz on each entry, then
+    ///   Frobenius) `||M - G||_2 <= gamma(N + 1) sum_ij u_ij^2 =: delta`.
+    /// - `lambda_min(G) >= c - gamma(p + 1) ||R||_F^2 - gamma(1) max_i |B_ii|` where the
+    ///   floating-point Cholesky factor R of `B = fl(G - c I)` runs to completion (Higham, Theorem
+    ///   10.3: `R^T R = B + dB`, `|dB| <= gamma(p + 1) |R^T| |R|`, and `R^T R` is positive
+    ///   semidefinite). With `ell` that bound minus delta, `sigma_min(M) >= ell > 0` (Weyl):
+    ///   M is nonsingular, so the v_j span R^p.
+    /// - `z = M^-1 (V w)` has `||z||_2 <= sqrt(p) rho / ell`, and `d_j = s_j u_j . z` gives
+    ///   `V d = M z = V w`: the weights `w - d` balance the vectors exactly, and they are positive
+    ///   where `w_j > s_j ||u_j||_2 sqrt(p) rho / ell` for every j, which is what is checked.
+    ///
+    /// The shift c is chosen from what the last line needs (twice it, plus the error terms), so one
+    /// Cholesky factorisation (p^3 / 6) decides.
+    pub(crate) fn interior_from_gram => interior_from_gram_body(
+        vectors: &[f64],
+        unit: &[f64],
+        gram: &[f64],
+        stride: usize,
+        dims: usize,
+        n: usize,
+        lambda: &[f64],
+        s: &mut BalancedScratch,
+    ) -> bool
+}
+
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn interior_from_gram(
+#[inline(always)]
+fn interior_from_gram_body(
     vectors: &[f64],
     unit: &[f64],
     gram: &[f64],
@@ -300,6 +327,7 @@ pub(crate) fn interior_from_gram(
 
 /// The LU factors of `V_B` (in `s.basis`, column-major) into `s.lu` and `s.perm`; false where
 /// a pivot is exactly zero.
+#[inline(always)]
 fn factor_basis(dims: usize, s: &mut CertScratch) -> bool {
     let p = dims;
     // Row-major copy of V_B for the factorisation: lu[i * p + k] = V_B[i][k].
@@ -308,7 +336,7 @@ fn factor_basis(dims: usize, s: &mut CertScratch) -> bool {
             s.lu[i * p + k] = s.basis[k * p + i];
         }
     }
-    lu_factor(&mut s.lu[..p * p], &mut s.perm[..p], p)
+    lu_factor_body(&mut s.lu[..p * p], &mut s.perm[..p], p)
 }
 
 /// A rigorous bound on `||V_B^-1||_inf` in O(p^2) from the computed factors `L U = P V_B + F`:
@@ -317,6 +345,7 @@ fn factor_basis(dims: usize, s: &mut CertScratch) -> bool {
 /// whose inverse is nonnegative. With `beta >= ||U^-1|| ||L^-1||`:
 /// `||V_B^-1|| <= beta / (1 - beta ||F||)` where `beta ||F|| < 1`. Often loose where the
 /// factors are far from diagonally dominant; `None` there or where it does not apply.
+#[inline(always)]
 fn factor_inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
     let p = dims;
     let a = &s.lu[..p * p];
@@ -366,6 +395,7 @@ fn factor_inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
 /// A rigorous bound on `||V_B^-1||_inf` for the matrix in `s.basis` (column-major, factored
 /// by [`factor_basis`]), or `None` where it cannot be shown nonsingular:
 /// `||X|| / (1 - ||I - X V_B||)` for the approximate inverse X from the factors (O(p^3)).
+#[inline(always)]
 fn inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
     let p = dims;
     // X = U^-1 L^-1 P on whole rows (each step an update of a row of length p by another:
@@ -448,9 +478,15 @@ fn inverse_norm_bound(dims: usize, s: &mut CertScratch) -> Option<f64> {
     Some(up(x_norm / denominator, 1))
 }
 
-/// In-place LU factorisation with partial pivoting of the row-major p x p matrix `a`
-/// (unit lower L below the diagonal, U on and above). False where a pivot is exactly zero.
-pub fn lu_factor(a: &mut [f64], perm: &mut [usize], p: usize) -> bool {
+super::simd::wide! {
+    /// In-place LU factorisation with partial pivoting of the row-major p x p matrix `a`
+    /// (unit lower L below the diagonal, U on and above). False where a pivot is exactly zero.
+    pub fn lu_factor => lu_factor_body(a: &mut [f64], perm: &mut [usize], p: usize) -> bool
+}
+
+/// [`lu_factor`]'s body: each elimination a row update by the pivot row (vectorisable).
+#[inline(always)]
+pub(crate) fn lu_factor_body(a: &mut [f64], perm: &mut [usize], p: usize) -> bool {
     for (i, slot) in perm.iter_mut().enumerate() {
         *slot = i;
     }
@@ -470,13 +506,15 @@ pub fn lu_factor(a: &mut [f64], perm: &mut [usize], p: usize) -> bool {
             }
             perm.swap(best, c);
         }
-        let pivot = a[c * p + c];
-        for r in c + 1..p {
-            let f = a[r * p + c] / pivot;
-            a[r * p + c] = f;
+        let (head, tail) = a[..p * p].split_at_mut((c + 1) * p);
+        let pivot_row = &head[c * p + c..(c + 1) * p];
+        let pivot = pivot_row[0];
+        for row in tail.chunks_exact_mut(p) {
+            let f = row[c] / pivot;
+            row[c] = f;
             if f != 0.0 {
-                for k in c + 1..p {
-                    a[r * p + k] -= f * a[c * p + k];
+                for (x, &y) in row[c + 1..].iter_mut().zip(&pivot_row[1..]) {
+                    *x -= f * y;
                 }
             }
         }

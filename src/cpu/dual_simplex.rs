@@ -56,7 +56,7 @@ const SINGULAR_TOL: f64 = 1e-13;
 /// How many times a result may fail its check on fresh factors before the solve gives up.
 const RECHECKS: usize = 4;
 
-use super::certificate::{lu_factor, lu_solve};
+use super::certificate::{lu_factor_body, lu_solve};
 
 /// How a solve ended (module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -507,7 +507,8 @@ impl DualWorkspace {
             }
         }
         // P B = L U (the certificates' factorisation), then a relative test of the pivots.
-        if !lu_factor(lu, &mut self.perm[..m], m) || (0..m).any(|c| !(lu[c * m + c].abs() > SINGULAR_TOL * scale)) {
+        if !lu_factor_body(lu, &mut self.perm[..m], m) || (0..m).any(|c| !(lu[c * m + c].abs() > SINGULAR_TOL * scale))
+        {
             return false;
         }
         let lu = &self.lu[..m * m];

@@ -341,6 +341,7 @@ pub fn class_of_margin(margin: f64) -> Class {
 }
 
 /// Scales every nonzero row to unit Euclidean norm.
+#[inline(always)]
 pub(crate) fn normalise(src: &[f64], dims: usize, dst: &mut [f64]) {
     let n = src.len() / dims;
     for j in 0..n {
@@ -357,6 +358,7 @@ pub(crate) fn normalise(src: &[f64], dims: usize, dst: &mut [f64]) {
 }
 
 /// Rank of the `n x dims` matrix `a` (unit rows), destroying `elim`.
+#[inline(always)]
 pub(crate) fn rank(a: &[f64], dims: usize, n: usize, elim: &mut [f64]) -> usize {
     elim.copy_from_slice(a);
     let mut rank = 0;
@@ -378,15 +380,18 @@ pub(crate) fn rank(a: &[f64], dims: usize, n: usize, elim: &mut [f64]) -> usize 
                 elim.swap(best_row * dims + k, rank * dims + k);
             }
         }
-        let pivot = elim[rank * dims + c];
-        for r in rank + 1..n {
-            let f = elim[r * dims + c] / pivot;
+        // (The pivot row and the rows below it as slices: the same updates, vectorisable.)
+        let (head, below) = elim[..n * dims].split_at_mut((rank + 1) * dims);
+        let pivot_row = &head[rank * dims..];
+        let pivot = pivot_row[c];
+        for row in below.chunks_exact_mut(dims) {
+            let f = row[c] / pivot;
             if f != 0.0 {
-                for k in c + 1..dims {
-                    elim[r * dims + k] -= f * elim[rank * dims + k];
+                for (x, &y) in row[c + 1..].iter_mut().zip(&pivot_row[c + 1..]) {
+                    *x -= f * y;
                 }
             }
-            elim[r * dims + c] = 0.0;
+            row[c] = 0.0;
         }
         rank += 1;
         if rank == n {

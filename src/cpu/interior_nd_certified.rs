@@ -235,7 +235,7 @@ fn classify_unchecked(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, 
     ws.capped = false;
     ws.rank_tested = false;
     let vectors = &vectors[..n * dims];
-    normalise(vectors, dims, &mut ws.unit[..n * dims]);
+    normalise_wide(vectors, dims, &mut ws.unit[..n * dims]);
     if n < dims {
         ws.evidence.set(EvidenceKind::Exact, n);
         return Verdict::new(Class::Degenerate, 0.0, Certainty::Certified);
@@ -584,11 +584,21 @@ fn solve_dense(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> V
 /// evidence is a tolerance verdict's).
 fn rank_deficient(dims: usize, n: usize, ws: &mut Workspace) -> bool {
     ws.rank_tested = true;
-    let deficient = rank(&ws.unit[..n * dims], dims, n, &mut ws.elim[..n * dims]) < dims;
+    let deficient = rank_wide(&ws.unit[..n * dims], dims, n, &mut ws.elim[..n * dims]) < dims;
     if deficient {
         ws.evidence.set(EvidenceKind::Tolerance, n);
     }
     deficient
+}
+
+super::simd::wide! {
+    /// The mirror's normalisation, compiled for the CPU's vector unit (the same bits).
+    fn normalise_wide => normalise(src: &[f64], dims: usize, dst: &mut [f64]) -> ()
+}
+
+super::simd::wide! {
+    /// The mirror's rank elimination, compiled for the CPU's vector unit (the same bits).
+    fn rank_wide => rank(a: &[f64], dims: usize, n: usize, elim: &mut [f64]) -> usize
 }
 
 /// Records the current vertex (basis, basic mu, t) as the evidence of `interior`.

@@ -17,14 +17,14 @@
 //! certificate is kept.
 
 /// Rounds of clip-and-project after the first projection.
-pub const ROUNDS: usize = 2;
+pub const ROUNDS: usize = 4;
 /// Refinement steps on weights found positive.
 pub const REFINE: usize = 2;
 /// The clip level of a round, times `1 / N`.
 const CLIP: f64 = 0.1;
 /// After the first projection, more than this share of negative weights gives up at once
 /// (the hull is tight or misses 0: the LP decides).
-const HOPELESS_SHARE: f64 = 0.05;
+const HOPELESS_SHARE: f64 = 0.25;
 /// A Cholesky pivot below this share of its diagonal entry counts as zero.
 const PIVOT_SHARE: f64 = 1e-12;
 
@@ -50,10 +50,20 @@ fn grow(v: &mut Vec<f64>, len: usize) {
     }
 }
 
-/// Weights on the `n` unit vectors (`unit`: n rows of `dims`) with `U lambda = 0`,
-/// `sum lambda = 1` up to rounding, in `s.weights[..n]`; returns their smallest where it is
-/// positive, `None` where no round made them all positive (or G is numerically singular).
-pub fn balanced_weights(unit: &[f64], dims: usize, n: usize, s: &mut ProjectionScratch) -> Option<f64> {
+super::simd::wide! {
+    /// Weights on the `n` unit vectors (`unit`: n rows of `dims`) with `U lambda = 0`,
+    /// `sum lambda = 1` up to rounding, in `s.weights[..n]`; returns their smallest where it is
+    /// positive, `None` where no round made them all positive (or G is numerically singular).
+    pub fn balanced_weights => balanced_weights_body(
+        unit: &[f64],
+        dims: usize,
+        n: usize,
+        s: &mut ProjectionScratch,
+    ) -> Option<f64>
+}
+
+#[inline(always)]
+fn balanced_weights_body(unit: &[f64], dims: usize, n: usize, s: &mut ProjectionScratch) -> Option<f64> {
     let m = dims + 1;
     grow(&mut s.gram, m * m);
     grow(&mut s.factor, m * m);
@@ -97,6 +107,7 @@ pub fn balanced_weights(unit: &[f64], dims: usize, n: usize, s: &mut ProjectionS
 }
 
 /// `weights = point + A^T G^-1 (b - A point)` (the projection onto the two equations).
+#[inline(always)]
 fn project(unit: &[f64], dims: usize, n: usize, s: &mut ProjectionScratch) {
     let m = dims + 1;
     let z = &mut s.z[..m];
@@ -132,22 +143,9 @@ fn project(unit: &[f64], dims: usize, n: usize, s: &mut ProjectionScratch) {
     }
 }
 
-/// The lower triangle of `G = A A^T`, `A = [U; 1^T]` (row-major `m x m`, `m = dims + 1`).
-pub fn gram(unit: &[f64], dims: usize, n: usize, g: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { gram_avx2(unit, dims, n, g) };
-        }
-    }
-    gram_portable(unit, dims, n, g);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn gram_avx2(unit: &[f64], dims: usize, n: usize, g: &mut [f64]) {
-    gram_portable(unit, dims, n, g);
+super::simd::wide! {
+    /// The lower triangle of `G = A A^T`, `A = [U; 1^T]` (row-major `m x m`, `m = dims + 1`).
+    pub fn gram => gram_portable(unit: &[f64], dims: usize, n: usize, g: &mut [f64]) -> ()
 }
 
 /// Vectors per pass over the triangle (a chunk of them stays in L1 while every 4 x 4 block of
@@ -207,6 +205,7 @@ fn gram_portable(unit: &[f64], dims: usize, n: usize, g: &mut [f64]) {
 
 /// In-place Cholesky factor `G = L L^T` of the lower triangle; false where a pivot is not
 /// clearly positive.
+#[inline(always)]
 pub fn cholesky(g: &mut [f64], m: usize) -> bool {
     for k in 0..m {
         let diagonal = g[k * m + k];
@@ -226,6 +225,7 @@ pub fn cholesky(g: &mut [f64], m: usize) -> bool {
 }
 
 /// `z <- G^-1 z` from the factor of [`cholesky`].
+#[inline(always)]
 pub fn cholesky_solve(l: &[f64], m: usize, z: &mut [f64]) {
     for i in 0..m {
         let dot: f64 = l[i * m..i * m + i].iter().zip(&z[..i]).map(|(a, b)| a * b).sum();

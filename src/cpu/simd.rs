@@ -53,6 +53,32 @@ pub fn pivot_portable(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize,
     }
 }
 
+/// Defines `$name` as `$body` (an `#[inline(always)]` function of the same signature) compiled
+/// for AVX2 and FMA where the CPU has them, chosen at run time. Rust fuses no multiply-add on
+/// its own, so the bits are the portable build's.
+macro_rules! wide {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident => $body:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty) => {
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        $vis fn $name($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2,fma")]
+                #[allow(clippy::too_many_arguments)]
+                unsafe fn avx2($($arg: $ty),*) -> $ret {
+                    $body($($arg),*)
+                }
+                if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                    // SAFETY: the CPU has AVX2 and FMA (checked just above).
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $body($($arg),*)
+        }
+    };
+}
+pub(crate) use wide;
+
 #[cfg(test)]
 mod tests {
     use super::*;
