@@ -476,10 +476,7 @@ impl DualWorkspace {
             let i = if i < r { i } else { i + 1 };
             let f = self.column[i];
             if f != 0.0 {
-                for (x, p) in row.iter_mut().zip(&*pivot_row) {
-                    *x -= f * *p;
-                }
-                self.weights[i] = dot(row, row);
+                self.weights[i] = update_and_square(row, pivot_row, f);
             }
         }
     }
@@ -578,6 +575,27 @@ fn lu_solve_transposed(lu: &[f64], perm: &[usize], m: usize, y: &mut [f64], scra
     for k in 0..m {
         y[perm[k]] = scratch[k];
     }
+}
+
+/// `row -= f pivot_row`, returning `|row|^2` summed as [`dot`] sums it (one pass instead of
+/// two: the same bits).
+#[inline(always)]
+fn update_and_square(row: &mut [f64], pivot_row: &[f64], f: f64) -> f64 {
+    let mut acc = [0.0; 4];
+    let (rc, pc) = (row.chunks_exact_mut(4), pivot_row.chunks_exact(4));
+    let tail = rc.len() * 4;
+    for (a, b) in rc.zip(pc) {
+        for k in 0..4 {
+            a[k] -= f * b[k];
+            acc[k] += a[k] * a[k];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (a, b) in row[tail..].iter_mut().zip(&pivot_row[tail..]) {
+        *a -= f * *b;
+        s += *a * *a;
+    }
+    s
 }
 
 /// `x . y` in four independent sums (vectorisable, and no longer a chain of dependent adds).

@@ -167,6 +167,8 @@ pub struct Workspace {
     /// workspace was made.
     pub balanced: usize,
     pub balance_misses: usize,
+    /// Interior vertices of an LP proven by the Gram matrix's check (not the basis's).
+    pub gram_proofs: usize,
     /// LPs the dual simplex handed back to the dense tableau (cap, singular basis, or a
     /// verdict it could not prove), since the workspace was made.
     pub fallbacks: usize,
@@ -234,6 +236,7 @@ fn classify_unchecked(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, 
     ws.pivots = 0;
     ws.capped = false;
     ws.rank_tested = false;
+    ws.projection.gram_of = None;
     let vectors = &vectors[..n * dims];
     normalise_wide(vectors, dims, &mut ws.unit[..n * dims]);
     if n < dims {
@@ -252,12 +255,48 @@ fn classify_unchecked(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, 
     solve(vectors, dims, n, mode, ws)
 }
 
-/// [`verify`] on the workspace's own evidence (taken out and put back: no copy).
+/// [`verify`] on the workspace's own evidence (taken out and put back: no copy), for an
+/// `interior` vertex first by the basis-free check on the unit vectors' Gram matrix where that
+/// is cheaper than the basis's O(p^3) one: already computed (balanced weights were tried), or
+/// `N <= 3 p` (the Gram matrix costs `p^2 N / 2` against some `3 p^3` for the basis's check).
+/// At p = 60 / N = 80 (300 continuous samples) it proves 67 of the 89 interior vertices.
 fn verify_own(vectors: &[f64], dims: usize, ws: &mut Workspace) -> Certainty {
+    let n = ws.evidence.n;
+    if ws.evidence.kind == EvidenceKind::Interior
+        && (ws.projection.gram_of == Some((dims, n)) || n <= 3 * dims)
+        && vertex_by_gram(vectors, dims, ws)
+    {
+        ws.gram_proofs += 1;
+        return Certainty::Certified;
+    }
     let evidence = std::mem::take(&mut ws.evidence);
     let certainty = verify(vectors, dims, &evidence, ws);
     ws.evidence = evidence;
     certainty
+}
+
+/// Whether the vertex in `ws.evidence` (weights `t + mu`) is proven interior by
+/// `certificate::interior_from_gram` on the unit vectors of this classification.
+fn vertex_by_gram(vectors: &[f64], dims: usize, ws: &mut Workspace) -> bool {
+    let e = &ws.evidence;
+    let n = e.n;
+    ws.projection.ensure_gram(&ws.unit[..n * dims], dims, n);
+    grow(&mut ws.weights, n);
+    let w = &mut ws.weights[..n];
+    w.fill(e.t);
+    for i in 0..dims {
+        w[e.basis[i]] += e.values[i];
+    }
+    interior_from_gram(
+        vectors,
+        &ws.unit[..n * dims],
+        &ws.projection.gram,
+        dims + 1,
+        dims,
+        n,
+        &ws.weights[..n],
+        &mut ws.balanced_cert,
+    )
 }
 
 /// Checks `evidence` (recorded by a classification of the first `evidence.n` of `vectors`).

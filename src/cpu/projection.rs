@@ -42,6 +42,21 @@ pub struct ProjectionScratch {
     point: Vec<f64>,
     /// Rounds taken by the last call (0: the first projection did it).
     pub rounds: usize,
+    /// `(dims, n)` of the vectors `gram` was last computed for (`None`: stale; the caller
+    /// resets it when the vectors change).
+    pub gram_of: Option<(usize, usize)>,
+}
+
+impl ProjectionScratch {
+    /// `gram` for the first `n` unit vectors, computed unless it is current.
+    pub fn ensure_gram(&mut self, unit: &[f64], dims: usize, n: usize) {
+        if self.gram_of != Some((dims, n)) {
+            let m = dims + 1;
+            grow(&mut self.gram, m * m);
+            gram(&unit[..n * dims], dims, n, &mut self.gram[..m * m]);
+            self.gram_of = Some((dims, n));
+        }
+    }
 }
 
 fn grow(v: &mut Vec<f64>, len: usize) {
@@ -72,7 +87,7 @@ fn balanced_weights_body(unit: &[f64], dims: usize, n: usize, s: &mut Projection
     grow(&mut s.point, n);
     s.rounds = 0;
     let unit = &unit[..n * dims];
-    gram(unit, dims, n, &mut s.gram[..m * m]);
+    s.ensure_gram(unit, dims, n);
     s.factor[..m * m].copy_from_slice(&s.gram[..m * m]);
     if !cholesky(&mut s.factor[..m * m], m) {
         return None;
