@@ -87,6 +87,8 @@ fn balanced_weights_body(unit: &[f64], dims: usize, n: usize, s: &mut Projection
     grow(&mut s.point, n);
     s.rounds = 0;
     let unit = &unit[..n * dims];
+    // Always afresh (the vectors are new); `gram_of` then lets the caller's certificate reuse it.
+    s.gram_of = None;
     s.ensure_gram(unit, dims, n);
     s.factor[..m * m].copy_from_slice(&s.gram[..m * m]);
     if !cholesky(&mut s.factor[..m * m], m) {
