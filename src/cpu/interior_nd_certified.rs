@@ -36,8 +36,8 @@
 //! as the mirror does, first.
 
 use super::certificate::{
-    BalancedScratch, CertScratch, equal_level_direction, interior_from_gram, proves_interior, proves_interior_balanced,
-    separates,
+    BalancedScratch, CertScratch, equal_level_direction, interior_from_gram, lu_factor, lu_solve, proves_interior,
+    proves_interior_balanced, separates,
 };
 use super::dual_simplex::{DualWorkspace, Outcome, Problem, grow};
 use super::interior_nd::{
@@ -158,6 +158,8 @@ pub struct Workspace {
     /// and memory.
     matrix: Vec<f64>,
     rhs: Vec<f64>,
+    /// A row permutation (the dense path's duals).
+    perm: Vec<usize>,
     dual: DualWorkspace,
     projection: ProjectionScratch,
     /// Whether every verdict comes from an LP (default: no, balanced weights are tried first
@@ -566,15 +568,8 @@ fn solve_dense(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> V
     }
     let tab = &ws.tableau[..(dims + 2) * width];
     if infeasible {
-        // Phase-1 duals pi_i = 1 - d(artificial i): a direction separating 0 from the hull.
-        duals(
-            &ws.unit[..n * dims],
-            dims,
-            n,
-            |i| 1.0 - tab[phase1 * width + n + i],
-            &mut ws.evidence.values,
-        );
-        ws.evidence.set(EvidenceKind::Outside, n);
+        // The phase-1 duals: a direction separating 0 from the hull.
+        tableau_duals(ws, dims, n, true);
         return Verdict::new(Class::Outside, f64::NEG_INFINITY, Certainty::Unchecked);
     }
     let t1 = (1.0 + tab[phase2 * width + rhs]) * inv_n;
@@ -597,19 +592,11 @@ fn solve_dense(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> V
     if class != Class::Interior && !ws.rank_tested && rank_deficient(dims, n, ws) {
         return Verdict::new(Class::Degenerate, 0.0, Certainty::Tolerance);
     }
-    let tab = &ws.tableau[..(dims + 2) * width];
     match class {
         Class::Interior => record_vertex(ws, dims, n, margin),
         Class::Outside => {
-            // Phase-2 duals pi_i = -d(artificial i): y . u_j <= N t* < 0 for every j.
-            duals(
-                &ws.unit[..n * dims],
-                dims,
-                n,
-                |i| -tab[phase2 * width + n + i],
-                &mut ws.evidence.values,
-            );
-            ws.evidence.set(EvidenceKind::Outside, n);
+            // The phase-2 duals: y . u_j <= N t* < 0 for every j.
+            tableau_duals(ws, dims, n, false);
         }
         _ => {
             ws.evidence.set(EvidenceKind::Tolerance, n);
@@ -691,18 +678,55 @@ pub(crate) fn drive_out_artificials(
     }
 }
 
-/// The direction y = S pi in the coordinates of the vectors, from the duals `pi(i)` of the
-/// constraint rows (row i of the tableau is signed by `S_ii`, as `setup_tableau` does).
-fn duals(unit: &[f64], dims: usize, n: usize, pi: impl Fn(usize) -> f64, y: &mut [f64]) {
+/// The evidence of an `outside` verdict of the dense tableau: the duals of its constraint rows
+/// at the current basis, `B^T pi = c_B` (phase 1: the artificials cost 1; phase 2: the mu
+/// columns do), as the direction `y = S pi` in the coordinates of the vectors (row i of the
+/// tableau is signed by `S_ii`, as `setup_tableau` does). Solved on fresh LU factors of the
+/// basis's initial columns, since the pivots keep the artificials' columns (where the mirror
+/// reads its duals) out of date. A singular basis leaves nothing to check (`Unprovable`).
+fn tableau_duals(ws: &mut Workspace, dims: usize, n: usize, phase1: bool) {
+    let unit = &ws.unit[..n * dims];
     let inv_n = 1.0 / n as f64;
-    for i in 0..dims {
-        let mut mean = 0.0;
-        for j in 0..n {
-            mean += unit[j * dims + i];
+    let mean = &mut ws.rhs[..dims];
+    mean.fill(0.0);
+    for u in unit.chunks_exact(dims) {
+        for (m, &x) in mean.iter_mut().zip(u) {
+            *m += x;
         }
-        mean *= inv_n;
-        let sign = if mean > 0.0 { -1.0 } else { 1.0 };
-        y[i] = sign * pi(i);
+    }
+    mean.iter_mut().for_each(|m| *m *= inv_n);
+    let sign = |m: f64| if m > 0.0 { -1.0 } else { 1.0 };
+    // B^T row-major: row k is the initial column of the k-th basic variable.
+    let bt = &mut ws.elim[..dims * dims];
+    let y = &mut ws.evidence.values[..dims];
+    for (k, &j) in ws.basis[..dims].iter().enumerate() {
+        let row = &mut bt[k * dims..(k + 1) * dims];
+        for i in 0..dims {
+            row[i] = if j < n {
+                sign(mean[i]) * (unit[j * dims + i] - mean[i])
+            } else if j - n == i {
+                1.0
+            } else {
+                0.0
+            };
+        }
+        y[k] = if (j >= n) == phase1 { 1.0 } else { 0.0 };
+    }
+    grow_perm(&mut ws.perm, dims);
+    if !lu_factor(bt, &mut ws.perm[..dims], dims) {
+        ws.evidence.set(EvidenceKind::Unprovable, n);
+        return;
+    }
+    lu_solve(bt, &ws.perm[..dims], dims, y, &mut ws.pivot_row[..dims]);
+    for i in 0..dims {
+        y[i] *= sign(mean[i]);
+    }
+    ws.evidence.set(EvidenceKind::Outside, n);
+}
+
+fn grow_perm(v: &mut Vec<usize>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0);
     }
 }
 
@@ -765,13 +789,18 @@ pub(crate) fn simplex(
 /// inlined (the dispatch costs more than it saves there).
 const WIDE_ROW: usize = 64;
 
-/// The mirror's Gauss-Jordan pivot on (`r`, `c`) over all `rows_total` rows, compiled for the
-/// CPU's widest vector unit where the rows are long (`cpu::simd`; the same bits either way).
+/// The mirror's Gauss-Jordan pivot on (`r`, `c`) over all `rows_total` rows, on the mu columns
+/// and the right-hand side only (`cpu::simd::pivot_narrow`: the tableau is laid out as
+/// `setup_tableau` does, `n` mu columns, then `rows_total - 2` artificials, then the right-hand
+/// side). Nothing reads the artificials' columns after the start (the outside verdicts' duals
+/// come from [`tableau_duals`]), so they are left out of date; every other entry has the
+/// mirror's bits. Compiled for the CPU's widest vector unit where the rows are long.
 fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
+    let cols = width + 1 - rows_total;
     if width >= WIDE_ROW {
-        super::simd::pivot(tab, pivot_row, rows_total, width, r, c);
+        super::simd::pivot_narrow(tab, pivot_row, rows_total, width, cols, r, c);
     } else {
-        super::simd::pivot_portable(tab, pivot_row, rows_total, width, r, c);
+        super::simd::pivot_narrow_portable(tab, pivot_row, rows_total, width, cols, r, c);
     }
 }
 

@@ -79,6 +79,53 @@ macro_rules! wide {
 }
 pub(crate) use wide;
 
+/// [`pivot_portable`] on the first `cols` columns and the last (the right-hand side) only: the
+/// same operations on each of them, the columns in between (the artificials) left as they are.
+#[inline(always)]
+pub fn pivot_narrow_portable(
+    tab: &mut [f64],
+    pivot_row: &mut [f64],
+    rows_total: usize,
+    width: usize,
+    cols: usize,
+    r: usize,
+    c: usize,
+) {
+    let rhs = width - 1;
+    let inv = 1.0 / tab[r * width + c];
+    let pivot_row = &mut pivot_row[..width];
+    for (p, t) in pivot_row[..cols].iter_mut().zip(&mut tab[r * width..r * width + cols]) {
+        *p = *t * inv;
+        *t = *p;
+    }
+    pivot_row[rhs] = tab[r * width + rhs] * inv;
+    tab[r * width + rhs] = pivot_row[rhs];
+    tab[r * width + c] = 1.0;
+    for (i, row) in tab[..rows_total * width].chunks_exact_mut(width).enumerate() {
+        let f = row[c];
+        if i != r && f != 0.0 {
+            for (d, s) in row[..cols].iter_mut().zip(&pivot_row[..cols]) {
+                *d -= f * *s;
+            }
+            row[rhs] -= f * pivot_row[rhs];
+            row[c] = 0.0;
+        }
+    }
+}
+
+wide! {
+    /// [`pivot_narrow_portable`] compiled for the CPU's vector unit (the same bits).
+    pub fn pivot_narrow => pivot_narrow_portable(
+        tab: &mut [f64],
+        pivot_row: &mut [f64],
+        rows_total: usize,
+        width: usize,
+        cols: usize,
+        r: usize,
+        c: usize,
+    ) -> ()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -106,6 +153,21 @@ mod tests {
             if std::arch::is_x86_feature_detected!("avx512f") {
                 // SAFETY: the CPU has AVX-512F (checked just above).
                 assert_eq!(run(&|t, p| unsafe { pivot_avx512(t, p, rows, width, 3, 17) }), want);
+            }
+        }
+        // The narrow pivot: the same bits on the columns it keeps.
+        let (cols, rhs) = (200, width - 1);
+        let narrow = run(&|t, p| pivot_narrow(t, p, rows, width, cols, 3, 17));
+        for i in 0..rows {
+            for k in (0..cols).chain([rhs]) {
+                assert_eq!(
+                    narrow[i * width + k].to_bits(),
+                    want[i * width + k].to_bits(),
+                    "({i}, {k})"
+                );
+            }
+            for k in cols..rhs {
+                assert_eq!(narrow[i * width + k], start[i * width + k]);
             }
         }
         // The comparison sees a difference: the same pivot with fused multiply-adds.
