@@ -744,37 +744,20 @@ pub(crate) fn simplex(
     cols: usize,
     cap: usize,
 ) -> (usize, bool) {
-    let rhs = width - 1;
     let mut streak = 0;
     for taken in 0..cap {
         let bland = streak >= DEGENERATE_STREAK;
-        let mut col = usize::MAX;
-        let mut best = -COST_TOL;
-        for (j, &d) in tab[obj * width..obj * width + cols].iter().enumerate() {
-            if d < best {
-                col = j;
-                if bland {
-                    break;
-                }
-                best = d;
-            }
-        }
+        let costs = &tab[obj * width..obj * width + cols];
+        let col = if bland {
+            costs.iter().position(|&d| d < -COST_TOL).unwrap_or(usize::MAX)
+        } else {
+            most_negative(costs)
+        };
         if col == usize::MAX {
             return (taken, false);
         }
         // Ratio test; ties go to the smallest basic index (Bland's leaving rule).
-        let mut row = usize::MAX;
-        let mut best_ratio = f64::INFINITY;
-        for i in 0..rows {
-            let a = tab[i * width + col];
-            if a > PIVOT_TOL {
-                let ratio = (tab[i * width + rhs] / a).max(0.0);
-                if ratio < best_ratio || (ratio == best_ratio && basis[i] < basis[row]) {
-                    best_ratio = ratio;
-                    row = i;
-                }
-            }
-        }
+        let (row, best_ratio) = leaving_row(tab, basis, rows, width, col);
         if row == usize::MAX {
             return (taken, false);
         }
@@ -783,6 +766,76 @@ pub(crate) fn simplex(
         basis[row] = col;
     }
     (cap, true)
+}
+
+/// The first index of the smallest entry below `-COST_TOL` (`usize::MAX` if none): the
+/// mirror's pricing, in four lanes without branches (each lane keeps its first smallest; the
+/// smallest value wins, ties the lowest index: the serial loop's choice).
+#[inline(always)]
+fn most_negative(costs: &[f64]) -> usize {
+    let mut best = [-COST_TOL; 4];
+    let mut at = [usize::MAX; 4];
+    let chunks = costs.chunks_exact(4);
+    let tail = chunks.len() * 4;
+    for (c, d4) in chunks.enumerate() {
+        for k in 0..4 {
+            let take = d4[k] < best[k];
+            best[k] = if take { d4[k] } else { best[k] };
+            at[k] = if take { 4 * c + k } else { at[k] };
+        }
+    }
+    for (k, &d) in costs[tail..].iter().enumerate() {
+        if d < best[k] {
+            best[k] = d;
+            at[k] = tail + k;
+        }
+    }
+    let mut col = usize::MAX;
+    let mut low = -COST_TOL;
+    for k in 0..4 {
+        if at[k] != usize::MAX && (best[k] < low || (best[k] == low && at[k] < col)) {
+            low = best[k];
+            col = at[k];
+        }
+    }
+    col
+}
+
+/// The mirror's ratio test on column `col`: among the rows with an entry above `PIVOT_TOL`,
+/// the smallest `max(rhs / a, 0)`, ties to the smallest basic index (`usize::MAX` if none),
+/// with that ratio. In four lanes of rows without branches: the choice depends on the ratios
+/// and basic indices only, not on the order they are seen in, so it is the serial loop's.
+#[inline(always)]
+fn leaving_row(tab: &[f64], basis: &[usize], rows: usize, width: usize, col: usize) -> (usize, f64) {
+    let rhs = width - 1;
+    let mut best = [f64::INFINITY; 4];
+    let mut key = [usize::MAX; 4];
+    let mut at = [usize::MAX; 4];
+    let mut lane = |k: usize, i: usize| {
+        let row = &tab[i * width..(i + 1) * width];
+        let a = row[col];
+        let ratio = (row[rhs] / a).max(0.0);
+        let take = (a > PIVOT_TOL) & ((ratio < best[k]) | ((ratio == best[k]) & (basis[i] < key[k])));
+        best[k] = if take { ratio } else { best[k] };
+        key[k] = if take { basis[i] } else { key[k] };
+        at[k] = if take { i } else { at[k] };
+    };
+    let full = rows / 4 * 4;
+    for i0 in (0..full).step_by(4) {
+        for k in 0..4 {
+            lane(k, i0 + k);
+        }
+    }
+    for i in full..rows {
+        lane(i - full, i);
+    }
+    let (mut row, mut ratio, mut low_key) = (usize::MAX, f64::INFINITY, usize::MAX);
+    for k in 0..4 {
+        if at[k] != usize::MAX && (best[k] < ratio || (best[k] == ratio && key[k] < low_key)) {
+            (row, ratio, low_key) = (at[k], best[k], key[k]);
+        }
+    }
+    (row, ratio)
 }
 
 /// Rows at least this wide get the wide vector units; shorter ones the portable pivot,
@@ -1121,6 +1174,91 @@ mod tests {
             crate::sampling::continuous_point(3, dims, k, &mut x);
             crate::sampling::continuous_vectors(&x, n, v);
         }
+    }
+
+    #[test]
+    fn pricing_in_lanes_picks_the_serial_loops_column() {
+        let serial = |costs: &[f64]| {
+            let (mut col, mut best) = (usize::MAX, -COST_TOL);
+            for (j, &d) in costs.iter().enumerate() {
+                if d < best {
+                    col = j;
+                    best = d;
+                }
+            }
+            col
+        };
+        let mut state = 7u64;
+        for len in 0..40 {
+            for _ in 0..50 {
+                // Few distinct values, so that ties (and entries at -COST_TOL) are common.
+                let costs: Vec<f64> = (0..len)
+                    .map(|_| {
+                        state = state
+                            .wrapping_mul(6364136223846793005)
+                            .wrapping_add(1442695040888963407);
+                        [-2.0, -1.0, -COST_TOL, 0.0, 1.0][(state >> 33) as usize % 5]
+                    })
+                    .collect();
+                assert_eq!(most_negative(&costs), serial(&costs), "{costs:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_ratio_test_in_lanes_picks_the_serial_loops_row() {
+        let serial = |tab: &[f64], basis: &[usize], rows: usize, width: usize, col: usize| {
+            let (mut row, mut best) = (usize::MAX, f64::INFINITY);
+            for i in 0..rows {
+                let a = tab[i * width + col];
+                if a > PIVOT_TOL {
+                    let ratio = (tab[i * width + width - 1] / a).max(0.0);
+                    if ratio < best || (ratio == best && basis[i] < basis[row]) {
+                        best = ratio;
+                        row = i;
+                    }
+                }
+            }
+            (row, best)
+        };
+        let mut state = 11u64;
+        let mut next = |k: usize| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as usize % k
+        };
+        let (mut ties, mut none) = (0, 0);
+        for rows in 1..23 {
+            for _ in 0..100 {
+                let width = 6;
+                // Entries and right-hand sides from a few values: ties, zeros, negatives.
+                let tab: Vec<f64> = (0..rows * width)
+                    .map(|_| [-1.0, 0.0, 1e-12, 0.5, 1.0, 2.0][next(6)])
+                    .collect();
+                let mut basis: Vec<usize> = (0..rows).map(|i| 3 * i + 1).collect();
+                for i in (1..rows).rev() {
+                    basis.swap(i, next(i + 1));
+                }
+                let got = leaving_row(&tab, &basis, rows, width, 2);
+                let want = serial(&tab, &basis, rows, width, 2);
+                assert_eq!(got.0, want.0, "rows {rows}");
+                if want.0 != usize::MAX {
+                    assert_eq!(got.1, want.1);
+                    let at_min = (0..rows)
+                        .filter(|&i| {
+                            tab[i * width + 2] > PIVOT_TOL
+                                && (tab[i * width + 5] / tab[i * width + 2]).max(0.0) == want.1
+                        })
+                        .count();
+                    ties += (at_min > 1) as usize;
+                } else {
+                    none += 1;
+                }
+            }
+        }
+        // Ties (broken by the basic index) and columns without a pivot both occurred.
+        assert!(ties > 100 && none > 10, "{ties} {none}");
     }
 
     #[test]

@@ -144,19 +144,7 @@ fn project(unit: &[f64], dims: usize, n: usize, s: &mut ProjectionScratch) {
         .zip(unit.chunks_exact(dims))
         .zip(&s.point[..n])
     {
-        let mut dot = [0.0; 4];
-        let (uc, zc) = (u.chunks_exact(4), zu.chunks_exact(4));
-        let (ur, zr) = (uc.remainder(), zc.remainder());
-        for (a, b) in uc.zip(zc) {
-            for k in 0..4 {
-                dot[k] += a[k] * b[k];
-            }
-        }
-        let mut d = (dot[0] + dot[1]) + (dot[2] + dot[3]);
-        for (a, b) in ur.iter().zip(zr) {
-            d += a * b;
-        }
-        *w = x + z1 + d;
+        *w = x + z1 + dot4(u, zu);
     }
 }
 
@@ -221,12 +209,15 @@ fn gram_portable(unit: &[f64], dims: usize, n: usize, g: &mut [f64]) {
 }
 
 /// In-place Cholesky factor `G = L L^T` of the lower triangle; false where a pivot is not
-/// clearly positive.
+/// clearly positive. The inner products in four independent sums (vectorisable, and no chain
+/// of dependent adds): any order keeps Higham's bound (Theorem 10.3), which the certificate
+/// uses.
 #[inline(always)]
 pub fn cholesky(g: &mut [f64], m: usize) -> bool {
     for k in 0..m {
         let diagonal = g[k * m + k];
-        let d = diagonal - g[k * m..k * m + k].iter().map(|x| x * x).sum::<f64>();
+        let row_k = &g[k * m..k * m + k];
+        let d = diagonal - dot4(row_k, row_k);
         if !(d > PIVOT_SHARE * diagonal) {
             return false;
         }
@@ -234,18 +225,36 @@ pub fn cholesky(g: &mut [f64], m: usize) -> bool {
         g[k * m + k] = d;
         for i in k + 1..m {
             let (head, tail) = g.split_at_mut(i * m);
-            let dot: f64 = tail[..k].iter().zip(&head[k * m..k * m + k]).map(|(a, b)| a * b).sum();
+            let dot = dot4(&tail[..k], &head[k * m..k * m + k]);
             tail[k] = (tail[k] - dot) / d;
         }
     }
     true
 }
 
+/// `x . y` in four independent sums.
+#[inline(always)]
+fn dot4(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let (xr, yr) = (xc.remainder(), yc.remainder());
+    for (a, b) in xc.zip(yc) {
+        for k in 0..4 {
+            acc[k] += a[k] * b[k];
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (a, b) in xr.iter().zip(yr) {
+        s += a * b;
+    }
+    s
+}
+
 /// `z <- G^-1 z` from the factor of [`cholesky`].
 #[inline(always)]
 pub fn cholesky_solve(l: &[f64], m: usize, z: &mut [f64]) {
     for i in 0..m {
-        let dot: f64 = l[i * m..i * m + i].iter().zip(&z[..i]).map(|(a, b)| a * b).sum();
+        let dot = dot4(&l[i * m..i * m + i], &z[..i]);
         z[i] = (z[i] - dot) / l[i * m + i];
     }
     for i in (0..m).rev() {
