@@ -113,6 +113,9 @@ pub struct Evidence {
     basis: Vec<usize>,
     /// `interior`: the basic mu of each row; `outside`: the separating direction y.
     values: Vec<f64>,
+    /// Whether the classification that recorded it verified it already (on its own vectors:
+    /// the threshold search's walk then need not check it again).
+    proven: bool,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -139,6 +142,7 @@ impl Evidence {
     fn set(&mut self, kind: EvidenceKind, n: usize) {
         self.kind = kind;
         self.n = n;
+        self.proven = false;
     }
 }
 
@@ -269,10 +273,12 @@ fn verify_own(vectors: &[f64], dims: usize, ws: &mut Workspace) -> Certainty {
         && vertex_by_gram(vectors, dims, ws)
     {
         ws.gram_proofs += 1;
+        ws.evidence.proven = true;
         return Certainty::Certified;
     }
-    let evidence = std::mem::take(&mut ws.evidence);
+    let mut evidence = std::mem::take(&mut ws.evidence);
     let certainty = verify(vectors, dims, &evidence, ws);
+    evidence.proven = certainty == Certainty::Certified;
     ws.evidence = evidence;
     certainty
 }
@@ -353,15 +359,17 @@ fn to_input_scale(vectors: &[f64], dims: usize, w: &mut [f64]) {
 }
 
 /// Whether a verdict-mode classification of `n` vectors in `dims` dimensions tries balanced
-/// weights (`cpu::projection`) before the LP: from p = 40 at N >= 1.5 p, from p = 16 at
+/// weights (`cpu::projection`) before the LP: from p = 40 at N >= 1.1 p, from p = 16 at
 /// N >= 3 p. Measured per test on one thread (continuous samples; Gaussian sets in brackets),
 /// LP alone : balanced first: p = 60 / N = 600 1.29 : 0.42 ms; N = 120 0.47 : 0.21; N = 100
-/// 0.46 : 0.28; N = 85 0.40 : 0.42; p = 40 / N = 80 0.31 : 0.16; p = 16 / N = 48 0.017 : 0.014
-/// (0.014 : 0.015); p = 30 / N = 64 0.067 : 0.065 (0.061 : 0.077, where the weights are
-/// rarely all positive); p = 4 / N = 16 0.001 : 0.002. The gate depends on the size only, so
-/// the verdict and margin of a sample do not depend on what else runs.
+/// 0.46 : 0.28; N = 85 0.40 : 0.42; N = 70 0.31 : 0.31; p = 40 / N = 80 0.31 : 0.16; p = 16 /
+/// N = 48 0.017 : 0.014 (0.014 : 0.015); p = 30 / N = 64 0.067 : 0.065 (0.061 : 0.077, where
+/// the weights are rarely all positive); p = 4 / N = 16 0.001 : 0.002. Near p the weights
+/// succeed less often, but a miss leaves its Gram matrix to the LP's interior certificate
+/// ([`verify_own`]). The gate depends on the size only, so the verdict and margin of a sample
+/// do not depend on what else runs.
 pub fn tries_balance(dims: usize, n: usize) -> bool {
-    (dims >= DUAL_MIN_DIMS && 2 * n >= 3 * dims) || (dims >= 16 && n >= 3 * dims)
+    (dims >= DUAL_MIN_DIMS && 10 * n >= 11 * dims) || (dims >= 16 && n >= 3 * dims)
 }
 
 /// Which algorithm solves the LP.
@@ -953,19 +961,19 @@ pub fn first_controllable(
     let mut upper = first;
     let evidence = &mut keep.walk;
     evidence.clone_from(&keep.above);
-    let mut decided = verify(vectors, dims, evidence, ws);
+    let mut decided = recheck(vectors, dims, evidence, ws);
     while decided == Certainty::Uncertain && upper < hi {
         upper += 1;
         probe(ws, upper);
         evidence.clone_from(&ws.evidence);
-        decided = verify(vectors, dims, evidence, ws);
+        decided = recheck(vectors, dims, evidence, ws);
     }
     if decided == Certainty::Uncertain {
         upper = hi + 1;
     }
     let mut lower = first - 1;
     evidence.clone_from(&keep.below);
-    while lower >= lo && verify(vectors, dims, evidence, ws) == Certainty::Uncertain {
+    while lower >= lo && recheck(vectors, dims, evidence, ws) == Certainty::Uncertain {
         lower -= 1;
         if lower >= lo {
             probe(ws, lower);
@@ -984,6 +992,16 @@ pub fn first_controllable(
         top,
         first: Some(first),
         uncertain: if upper == lower + 1 { (0, 0) } else { (lower + 1, upper) },
+    }
+}
+
+/// [`verify`], unless the classification that recorded `evidence` (on these vectors, within
+/// one search) proved it already.
+fn recheck(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Workspace) -> Certainty {
+    if evidence.proven {
+        Certainty::Certified
+    } else {
+        verify(vectors, dims, evidence, ws)
     }
 }
 
