@@ -267,8 +267,10 @@ fn classify_unchecked(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, 
 /// `N <= 3 p` (the Gram matrix costs `p^2 N / 2` against some `3 p^3` for the basis's check).
 /// At p = 60 / N = 80 (300 continuous samples) it proves 67 of the 89 interior vertices.
 fn verify_own(vectors: &[f64], dims: usize, ws: &mut Workspace) -> Certainty {
+    // (Below GRAM_PROOF_MIN_DIMS the basis's check is as cheap: the paper's sweep, p <= 10.)
     let n = ws.evidence.n;
     if ws.evidence.kind == EvidenceKind::Interior
+        && dims >= GRAM_PROOF_MIN_DIMS
         && (ws.projection.gram_of == Some((dims, n)) || n <= 3 * dims)
         && vertex_by_gram(vectors, dims, ws)
     {
@@ -282,6 +284,9 @@ fn verify_own(vectors: &[f64], dims: usize, ws: &mut Workspace) -> Certainty {
     ws.evidence = evidence;
     certainty
 }
+
+/// From this many dimensions on, LP interior vertices try the Gram matrix's check first.
+const GRAM_PROOF_MIN_DIMS: usize = 16;
 
 /// Whether the vertex in `ws.evidence` (weights `t + mu`) is proven interior by
 /// `certificate::interior_from_gram` on the unit vectors of this classification.
@@ -758,14 +763,20 @@ pub(crate) fn simplex(
         let costs = &tab[obj * width..obj * width + cols];
         let col = if bland {
             costs.iter().position(|&d| d < -COST_TOL).unwrap_or(usize::MAX)
-        } else {
+        } else if cols >= LANES_FROM {
             most_negative(costs)
+        } else {
+            most_negative_serial(costs)
         };
         if col == usize::MAX {
             return (taken, false);
         }
         // Ratio test; ties go to the smallest basic index (Bland's leaving rule).
-        let (row, best_ratio) = leaving_row(tab, basis, rows, width, col);
+        let (row, best_ratio) = if rows >= LANES_FROM {
+            leaving_row(tab, basis, rows, width, col)
+        } else {
+            leaving_row_serial(tab, basis, rows, width, col)
+        };
         if row == usize::MAX {
             return (taken, false);
         }
@@ -774,6 +785,40 @@ pub(crate) fn simplex(
         basis[row] = col;
     }
     (cap, true)
+}
+
+/// From this many candidates on, the pricing and the ratio test run in lanes (below, the
+/// serial loops: the same choices, and cheaper for the paper's sizes).
+const LANES_FROM: usize = 16;
+
+/// The mirror's pricing as its serial loop.
+#[inline(always)]
+fn most_negative_serial(costs: &[f64]) -> usize {
+    let (mut col, mut best) = (usize::MAX, -COST_TOL);
+    for (j, &d) in costs.iter().enumerate() {
+        if d < best {
+            col = j;
+            best = d;
+        }
+    }
+    col
+}
+
+/// The mirror's ratio test as its serial loop (see [`leaving_row`]).
+#[inline(always)]
+fn leaving_row_serial(tab: &[f64], basis: &[usize], rows: usize, width: usize, col: usize) -> (usize, f64) {
+    let (mut row, mut best) = (usize::MAX, f64::INFINITY);
+    for i in 0..rows {
+        let a = tab[i * width + col];
+        if a > PIVOT_TOL {
+            let ratio = (tab[i * width + width - 1] / a).max(0.0);
+            if ratio < best || (ratio == best && basis[i] < basis[row]) {
+                best = ratio;
+                row = i;
+            }
+        }
+    }
+    (row, best)
 }
 
 /// The first index of the smallest entry below `-COST_TOL` (`usize::MAX` if none): the
@@ -1196,16 +1241,7 @@ mod tests {
 
     #[test]
     fn pricing_in_lanes_picks_the_serial_loops_column() {
-        let serial = |costs: &[f64]| {
-            let (mut col, mut best) = (usize::MAX, -COST_TOL);
-            for (j, &d) in costs.iter().enumerate() {
-                if d < best {
-                    col = j;
-                    best = d;
-                }
-            }
-            col
-        };
+        let serial = most_negative_serial;
         let mut state = 7u64;
         for len in 0..40 {
             for _ in 0..50 {
@@ -1225,20 +1261,7 @@ mod tests {
 
     #[test]
     fn the_ratio_test_in_lanes_picks_the_serial_loops_row() {
-        let serial = |tab: &[f64], basis: &[usize], rows: usize, width: usize, col: usize| {
-            let (mut row, mut best) = (usize::MAX, f64::INFINITY);
-            for i in 0..rows {
-                let a = tab[i * width + col];
-                if a > PIVOT_TOL {
-                    let ratio = (tab[i * width + width - 1] / a).max(0.0);
-                    if ratio < best || (ratio == best && basis[i] < basis[row]) {
-                        best = ratio;
-                        row = i;
-                    }
-                }
-            }
-            (row, best)
-        };
+        let serial = leaving_row_serial;
         let mut state = 11u64;
         let mut next = |k: usize| {
             state = state
