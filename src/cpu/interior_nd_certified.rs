@@ -286,7 +286,7 @@ fn verify_own(vectors: &[f64], dims: usize, ws: &mut Workspace) -> Certainty {
 }
 
 /// From this many dimensions on, LP interior vertices try the Gram matrix's check first.
-const GRAM_PROOF_MIN_DIMS: usize = 16;
+const GRAM_PROOF_MIN_DIMS: usize = 40;
 
 /// Whether the vertex in `ws.evidence` (weights `t + mu`) is proven interior by
 /// `certificate::interior_from_gram` on the unit vectors of this classification.
