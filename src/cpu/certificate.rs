@@ -89,42 +89,32 @@ pub fn separates(vectors: &[f64], dims: usize, n: usize, y: &[f64]) -> bool {
 super::simd::wide! {
     /// Whether the weights `w` (all positive) prove 0 interior to co {v_j}: the correction of the
     /// residual on the columns `basic` (p indices) keeps every weight positive.
-    pub fn proves_interior => proves_interior_body(
+    pub fn proves_interior(
         vectors: &[f64],
         dims: usize,
         n: usize,
         w: &[f64],
         basic: &[usize],
         s: &mut CertScratch,
-    ) -> bool
-}
-
-#[inline(always)]
-fn proves_interior_body(
-    vectors: &[f64],
-    dims: usize,
-    n: usize,
-    w: &[f64],
-    basic: &[usize],
-    s: &mut CertScratch,
-) -> bool {
-    if w[..n].iter().any(|&x| x.is_nan() || x <= 0.0) || basic.len() != dims {
-        return false;
+    ) -> bool {
+        if w[..n].iter().any(|&x| x.is_nan() || x <= 0.0) || basic.len() != dims {
+            return false;
+        }
+        s.prepare(dims);
+        let rho = residual_bound(vectors, dims, n, w, &mut s.column[..dims], &mut s.inverse[..dims]);
+        for (k, &j) in basic.iter().enumerate() {
+            s.basis[k * dims..(k + 1) * dims].copy_from_slice(&vectors[j * dims..(j + 1) * dims]);
+        }
+        if !factor_basis(dims, s) {
+            return false;
+        }
+        let holds = |inverse_norm: f64| {
+            let correction = up(inverse_norm * rho, 1);
+            basic.iter().all(|&j| w[j] > correction)
+        };
+        // The O(p^2) bound from the factors first; the O(p^3) one where that is too loose.
+        factor_inverse_norm_bound(dims, s).is_some_and(holds) || inverse_norm_bound(dims, s).is_some_and(holds)
     }
-    s.prepare(dims);
-    let rho = residual_bound(vectors, dims, n, w, &mut s.column[..dims], &mut s.inverse[..dims]);
-    for (k, &j) in basic.iter().enumerate() {
-        s.basis[k * dims..(k + 1) * dims].copy_from_slice(&vectors[j * dims..(j + 1) * dims]);
-    }
-    if !factor_basis(dims, s) {
-        return false;
-    }
-    let holds = |inverse_norm: f64| {
-        let correction = up(inverse_norm * rho, 1);
-        basic.iter().all(|&j| w[j] > correction)
-    };
-    // The O(p^2) bound from the factors first; the O(p^3) one where that is too loose.
-    factor_inverse_norm_bound(dims, s).is_some_and(holds) || inverse_norm_bound(dims, s).is_some_and(holds)
 }
 
 /// A rigorous bound `rho >= ||V w||_inf` (the residual summed in the vectors' order, row by
@@ -221,7 +211,7 @@ super::simd::wide! {
     ///
     /// The shift c is chosen from what the last line needs (twice it, plus the error terms), so one
     /// Cholesky factorisation (p^3 / 6) decides.
-    pub(crate) fn interior_from_gram => interior_from_gram_body(
+    pub(crate) fn interior_from_gram(
         vectors: &[f64],
         unit: &[f64],
         gram: &[f64],
@@ -230,99 +220,86 @@ super::simd::wide! {
         n: usize,
         lambda: &[f64],
         s: &mut BalancedScratch,
-    ) -> bool
-}
-
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn interior_from_gram_body(
-    vectors: &[f64],
-    unit: &[f64],
-    gram: &[f64],
-    stride: usize,
-    dims: usize,
-    n: usize,
-    lambda: &[f64],
-    s: &mut BalancedScratch,
-) -> bool {
-    let p = dims;
-    grow(&mut s.w, n);
-    grow(&mut s.f, n);
-    grow(&mut s.chol, p * p);
-    grow(&mut s.r, p);
-    grow(&mut s.abs, p);
-    // Scales, weights on the input vectors, and f_j >= s_j ||u_j||_2; the unit vectors checked
-    // to be fl(s_j v_j), and sum u_ij^2.
-    let mut squares = 0.0;
-    for j in 0..n {
-        let v = &vectors[j * p..(j + 1) * p];
-        let u = &unit[j * p..(j + 1) * p];
-        let mut norm2 = 0.0;
-        for &x in v {
-            norm2 += x * x;
-        }
-        if !(norm2 > 0.0) {
-            return false;
-        }
-        let scale = 1.0 / norm2.sqrt();
-        let mut u2 = 0.0;
-        for (&x, &y) in v.iter().zip(u) {
-            if x * scale != y {
+    ) -> bool {
+        let p = dims;
+        grow(&mut s.w, n);
+        grow(&mut s.f, n);
+        grow(&mut s.chol, p * p);
+        grow(&mut s.r, p);
+        grow(&mut s.abs, p);
+        // Scales, weights on the input vectors, and f_j >= s_j ||u_j||_2; the unit vectors checked
+        // to be fl(s_j v_j), and sum u_ij^2.
+        let mut squares = 0.0;
+        for j in 0..n {
+            let v = &vectors[j * p..(j + 1) * p];
+            let u = &unit[j * p..(j + 1) * p];
+            let mut norm2 = 0.0;
+            for &x in v {
+                norm2 += x * x;
+            }
+            if !(norm2 > 0.0) {
                 return false;
             }
-            u2 += y * y;
+            let scale = 1.0 / norm2.sqrt();
+            let mut u2 = 0.0;
+            for (&x, &y) in v.iter().zip(u) {
+                if x * scale != y {
+                    return false;
+                }
+                u2 += y * y;
+            }
+            squares += u2;
+            s.w[j] = lambda[j] * scale;
+            if !(s.w[j] > 0.0) {
+                return false;
+            }
+            s.f[j] = up(scale * up(up(u2, p).sqrt(), 1), 1);
         }
-        squares += u2;
-        s.w[j] = lambda[j] * scale;
-        if !(s.w[j] > 0.0) {
+        let squares = up(squares, n * p);
+        let rho = residual_bound(vectors, p, n, &s.w[..n], &mut s.r[..p], &mut s.abs[..p]);
+        let root_p = up((p as f64).sqrt(), 1);
+        // What ell must reach: w_j > f_j sqrt(p) rho / ell for every j.
+        let mut need: f64 = 0.0;
+        for j in 0..n {
+            need = need.max(s.f[j] / s.w[j]);
+        }
+        let need = up(up(need, 1) * up(root_p * rho, 1), 1);
+        let delta = up(gamma(n + 1) * squares, 1);
+        let mut trace = 0.0;
+        for i in 0..p {
+            trace += gram[i * stride + i];
+        }
+        let c = 2.0 * need + 2.0 * delta + 4.0 * gamma(p + 1) * up(trace.abs(), p);
+        if !c.is_finite() {
             return false;
         }
-        s.f[j] = up(scale * up(up(u2, p).sqrt(), 1), 1);
-    }
-    let squares = up(squares, n * p);
-    let rho = residual_bound(vectors, p, n, &s.w[..n], &mut s.r[..p], &mut s.abs[..p]);
-    let root_p = up((p as f64).sqrt(), 1);
-    // What ell must reach: w_j > f_j sqrt(p) rho / ell for every j.
-    let mut need: f64 = 0.0;
-    for j in 0..n {
-        need = need.max(s.f[j] / s.w[j]);
-    }
-    let need = up(up(need, 1) * up(root_p * rho, 1), 1);
-    let delta = up(gamma(n + 1) * squares, 1);
-    let mut trace = 0.0;
-    for i in 0..p {
-        trace += gram[i * stride + i];
-    }
-    let c = 2.0 * need + 2.0 * delta + 4.0 * gamma(p + 1) * up(trace.abs(), p);
-    if !c.is_finite() {
-        return false;
-    }
-    // B = fl(G - c I), lower triangle, and its Cholesky factor.
-    let chol = &mut s.chol[..p * p];
-    let mut b_max: f64 = 0.0;
-    for i in 0..p {
-        chol[i * p..i * p + i + 1].copy_from_slice(&gram[i * stride..i * stride + i + 1]);
-        chol[i * p + i] -= c;
-        b_max = b_max.max(chol[i * p + i].abs());
-    }
-    if !super::projection::cholesky(chol, p) {
-        return false;
-    }
-    let mut frobenius = 0.0;
-    for i in 0..p {
-        for &x in &chol[i * p..i * p + i + 1] {
-            frobenius += x * x;
+        // B = fl(G - c I), lower triangle, and its Cholesky factor.
+        let chol = &mut s.chol[..p * p];
+        let mut b_max: f64 = 0.0;
+        for i in 0..p {
+            chol[i * p..i * p + i + 1].copy_from_slice(&gram[i * stride..i * stride + i + 1]);
+            chol[i * p + i] -= c;
+            b_max = b_max.max(chol[i * p + i].abs());
         }
+        if !super::projection::cholesky(chol, p) {
+            return false;
+        }
+        let mut frobenius = 0.0;
+        for i in 0..p {
+            for &x in &chol[i * p..i * p + i + 1] {
+                frobenius += x * x;
+            }
+        }
+        let frobenius = up(frobenius, p * p);
+        let errors = up(up(gamma(p + 1) * frobenius, 1) + up(gamma(1) * b_max, 1) + delta, 3);
+        // ell = c - errors, rounded down.
+        let ell = (c - errors) * (1.0 - gamma(2));
+        if !(ell > 0.0) {
+            return false;
+        }
+        let k = up(up(root_p * rho, 1) / ell, 1);
+        (0..n).all(|j| s.w[j] > up(s.f[j] * k, 1))
     }
-    let frobenius = up(frobenius, p * p);
-    let errors = up(up(gamma(p + 1) * frobenius, 1) + up(gamma(1) * b_max, 1) + delta, 3);
-    // ell = c - errors, rounded down.
-    let ell = (c - errors) * (1.0 - gamma(2));
-    if !(ell > 0.0) {
-        return false;
-    }
-    let k = up(up(root_p * rho, 1) / ell, 1);
-    (0..n).all(|j| s.w[j] > up(s.f[j] * k, 1))
 }
 
 /// The LU factors of `V_B` (in `s.basis`, column-major) into `s.lu` and `s.perm`; false where

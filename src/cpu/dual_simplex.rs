@@ -57,6 +57,7 @@ const SINGULAR_TOL: f64 = 1e-13;
 const RECHECKS: usize = 4;
 
 use super::certificate::{lu_factor_body, lu_solve};
+use super::simd::dot4 as dot;
 
 /// How a solve ended (module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -577,7 +578,7 @@ fn lu_solve_transposed(lu: &[f64], perm: &[usize], m: usize, y: &mut [f64], scra
     }
 }
 
-/// `row -= f pivot_row`, returning `|row|^2` summed as [`dot`] sums it (one pass instead of
+/// `row -= f pivot_row`, returning `|row|^2` summed as `simd::dot4` sums it (one pass instead of
 /// two: the same bits).
 #[inline(always)]
 fn update_and_square(row: &mut [f64], pivot_row: &[f64], f: f64) -> f64 {
@@ -594,24 +595,6 @@ fn update_and_square(row: &mut [f64], pivot_row: &[f64], f: f64) -> f64 {
     for (a, b) in row[tail..].iter_mut().zip(&pivot_row[tail..]) {
         *a -= f * *b;
         s += *a * *a;
-    }
-    s
-}
-
-/// `x . y` in four independent sums (vectorisable, and no longer a chain of dependent adds).
-#[inline]
-fn dot(x: &[f64], y: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
-    let (xr, yr) = (xc.remainder(), yc.remainder());
-    for (a, b) in xc.zip(yc) {
-        for k in 0..4 {
-            acc[k] += a[k] * b[k];
-        }
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (a, b) in xr.iter().zip(yr) {
-        s += a * b;
     }
     s
 }

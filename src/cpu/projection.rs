@@ -5,8 +5,9 @@
 //! vectors as columns). Of all weights meeting the two equations, the ones closest to uniform
 //! are one least-squares step away: with `A = [U; 1^T]` and `G = A A^T` (`(p + 1)^2`),
 //! `lambda = 1/N + A^T G^-1 (b - A 1/N)`, `b = (0, ..., 0, 1)`. Where every weight of that
-//! point is positive, 0 is interior, and the weights are the certificate's (checked by
-//! `cpu::certificate::proves_interior` on the input vectors, as any other). Where some are not,
+//! point is positive, 0 is interior, and the weights are the certificate's (checked on the
+//! input vectors without a basis, by `cpu::certificate::interior_from_gram` on this Gram
+//! matrix, or `proves_interior_balanced` afresh). Where some are not,
 //! a few rounds clip the point into `lambda >= 1 / (10 N)` and project it back (alternating
 //! projections, which reach the intersection where t* is at least that); and where that does
 //! not do it, the caller solves the LP. The rounds cost `O(p N)` each, the Gram matrix
@@ -15,6 +16,8 @@
 //! Numerics: G squares the condition of A, so near-degenerate sets give inaccurate weights, or a
 //! Cholesky pivot at zero (`None`): neither can make a wrong verdict, since only a verified
 //! certificate is kept.
+
+use super::simd::dot4;
 
 /// Rounds of clip-and-project after the first projection.
 pub const ROUNDS: usize = 4;
@@ -230,24 +233,6 @@ pub fn cholesky(g: &mut [f64], m: usize) -> bool {
         }
     }
     true
-}
-
-/// `x . y` in four independent sums.
-#[inline(always)]
-fn dot4(x: &[f64], y: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
-    let (xr, yr) = (xc.remainder(), yc.remainder());
-    for (a, b) in xc.zip(yc) {
-        for k in 0..4 {
-            acc[k] += a[k] * b[k];
-        }
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (a, b) in xr.iter().zip(yr) {
-        s += a * b;
-    }
-    s
 }
 
 /// `z <- G^-1 z` from the factor of [`cholesky`].
