@@ -156,7 +156,7 @@ fn grow(v: &mut Vec<f64>, len: usize) {
 }
 
 impl BalancedScratch {
-    /// Room for `n` vectors of `dims`, and the n-vectors of [`interior_from_gram`].
+    /// Room for `n` vectors of `dims`, and the n-vectors of `interior_from_gram`.
     pub(crate) fn prepare(&mut self, dims: usize, n: usize) {
         grow(&mut self.unit, n * dims);
         grow(&mut self.gram, (dims + 1) * (dims + 1));
@@ -170,7 +170,7 @@ impl BalancedScratch {
 
 /// Whether weights `lambda_j > 0` on the unit vectors (`cpu::projection`'s balanced weights)
 /// prove 0 interior to co {v_j}, without a basis: the unit vectors and their Gram matrix are
-/// computed here, then [`interior_from_gram`].
+/// computed here, then `interior_from_gram`.
 pub fn proves_interior_balanced(
     vectors: &[f64],
     dims: usize,

@@ -26,6 +26,14 @@
 //!    only where its certificate verifies; elsewhere (it gave up, or could not prove its
 //!    verdict: the ill-conditioned band) the dense tableau solves the LP, so that every
 //!    unproven verdict is the dense path's.
+//! 5. **Balanced weights first** (`cpu::projection`), in `MarginMode::Verdict` where
+//!    [`tries_balance`] says: the least-squares weights nearest uniform, kept only where the
+//!    basis-free certificate (`certificate::interior_from_gram`, which also proves rank p)
+//!    verifies; then the verdict is `interior` with the smallest weight as its margin (a lower
+//!    bound on t*), and no LP runs. Otherwise the LP decides as above.
+//! 6. **The dense tableau's pivots** update the mu columns and the right-hand side only (the
+//!    mirror's bits there); the duals of its outside verdicts come from fresh LU factors of the
+//!    basis (`tableau_duals`) instead of the artificials' columns.
 //!
 //! The class is the LP's whether or not it is checked (the certificate only labels it). It is
 //! the mirror's except where the skipped rank test would have said `degenerate`: a set whose
@@ -33,7 +41,8 @@
 //! a full basis is `interior` here, either certified (then the mirror's `degenerate` was the
 //! tolerance's artefact: the vectors as given do span R^p positively) or uncertain (the
 //! ill-conditioned band, p = 60 with N = 61..64 or so). Every other verdict runs the rank test
-//! as the mirror does, first.
+//! as the mirror does, first. A verdict from balanced weights is proven, so it is the LP's
+//! class wherever the LP is right (on every workload compared so far: README).
 
 use super::certificate::{
     BalancedScratch, CertScratch, equal_level_direction, interior_from_gram, lu_factor, lu_solve, proves_interior,
@@ -371,7 +380,7 @@ fn to_input_scale(vectors: &[f64], dims: usize, w: &mut [f64]) {
 /// N = 48 0.017 : 0.014 (0.014 : 0.015); p = 30 / N = 64 0.067 : 0.065 (0.061 : 0.077, where
 /// the weights are rarely all positive); p = 4 / N = 16 0.001 : 0.002. Near p the weights
 /// succeed less often, but a miss leaves its Gram matrix to the LP's interior certificate
-/// ([`verify_own`]). The gate depends on the size only, so the verdict and margin of a sample
+/// (`verify_own`). The gate depends on the size only, so the verdict and margin of a sample
 /// do not depend on what else runs.
 pub fn tries_balance(dims: usize, n: usize) -> bool {
     (dims >= DUAL_MIN_DIMS && 10 * n >= 11 * dims) || (dims >= 16 && n >= 3 * dims)
@@ -899,7 +908,7 @@ const WIDE_ROW: usize = 64;
 /// and the right-hand side only (`cpu::simd::pivot_narrow`: the tableau is laid out as
 /// `setup_tableau` does, `n` mu columns, then `rows_total - 2` artificials, then the right-hand
 /// side). Nothing reads the artificials' columns after the start (the outside verdicts' duals
-/// come from [`tableau_duals`]), so they are left out of date; every other entry has the
+/// come from `tableau_duals`), so they are left out of date; every other entry has the
 /// mirror's bits. Compiled for the CPU's widest vector unit where the rows are long.
 fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     let cols = width + 1 - rows_total;
