@@ -15,6 +15,8 @@
 //! the exact one, `gamma(k) = k u / (1 - k u)`, u = 2^-53. Every bound computed here is
 //! itself rounded, so each is inflated by a further `1 + gamma(k + 2)`.
 
+use super::dual_simplex::grow;
+
 /// The unit roundoff of f64.
 const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
 
@@ -147,12 +149,6 @@ pub struct BalancedScratch {
     chol: Vec<f64>,
     r: Vec<f64>,
     abs: Vec<f64>,
-}
-
-fn grow(v: &mut Vec<f64>, len: usize) {
-    if v.len() < len {
-        v.resize(len, 0.0);
-    }
 }
 
 impl BalancedScratch {

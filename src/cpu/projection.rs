@@ -17,6 +17,7 @@
 //! Cholesky pivot at zero (`None`): neither can make a wrong verdict, since only a verified
 //! certificate is kept.
 
+use super::dual_simplex::grow;
 use super::simd::dot4;
 
 /// Rounds of clip-and-project after the first projection.
@@ -59,12 +60,6 @@ impl ProjectionScratch {
             gram(&unit[..n * dims], dims, n, &mut self.gram[..m * m]);
             self.gram_of = Some((dims, n));
         }
-    }
-}
-
-fn grow(v: &mut Vec<f64>, len: usize) {
-    if v.len() < len {
-        v.resize(len, 0.0);
     }
 }
 
