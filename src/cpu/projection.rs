@@ -264,16 +264,22 @@ mod tests {
         DMatrix::from_fn(dims + 1, n, |r, c| if r < dims { u[c * dims + r] } else { 1.0 })
     }
 
+    /// A unit set's Gram matrix by [`gram`] (row-major `m x m`), and nalgebra's `A A^T`.
+    fn both_grams(dims: usize, n: usize, seed: u64) -> (Vec<f64>, DMatrix<f64>) {
+        let u = unit_set(dims, n, seed);
+        let m = dims + 1;
+        let mut g = vec![0.0; m * m];
+        gram(&u, dims, n, &mut g);
+        let a = augmented(&u, dims, n);
+        (g, &a * a.transpose())
+    }
+
     #[test]
     fn the_blocked_gram_matrix_is_nalgebras_product() {
         // Sizes off the 4 x 4 blocks and past one chunk of vectors.
         for (dims, n) in [(1, 3), (3, 7), (5, 64), (7, 65), (13, 200), (60, 130)] {
-            let u = unit_set(dims, n, 1);
             let m = dims + 1;
-            let mut g = vec![0.0; m * m];
-            gram(&u, dims, n, &mut g);
-            let a = augmented(&u, dims, n);
-            let want = &a * a.transpose();
+            let (g, want) = both_grams(dims, n, 1);
             for i in 0..m {
                 for k in 0..=i {
                     let e = (g[i * m + k] - want[(i, k)]).abs();
@@ -286,12 +292,8 @@ mod tests {
     #[test]
     fn cholesky_solves_as_nalgebra_does_and_refuses_a_singular_matrix() {
         let (dims, n) = (9, 40);
-        let u = unit_set(dims, n, 2);
         let m = dims + 1;
-        let mut g = vec![0.0; m * m];
-        gram(&u, dims, n, &mut g);
-        let a = augmented(&u, dims, n);
-        let full = &a * a.transpose();
+        let (mut g, full) = both_grams(dims, n, 2);
         let rhs: Vec<f64> = (0..m).map(|i| (i as f64 * 0.7).sin()).collect();
         let want = full.clone().cholesky().unwrap().solve(&DVector::from_vec(rhs.clone()));
         assert!(cholesky(&mut g, m));
