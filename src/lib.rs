@@ -11,12 +11,12 @@
 //! these and writes.
 //!
 //! ```
-//! use gridmap::analysis::{Visit, run_map};
-//! use gridmap::backend::Backend;
-//! use gridmap::class::{Class, Hull};
-//! use gridmap::grid::Grid;
-//! use gridmap::model::ModeSet;
-//! use gridmap::units::Length;
+//! use gridmap::analysis::map::{Visit, run_map};
+//! use gridmap::kernels::backend::Backend;
+//! use gridmap::kernels::class::{Class, Hull};
+//! use gridmap::physics::grid::Grid;
+//! use gridmap::physics::model::ModeSet;
+//! use gridmap::physics::units::Length;
 //! // The paper's grid (fig:grid): 159 x 159 cells, modes 1..5.
 //! let grid = Grid::new(Length::from_um(5), Length::from_um(800), 2).unwrap();
 //! let modes = ModeSet::first(5).unwrap();
@@ -26,26 +26,10 @@
 //! ```
 
 pub mod analysis;
-pub mod authority;
-pub mod backend;
-pub mod class;
-pub mod cpu;
-pub mod dynamics;
-pub mod equilibria;
+pub mod choice;
 pub mod field;
-pub mod fullgrid;
-pub mod gpu;
-pub mod graph;
-pub mod graph_report;
-pub mod grid;
-pub mod model;
+pub mod kernels;
 pub mod output;
-pub mod plan;
-pub mod region;
-pub mod reproduce;
-pub mod sampling;
-pub mod statistics;
+pub mod physics;
 pub mod steer;
-pub mod sweep;
-pub mod trajectory;
-pub mod units;
+pub mod wording;

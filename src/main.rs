@@ -7,6 +7,6 @@ fn main() {
         unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
     }
     // Before any other thread starts: SIGINT/SIGTERM remove the temporary files and exit 130/143.
-    gridmap::output::atomic::install_interrupt_cleanup();
+    cli::interrupt::install();
     std::process::exit(cli::main());
 }

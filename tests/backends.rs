@@ -7,11 +7,11 @@
 #[macro_use]
 mod common;
 use common::{gpu, grid, on_degenerate_line};
-use gridmap::analysis::{Visit, run_map, run_mode_counts};
-use gridmap::backend::Backend;
-use gridmap::class::{Class, Hull};
-use gridmap::grid::{AxisTable, Grid};
-use gridmap::model::ModeSet;
+use gridmap::analysis::map::{Visit, run_map, run_mode_counts};
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::{Class, Hull};
+use gridmap::physics::grid::{AxisTable, Grid};
+use gridmap::physics::model::ModeSet;
 
 fn classes(backend: &Backend, g: &Grid, n: u32) -> Vec<u8> {
     run_map(backend, g, &ModeSet::first(n).unwrap(), Visit::Classes, &|_| {})
@@ -25,7 +25,7 @@ fn both_count_reductions_give_the_cpu_counts() {
     // The kernel's two ways of gathering counts (in workgroup memory for GPUs, per invocation
     // for software adapters), each built on whatever adapter is here, folded and not.
     let Some(Backend::Gpu(g)) = gpu() else { return };
-    use gridmap::gpu::interior2d::{Dispatch, Interior2dKernel};
+    use gridmap::kernels::gpu::interior2d::{Dispatch, Interior2dKernel};
     for reduce in [true, false] {
         let kernel = Interior2dKernel::with_reduction(&g.ctx, reduce).unwrap();
         for (spacing, n) in [("5um", 5u32), ("4um", 20), ("7um", 3)] {
@@ -83,7 +83,7 @@ fn body_counts_agree_with_classes_and_folds(backend: &Backend) {
             let full = run_map(backend, &g, &modes, Visit::Classes, &|_| {}).unwrap();
             let counted = run_map(backend, &g, &modes, Visit::Counts { fold: false }, &|_| {}).unwrap();
             let folded = run_map(backend, &g, &modes, Visit::Counts { fold: true }, &|_| {}).unwrap();
-            let mut from_classes = gridmap::class::ClassCounts::default();
+            let mut from_classes = gridmap::kernels::class::ClassCounts::default();
             for &c in full.classes.as_ref().unwrap() {
                 from_classes.add(Class::from_code(c));
             }

@@ -17,15 +17,15 @@
 
 mod common;
 
-use gridmap::analysis::{Visit, run_map};
-use gridmap::backend::Backend;
-use gridmap::class::{Class, Hull};
-use gridmap::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
-use gridmap::gpu::interior2d::CROSS_REL_TOL_F32;
-use gridmap::grid::{AxisTable, Grid};
-use gridmap::model::ModeSet;
-use gridmap::sampling::{gaussian_vectors, grid_point};
-use gridmap::units::Length;
+use gridmap::analysis::map::{Visit, run_map};
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::{Class, Hull};
+use gridmap::kernels::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
+use gridmap::kernels::gpu::interior2d::CROSS_REL_TOL_F32;
+use gridmap::physics::grid::{AxisTable, Grid};
+use gridmap::physics::model::ModeSet;
+use gridmap::physics::sampling::{gaussian_vectors, grid_point};
+use gridmap::physics::units::Length;
 
 use common::say;
 
@@ -111,7 +111,7 @@ fn two_particle_grid(label: &str, gpu: &Backend) {
                 );
                 widest = widest.max(r);
                 // Negative control of the band check: the f64 tolerance as the band.
-                tight_band_misses += (r > gridmap::cpu::interior2d::CROSS_REL_TOL) as usize;
+                tight_band_misses += (r > gridmap::kernels::cpu::interior2d::CROSS_REL_TOL) as usize;
                 total += 1;
             }
         }

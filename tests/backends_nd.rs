@@ -10,14 +10,14 @@
 #[macro_use]
 mod common;
 use common::{gpu, gpu_workgroup};
-use gridmap::backend::Backend;
-use gridmap::class::{Class, Hull};
-use gridmap::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
-use gridmap::fullgrid::{NdVisit, run_full_grid};
-use gridmap::grid::{AxisTable, Grid};
-use gridmap::model::ModeSet;
-use gridmap::sampling::{continuous_point, continuous_vectors, gaussian_vectors, grid_point};
-use gridmap::units::Length;
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::{Class, Hull};
+use gridmap::kernels::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
+use gridmap::analysis::fullgrid::{NdVisit, run_full_grid};
+use gridmap::physics::grid::{AxisTable, Grid};
+use gridmap::physics::model::ModeSet;
+use gridmap::physics::sampling::{continuous_point, continuous_vectors, gaussian_vectors, grid_point};
+use gridmap::physics::units::Length;
 
 fn grid(spacing: &str, dims: usize) -> Grid {
     Grid::new(Length::parse(spacing).unwrap(), Length::parse("800um").unwrap(), dims).unwrap()
@@ -49,7 +49,7 @@ fn run_mirror(dims: usize, n: usize, m: usize, input: NdInput, data: &[f64], idx
     let task = NdTask::Classify { n: n as u32 };
     let params = InteriorNdParams::new(dims, n, m, input, task, Hull::Strict);
     let (mut codes, mut margins) = (vec![0u32; 2 * m], vec![0.0; m]);
-    gridmap::cpu::interior_nd::interior_nd(&params, data, idx, &mut codes, &mut margins);
+    gridmap::kernels::cpu::interior_nd::interior_nd(&params, data, idx, &mut codes, &mut margins);
     (codes, margins)
 }
 
@@ -253,7 +253,7 @@ fn gpu_nd_workgroup_layout_search_matches_the_cpu_body() {
         let (mut codes, mut margins) = (vec![0u32; 2 * m], vec![0.0; m]);
         match b {
             // The kernels' CPU mirror.
-            None => gridmap::cpu::interior_nd::interior_nd(&params, &data, &idx, &mut codes, &mut margins),
+            None => gridmap::kernels::cpu::interior_nd::interior_nd(&params, &data, &idx, &mut codes, &mut margins),
             Some(b) => b.interior_nd(&params, &data, &idx, &mut codes, &mut margins).unwrap(),
         }
         out.push(codes);
@@ -381,7 +381,7 @@ fn software_adapters_refuse_tests_past_their_loop_limit() {
     if !g.ctx.software {
         return;
     }
-    use gridmap::gpu::interior_nd::{NdLayout, WG_MAX_DIMS, fits, layout_for};
+    use gridmap::kernels::gpu::interior_nd::{NdLayout, WG_MAX_DIMS, fits, layout_for};
     // One invocation cannot run p = 30, N = 64 here; the workgroup layout can, and auto takes it.
     let err = fits(&g.ctx.caps, NdLayout::Invocation, 30, 64).unwrap_err().to_string();
     assert!(err.contains("65,535"), "{err}");

@@ -4,13 +4,12 @@
 //! positions) must come out `uncertain` where floating point cannot decide, and be counted so
 //! in the sweep and wendel reports; a wrong certificate is refused (negative controls).
 
-use gridmap::backend::Backend;
-use gridmap::class::{Class, Hull};
-use gridmap::cpu::interior_nd_certified::{
-    Certainty, MarginMode, SearchScratch, Workspace, classify, first_controllable,
-};
-use gridmap::sampling::{Positions, continuous_point, continuous_vectors, gaussian_vectors};
-use gridmap::sweep::{Method, SweepSpec, run_sweep, run_wendel_certified};
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::{Class, Hull};
+use gridmap::kernels::lp::interior_nd_certified::{Certainty, MarginMode, Workspace, classify};
+use gridmap::kernels::lp::search::{SearchScratch, first_controllable};
+use gridmap::physics::sampling::{Positions, continuous_point, continuous_vectors, gaussian_vectors};
+use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel_certified};
 
 /// A random orthogonal p x p matrix (Gram-Schmidt on Gaussian columns), row-major.
 fn rotation(p: usize, seed: u64) -> Vec<f64> {
@@ -100,15 +99,15 @@ fn negative_control_a_certificate_for_the_wrong_side_does_not_verify() {
     let v = classify(&inside, p, p + 1, MarginMode::Verdict, false, &mut ws);
     assert_eq!(v.class, Class::Interior);
     let evidence = ws.evidence.clone();
-    let on_own = gridmap::cpu::interior_nd_certified::verify(&inside, p, &evidence, &mut ws);
-    let on_other = gridmap::cpu::interior_nd_certified::verify(&outside, p, &evidence, &mut ws);
+    let on_own = gridmap::kernels::lp::interior_nd_certified::verify(&inside, p, &evidence, &mut ws);
+    let on_other = gridmap::kernels::lp::interior_nd_certified::verify(&outside, p, &evidence, &mut ws);
     assert_eq!((on_own, on_other), (Certainty::Certified, Certainty::Uncertain));
     // And an outside direction does not separate the inside set.
     let v = classify(&outside, p, p + 1, MarginMode::Verdict, false, &mut ws);
     assert_eq!(v.class, Class::Outside);
     let evidence = ws.evidence.clone();
     assert_eq!(
-        gridmap::cpu::interior_nd_certified::verify(&inside, p, &evidence, &mut ws),
+        gridmap::kernels::lp::interior_nd_certified::verify(&inside, p, &evidence, &mut ws),
         Certainty::Uncertain
     );
 }
@@ -152,9 +151,9 @@ fn the_ill_conditioned_band_is_uncertain_and_counted() {
         seed: 1,
         positions: Positions::Continuous,
         hull: Hull::Strict,
-        grid: gridmap::grid::Grid::new(
-            gridmap::units::Length::from_um(5),
-            gridmap::units::Length::from_um(800),
+        grid: gridmap::physics::grid::Grid::new(
+            gridmap::physics::units::Length::from_um(5),
+            gridmap::physics::units::Length::from_um(800),
             2,
         )
         .unwrap(),

@@ -7,7 +7,7 @@
 
 mod common;
 use common::{class_map, grid, on_degenerate_line};
-use gridmap::class::Class;
+use gridmap::kernels::class::Class;
 
 #[test]
 fn degenerate_exactly_on_the_symmetry_lines_and_nowhere_else() {
@@ -71,16 +71,16 @@ fn fine_grid_rows_on_the_lines_stay_degenerate() {
     // The 0.1 um grid (M = 8000) is too large to sweep whole here; check the rows through the
     // centre and the diagonal cells, where rounding would show first.
     let g = grid("0.1um");
-    let modes = gridmap::model::ModeSet::first(20).unwrap();
-    let axis = gridmap::grid::AxisTable::new(&g, &modes);
+    let modes = gridmap::physics::model::ModeSet::first(20).unwrap();
+    let axis = gridmap::physics::grid::AxisTable::new(&g, &modes);
     let centre = g.period / 2;
     for k in (1..=g.points).step_by(7) {
         for (k1, k2) in [(centre, k), (k, centre), (k, k), (k, g.period - k)] {
-            let class = gridmap::cpu::interior2d::interior2d_cell(axis.row(k1), axis.row(k2));
+            let class = gridmap::kernels::cpu::interior2d::interior2d_cell(axis.row(k1), axis.row(k2));
             assert_eq!(class, Class::Degenerate, "cell ({k1}, {k2})");
         }
         if k != centre && k + 1 != g.period - k {
-            let class = gridmap::cpu::interior2d::interior2d_cell(axis.row(k), axis.row(k + 1));
+            let class = gridmap::kernels::cpu::interior2d::interior2d_cell(axis.row(k), axis.row(k + 1));
             assert_ne!(class, Class::Degenerate, "cell ({k}, {})", k + 1);
         }
     }

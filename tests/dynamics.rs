@@ -1,8 +1,8 @@
 //! The closed-form dynamics against a numerical integration of eq. (11) (to 1e-11), Lemma 1 (every mode
 //! is a rescaled mode 1) and Lemma 2 (reflection symmetry about x_i = 1/2).
 
-use gridmap::dynamics::{Coefficients, Coord, Hold, Motion, Step, passages, position, simulate};
-use gridmap::equilibria::frac;
+use gridmap::physics::dynamics::{Coefficients, Coord, Hold, Motion, Step, passages, position, simulate};
+use gridmap::physics::equilibria::frac;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use std::f64::consts::PI;

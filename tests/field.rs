@@ -9,16 +9,16 @@
 mod common;
 use common::oracle::lp_oracle;
 use common::{gridmap_bin, gridmap_json, refuses};
-use gridmap::analysis::{Visit, run_map, run_map_on};
-use gridmap::backend::Backend;
-use gridmap::class::Class;
+use gridmap::analysis::map::{Visit, run_map, run_map_on};
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::Class;
 use gridmap::field::export::{Export, Layout, Sampling};
 use gridmap::field::read::{ReadOptions, parse_field};
 use gridmap::field::{Field, Outside, Profile, Tabulated};
-use gridmap::grid::Grid;
-use gridmap::model::{ModeSet, Physics};
-use gridmap::sweep::{Method, SweepSpec, run_sweep, run_sweep_on};
-use gridmap::units::Length;
+use gridmap::physics::grid::Grid;
+use gridmap::physics::model::{ModeSet, Physics};
+use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_sweep_on};
+use gridmap::physics::units::Length;
 use std::sync::Arc;
 
 const H_UM: f64 = 800.0;
@@ -384,7 +384,7 @@ fn comsol_layout_loads_with_its_own_units() {
         for u in 1..=n {
             // Force on the 1 um reference particle in water: 6 pi eta a v, in pN, of the ideal
             // velocity, with the exact sines of the grid.
-            let v = gridmap::grid::exact_sine_at(k as i64, 160, u);
+            let v = gridmap::physics::grid::exact_sine_at(k as i64, 160, u);
             text += &format!("   {}", 2.5 * u as f64 * v);
         }
         text.push('\n');
@@ -501,8 +501,8 @@ fn sweeps_on_the_exported_field() {
         modes: (2, 12),
         samples: 400,
         seed: 3,
-        positions: gridmap::sampling::Positions::Grid,
-        hull: gridmap::class::Hull::Strict,
+        positions: gridmap::physics::sampling::Positions::Grid,
+        hull: gridmap::kernels::class::Hull::Strict,
         grid: g,
     };
     let field = exported(12, "5um", Layout::Wide);
@@ -511,7 +511,7 @@ fn sweeps_on_the_exported_field() {
     assert_eq!(ideal, read);
     // Continuous positions interpolate between the 0.5 um samples: close to the exact sines.
     let spec = SweepSpec {
-        positions: gridmap::sampling::Positions::Continuous,
+        positions: gridmap::physics::sampling::Positions::Continuous,
         ..spec
     };
     let fine = exported(12, "0.5um", Layout::Wide);

@@ -2,6 +2,7 @@
 //! runs leave no temporary file and the old output untouched; FIFOs and symbolic links are
 //! written, not replaced; sweep parts whose rows disagree with their header are refused.
 //! Everything happens inside each test's own temporary folder.
+#![cfg(unix)]
 
 use nix::sys::signal::{Signal, kill};
 use nix::sys::stat::Mode;

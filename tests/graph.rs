@@ -1,12 +1,12 @@
 //! The controllability graph against the paper's claims (section III.C), checked by
 //! computation, and its invariants.
 
-use gridmap::dynamics::Coefficients;
-use gridmap::equilibria::{Equilibrium, frac};
-use gridmap::graph::{ControllabilityGraph, GraphSpec, Witness, paper_edges, vertex};
-use gridmap::model::{ModeSet, Particle, Physics};
-use gridmap::region::{Region, report};
-use gridmap::units::Length;
+use gridmap::physics::dynamics::Coefficients;
+use gridmap::physics::equilibria::{Equilibrium, frac};
+use gridmap::analysis::graph::{ControllabilityGraph, GraphSpec, Witness, paper_edges, vertex};
+use gridmap::physics::model::{ModeSet, Particle, Physics};
+use gridmap::analysis::region::{Region, report};
+use gridmap::physics::units::Length;
 
 fn physics(radii_um: &[i64], modes: u32) -> Physics {
     Physics {
@@ -35,7 +35,7 @@ fn build(n: u32, radii_um: &[i64], switching: bool, paper: bool) -> Controllabil
     ControllabilityGraph::build(spec, Some(&a)).unwrap()
 }
 
-fn region_report(g: &ControllabilityGraph, text: &str) -> gridmap::region::RegionReport {
+fn region_report(g: &ControllabilityGraph, text: &str) -> gridmap::analysis::region::RegionReport {
     report(g, &g.sccs(), &Region::parse(text, g.spec.particles).unwrap())
 }
 
@@ -128,7 +128,7 @@ fn switching_witness_windows_are_real_passages() {
             let to = g.vertices[e.to].as_f64();
             let k = switch_to as f64;
             for (i, x0) in from.as_f64().iter().enumerate() {
-                let x = gridmap::dynamics::position(*x0, mode, a.of_mode(mode)[i], t);
+                let x = gridmap::physics::dynamics::position(*x0, mode, a.of_mode(mode)[i], t);
                 let cell = (to[i] * k).floor();
                 assert!(x * k > cell && x * k < cell + 1.0, "{e:?}: x{i} = {x}");
             }
@@ -369,7 +369,7 @@ fn three_particle_graph_numbers() {
     assert_eq!(rest, 1_987 - 8 * 198);
 }
 
-fn g_side(g: &ControllabilityGraph, v: usize, half: gridmap::equilibria::Fraction) -> Vec<bool> {
+fn g_side(g: &ControllabilityGraph, v: usize, half: gridmap::physics::equilibria::Fraction) -> Vec<bool> {
     g.vertices[v].0.iter().map(|&x| x < half).collect()
 }
 

@@ -8,20 +8,20 @@
 mod common;
 use common::grid;
 use common::oracle::{OracleVerdict, lp_oracle, plain_sine};
-use gridmap::class::Class;
-use gridmap::cpu::interior_nd_certified::{Certainty, MarginMode, Verdict, Workspace};
-use gridmap::cpu::interior2d::interior2d_cell_prefixes;
-use gridmap::grid::{AxisTable, Grid};
-use gridmap::model::ModeSet;
-use gridmap::sampling::{gaussian_vectors, grid_point, grid_vectors};
-use gridmap::units::Length;
+use gridmap::kernels::class::Class;
+use gridmap::kernels::lp::interior_nd_certified::{Certainty, MarginMode, Verdict, Workspace};
+use gridmap::kernels::cpu::interior2d::interior2d_cell_prefixes;
+use gridmap::physics::grid::{AxisTable, Grid};
+use gridmap::physics::model::ModeSet;
+use gridmap::physics::sampling::{gaussian_vectors, grid_point, grid_vectors};
+use gridmap::physics::units::Length;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rayon::prelude::*;
 
 /// The CPU path's verdict with the exact margin and its certificate checked.
 fn classify(vectors: &[f64], dims: usize, n: usize, ws: &mut Workspace) -> Verdict {
-    gridmap::cpu::interior_nd_certified::classify(vectors, dims, n, MarginMode::Exact, true, ws)
+    gridmap::kernels::lp::interior_nd_certified::classify(vectors, dims, n, MarginMode::Exact, true, ws)
 }
 
 /// Margins of the simplex and the interior-point oracle agree to this (relative beyond 1).
@@ -376,7 +376,7 @@ fn balanced_against_oracle(oracle_shift: f64) -> (usize, Vec<String>) {
     let mut decided = 0;
     let mut bad = Vec::new();
     for (dims, n, samples, gaussian) in sizes {
-        assert!(gridmap::cpu::interior_nd_certified::tries_balance(dims, n));
+        assert!(gridmap::kernels::lp::interior_nd_certified::tries_balance(dims, n));
         let mut ws = Workspace::new();
         let mut v = vec![0.0; n * dims];
         let mut x = vec![0.0; dims];
@@ -384,11 +384,11 @@ fn balanced_against_oracle(oracle_shift: f64) -> (usize, Vec<String>) {
             if gaussian {
                 gaussian_vectors(31, dims, n, k, &mut v);
             } else {
-                gridmap::sampling::continuous_point(31, dims, k, &mut x);
-                gridmap::sampling::continuous_vectors(&x, n, &mut v);
+                gridmap::physics::sampling::continuous_point(31, dims, k, &mut x);
+                gridmap::physics::sampling::continuous_vectors(&x, n, &mut v);
             }
             let before = ws.balanced;
-            let got = gridmap::cpu::interior_nd_certified::classify(&v, dims, n, MarginMode::Verdict, true, &mut ws);
+            let got = gridmap::kernels::lp::interior_nd_certified::classify(&v, dims, n, MarginMode::Verdict, true, &mut ws);
             if ws.balanced == before {
                 continue;
             }

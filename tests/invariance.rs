@@ -9,11 +9,11 @@
 mod common;
 use common::{class_map, grid};
 use glam::DVec2;
-use gridmap::class::Class;
-use gridmap::cpu::interior2d::classify_vectors;
-use gridmap::grid::{AxisTable, Grid};
-use gridmap::model::{ModeSet, Particle, Physics};
-use gridmap::units::Length;
+use gridmap::kernels::class::Class;
+use gridmap::kernels::cpu::interior2d::classify_vectors;
+use gridmap::physics::grid::{AxisTable, Grid};
+use gridmap::physics::model::{ModeSet, Particle, Physics};
+use gridmap::physics::units::Length;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 

@@ -7,18 +7,17 @@
 mod common;
 use common::oracle::{lp_oracle, plain_sine};
 use common::orbits::{canonical_cells, orbit_size};
-use gridmap::backend::Backend;
-use gridmap::class::{Class, ClassCounts, Hull};
-use gridmap::cpu::interior_nd_certified::{
-    Certainty, MarginMode, SearchScratch, Workspace, classify, first_controllable,
-};
-use gridmap::fullgrid::{NdVisit, run_full_grid};
-use gridmap::grid::Grid;
-use gridmap::model::ModeSet;
-use gridmap::sampling::{Positions, gaussian_vectors, grid_point};
-use gridmap::statistics::{Z_95, wendel_probability, wilson_interval};
-use gridmap::sweep::{Method, SweepSpec, run_sweep};
-use gridmap::units::Length;
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::{Class, ClassCounts, Hull};
+use gridmap::kernels::lp::interior_nd_certified::{Certainty, MarginMode, Workspace, classify};
+use gridmap::kernels::lp::search::{SearchScratch, first_controllable};
+use gridmap::analysis::fullgrid::{NdVisit, run_full_grid};
+use gridmap::physics::grid::Grid;
+use gridmap::physics::model::ModeSet;
+use gridmap::physics::sampling::{Positions, gaussian_vectors, grid_point};
+use gridmap::analysis::statistics::{Z_95, wendel_probability, wilson_interval};
+use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep};
+use gridmap::physics::units::Length;
 use rayon::prelude::*;
 
 fn grid(spacing: &str, dims: usize) -> Grid {
@@ -146,7 +145,7 @@ fn p4_grid_at_5um_folded_share() {
     let mut v = vec![0.0; 5 * 4];
     let (mut bad, mut uncertain) = (0, 0);
     for k in &reps {
-        gridmap::sampling::grid_vectors(&g, k, 5, &mut v);
+        gridmap::physics::sampling::grid_vectors(&g, k, 5, &mut v);
         let want = lp_oracle(&plain_vectors(&g, k, 5, None), 4, true).class;
         let got = classify(&v, 4, 5, MarginMode::Verdict, true, &mut ws);
         bad += (got.class != want) as usize;
@@ -181,7 +180,7 @@ fn sampled_sweep_brackets_the_full_grid_share() {
     // grid's 33.42 %; every N = 3..20 must at 99.9 % (19 intervals at once).
     let s = sweep_spec("5um", (2, 2), 3000);
     let sampled = run_sweep(&Backend::Cpu, &s, (0, 3000), Method::Threshold, &|_| {}).unwrap();
-    let full = gridmap::analysis::run_mode_counts(&Backend::Cpu, &grid("5um", 2), 20, false, &|_| {}).unwrap();
+    let full = gridmap::analysis::map::run_mode_counts(&Backend::Cpu, &grid("5um", 2), 20, false, &|_| {}).unwrap();
     let share = |n: u32| full[n as usize - 1].percent(Hull::Strict) / 100.0;
     assert_eq!(format!("{:.2}", 100.0 * share(3)), "33.42");
     let count = |n: u32| sampled.iter().find(|c| c.modes == n).unwrap().controllable;
@@ -312,7 +311,7 @@ fn wendel_with_the_power_to_see_a_bias_of_three_points() {
     }
     // p = 30, N = 64 (the bench's size), one LP per set: 27,000 sets, +-1 point at z = 3.29.
     let sets = 27_000;
-    let w = gridmap::sweep::run_wendel_certified(&Backend::Cpu, 30, 64, sets, 2026, &|_| {}).unwrap();
+    let w = gridmap::analysis::sweep::run_wendel_certified(&Backend::Cpu, 30, 64, sets, 2026, &|_| {}).unwrap();
     // Every verdict at this size is certified (or a tolerance class).
     assert_eq!(w.uncertain, Some(0));
     let c = w.classes;

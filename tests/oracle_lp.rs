@@ -18,10 +18,10 @@
 mod common;
 use common::grid;
 use common::oracle::{lp_oracle, plain_sine};
-use gridmap::class::Class;
-use gridmap::cpu::interior2d::{interior2d_cell, interior2d_cell_prefixes};
-use gridmap::grid::{AxisTable, Grid};
-use gridmap::model::ModeSet;
+use gridmap::kernels::class::Class;
+use gridmap::kernels::cpu::interior2d::{interior2d_cell, interior2d_cell_prefixes};
+use gridmap::physics::grid::{AxisTable, Grid};
+use gridmap::physics::model::ModeSet;
 use rayon::prelude::*;
 
 fn oracle(vectors: &[f64]) -> Class {

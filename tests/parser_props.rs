@@ -2,11 +2,11 @@
 //! the valid syntax, and corrupted sweep parts give an `Err` or a value, never a panic.
 //! (A panic fails the property; proptest then shrinks it to the smallest input.)
 
-use gridmap::equilibria::parse_fraction;
-use gridmap::model::ModeSet;
-use gridmap::region::Region;
-use gridmap::sweep::{SweepPart, merge_parts};
-use gridmap::units::{Decimal, Length, parse_number, parse_with_units};
+use gridmap::physics::equilibria::parse_fraction;
+use gridmap::physics::model::ModeSet;
+use gridmap::analysis::region::Region;
+use gridmap::analysis::sweep::{SweepPart, merge_parts};
+use gridmap::physics::units::{Decimal, Length, parse_number, parse_with_units};
 use proptest::prelude::*;
 
 /// Text made of the pieces the parsers look for, so that random input gets past the first
@@ -100,7 +100,7 @@ proptest! {
     fn regions_never_panic(text in prop_oneof![any_text(), linear_constraints()], particles in 0usize..5) {
         if let Ok(region) = Region::parse(&text, particles) {
             // Evaluating it at a few exact points must not panic (checked arithmetic).
-            use gridmap::equilibria::frac;
+            use gridmap::physics::equilibria::frac;
             for x in [frac(1, 2), frac(1, 3), frac(2047, 2048), frac(i64::MAX, i64::MAX - 1)] {
                 let _ = region.contains(&vec![x; particles]);
             }

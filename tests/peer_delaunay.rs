@@ -5,8 +5,8 @@
 //! GRIDMAP_REQUIRE_PEER=1, as in CI, turns the skip into a failure.
 
 mod common;
-use gridmap::class::Hull;
-use gridmap::model::ModeSet;
+use gridmap::kernels::class::Hull;
+use gridmap::physics::model::ModeSet;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -43,11 +43,11 @@ fn closed_count_equals_scipy_delaunay() {
     let Some(path) = peer() else { return };
     let g = common::grid("5um");
     for n in [3u32, 5, 10] {
-        let out = gridmap::analysis::run_map(
-            &gridmap::backend::Backend::Cpu,
+        let out = gridmap::analysis::map::run_map(
+            &gridmap::kernels::backend::Backend::Cpu,
             &g,
             &ModeSet::first(n).unwrap(),
-            gridmap::analysis::Visit::Counts { fold: false },
+            gridmap::analysis::map::Visit::Counts { fold: false },
             &|_| {},
         )
         .unwrap();

@@ -12,9 +12,9 @@
 //! where python3 with numpy and scipy is missing, unless GRIDMAP_REQUIRE_PEER=1, as in CI.
 
 mod common;
-use gridmap::backend::Backend;
-use gridmap::class::{Class, Hull};
-use gridmap::model::ModeSet;
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::{Class, Hull};
+use gridmap::physics::model::ModeSet;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -60,11 +60,11 @@ fn run_peer(path: &PathBuf, method: &str, spacing_um: u64, modes: &[u32], every:
 /// gridmap's verdict under `hull` on the same cells, modes 1..=n, as '0'/'1'.
 fn gridmap_cells(spacing: &str, n: u32, every: u64, hull: Hull) -> String {
     let g = common::grid(spacing);
-    let out = gridmap::analysis::run_map(
+    let out = gridmap::analysis::map::run_map(
         &Backend::Cpu,
         &g,
         &ModeSet::first(n).unwrap(),
-        gridmap::analysis::Visit::Classes,
+        gridmap::analysis::map::Visit::Classes,
         &|_| {},
     )
     .unwrap();

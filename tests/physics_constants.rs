@@ -8,11 +8,11 @@
 
 mod common;
 use common::{grid, gridmap_bin, gridmap_json};
-use gridmap::authority::authority_map;
-use gridmap::dynamics::{Coefficients, Coord, Hold, Step, passages, simulate};
-use gridmap::equilibria::frac;
-use gridmap::model::{ModeSet, Particle, Physics};
-use gridmap::units::Length;
+use gridmap::analysis::authority::authority_map;
+use gridmap::physics::dynamics::{Coefficients, Coord, Hold, Step, passages, simulate};
+use gridmap::physics::equilibria::frac;
+use gridmap::physics::model::{ModeSet, Particle, Physics};
+use gridmap::physics::units::Length;
 use std::f64::consts::PI;
 
 // The defaults of DESIGN.md section 1, in SI units, written out here on purpose.

@@ -5,13 +5,13 @@
 mod common;
 
 use common::{gridmap_bin as gridmap, gridmap_json as json};
-use gridmap::dynamics::Coefficients;
-use gridmap::equilibria::{Equilibrium, Fraction, frac};
-use gridmap::graph::Sccs;
-use gridmap::graph::{ControllabilityGraph, GraphSpec};
-use gridmap::model::{ModeSet, Physics};
-use gridmap::plan::{DEFAULT_TOLERANCE, Move, PlanError, Planner};
-use gridmap::region::Region;
+use gridmap::physics::dynamics::Coefficients;
+use gridmap::physics::equilibria::{Equilibrium, Fraction, frac};
+use gridmap::analysis::graph::Sccs;
+use gridmap::analysis::graph::{ControllabilityGraph, GraphSpec};
+use gridmap::physics::model::{ModeSet, Physics};
+use gridmap::analysis::plan::{DEFAULT_TOLERANCE, Move, PlanError, Planner};
+use gridmap::analysis::region::Region;
 
 /// G_N of the paper's two particles under the model's default physics, as `gridmap plan`
 /// builds it, with its SCCs.

@@ -125,12 +125,12 @@ fn precision_field_names_f64_where_the_adapter_has_it() {
     // else f32 with a tolerance of 1e-5. The CPU path is f64 with CROSS_REL_TOL.
     let cpu = gridmap_json(&["--backend", "cpu", "--modes", "5"]);
     assert_eq!(cpu["backend"]["precision"], "f64");
-    assert_eq!(cpu["backend"]["cross_rel_tol"], gridmap::cpu::interior2d::CROSS_REL_TOL);
+    assert_eq!(cpu["backend"]["cross_rel_tol"], gridmap::kernels::cpu::interior2d::CROSS_REL_TOL);
     let Some(a) = adapter() else { return };
     let name = a["name"].as_str().unwrap();
     let gpu = gridmap_json(&["--backend", "gpu", "--adapter", name, "--modes", "5"]);
     let (want, tol) = if a["shader_f64"] == true {
-        ("f64", gridmap::cpu::interior2d::CROSS_REL_TOL)
+        ("f64", gridmap::kernels::cpu::interior2d::CROSS_REL_TOL)
     } else {
         ("f32", 1e-5)
     };

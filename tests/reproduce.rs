@@ -96,7 +96,7 @@ fn quick_reproduce_writes_every_figure_and_exact_numbers() {
         let (v, lo, hi): (f64, f64, f64) = (value.parse().unwrap(), lo.parse().unwrap(), hi.parse().unwrap());
         assert!(lo <= v && v <= hi, "{r}: {v} outside {lo}-{hi}");
         let count = (v * 3.0).round() as u64; // percent of 300 samples
-        let (wl, wh) = gridmap::statistics::wilson_interval(count, 300, gridmap::statistics::Z_95);
+        let (wl, wh) = gridmap::analysis::statistics::wilson_interval(count, 300, gridmap::analysis::statistics::Z_95);
         assert_eq!(
             (format!("{:.1}", 100.0 * wl), format!("{:.1}", 100.0 * wh)),
             (lo.to_string(), hi.to_string()),

@@ -4,8 +4,8 @@
 //! the host makes for adapters without SHADER_F64, with the override constants the host sets.
 //! Each kernel keeps its CPU mirror's constants, read from naga's parsed module.
 
-use gridmap::gpu::Shader;
-use gridmap::gpu::interior_nd::NdLayout;
+use gridmap::kernels::gpu::Shader;
+use gridmap::kernels::gpu::interior_nd::NdLayout;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use naga::{Expression, Literal, Module, Scalar, TypeInner};
 use std::path::PathBuf;
@@ -114,7 +114,7 @@ fn binding(module: &Module, i: u32) -> Option<String> {
 
 /// The host's build of each file in shaders/ (the f64 build for hardware adapters).
 fn built(file: &str) -> Shader {
-    use gridmap::gpu::{interior_nd, interior2d};
+    use gridmap::kernels::gpu::{interior_nd, interior2d};
     match file {
         "interior2d.wgsl" => interior2d::shader(true, true).unwrap(),
         "interior_nd.wgsl" => interior_nd::shader(NdLayout::Invocation, true).unwrap(),
@@ -149,7 +149,7 @@ fn every_shader_validates() {
 
 #[test]
 fn interior2d_builds_in_both_precisions() {
-    use gridmap::gpu::interior2d::{SOURCE, shader};
+    use gridmap::kernels::gpu::interior2d::{SOURCE, shader};
     for f64 in [true, false] {
         let (plain, set) = validate(&shader(f64, true).unwrap(), caps(f64)).unwrap();
         assert_eq!(names_f64(&plain), f64, "f64 = {f64}");
@@ -169,8 +169,8 @@ fn interior2d_builds_in_both_precisions() {
 
 #[test]
 fn interior2d_keeps_the_cpu_constants() {
-    use gridmap::cpu::interior2d::{CROSS_REL_TOL, Interior2dParams};
-    use gridmap::gpu::interior2d::{CROSS_REL_TOL_F32, shader};
+    use gridmap::kernels::cpu::interior2d::{CROSS_REL_TOL, Interior2dParams};
+    use gridmap::kernels::gpu::interior2d::{CROSS_REL_TOL_F32, shader};
     let (plain, set64) = validate(&shader(true, true).unwrap(), Capabilities::all()).unwrap();
     let (_, set32) = validate(&shader(false, true).unwrap(), Capabilities::empty()).unwrap();
     assert!(is_override(&plain, "CROSS_REL_TOL"));
@@ -200,13 +200,13 @@ fn interior2d_keeps_the_cpu_constants() {
 
 #[test]
 fn interior_nd_kernels_build_in_both_precisions_and_keep_the_cpu_constants() {
-    use gridmap::gpu::interior_nd::{WG_LANES, WG_MAX_DIMS, WG_STATE_WORDS};
+    use gridmap::kernels::gpu::interior_nd::{WG_LANES, WG_MAX_DIMS, WG_STATE_WORDS};
     for layout in [NdLayout::Invocation, NdLayout::Workgroup] {
         interior_nd_kernel_keeps_the_cpu_constants(layout);
     }
     // The workgroup layout's sizes as the host assumes them.
     let (wg, _) = validate(
-        &gridmap::gpu::interior_nd::shader(NdLayout::Workgroup, true).unwrap(),
+        &gridmap::kernels::gpu::interior_nd::shader(NdLayout::Workgroup, true).unwrap(),
         Capabilities::FLOAT64,
     )
     .unwrap();
@@ -222,8 +222,8 @@ fn interior_nd_kernels_build_in_both_precisions_and_keep_the_cpu_constants() {
 }
 
 fn interior_nd_kernel_keeps_the_cpu_constants(layout: NdLayout) {
-    use gridmap::cpu::interior_nd as cpu;
-    use gridmap::gpu::interior_nd::{F32_TOLERANCES, shader};
+    use gridmap::kernels::cpu::interior_nd as cpu;
+    use gridmap::kernels::gpu::interior_nd::{F32_TOLERANCES, shader};
     let name = layout.name();
     let (nd, set64) = validate(&shader(layout, true).unwrap(), Capabilities::FLOAT64).unwrap();
     let (nd32, set32) = validate(&shader(layout, false).unwrap(), Capabilities::empty()).unwrap();
@@ -241,10 +241,10 @@ fn interior_nd_kernel_keeps_the_cpu_constants(layout: NdLayout) {
         ("PIVOT_CAP_FACTOR", cpu::PIVOT_CAP_FACTOR as f64),
         ("INFEASIBLE_MARGIN", cpu::INFEASIBLE_MARGIN),
         ("INPUT_GRID", cpu::INPUT_GRID as f64),
-        ("INTERIOR", gridmap::class::Class::Interior as u8 as f64),
-        ("BOUNDARY", gridmap::class::Class::Boundary as u8 as f64),
-        ("OUTSIDE", gridmap::class::Class::Outside as u8 as f64),
-        ("DEGENERATE", gridmap::class::Class::Degenerate as u8 as f64),
+        ("INTERIOR", gridmap::kernels::class::Class::Interior as u8 as f64),
+        ("BOUNDARY", gridmap::kernels::class::Class::Boundary as u8 as f64),
+        ("OUTSIDE", gridmap::kernels::class::Class::Outside as u8 as f64),
+        ("DEGENERATE", gridmap::kernels::class::Class::Degenerate as u8 as f64),
     ] {
         assert_eq!(constant(&nd, c), value, "{name}: {c}");
         assert_eq!(constant(&set64, c), value, "{name}: {c} as set for f64");
@@ -289,10 +289,10 @@ fn the_host_refuses_a_source_that_has_drifted() {
     let err = drifted.for_precision(false).unwrap_err().to_string();
     assert!(err.contains("alias real = f64;"), "{err}");
     // Negative control for the constant checks: a module whose tolerance differs is seen.
-    let src = gridmap::gpu::interior2d::SOURCE.replace("= 1e-12;", "= 1e-11;");
+    let src = gridmap::kernels::gpu::interior2d::SOURCE.replace("= 1e-12;", "= 1e-11;");
     let (plain, _) = validate(&Shader::new("x", &[&src]), Capabilities::all()).unwrap();
     assert_ne!(
         constant(&plain, "CROSS_REL_TOL"),
-        gridmap::cpu::interior2d::CROSS_REL_TOL
+        gridmap::kernels::cpu::interior2d::CROSS_REL_TOL
     );
 }

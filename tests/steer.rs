@@ -5,8 +5,8 @@
 use assert_cmd::Command;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT};
-use gridmap::model::{ModeSet, Physics};
-use gridmap::sampling::stream;
+use gridmap::physics::model::{ModeSet, Physics};
+use gridmap::physics::sampling::stream;
 use gridmap::steer::Model;
 use gridmap::steer::lp::{Workspace, fastest_toward};
 use gridmap::steer::policy::{Controller, Policy};

@@ -5,15 +5,15 @@
 mod common;
 use assert_cmd::Command;
 use common::refuses;
-use gridmap::backend::Backend;
-use gridmap::class::{Class, ClassCounts, Hull};
-use gridmap::fullgrid::{NdVisit, run_full_grid};
-use gridmap::grid::Grid;
-use gridmap::model::ModeSet;
-use gridmap::sampling::Positions;
-use gridmap::statistics::{Z_95, wendel_probability, wilson_interval};
-use gridmap::sweep::{Method, SweepSpec, run_sweep, run_wendel};
-use gridmap::units::Length;
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::{Class, ClassCounts, Hull};
+use gridmap::analysis::fullgrid::{NdVisit, run_full_grid};
+use gridmap::physics::grid::Grid;
+use gridmap::physics::model::ModeSet;
+use gridmap::physics::sampling::Positions;
+use gridmap::analysis::statistics::{Z_95, wendel_probability, wilson_interval};
+use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel};
+use gridmap::physics::units::Length;
 
 fn grid(spacing: &str, dims: usize) -> Grid {
     Grid::new(Length::parse(spacing).unwrap(), Length::parse("800um").unwrap(), dims).unwrap()
@@ -132,7 +132,7 @@ fn body_threshold_search_equals_one_lp_per_test(backend: &Backend) {
         let direct = run_sweep(backend, &s, (0, 1000), Method::Direct, &|_| {}).unwrap();
         // The same counts; the search certifies by monotonicity what one N alone may leave
         // uncertain, so it never counts more uncertain verdicts than the direct method.
-        let counts = |c: &[gridmap::sweep::SweepCount]| {
+        let counts = |c: &[gridmap::analysis::sweep::SweepCount]| {
             c.iter()
                 .map(|c| (c.particles, c.modes, c.samples, c.controllable))
                 .collect::<Vec<_>>()

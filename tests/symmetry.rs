@@ -5,9 +5,9 @@
 
 mod common;
 use common::{class_map, grid};
-use gridmap::analysis::{Visit, run_map, run_mode_counts};
-use gridmap::backend::Backend;
-use gridmap::model::ModeSet;
+use gridmap::analysis::map::{Visit, run_map, run_mode_counts};
+use gridmap::kernels::backend::Backend;
+use gridmap::physics::model::ModeSet;
 
 #[test]
 fn folded_counts_equal_full_counts_for_every_prefix() {

@@ -1,16 +1,17 @@
 //! The command line, parsed into typed values by clap (derive). Every value parser names
 //! what is wrong with the value; clap adds the flag.
 
+use super::choice::choice;
 use clap::{Args, Parser, Subcommand};
-use gridmap::backend::BackendChoice;
-use gridmap::class::Hull;
-use gridmap::dynamics::{Hold, Step};
-use gridmap::equilibria::{Fraction, parse_fraction};
+use gridmap::kernels::backend::BackendChoice;
+use gridmap::kernels::class::Hull;
+use gridmap::physics::dynamics::{Hold, Step};
+use gridmap::physics::equilibria::{Fraction, parse_fraction};
 use gridmap::field::Outside;
-use gridmap::gpu::interior_nd::NdLayout;
-use gridmap::model::{MAX_MODE, ModeSet, defaults};
-use gridmap::sampling::Positions;
-use gridmap::units::{Length, parse_number, parse_with_units};
+use gridmap::kernels::gpu::interior_nd::NdLayout;
+use gridmap::physics::model::{MAX_MODE, ModeSet, defaults};
+use gridmap::physics::sampling::Positions;
+use gridmap::physics::units::{Length, parse_number, parse_with_units};
 use std::path::PathBuf;
 
 const ABOUT: &str = "Which configurations of particles can multi-modal acoustic actuation steer? \
@@ -28,7 +29,7 @@ pub struct Cli {
     /// Where the kernels run. auto: a GPU adapter when one works and the grid is large enough
     /// to gain from it (software adapters only when named with --adapter), else the CPU path,
     /// with a one-line note saying which and why; gpu: a GPU adapter or an error; cpu: the CPU path.
-    #[arg(long, value_enum, default_value_t = BackendChoice::Auto, global = true)]
+    #[arg(long, value_parser = choice::<BackendChoice>(), default_value_t = BackendChoice::Auto, global = true)]
     pub backend: BackendChoice,
     /// Use the adapter NAME names (any case): a backend (vulkan, metal, dx12, gl), BACKEND:TEXT
     /// (gl:llvmpipe), or part of the adapter's name; see `gridmap adapters`.
@@ -37,7 +38,7 @@ pub struct Cli {
     /// Layout of the n-dimensional GPU kernel (p-particle grids, sweep, wendel). auto: one
     /// invocation per sample for small tests (tableau up to 1024 entries), one workgroup of
     /// 64 lanes per sample for larger ones or where one invocation cannot run them.
-    #[arg(long, value_enum, default_value_t = NdLayout::Auto, global = true)]
+    #[arg(long, value_parser = choice::<NdLayout>(), default_value_t = NdLayout::Auto, global = true)]
     pub nd_layout: NdLayout,
 }
 
@@ -129,7 +130,7 @@ pub struct FieldExportArgs {
     #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(4..=10_000_000))]
     pub samples: Option<u64>,
     /// The file's layout: wide (x, then a column per mode) or long (mode,x,value).
-    #[arg(long, value_enum, default_value_t = gridmap::field::export::Layout::Wide)]
+    #[arg(long, value_parser = choice::<gridmap::field::export::Layout>(), default_value_t = gridmap::field::export::Layout::Wide)]
     pub layout: gridmap::field::export::Layout,
     #[command(flatten)]
     pub physics: PhysicsArgs,
@@ -184,7 +185,7 @@ pub struct GridArgs {
     /// Which points count as controllable. strict: 0 in the interior of co F(x), the paper's
     /// definition; closed: also the boundary, what a Delaunay point-in-hull test reports (the
     /// paper's 58.4 % for N = 5).
-    #[arg(long, value_enum, default_value_t = Hull::Strict)]
+    #[arg(long, value_parser = choice::<Hull>(), default_value_t = Hull::Strict)]
     pub hull: Hull,
     /// Print one JSON object on stdout instead of the human summary.
     #[arg(long)]
@@ -218,7 +219,7 @@ pub struct FieldArgs {
     pub field_radius: Option<LengthArg>,
     /// Grid points or samples outside the field's measured range: refuse (no extrapolation;
     /// the error names the range) or zero (no motion there).
-    #[arg(long, value_enum, default_value_t = Outside::Refuse, requires = "field")]
+    #[arg(long, value_parser = choice::<Outside>(), default_value_t = Outside::Refuse, requires = "field")]
     pub field_outside: Outside,
 }
 
@@ -377,7 +378,7 @@ pub struct SweepArgs {
     /// paper's figure; many fall on the grid's degenerate hyperplanes at large p, see DESIGN.md
     /// section 3); continuous: positions X_i uniform in ]0, H[ (x_i = X_i/H in ]0, 1[) per
     /// coordinate.
-    #[arg(long, value_enum, default_value_t = Positions::Grid)]
+    #[arg(long, value_parser = choice::<Positions>(), default_value_t = Positions::Grid)]
     pub positions: Positions,
     #[command(flatten)]
     pub grid: GridArgs,
@@ -408,7 +409,7 @@ pub struct ControlArgs {
     /// a linear program; where none exists, the single mode with the best angle to the
     /// target) or greedy (the single mode whose exact one-step prediction lands nearest the
     /// target). With --trials, a comma list runs each (lp,greedy).
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "lp")]
+    #[arg(long, value_parser = choice::<gridmap::steer::policy::Policy>(), value_delimiter = ',', default_value = "lp")]
     pub policy: Vec<gridmap::steer::policy::Policy>,
     /// Control step: the controller decides once per step (a tracked frame), s (or ms).
     #[arg(long, value_name = "DURATION", default_value = "0.2s", value_parser = duration_arg)]
@@ -436,7 +437,7 @@ pub struct SteerArgs {
     /// How weights become motion. multiplex: one mode at a time, each --substep, chosen by a
     /// duty-cycle accumulator (what a one-frequency source does); continuous: the weighted
     /// average of the modes' velocities for the whole step (the limit of fast switching).
-    #[arg(long, value_enum, default_value_t = gridmap::steer::simulate::Mixing::Multiplex)]
+    #[arg(long, value_parser = choice::<gridmap::steer::simulate::Mixing>(), default_value_t = gridmap::steer::simulate::Mixing::Multiplex)]
     pub mixing: gridmap::steer::simulate::Mixing,
     /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen).
     #[arg(long, value_name = "DURATION", default_value = "20ms", value_parser = duration_arg)]
@@ -473,12 +474,12 @@ pub struct SteerArgs {
     #[arg(long, value_name = "P|FROM-TO", default_value = "2", value_parser = particle_range, requires = "trials")]
     pub particles: (u32, u32),
     /// With --trials: where the starts lie (as `gridmap sweep --positions`).
-    #[arg(long, value_enum, default_value_t = Positions::Continuous, requires = "trials")]
+    #[arg(long, value_parser = choice::<Positions>(), default_value_t = Positions::Continuous, requires = "trials")]
     pub positions: Positions,
     /// With --trials: where the targets lie. same-side: uniform, then moved to the start's side
     /// of every node common to all modes (for modes 1..N the channel's middle, which no
     /// noise-free trajectory crosses); anywhere: uniform over the channel.
-    #[arg(long, value_enum, default_value_t = gridmap::steer::trials::Targets::SameSide, requires = "trials")]
+    #[arg(long, value_parser = choice::<gridmap::steer::trials::Targets>(), default_value_t = gridmap::steer::trials::Targets::SameSide, requires = "trials")]
     pub targets: gridmap::steer::trials::Targets,
     /// The grid of --positions grid and of the map under the path in the figure.
     #[command(flatten)]
@@ -1089,13 +1090,13 @@ fn robust_k(text: &str) -> Result<f64, String> {
 #[derive(Clone, Debug)]
 pub enum PlanPoint {
     /// `E6(3,2)`.
-    Label(String, gridmap::equilibria::Equilibrium),
+    Label(String, gridmap::physics::equilibria::Equilibrium),
     State(PositionList),
 }
 
 fn plan_point(s: &str) -> Result<PlanPoint, String> {
     if s.trim_start().starts_with(['E', 'e']) {
-        gridmap::plan::parse_label(s).map(|e| PlanPoint::Label(s.trim().to_string(), e))
+        gridmap::analysis::plan::parse_label(s).map(|e| PlanPoint::Label(s.trim().to_string(), e))
     } else {
         position_list(s).map(PlanPoint::State)
     }

@@ -5,12 +5,12 @@
 use super::args::BenchArgs;
 use super::error::AppError;
 use super::say;
-use gridmap::analysis::{Visit, run_map};
-use gridmap::backend::Backend;
-use gridmap::class::Hull;
-use gridmap::grid::Grid;
-use gridmap::model::ModeSet;
-use gridmap::units::Length;
+use gridmap::analysis::map::{Visit, run_map};
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::Hull;
+use gridmap::physics::grid::Grid;
+use gridmap::physics::model::ModeSet;
+use gridmap::physics::units::Length;
 use serde::Serialize;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -113,7 +113,7 @@ fn entries_of<'a>(rows: impl Iterator<Item = (&'a str, f64, f64)>, unit: &'stati
     .collect()
 }
 
-pub fn bench_command(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> Result<(), AppError> {
+pub fn bench_command(args: &BenchArgs, request: &gridmap::kernels::backend::BackendPolicy) -> Result<(), AppError> {
     use super::args::BenchSuite;
     if args.peer && !args.peer_path.is_file() {
         return Err(super::error::usage(
@@ -218,15 +218,15 @@ fn print_summary(entries: &[Entry]) -> Result<(), AppError> {
 /// The CPU path always, and every GPU adapter that opens, one per backend and name (software
 /// ones included: the point is to measure them; only the one --adapter names, if given), unless
 /// --backend cpu. Each is named "gpu BACKEND NAME" by the first word of its name.
-fn bench_backends(request: &gridmap::backend::BackendPolicy) -> Result<Vec<(String, Backend)>, AppError> {
-    use gridmap::backend::{BackendChoice, GpuBackend};
+fn bench_backends(request: &gridmap::kernels::backend::BackendPolicy) -> Result<Vec<(String, Backend)>, AppError> {
+    use gridmap::kernels::backend::{BackendChoice, GpuBackend};
     let mut backends = vec![("cpu".to_string(), Backend::Cpu)];
     if request.choice == BackendChoice::Cpu {
         return Ok(backends);
     }
     let filters: Vec<String> = match &request.adapter {
         Some(a) => vec![a.clone()],
-        None => gridmap::gpu::list_adapters()
+        None => gridmap::kernels::gpu::list_adapters()
             .iter()
             .map(|a| format!("{}:{}", a.backend, a.name))
             .collect(),
@@ -249,7 +249,7 @@ fn bench_backends(request: &gridmap::backend::BackendPolicy) -> Result<Vec<(Stri
         let why = failed
             .first()
             .cloned()
-            .unwrap_or_else(|| gridmap::gpu::GpuError::NoAdapter.to_string());
+            .unwrap_or_else(|| gridmap::kernels::gpu::GpuError::NoAdapter.to_string());
         if request.choice == BackendChoice::Gpu {
             return Err(AppError::Failed(format!("--backend gpu: {why}")));
         }
@@ -258,7 +258,7 @@ fn bench_backends(request: &gridmap::backend::BackendPolicy) -> Result<Vec<(Stri
     Ok(backends)
 }
 
-fn grid_bench(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> Result<Vec<Entry>, AppError> {
+fn grid_bench(args: &BenchArgs, request: &gridmap::kernels::backend::BackendPolicy) -> Result<Vec<Entry>, AppError> {
     let h = Length::from_um(800);
     let paper = Grid::new(Length::from_um(5), h, 2).map_err(super::error::failed)?;
     let large = Grid::new(args.large_spacing, h, 2)
@@ -394,12 +394,12 @@ fn time_grids(
 /// read back: the same verdicts, no fold), beside the ideal rows of `time_grids`; and the time
 /// to read a 10 MB wide field file.
 fn time_fields(backends: &[(String, Backend)], large: &Grid, repeat: u32) -> Result<Vec<Row>, AppError> {
-    use gridmap::analysis::run_map_on;
+    use gridmap::analysis::map::run_map_on;
     use gridmap::field::export::{Export, Layout, Sampling};
     use gridmap::field::read::{ReadOptions, parse_field, read_field};
     use gridmap::field::{Field, Outside};
     let failed = |what: &str, e: &dyn std::fmt::Display| AppError::Failed(format!("benchmark {what} failed: {e}"));
-    let physics = gridmap::model::Physics::with_defaults(1, 20).map_err(|e| failed("field", &e))?;
+    let physics = gridmap::physics::model::Physics::with_defaults(1, 20).map_err(|e| failed("field", &e))?;
     let all = ModeSet::first(20).expect("20 is a valid mode count");
     let options = ReadOptions {
         units: Default::default(),
@@ -559,7 +559,7 @@ struct SweepRow {
     workload: String,
     /// The n-dimensional GPU kernel's layout for this workload (GPU rows).
     #[serde(skip_serializing_if = "Option::is_none")]
-    layout: Option<gridmap::gpu::interior_nd::NdLayout>,
+    layout: Option<gridmap::kernels::gpu::interior_nd::NdLayout>,
     /// Verdicts produced: (sample, p, N) triples.
     tests: u64,
     seconds: f64,
@@ -598,13 +598,13 @@ struct SweepPeer {
 /// rates stay comparable per test, and a note says so.
 fn software_share(
     backend: &Backend,
-    layout: Option<gridmap::gpu::interior_nd::NdLayout>,
+    layout: Option<gridmap::kernels::gpu::interior_nd::NdLayout>,
     samples: u64,
     name: &str,
     what: &str,
 ) -> u64 {
     let software = matches!(backend, Backend::Gpu(g) if g.ctx.software);
-    if software && layout == Some(gridmap::gpu::interior_nd::NdLayout::Workgroup) {
+    if software && layout == Some(gridmap::kernels::gpu::interior_nd::NdLayout::Workgroup) {
         let share = (samples / SOFTWARE_WORKGROUP_SHARE).max(1);
         super::note(&format!(
             "{what} on {name}: workgroup layout on a software adapter, {share} of {samples} samples"
@@ -622,8 +622,8 @@ const SOFTWARE_WORKGROUP_SHARE: u64 = 100;
 fn time_sweeps(
     name: &str,
     backend: &Backend,
-    paper: &gridmap::sweep::SweepSpec,
-    large: &gridmap::sweep::SweepSpec,
+    paper: &gridmap::analysis::sweep::SweepSpec,
+    large: &gridmap::analysis::sweep::SweepSpec,
     repeat: u32,
     rows: &mut Vec<SweepRow>,
 ) -> Result<f64, AppError> {
@@ -637,7 +637,7 @@ fn time_sweeps(
         samples: 10_000,
         ..large.clone()
     };
-    use gridmap::sweep::{Method, SweepSpec, run_sweep, run_wendel};
+    use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel};
     let mut sweep_row = |what: &str, spec: &SweepSpec, method: Method, repeat: u32| -> Result<f64, AppError> {
         if let Err(why) = backend.nd_fits(spec.particles.1, spec.modes.1) {
             super::note(&format!("skipping {what} on {name}: {why}"));
@@ -704,7 +704,7 @@ fn time_sweeps(
         tests: sets,
         seconds: t.as_secs_f64(),
         tests_per_s: sets as f64 / t.as_secs_f64(),
-        controllable: counts.get(gridmap::class::Class::Interior),
+        controllable: counts.get(gridmap::kernels::class::Class::Interior),
     });
     Ok(rate)
 }
@@ -809,9 +809,9 @@ fn run_sweep_peer(args: &BenchArgs, paper_rate: f64) -> Result<SweepPeer, AppErr
     })
 }
 
-fn sweep_bench(args: &BenchArgs, request: &gridmap::backend::BackendPolicy) -> Result<Vec<Entry>, AppError> {
-    use gridmap::sampling::Positions;
-    use gridmap::sweep::SweepSpec;
+fn sweep_bench(args: &BenchArgs, request: &gridmap::kernels::backend::BackendPolicy) -> Result<Vec<Entry>, AppError> {
+    use gridmap::physics::sampling::Positions;
+    use gridmap::analysis::sweep::SweepSpec;
     let grid = Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(super::error::failed)?;
     let paper = SweepSpec {
         particles: (2, 10),
@@ -950,7 +950,7 @@ fn print_sweep_report(report: &SweepReport) -> Result<(), AppError> {
 /// and the LP at a random state toward a random target, as `gridmap controller` answers a
 /// request, without the JSON), and the wall time of a 1,000-trial p = 2 study on every thread.
 fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
-    use gridmap::sampling::{Positions, continuous_point};
+    use gridmap::physics::sampling::{Positions, continuous_point};
     use gridmap::steer::Model;
     use gridmap::steer::policy::{Controller, Policy};
     use gridmap::steer::simulate::{Mixing, Noise, Setup};
@@ -958,7 +958,7 @@ fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
     let failed = |e: &dyn std::fmt::Display| AppError::Failed(format!("steering benchmark failed: {e}"));
     let mut entries = Vec::new();
     for (p, n, decisions) in [(2usize, 10u32, 2000usize), (60, 600, 40)] {
-        let physics = gridmap::model::Physics::with_defaults(p, n as usize).map_err(|e| failed(&e))?;
+        let physics = gridmap::physics::model::Physics::with_defaults(p, n as usize).map_err(|e| failed(&e))?;
         let modes = ModeSet::first(n).map_err(|e| failed(&e))?;
         let mut c = Controller::new(Model::ideal(&physics, &modes), Policy::Lp, 0.2);
         // Independent random states (every LP starts cold), then a tracked path: each state
@@ -966,7 +966,7 @@ fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
         // (the LP starts from the last basis).
         let (mut x, mut t) = (vec![0.0; p], vec![0.0; p]);
         let mut velocities = vec![0.0; p * n as usize];
-        let mut ws = gridmap::cpu::interior_nd_certified::Workspace::new();
+        let mut ws = gridmap::kernels::lp::interior_nd_certified::Workspace::new();
         let (mut cold, mut warm, mut margin) = (Vec::new(), Vec::new(), Vec::new());
         for k in 0..decisions as u64 {
             continuous_point(11, p, k, &mut x);
@@ -981,11 +981,11 @@ fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
             cold.push(start.elapsed());
             c.model.velocities(&xu, &mut velocities);
             let start = Instant::now();
-            std::hint::black_box(gridmap::cpu::interior_nd_certified::classify(
+            std::hint::black_box(gridmap::kernels::lp::interior_nd_certified::classify(
                 &velocities,
                 p,
                 n as usize,
-                gridmap::cpu::interior_nd_certified::MarginMode::Verdict,
+                gridmap::kernels::lp::interior_nd_certified::MarginMode::Verdict,
                 false,
                 &mut ws,
             ));
@@ -1022,7 +1022,7 @@ fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
             });
         }
     }
-    let physics = gridmap::model::Physics::with_defaults(2, 5).map_err(|e| failed(&e))?;
+    let physics = gridmap::physics::model::Physics::with_defaults(2, 5).map_err(|e| failed(&e))?;
     let model = Model::ideal(&physics, &ModeSet::first(5).map_err(|e| failed(&e))?);
     let study = Study {
         setup: Setup {

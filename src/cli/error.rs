@@ -34,3 +34,37 @@ pub fn usage(flag: &str, value: impl std::fmt::Display, why: impl std::fmt::Disp
 pub fn failed(why: impl std::fmt::Display) -> AppError {
     AppError::Failed(why.to_string())
 }
+
+/// A library message in the command line's words: each of the library's names for an option
+/// (`gridmap::wording`) becomes the flag that sets it. Applied once, where errors and notes
+/// are printed.
+pub fn flagged(text: &str) -> String {
+    use gridmap::wording::*;
+    let flags: [(&str, &str); 8] = [
+        (CPU_BACKEND, "--backend cpu"),
+        (GPU_BACKEND, "--backend gpu"),
+        (ADAPTER_FILTER, "--adapter"),
+        (FIELD_UNITS, "--field-units"),
+        (FIELD_OUTSIDE, "--field-outside"),
+        (SWITCHING, "switching edges (--switching)"),
+        (QUICK, "--quick"),
+        (SWEEP_PART, "a part written by `gridmap sweep --shard`"),
+    ];
+    flags.iter().fold(text.to_string(), |t, (words, flag)| t.replace(words, flag))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::flagged;
+
+    #[test]
+    fn every_library_word_becomes_a_flag() {
+        for (name, words) in gridmap::wording::ALL {
+            let text = format!("x {words} y");
+            assert_ne!(flagged(&text), text, "{name} has no flag");
+            assert!(flagged(&text).contains("--"), "{name}");
+        }
+        // Negative control: a message without the library's words is left as it is.
+        assert_eq!(flagged("no adapter opens"), "no adapter opens");
+    }
+}

@@ -8,9 +8,9 @@ use super::{check_files, print_json, say, write_figure, write_file};
 use gridmap::field::dynamics::Zero;
 use gridmap::field::export::{Export, Sampling};
 use gridmap::field::{Field, FieldQuantity, Outside, Tabulated};
-use gridmap::model::defaults;
+use gridmap::physics::model::defaults;
 use gridmap::output::field_png;
-use gridmap::units::Length;
+use gridmap::physics::units::Length;
 use serde::Serialize;
 use std::io::Write;
 

@@ -6,18 +6,18 @@ use super::args::{AuthorityArgs, GraphArgs, HullArgs, PotentialArgs, TrajectoryA
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state};
 use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
-use gridmap::authority::{HullReport, authority_report_on, hull_panels_on, robust_count, uncertainty_map};
-use gridmap::class::Class;
+use gridmap::analysis::authority::{HullReport, authority_report_on, hull_panels_on, robust_count, uncertainty_map};
+use gridmap::kernels::class::Class;
 use gridmap::field::dynamics::{FieldStep, simulate as simulate_on_field};
 use gridmap::field::{Field, particle_scale};
-use gridmap::graph::GraphSpec;
-use gridmap::graph_report::GraphAnalysis;
-use gridmap::grid::Grid;
-use gridmap::model::{ModeSet, Physics};
-use gridmap::output::preflight::OutputPlan;
+use gridmap::analysis::graph::GraphSpec;
+use gridmap::analysis::graph_report::GraphAnalysis;
+use gridmap::physics::grid::Grid;
+use gridmap::physics::model::{ModeSet, Physics};
+use crate::cli::preflight::OutputPlan;
 use gridmap::output::{csv, graph_png, heatmap, hull_png, trajectory_png};
-use gridmap::region::Region;
-use gridmap::trajectory::{Run, Trajectories};
+use gridmap::analysis::region::Region;
+use gridmap::analysis::trajectory::{Run, Trajectories};
 
 fn fmt_state(x: &[f64], h_um: f64) -> String {
     let s: Vec<String> = x.iter().map(|v| format!("{v:.6}")).collect();
@@ -111,7 +111,7 @@ pub fn trajectory_command(args: &TrajectoryArgs) -> Result<(), AppError> {
 }
 
 fn print_run(number: usize, run: &Run, h_um: f64) -> Result<(), AppError> {
-    let start = gridmap::equilibria::Equilibrium(run.from.clone());
+    let start = gridmap::physics::equilibria::Equilibrium(run.from.clone());
     say!("trajectory {number} from {start} {}", fmt_state(&start.as_f64(), h_um));
     for seg in &run.segments {
         let at: Vec<f64> = seg.motions.iter().map(|m| m.start.value).collect();
@@ -409,8 +409,8 @@ fn field_trajectory(
     args: &TrajectoryArgs,
     table: &gridmap::field::Tabulated,
     physics: &Physics,
-    starts: &[Vec<gridmap::equilibria::Fraction>],
-    schedules: &[Vec<gridmap::dynamics::Step>],
+    starts: &[Vec<gridmap::physics::equilibria::Fraction>],
+    schedules: &[Vec<gridmap::physics::dynamics::Step>],
 ) -> Result<(), AppError> {
     let h_um = physics.height.micrometers();
     let not_yet = |flag: &str, given: String| {
@@ -432,10 +432,10 @@ fn field_trajectory(
     let scales: Vec<f64> = (0..physics.particles.len())
         .map(|i| particle_scale(physics, i, table.reference_radius_um))
         .collect();
-    let settle_um = gridmap::dynamics::SETTLE_TOL * h_um;
+    let settle_um = gridmap::physics::dynamics::SETTLE_TOL * h_um;
     let mut runs = Vec::new();
     for (i, x) in starts.iter().enumerate() {
-        let from: Vec<f64> = x.iter().map(|&f| gridmap::equilibria::to_f64(f) * h_um).collect();
+        let from: Vec<f64> = x.iter().map(|&f| gridmap::physics::equilibria::to_f64(f) * h_um).collect();
         let schedule = &schedules[if schedules.len() == 1 { 0 } else { i }];
         let steps =
             simulate_on_field(table, &scales, &from, schedule, settle_um).map_err(|e| field_error(&args.field, e))?;

@@ -4,24 +4,27 @@
 //! exit 2, other failures 1, each as one `error:` line; a closed stdout ends quietly.
 
 pub mod args;
+pub mod choice;
 pub mod bench;
 pub mod error;
 pub mod field;
 pub mod global;
+pub mod interrupt;
 pub mod map;
 pub mod ndmap;
 pub mod options;
 pub mod plan;
+pub mod preflight;
 pub mod reproduce;
 pub mod steer;
 pub mod sweep;
 
 use args::{AdaptersArgs, Cli, Command};
 use error::{AppError, usage};
-use gridmap::backend::{Backend, BackendPolicy};
+use gridmap::kernels::backend::{Backend, BackendPolicy};
 use gridmap::output::atomic::write_atomic;
 use gridmap::output::figure::write_png;
-use gridmap::output::preflight::OutputPlan;
+use crate::cli::preflight::OutputPlan;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
 use std::path::Path;
@@ -51,7 +54,7 @@ pub(crate) fn print_json(value: &impl serde::Serialize) -> Result<(), AppError> 
 
 /// A one-line note on stderr: which backend ran and why, fallbacks.
 pub(crate) fn note(text: &str) {
-    eprintln!("note: {text}");
+    eprintln!("note: {}", error::flagged(text));
 }
 
 /// Parses the command line. The map's options belong to the map command alone: given with a
@@ -115,7 +118,7 @@ pub fn main() -> i32 {
         Ok(()) => 0,
         Err(AppError::Stdout(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => 0,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", error::flagged(&e.to_string()));
             e.code()
         }
     }
@@ -158,7 +161,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
 
 /// Commands without a GPU kernel refuse `--backend gpu` and `--adapter`, which promise one.
 fn cpu_only(policy: &BackendPolicy, command: &str) -> Result<(), AppError> {
-    use gridmap::backend::BackendChoice;
+    use gridmap::kernels::backend::BackendChoice;
     if policy.choice == BackendChoice::Gpu {
         return Err(usage(
             "--backend",
@@ -200,7 +203,7 @@ pub(crate) fn run_job<T, E: std::fmt::Display>(
 }
 
 fn adapters_command(args: &AdaptersArgs) -> Result<(), AppError> {
-    let adapters = gridmap::gpu::list_adapters();
+    let adapters = gridmap::kernels::gpu::list_adapters();
     if args.json {
         return print_json(&adapters);
     }

@@ -5,13 +5,13 @@
 
 use super::args::{ChannelArgs, FieldArgs, PhysicsArgs, Position, PositionList, SpacingArg};
 use super::error::{AppError, usage};
-use gridmap::equilibria::Fraction;
+use gridmap::physics::equilibria::Fraction;
 use gridmap::field::read::{ReadOptions, parse_units, read_field};
 use gridmap::field::{Field, FieldError};
-use gridmap::graph::{GraphError, GraphSpec};
-use gridmap::grid::{Grid, GridError};
-use gridmap::model::{ModeSet, Physics, PhysicsError, Quantity, defaults};
-use gridmap::units::{Length, parse_number};
+use gridmap::analysis::graph::{GraphError, GraphSpec};
+use gridmap::physics::grid::{Grid, GridError};
+use gridmap::physics::model::{ModeSet, Physics, PhysicsError, Quantity, defaults};
+use gridmap::physics::units::{Length, parse_number};
 use std::sync::Arc;
 
 /// The grid of `dims` particles, its errors under `--height` or `--spacing`.

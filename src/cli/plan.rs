@@ -6,13 +6,13 @@ use super::args::{LengthArg, PhysicsArgs, PlanArgs, PlanPoint};
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, graph_spec, state};
 use super::{check_files, print_json, say, write_figure, write_file};
-use gridmap::equilibria::{Equilibrium, Fraction};
-use gridmap::graph::GraphSpec;
-use gridmap::graph_report::GraphAnalysis;
-use gridmap::model::defaults;
+use gridmap::physics::equilibria::{Equilibrium, Fraction};
+use gridmap::analysis::graph::GraphSpec;
+use gridmap::analysis::graph_report::GraphAnalysis;
+use gridmap::physics::model::defaults;
 use gridmap::output::plan_png;
-use gridmap::plan::{Plan, PlanError, Planner, scc};
-use gridmap::units::Length;
+use gridmap::analysis::plan::{Plan, PlanError, Planner, scc};
+use gridmap::physics::units::Length;
 
 /// The exact point of `--from`/`--to`, with `particles` coordinates.
 fn point(flag: &str, given: &PlanPoint, particles: usize, height: Length) -> Result<Vec<Fraction>, AppError> {
@@ -113,7 +113,16 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), AppError> {
         PlanError::Unreachable(_) => failed(e),
     })?;
     p.timing.graph_ms = g.elapsed_ms;
-    p.replay += &physics_flags(&args.physics);
+    p.replay = if p.schedule.is_empty() {
+        "nothing to play: the start is the target".to_string()
+    } else {
+        format!(
+            "gridmap trajectory --from {} --schedule {}{}",
+            p.from.exact.join(","),
+            p.trajectory_schedule,
+            physics_flags(&args.physics)
+        )
+    };
 
     if let Some(path) = &args.csv {
         write_file(path, |w| {

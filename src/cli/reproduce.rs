@@ -6,9 +6,9 @@
 use super::args::ReproduceArgs;
 use super::error::AppError;
 use super::{Progress, check_outputs, say, write_file};
-use gridmap::backend::BackendPolicy;
-use gridmap::output::preflight::OutputPlan;
-use gridmap::reproduce::{FigureRecord, Report, Results, report_markdown};
+use gridmap::kernels::backend::BackendPolicy;
+use crate::cli::preflight::OutputPlan;
+use gridmap::analysis::reproduce::{ABOUT, FigureRecord, Report, Results};
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::Path;
@@ -253,4 +253,48 @@ fn read_results(outputs: &HashMap<StepName, String>) -> Result<Results, AppError
         switching: get(StepName::Switching)?,
         continuous: get(StepName::Continuous)?,
     })
+}
+
+/// REPORT.md: the claims table, the notes, and every figure with the command that made it.
+fn report_markdown(r: &Report) -> String {
+    let mut s = String::new();
+    s.push_str("# gridmap reproduce: the paper's numbers beside gridmap's\n\n");
+    s.push_str(&format!(
+        "gridmap {} on backend {}{}, seed {}, {} samples per (p, N){}; {:.1} s in all. Regenerate with \
+         `gridmap reproduce -o <folder>{}`. \"About X %\" counts as agreeing within {ABOUT} points.\n\n",
+        r.version,
+        r.backend,
+        r.adapter.as_ref().map(|a| format!(" ({a})")).unwrap_or_default(),
+        r.seed,
+        r.samples_per_cell,
+        if r.quick { " (--quick)" } else { "" },
+        r.elapsed_s,
+        if r.quick { " --quick" } else { "" }
+    ));
+    s.push_str("| figure | claim | paper | gridmap strict | gridmap closed | gridmap | agrees |\n|---|---|---|---|---|---|---|\n");
+    let cell = |v: &Option<String>| v.clone().unwrap_or_else(|| "".into());
+    for row in &r.rows {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} |\n",
+            row.figure,
+            row.claim,
+            row.paper,
+            cell(&row.strict),
+            cell(&row.closed),
+            cell(&row.gridmap),
+            if row.agrees { "yes" } else { "**no**" }
+        ));
+    }
+    s.push('\n');
+    for row in r.rows.iter().filter(|row| !row.note.is_empty()) {
+        s.push_str(&format!("- {} ({}): {}\n", row.figure, row.claim, row.note));
+    }
+    s.push_str("\n## Figures\n\n");
+    for fig in &r.figures {
+        s.push_str(&format!(
+            "### {}\n\n![{}]({})\n\n`{}` ({:.2} s)\n\n",
+            fig.figure, fig.figure, fig.file, fig.command, fig.seconds
+        ));
+    }
+    s
 }

@@ -5,19 +5,19 @@ use super::args::{ControlArgs, ControllerArgs, FieldArgs, MergeArgs, OnOff, Stee
 use super::error::{AppError, usage};
 use super::options::{Contrast, field_error, first_modes, grid, state};
 use super::{Progress, check_outputs, print_json, say, write_figure, write_file};
-use gridmap::analysis::{Visit, run_map_on};
-use gridmap::backend::Backend;
-use gridmap::equilibria::to_f64;
+use gridmap::analysis::map::{Visit, run_map_on};
+use gridmap::kernels::backend::Backend;
+use gridmap::physics::equilibria::to_f64;
 use gridmap::field::Field;
-use gridmap::model::{ModeSet, Physics};
-use gridmap::output::preflight::OutputPlan;
+use gridmap::physics::model::{ModeSet, Physics};
+use crate::cli::preflight::OutputPlan;
 use gridmap::output::steer_png::{RunLabels, coordinates_over_time, path_over_map, trials_figure};
-use gridmap::sampling::stream;
+use gridmap::physics::sampling::stream;
 use gridmap::steer::policy::{Controller, Multiplexer, Policy};
 use gridmap::steer::simulate::{Mixing, Noise, Run, Setup, run};
 use gridmap::steer::trials::{Cell, CellReport, Study, correlation, run_cell, stream_tag};
 use gridmap::steer::{Model, diffusion_um2_s};
-use gridmap::sweep::shard_range;
+use gridmap::analysis::sweep::shard_range;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::{BufRead, Write};
@@ -30,9 +30,9 @@ fn models(args: &SteerArgs, p: usize, n: u32) -> Result<(Physics, Model, Model),
     let modes = first_modes("--modes", n)?;
     let mut physics_args = args.control.physics.clone();
     if args.trials.is_some() && physics_args.radii.is_none() {
-        let values = gridmap::sampling::sweep_radii_um(args.seed, p)
+        let values = gridmap::physics::sampling::sweep_radii_um(args.seed, p)
             .iter()
-            .map(|r| gridmap::units::Length::parse(&format!("{r:.9}um")))
+            .map(|r| gridmap::physics::units::Length::parse(&format!("{r:.9}um")))
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| AppError::Failed(format!("sweep radii: {e}")))?;
         physics_args.radii = Some(super::args::LengthList {

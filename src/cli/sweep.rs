@@ -4,15 +4,15 @@ use super::args::{MergeArgs, SweepArgs, WendelArgs};
 use super::error::{AppError, usage};
 use super::options::{field_error, grid};
 use super::{Progress, check_outputs, open_backend, print_json, run_job, say, write_figure, write_file};
-use gridmap::backend::{Backend, BackendPolicy};
+use gridmap::kernels::backend::{Backend, BackendPolicy};
 use gridmap::field::Field;
-use gridmap::model::ModeSet;
+use gridmap::physics::model::ModeSet;
 use gridmap::output::csv;
 use gridmap::output::figure::thousands;
-use gridmap::output::preflight::OutputPlan;
+use crate::cli::preflight::OutputPlan;
 use gridmap::output::sweep_png;
-use gridmap::sampling::Positions;
-use gridmap::sweep::{
+use gridmap::physics::sampling::Positions;
+use gridmap::analysis::sweep::{
     Method, SweepKey, SweepPart, SweepRecord, SweepSpec, WendelReport, merge_parts, run_sweep_on, shard_range,
 };
 use std::io::Write;
@@ -272,7 +272,7 @@ pub fn wendel_command(args: &WendelArgs, policy: &BackendPolicy) -> Result<(), A
     let start = Instant::now();
     let (counts, backend) = run_job(policy, backend, |b| {
         let bar = Progress::new(args.samples, work, "testing");
-        gridmap::sweep::run_wendel_certified(b, p, n, args.samples, args.seed, &|k| bar.tick(k))
+        gridmap::analysis::sweep::run_wendel_certified(b, p, n, args.samples, args.seed, &|k| bar.tick(k))
     })?;
     let s = WendelReport::new(
         (args.particles, args.modes),

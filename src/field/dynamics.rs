@@ -289,10 +289,10 @@ pub fn simulate(
     field: &super::Tabulated,
     scales: &[f64],
     start_um: &[f64],
-    schedule: &[crate::dynamics::Step],
+    schedule: &[crate::physics::dynamics::Step],
     settle_um: f64,
 ) -> Result<Vec<FieldStep>, super::FieldError> {
-    use crate::dynamics::Hold;
+    use crate::physics::dynamics::Hold;
     let mut state = start_um.to_vec();
     let mut t = 0.0;
     let mut out = Vec::with_capacity(schedule.len());

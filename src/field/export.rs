@@ -4,20 +4,20 @@
 //! sines are the exact ones of the grid (`grid::exact_sine_at`), and every number is written
 //! in Rust's shortest form that reads back to the same `f64`.
 
-use crate::grid::exact_sine_at;
-use crate::model::{ModeSet, Physics};
-use crate::units::Length;
+use crate::physics::grid::exact_sine_at;
+use crate::physics::model::{ModeSet, Physics};
+use crate::physics::units::Length;
 use serde::Serialize;
 use std::fmt::Write;
 
-/// The file layouts `field export` writes (both are read by `--field`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Layout {
-    /// `x (um),1 (um/s),2 (um/s),...`: one row per position.
-    Wide,
-    /// `mode,x (um),value (um/s)`: one row per (mode, position).
-    Long,
+crate::choice! {
+    /// The file layouts `field export` writes (both are read by `--field`).
+    #[derive(Serialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Layout ("field file layout") {
+        Wide = "wide": "`x (um),1 (um/s),2 (um/s),...`: one row per position.",
+        Long = "long": "`mode,x (um),value (um/s)`: one row per (mode, position).",
+    }
 }
 
 /// Where the samples lie: `X = k S` for `k = 0, 1, ...` while `X <= H` (the grid's points,

@@ -10,7 +10,7 @@
 //!   of positive length (`Profile::switching_window`), switching to `k` takes it to `q`.
 
 use super::{FieldError, Tabulated};
-use crate::graph::{Sccs, sccs_of};
+use crate::analysis::graph::{Sccs, sccs_of};
 use serde::Serialize;
 
 /// The most vertices built on a field (the ideal graph's bound, `graph::MAX_VERTICES`).
@@ -212,7 +212,7 @@ impl FieldGraph {
         let sccs = self.sccs();
         let (step, switch) = self.edge_counts();
         let modes =
-            crate::model::ModeSet::first(n).unwrap_or_else(|_| crate::model::ModeSet::first(1).expect("1 mode"));
+            crate::physics::model::ModeSet::first(n).unwrap_or_else(|_| crate::physics::model::ModeSet::first(1).expect("1 mode"));
         FieldGraphReport {
             field: t.report(&modes),
             modes: n,

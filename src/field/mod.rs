@@ -25,8 +25,8 @@ pub mod export;
 pub mod graph;
 pub mod read;
 
-use crate::grid::{AxisTable, Grid};
-use crate::model::ModeSet;
+use crate::physics::grid::{AxisTable, Grid};
+use crate::physics::model::ModeSet;
 use serde::Serialize;
 use std::sync::Arc;
 
@@ -39,28 +39,26 @@ pub const SNAP_REL: f64 = 1e-9;
 /// Measured data are never this close to 0 by chance.
 pub const ZERO_REL: f64 = 1e-12;
 
-/// What the file's values are; each is turned into the reference particle's velocity.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum FieldQuantity {
-    /// Velocity of the reference particle.
-    Velocity,
-    /// Radiation force on the reference particle, divided by its Stokes drag `6 pi eta a`.
-    Force,
-    /// Gorkov potential of the reference particle: force `-dU/dX`, then as a force.
-    Potential,
-    /// Displacement of the reference particle per actuation step of a given duration.
-    Displacement,
+crate::choice! {
+    /// What the file's values are; each is turned into the reference particle's velocity.
+    #[derive(Serialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum FieldQuantity ("field quantity") {
+        Velocity = "velocity": "Velocity of the reference particle.",
+        Force = "force": "Radiation force on the reference particle, divided by its Stokes drag `6 pi eta a`.",
+        Potential = "potential": "Gorkov potential of the reference particle: force `-dU/dX`, then as a force.",
+        Displacement = "displacement": "Displacement of the reference particle per actuation step of a given duration.",
+    }
 }
 
-/// What a grid point outside the measured range gets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Outside {
-    /// Refuse the analysis, naming the measured range (no extrapolation).
-    Refuse,
-    /// Velocity 0 there (the particle does not move).
-    Zero,
+crate::choice! {
+    /// What a grid point outside the measured range gets.
+    #[derive(Serialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Outside ("rule outside the measured range") {
+        Refuse = "refuse": "Refuse the analysis, naming the measured range (no extrapolation).",
+        Zero = "zero": "Velocity 0 there (the particle does not move).",
+    }
 }
 
 /// One mode's profile: the reference particle's velocity at increasing positions.
@@ -84,7 +82,8 @@ pub enum FieldError {
     NoSuchMode { asked: u32, available: usize },
     #[error(
         "grid point {x_um} um lies outside the measured range {lo} um..{hi} um of mode '{label}' \
-         (no extrapolation: give a field that covers the grid, or --field-outside zero)"
+         (no extrapolation: give a field that covers the grid, or {outside} zero)",
+        outside = crate::wording::FIELD_OUTSIDE
     )]
     OutsideRange { x_um: f64, lo: f64, hi: f64, label: String },
     #[error("mode '{0}' is zero everywhere: it moves nothing")]
@@ -331,7 +330,7 @@ impl Field {
     /// `cpu::interior_nd`).
     pub fn continuous_vectors(&self, x: &[f64], height_um: f64, n: usize, out: &mut [f64]) -> Result<(), FieldError> {
         let Some(t) = self.tabulated() else {
-            crate::sampling::continuous_vectors(x, n, out);
+            crate::physics::sampling::continuous_vectors(x, n, out);
             return Ok(());
         };
         let dims = x.len();
@@ -377,7 +376,7 @@ impl Field {
 
 /// The velocity scale of particle `i` relative to the reference particle:
 /// `(a_i / a_ref)^2 Phi_i / Phi_1` (radiation force ~ a^3 Phi, Stokes drag ~ a).
-pub fn particle_scale(physics: &crate::model::Physics, i: usize, reference_radius_um: f64) -> f64 {
+pub fn particle_scale(physics: &crate::physics::model::Physics, i: usize, reference_radius_um: f64) -> f64 {
     let p = &physics.particles[i];
     let r = p.radius.micrometers() / reference_radius_um;
     r * r * p.contrast / physics.particles[0].contrast

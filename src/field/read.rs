@@ -12,6 +12,7 @@
 //! The value unit says the quantity: a speed (`um/s`), a force (`pN`), a potential energy
 //! (`J`) or a displacement per step (`um/step`, with `step=DUR`).
 
+use crate::wording::FIELD_UNITS;
 use super::{FieldQuantity, Outside, Profile, Tabulated};
 use std::path::Path;
 
@@ -525,12 +526,12 @@ fn resolve<T: PartialEq + Copy>(
         None => None,
     };
     match (file, given) {
-        (Some(f), Some(g)) if f != g => Err((0, 0, format!("the header's {what} unit and --field-units disagree"))),
+        (Some(f), Some(g)) if f != g => Err((0, 0, format!("the header's {what} unit and {FIELD_UNITS} disagree"))),
         (Some(u), _) | (None, Some(u)) => Ok(u),
         (None, None) => Err((
             0,
             0,
-            format!("no {what} unit in the header: give it with --field-units {hint}"),
+            format!("no {what} unit in the header: give it with {FIELD_UNITS} {hint}"),
         )),
     }
 }
@@ -625,7 +626,7 @@ fn to_velocity(
             let step = options
                 .units
                 .step_s
-                .ok_or("displacements need the step's duration: --field-units step=0.2s")?;
+                .ok_or_else(|| format!("displacements need the step's duration: {FIELD_UNITS} step=0.2s"))?;
             Ok((values.iter().map(|d| d / step).collect(), 1.0 / step))
         }
     }
@@ -746,7 +747,7 @@ mod tests {
         assert!(refused("", u).message.contains("no data"));
         assert!(refused("# only\n", u).message.contains("no data"));
         assert!(refused("0,1\n1,1\n2,1\n", u).message.contains("at least 4"));
-        assert!(refused("0,1\n1,1\n2,1\n3,1\n", "").message.contains("--field-units"));
+        assert!(refused("0,1\n1,1\n2,1\n3,1\n", "").message.contains(FIELD_UNITS));
         assert!(
             refused("x (um),a (um/s),a (um/s)\n0,1,1\n1,1,1\n2,1,1\n3,1,1\n", "")
                 .message

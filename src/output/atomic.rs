@@ -6,13 +6,15 @@
 //! refused.
 //!
 //! The temporary files alive at any moment are kept in a process-wide registry, so that
-//! [`install_interrupt_cleanup`] can remove them when SIGINT or SIGTERM ends the run.
+//! [`remove_live_temps`] can remove them when an interrupt ends the run (the binary calls it
+//! from its signal thread).
 
 use std::fs::{self, File, Metadata, OpenOptions};
 use std::io::{self, BufWriter, Write};
+#[cfg(unix)]
 use std::os::unix::fs::FileTypeExt;
 use std::path::{Path, PathBuf};
-use std::sync::{Mutex, MutexGuard, Once};
+use std::sync::{Mutex, MutexGuard};
 
 /// The temporary name used while `path` is being written.
 pub fn temp_path(path: &Path) -> PathBuf {
@@ -49,7 +51,14 @@ impl TargetKind {
             TargetKind::Regular
         } else if t.is_dir() {
             TargetKind::Directory
-        } else if t.is_fifo() {
+        } else {
+            Self::special(&t)
+        }
+    }
+
+    #[cfg(unix)]
+    fn special(t: &fs::FileType) -> TargetKind {
+        if t.is_fifo() {
             TargetKind::Fifo
         } else if t.is_char_device() {
             TargetKind::CharDevice
@@ -59,6 +68,13 @@ impl TargetKind {
             // The remaining kind after a symlink has been followed.
             TargetKind::Socket
         }
+    }
+
+    /// Elsewhere (Windows) the standard library names no special files: a path that is
+    /// neither a file nor a folder is refused like a socket.
+    #[cfg(not(unix))]
+    fn special(_: &fs::FileType) -> TargetKind {
+        TargetKind::Socket
     }
 
     /// Written to directly, with no temporary file and no rename.
@@ -194,55 +210,16 @@ impl Drop for TempFile {
 }
 
 /// Removes every registered temporary file; what the interrupt handler does before exiting.
-fn remove_live_temps() {
+/// Removes every temporary file alive now and keeps new ones from being renamed into place:
+/// the cleanup a front end runs when an interrupt ends the process (the binary does it from
+/// its signal thread, `cli::interrupt`). The library installs no signal handler itself.
+pub fn remove_live_temps() {
     let live = live_temps();
     for p in live.iter() {
         let _ = fs::remove_file(p);
     }
     // The guard is kept until the process exits: no new temporary is renamed meanwhile.
     std::mem::forget(live);
-}
-
-/// The exit status of a run ended by `signal`: 128 + its number, as shells report it.
-pub fn interrupt_exit_code(signal: nix::sys::signal::Signal) -> i32 {
-    128 + signal as i32
-}
-
-/// Installs, once per process, the handler that removes the live temporary files and exits
-/// 130 on SIGINT, 143 on SIGTERM (129 on SIGHUP). Call it at the start of `main`, before any
-/// other thread exists: it blocks those signals in the calling thread, every thread started
-/// later inherits the mask, and one thread of its own waits for them (`sigwait`), so the
-/// cleanup runs as ordinary code, not in a signal handler. Child processes that
-/// `std::process::Command` starts get the default mask back.
-///
-/// (The `ctrlc` crate is not used: its handler is not told which signal arrived, and the
-/// exit status must say.)
-pub fn install_interrupt_cleanup() {
-    use nix::sys::signal::{SigSet, Signal};
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        let mut set = SigSet::empty();
-        for s in [Signal::SIGINT, Signal::SIGTERM, Signal::SIGHUP] {
-            set.add(s);
-        }
-        if set.thread_block().is_err() {
-            return;
-        }
-        let waiter = std::thread::Builder::new()
-            .name("gridmap-interrupts".into())
-            .spawn(move || {
-                loop {
-                    if let Ok(signal) = set.wait() {
-                        remove_live_temps();
-                        std::process::exit(interrupt_exit_code(signal));
-                    }
-                }
-            });
-        if waiter.is_err() {
-            // No thread to wait: let the signals kill the process as before.
-            let _ = set.thread_unblock();
-        }
-    });
 }
 
 // ---------------------------------------------------------------------------------------
@@ -373,7 +350,7 @@ pub fn check_writable(path: &Path) -> Result<(), String> {
     check_target(path).map(|_| ()).map_err(|e| e.to_string())
 }
 
-#[cfg(test)]
+#[cfg(all(test, unix))]
 mod tests {
     use super::*;
     use nix::sys::stat::Mode;

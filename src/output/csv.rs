@@ -1,10 +1,10 @@
 //! CSV tables: one row per cell (`x1_um,...,xp_um,class`), one row per sweep record, and one
 //! row per time sample of a trajectory.
 
-use crate::class::Class;
-use crate::grid::Grid;
-use crate::sweep::SweepRecord;
-use crate::trajectory::{Trajectories, sample};
+use crate::kernels::class::Class;
+use crate::physics::grid::Grid;
+use crate::analysis::sweep::SweepRecord;
+use crate::analysis::trajectory::{Trajectories, sample};
 use std::io::{self, Write};
 
 /// The positions of one axis as [`write_cells`] writes them (micrometres, exact).
@@ -116,7 +116,7 @@ pub fn write_trajectories(t: &Trajectories, samples: usize, w: &mut impl Write) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::units::Length;
+    use crate::physics::units::Length;
 
     #[test]
     fn the_size_estimate_bounds_the_written_size_closely() {

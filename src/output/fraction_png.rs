@@ -3,8 +3,8 @@
 
 use super::figure::{FONT, ensure_font, plot_error, thousands};
 use super::map_png::{paint_cells, state_axes};
-use crate::class::{ClassCounts, Hull};
-use crate::grid::Grid;
+use crate::kernels::class::{ClassCounts, Hull};
+use crate::physics::grid::Grid;
 use image::RgbImage;
 use plotters::prelude::*;
 use std::io;

@@ -4,7 +4,7 @@
 
 use super::figure::{ensure_font, plot_error};
 use super::plot2d::{PALETTE, chart, legend, rgb};
-use crate::graph::{ControllabilityGraph, Sccs, Witness};
+use crate::analysis::graph::{ControllabilityGraph, Sccs, Witness};
 use image::RgbImage;
 use plotters::prelude::*;
 use std::io;

@@ -2,9 +2,9 @@
 //! (the paper's fig:pattern:k3) and the control authority map (beyond the paper).
 
 use super::plot2d::{Heatmap, heatmap, viridis};
-use crate::authority::AuthoritySummary;
-use crate::grid::Grid;
-use crate::model::Physics;
+use crate::analysis::authority::AuthoritySummary;
+use crate::physics::grid::Grid;
+use crate::physics::model::Physics;
 use image::RgbImage;
 use plotters::prelude::*;
 use std::f64::consts::PI;

@@ -3,12 +3,12 @@
 
 use super::figure::{FONT, ensure_font, plot_error};
 use super::plot2d::{Area, PALETTE, chart, rgb};
-use crate::class::Class;
+use crate::kernels::class::Class;
 use image::RgbImage;
 use plotters::prelude::*;
 use std::io;
 
-pub use crate::authority::HullPanel as Panel;
+pub use crate::analysis::authority::HullPanel as Panel;
 
 /// The most panels one figure holds.
 pub const MAX_PANELS: usize = 16;

@@ -3,8 +3,8 @@
 //! one-pixel-per-cell map for scripts (`--raw`).
 
 use super::figure::{BACKGROUND, BLUE, FONT, GREEN, RED, ensure_font, plot_error, thousands};
-use crate::class::{Class, ClassCounts, Hull};
-use crate::grid::Grid;
+use crate::kernels::class::{Class, ClassCounts, Hull};
+use crate::physics::grid::Grid;
 use image::RgbImage;
 use plotters::prelude::*;
 use std::io;

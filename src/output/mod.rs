@@ -11,7 +11,6 @@ pub mod hull_png;
 pub mod map_png;
 pub mod plan_png;
 pub mod plot2d;
-pub mod preflight;
 pub mod steer_png;
 pub mod sweep_png;
 pub mod trajectory_png;

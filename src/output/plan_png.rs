@@ -4,8 +4,8 @@
 
 use super::figure::{FONT, ensure_font, plot_error};
 use super::plot2d::{PALETTE, chart, legend, rgb};
-use crate::plan::Plan;
-use crate::trajectory::sample;
+use crate::analysis::plan::Plan;
+use crate::analysis::trajectory::sample;
 use image::RgbImage;
 use plotters::prelude::*;
 use std::io;

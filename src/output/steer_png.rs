@@ -5,8 +5,8 @@
 use super::figure::{BLUE, GREEN, RED, ensure_font, plot_error};
 use super::map_png::{cell_colour, paint_cells, state_axes};
 use super::plot2d::{PALETTE, chart, legend, rgb};
-use crate::class::{Class, Hull};
-use crate::grid::Grid;
+use crate::kernels::class::{Class, Hull};
+use crate::physics::grid::Grid;
 use crate::steer::simulate::Run;
 use crate::steer::trials::CellReport;
 use image::RgbImage;

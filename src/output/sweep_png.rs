@@ -2,7 +2,7 @@
 //! against the number of modes, one line per particle count, the 95 % Wilson bounds dashed.
 
 use super::figure::{FONT, ensure_font, plot_error};
-use crate::sweep::SweepRecord;
+use crate::analysis::sweep::SweepRecord;
 use image::RgbImage;
 use plotters::prelude::*;
 use std::io;

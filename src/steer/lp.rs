@@ -18,9 +18,9 @@
 //!
 //! Checked against clarabel's interior-point solution in `tests/steer.rs`.
 
-use crate::cpu::dual_simplex::{DualWorkspace, Outcome, Problem};
-use crate::cpu::interior_nd::{FEASIBILITY_TOL, PIVOT_CAP_FACTOR};
-use crate::cpu::interior_nd_certified::{drive_out_artificials, simplex};
+use crate::kernels::lp::dual_simplex::{DualWorkspace, Outcome, Problem};
+use crate::kernels::cpu::interior_nd::{FEASIBILITY_TOL, PIVOT_CAP_FACTOR};
+use crate::kernels::lp::tableau::{drive_out_artificials, simplex};
 
 /// A mix of modes and the speed it moves the state at along the asked direction.
 #[derive(Clone, Debug, PartialEq)]
@@ -296,10 +296,10 @@ mod tests {
         let (dims, n) = (60usize, 600usize);
         for k in 0..5u64 {
             let (mut x, mut t) = (vec![0.0; dims], vec![0.0; dims]);
-            crate::sampling::continuous_point(1, dims, k, &mut x);
-            crate::sampling::continuous_point(2, dims, k, &mut t);
+            crate::physics::sampling::continuous_point(1, dims, k, &mut x);
+            crate::physics::sampling::continuous_point(2, dims, k, &mut t);
             let mut f = vec![0.0; dims * n];
-            crate::sampling::continuous_vectors(&x, n, &mut f);
+            crate::physics::sampling::continuous_vectors(&x, n, &mut f);
             for u in 0..n {
                 for i in 0..dims {
                     f[u * dims + i] *= (u + 1) as f64 * (1.0 + i as f64 / 60.0);

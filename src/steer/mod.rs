@@ -16,9 +16,9 @@ pub mod policy;
 pub mod simulate;
 pub mod trials;
 
-use crate::dynamics::{Coefficients, position};
+use crate::physics::dynamics::{Coefficients, position};
 use crate::field::{Field, FieldError, Tabulated, particle_scale};
-use crate::model::{ModeSet, Physics};
+use crate::physics::model::{ModeSet, Physics};
 use std::f64::consts::PI;
 use std::sync::Arc;
 

@@ -18,25 +18,17 @@
 
 use super::Model;
 use super::lp::{Workspace as LpWorkspace, fastest_toward};
-use crate::class::Class;
-use crate::cpu::interior_nd_certified::{MarginMode, Workspace as NdWorkspace, classify};
+use crate::kernels::class::Class;
+use crate::kernels::lp::interior_nd_certified::{MarginMode, Workspace as NdWorkspace, classify};
 use serde::{Deserialize, Serialize};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Policy {
-    /// The fastest mix of modes exactly toward the target (a linear program).
-    Lp,
-    /// The single mode whose exact one-step prediction lands nearest the target.
-    Greedy,
-}
-
-impl Policy {
-    pub fn name(self) -> &'static str {
-        match self {
-            Policy::Lp => "lp",
-            Policy::Greedy => "greedy",
-        }
+crate::choice! {
+    /// How the loop picks what to play.
+    #[derive(Serialize, Deserialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Policy ("steering policy") {
+        Lp = "lp": "The fastest mix of modes exactly toward the target (a linear program).",
+        Greedy = "greedy": "The single mode whose exact one-step prediction lands nearest the target.",
     }
 }
 

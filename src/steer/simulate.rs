@@ -21,13 +21,14 @@ use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Mixing {
-    /// One mode per sub-step, by duty-cycle accumulation (hardware).
-    Multiplex,
-    /// The weighted average of the modes' velocities (the limit of fast switching).
-    Continuous,
+crate::choice! {
+    /// How a mix of modes is played within a control step.
+    #[derive(Serialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Mixing ("mixing") {
+        Multiplex = "multiplex": "One mode per sub-step, by duty-cycle accumulation (hardware).",
+        Continuous = "continuous": "The weighted average of the modes' velocities (the limit of fast switching).",
+    }
 }
 
 /// Noise in the loop.

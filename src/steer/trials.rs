@@ -13,11 +13,11 @@
 use super::Model;
 use super::policy::{Controller, Policy};
 use super::simulate::{Ending, Setup, run};
-use crate::class::Class;
-use crate::cpu::interior_nd_certified::{MarginMode, Workspace as NdWorkspace, classify};
-use crate::grid::Grid;
-use crate::sampling::{Positions, continuous_point, grid_point, stream};
-use crate::statistics::{Z_95, wilson_interval};
+use crate::kernels::class::Class;
+use crate::kernels::lp::interior_nd_certified::{MarginMode, Workspace as NdWorkspace, classify};
+use crate::physics::grid::Grid;
+use crate::physics::sampling::{Positions, continuous_point, grid_point, stream};
+use crate::analysis::statistics::{Z_95, wilson_interval};
 use rand::RngExt;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -28,14 +28,14 @@ pub mod stream_tag {
     pub const NOISE: u64 = 102;
 }
 
-/// Where targets are drawn.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum Targets {
-    /// Uniform, then moved to the start's side of every common node of the modes.
-    SameSide,
-    /// Uniform over the channel.
-    Anywhere,
+crate::choice! {
+    /// Where targets are drawn.
+    #[derive(Serialize, Deserialize)]
+    #[serde(rename_all = "kebab-case")]
+    pub enum Targets ("target distribution") {
+        SameSide = "same-side": "Uniform, then moved to the start's side of every common node of the modes.",
+        Anywhere = "anywhere": "Uniform over the channel.",
+    }
 }
 
 /// The start and target of trial `index` (um).
@@ -250,7 +250,7 @@ pub fn correlation(pairs: &[(f64, f64)]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{ModeSet, Physics};
+    use crate::physics::model::{ModeSet, Physics};
 
     #[test]
     fn same_side_targets_stay_on_the_start_side_and_keep_their_place() {

@@ -10,7 +10,7 @@ pub mod orbits;
 macro_rules! on_every_backend {
     ($($body:ident),*) => {
         mod cpu {
-            $(#[test] fn $body() { super::$body(&gridmap::backend::Backend::Cpu); })*
+            $(#[test] fn $body() { super::$body(&gridmap::kernels::backend::Backend::Cpu); })*
         }
         mod gpu {
             $(#[test] fn $body() { crate::common::on_each(&crate::common::gpus_f64(), super::$body); })*
@@ -53,10 +53,10 @@ macro_rules! on_both_gpu_layouts {
     };
 }
 
-use gridmap::backend::Backend;
-use gridmap::grid::Grid;
-use gridmap::model::ModeSet;
-use gridmap::units::Length;
+use gridmap::kernels::backend::Backend;
+use gridmap::physics::grid::Grid;
+use gridmap::physics::model::ModeSet;
+use gridmap::physics::units::Length;
 
 pub fn grid(spacing: &str) -> Grid {
     Grid::new(Length::parse(spacing).unwrap(), Length::parse("800um").unwrap(), 2).unwrap()
@@ -64,11 +64,11 @@ pub fn grid(spacing: &str) -> Grid {
 
 /// The class codes of every cell (`i1 * points + i2`) for modes 1..n.
 pub fn class_map(grid: &Grid, n: u32) -> Vec<u8> {
-    let out = gridmap::analysis::run_map(
+    let out = gridmap::analysis::map::run_map(
         &Backend::Cpu,
         grid,
         &ModeSet::first(n).unwrap(),
-        gridmap::analysis::Visit::Classes,
+        gridmap::analysis::map::Visit::Classes,
         &|_| {},
     )
     .unwrap();
@@ -125,14 +125,14 @@ pub fn gpus() -> Vec<(String, Backend)> {
     GPUS.get_or_init(|| {
         let filters: Vec<String> = match std::env::var("GRIDMAP_GPU_ADAPTERS") {
             Ok(list) if !list.trim().is_empty() => list.split(',').map(|f| f.trim().to_string()).collect(),
-            _ => gridmap::gpu::list_adapters()
+            _ => gridmap::kernels::gpu::list_adapters()
                 .iter()
                 .map(|a| format!("{}:{}", a.backend, a.name))
                 .collect(),
         };
         let mut out: Vec<(String, Backend)> = Vec::new();
         for f in &filters {
-            match gridmap::backend::GpuBackend::open(Some(f), true) {
+            match gridmap::kernels::backend::GpuBackend::open(Some(f), true) {
                 Ok(g) => {
                     let label = format!(
                         "{} {}, {}",
@@ -207,10 +207,10 @@ pub fn gpu_workgroup() -> Option<Backend> {
     GPU.get_or_init(|| {
         let Some(Backend::Gpu(first)) = gpu() else { return None };
         let a = &first.ctx.adapter;
-        let g = gridmap::backend::GpuBackend::open(Some(&format!("{}:{}", a.backend, a.name)), true)
+        let g = gridmap::kernels::backend::GpuBackend::open(Some(&format!("{}:{}", a.backend, a.name)), true)
             .expect("opened once already");
         Some(Backend::Gpu(std::sync::Arc::new(
-            g.with_nd_layout(gridmap::gpu::interior_nd::NdLayout::Workgroup),
+            g.with_nd_layout(gridmap::kernels::gpu::interior_nd::NdLayout::Workgroup),
         )))
     })
     .clone()

@@ -9,7 +9,7 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT};
-use gridmap::class::Class;
+use gridmap::kernels::class::Class;
 use nalgebra::DMatrix;
 
 /// Margins within this band of 0 count as boundary.

@@ -1,0 +1,253 @@
+//! The CPU path's batch over an `interior_nd` binding (`interior_nd`, the same bindings as the
+//! mirror's dispatch), and the threshold search of the sampled sweep it runs per sample: the
+//! smallest mode count N at which a sample's first N vectors hold 0 in their hull, by
+//! bisection or galloping over N, every verdict on the way certified (or the sample counted
+//! uncertain).
+
+use super::interior_nd_certified::*;
+use crate::kernels::class::{Class, Hull};
+use crate::kernels::cpu::interior_nd::{INPUT_GRID, InteriorNdParams};
+use rayon::prelude::*;
+
+/// The result of a threshold search on one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Search {
+    /// The verdict on all `hi` vectors.
+    pub top: Verdict,
+    /// The smallest N whose first N vectors count under the hull (floating-point verdicts).
+    pub first: Option<u32>,
+    /// The mode counts `uncertain.0..uncertain.1` whose verdict no certificate decides (empty
+    /// where both sides of the threshold are decided; by monotonicity a decided verdict at N
+    /// decides every N beyond it on its side).
+    pub uncertain: (u32, u32),
+}
+
+/// Evidence kept across the probes of a search: the smallest controllable N probed and the
+/// largest one not controllable.
+#[derive(Clone, Debug, Default)]
+pub struct SearchScratch {
+    above: Evidence,
+    below: Evidence,
+    walk: Evidence,
+}
+
+/// The smallest N in `lo..=hi` whose first N vectors count under `hull`, by binary search
+/// (the verdict is monotone in N), with the verdicts on either side of it certified when
+/// `check`: where one is uncertain, the search walks on from it until a decided verdict.
+pub fn first_controllable(
+    vectors: &[f64],
+    dims: usize,
+    (lo, hi): (u32, u32),
+    hull: Hull,
+    check: bool,
+    ws: &mut Workspace,
+    keep: &mut SearchScratch,
+) -> Search {
+    let probe = |ws: &mut Workspace, n: u32| classify_unchecked(vectors, dims, n as usize, MarginMode::Verdict, ws);
+    let mut top = probe(ws, hi);
+    // No set of N <= p vectors has 0 in its hull with full rank (dimension bound).
+    let lo = lo.max(dims as u32 + 1);
+    if lo > hi || !hull.counts(top.class) {
+        if check {
+            top.certainty = verify_own(vectors, dims, ws);
+        }
+        let uncertain = if top.certainty == Certainty::Uncertain {
+            (hi, hi + 1)
+        } else {
+            (0, 0)
+        };
+        return Search {
+            top,
+            first: None,
+            uncertain,
+        };
+    }
+    keep.above.clone_from(&ws.evidence);
+    keep.below.set(EvidenceKind::Exact, lo as usize - 1);
+    let (mut a, mut b) = (lo, hi);
+    if ws.gallop {
+        // Galloping up from lo (steps 1, 2, 4, ...) brackets the threshold with probes at
+        // small N, where the LPs are cheap and most thresholds lie; the bisection then runs
+        // inside the bracket.
+        let mut step = 1;
+        while a < b {
+            let probe_n = (a + step - 1).min(b - 1);
+            if hull.counts(probe(ws, probe_n).class) {
+                b = probe_n;
+                keep.above.clone_from(&ws.evidence);
+                break;
+            }
+            a = probe_n + 1;
+            keep.below.clone_from(&ws.evidence);
+            step *= 2;
+        }
+    }
+    while a < b {
+        let mid = a + (b - a) / 2;
+        if hull.counts(probe(ws, mid).class) {
+            b = mid;
+            keep.above.clone_from(&ws.evidence);
+        } else {
+            a = mid + 1;
+            keep.below.clone_from(&ws.evidence);
+        }
+    }
+    let first = b;
+    if !check {
+        return Search {
+            top,
+            first: Some(first),
+            uncertain: (0, 0),
+        };
+    }
+    // The smallest N >= first with a decided verdict, and the largest N < first (the
+    // dimension bound decides N < lo exactly).
+    let mut upper = first;
+    let evidence = &mut keep.walk;
+    evidence.clone_from(&keep.above);
+    let mut decided = recheck(vectors, dims, evidence, ws);
+    while decided == Certainty::Uncertain && upper < hi {
+        upper += 1;
+        probe(ws, upper);
+        evidence.clone_from(&ws.evidence);
+        decided = recheck(vectors, dims, evidence, ws);
+    }
+    if decided == Certainty::Uncertain {
+        upper = hi + 1;
+    }
+    let mut lower = first - 1;
+    evidence.clone_from(&keep.below);
+    while lower >= lo && recheck(vectors, dims, evidence, ws) == Certainty::Uncertain {
+        lower -= 1;
+        if lower >= lo {
+            probe(ws, lower);
+            evidence.clone_from(&ws.evidence);
+        }
+    }
+    // A decided controllable verdict at upper <= hi decides the top one (monotone in N).
+    top.certainty = if upper > hi {
+        Certainty::Uncertain
+    } else if top.class == Class::Boundary {
+        Certainty::Tolerance
+    } else {
+        decided
+    };
+    Search {
+        top,
+        first: Some(first),
+        uncertain: if upper == lower + 1 { (0, 0) } else { (lower + 1, upper) },
+    }
+}
+
+/// [`verify`], unless the classification that recorded `evidence` (on these vectors, within
+/// one search) proved it already.
+fn recheck(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Workspace) -> Certainty {
+    if evidence.proven {
+        Certainty::Certified
+    } else {
+        verify(vectors, dims, evidence, ws)
+    }
+}
+
+/// `codes[2 s]` of a sample whose class (the low byte) is not certified.
+pub const UNCERTAIN_FLAG: u32 = 1 << 8;
+
+/// The dispatch of `cpu::interior_nd::interior_nd` (same bindings) on this path: every
+/// sample of `params` in parallel, each verdict stopped as soon as it is decided, so that the
+/// margin of an `interior` verdict is a lower bound on t*. With `spans` (two u32 per
+/// sample) the verdicts are certified: a sample whose class is uncertain gets
+/// [`UNCERTAIN_FLAG`] in its code, and `spans` the mode counts `[from, to)` no certificate
+/// decides (empty: 0, 0).
+pub fn interior_nd(
+    params: &InteriorNdParams,
+    vectors: &[f64],
+    indices: &[u32],
+    codes: &mut [u32],
+    margins: &mut [f64],
+    spans: Option<&mut [u32]>,
+) {
+    let dims = params.dims as usize;
+    let (stride, n) = (params.stride as usize, params.n_hi as usize);
+    let hull = if params.closed != 0 { Hull::Closed } else { Hull::Strict };
+    let samples = params.samples as usize;
+    let check = spans.is_some();
+    let mut none = Vec::new();
+    let spans = match spans {
+        Some(s) => &mut s[..2 * samples],
+        None => {
+            none.resize(2 * samples, 0u32);
+            &mut none[..]
+        }
+    };
+    codes[..2 * samples]
+        .par_chunks_mut(2)
+        .zip(margins[..samples].par_iter_mut())
+        .zip(spans.par_chunks_mut(2))
+        .enumerate()
+        .for_each_init(
+            || (Workspace::new(), SearchScratch::default(), vec![0.0; n * dims]),
+            |(ws, keep, set), (sample, ((code, margin), span))| {
+                let own: &[f64] = if params.input == INPUT_GRID {
+                    for i in 0..dims {
+                        let k = indices[sample * dims + i] as usize;
+                        for j in 0..n {
+                            set[j * dims + i] = vectors[(k - 1) * stride + j];
+                        }
+                    }
+                    set
+                } else {
+                    &vectors[sample * stride * dims..(sample * stride + n) * dims]
+                };
+                let search = if params.search != 0 {
+                    first_controllable(own, dims, (params.n_lo, params.n_hi), hull, check, ws, keep)
+                } else {
+                    let top = classify(own, dims, n, MarginMode::Verdict, check, ws);
+                    let uncertain = if top.certainty == Certainty::Uncertain {
+                        (n as u32, n as u32 + 1)
+                    } else {
+                        (0, 0)
+                    };
+                    Search {
+                        top,
+                        first: None,
+                        uncertain,
+                    }
+                };
+                let flag = if search.top.certainty == Certainty::Uncertain {
+                    UNCERTAIN_FLAG
+                } else {
+                    0
+                };
+                code[0] = search.top.class as u32 | flag;
+                code[1] = search.first.unwrap_or(0);
+                *margin = search.top.margin;
+                span[0] = search.uncertain.0;
+                span[1] = search.uncertain.1;
+            },
+        );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn galloping_finds_the_bisection_threshold_where_every_verdict_is_certified() {
+        let (dims, hi) = (10, 24u32);
+        let mut v = vec![0.0; hi as usize * dims];
+        let (mut bisect, mut gallop) = (Workspace::new(), Workspace::new());
+        gallop.gallop = true;
+        let (mut kb, mut kg) = (SearchScratch::default(), SearchScratch::default());
+        let mut spread = std::collections::BTreeSet::new();
+        for k in 0..300 {
+            crate::physics::sampling::gaussian_vectors(5, dims, hi as usize, k, &mut v);
+            let a = first_controllable(&v, dims, (2, hi), Hull::Strict, true, &mut bisect, &mut kb);
+            let b = first_controllable(&v, dims, (2, hi), Hull::Strict, true, &mut gallop, &mut kg);
+            assert_eq!((a.first, a.uncertain), (b.first, b.uncertain), "sample {k}");
+            spread.insert(a.first);
+        }
+        // Thresholds spread over many N (and some samples have none), so both searches were
+        // exercised over their whole range.
+        assert!(spread.len() > 8 && spread.contains(&None), "{spread:?}");
+    }
+}
