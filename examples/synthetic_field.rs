@@ -1,5 +1,5 @@
-//! Writes `out/example_field.csv`: a SYNTHETIC "measured" field for README's "Your own device",
-//! in the long layout a particle-tracking lab would produce (mode label as the frequency,
+//! Writes `out/example_field.csv`: a SYNTHETIC "measured" field for docs/fields.md "Your own
+//! device", in the long layout a particle-tracking lab would produce (mode label as the frequency,
 //! position, mean velocity of the reference particle per bin, and its spread).
 //!
 //! The profile is not measured: it is the ideal mode with a 30 % second harmonic out of phase,

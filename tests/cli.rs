@@ -446,8 +446,8 @@ fn listed_backends() -> Vec<String> {
 
 #[test]
 fn adapter_names_a_backend_and_the_json_names_it() {
-    // README: `--adapter gl` takes the GL adapter; the JSON `backend` names the wgpu backend,
-    // and the paper grid's counts come out on each (the GL one in f32).
+    // docs/maps.md and docs/gpu.md: `--adapter gl` takes the GL adapter; the JSON `backend` names
+    // the wgpu backend, and the paper grid's counts come out on each (the GL one in f32).
     let backends = listed_backends();
     if backends.is_empty() {
         use std::io::Write;

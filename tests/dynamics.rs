@@ -94,15 +94,15 @@ fn worst_relative_error(closed: impl Fn(f64, u32, f64, f64) -> f64, seed: u64) -
     worst
 }
 
-/// The closed form and the integration agree to this (relative). README quotes the measured
-/// worst case, 1.4e-12.
+/// The closed form and the integration agree to this (relative). docs/steering.md quotes the
+/// measured worst case, 1.4e-12.
 const AGREE: f64 = 1e-11;
 
 #[test]
 fn closed_form_matches_numerical_integration() {
     let worst = worst_relative_error(position, 1);
     assert!(worst < AGREE, "closed form vs RK45: {worst:e}");
-    // README's figure (one seed, 200 cases): the worst difference is 1.4e-12.
+    // docs/steering.md's figure (one seed, 200 cases): the worst difference is 1.4e-12.
     assert_eq!(format!("{worst:.1e}"), "1.4e-12", "README quotes 1.4e-12");
 }
 

@@ -1,9 +1,9 @@
-//! Fields from data (README "Your own device"): the ideal field exported and read back gives
-//! the ideal maps cell for cell, on every backend; a field that is not a sinusoid agrees with
-//! checks that share nothing with the program (the clarabel + SVD oracle on vectors from the
-//! analytic formula, a bisection on the formula for its equilibria, an RK4 integration for
-//! travel times and a switching window); COMSOL's layout loads with its own units; every
-//! comparison has a negative control.
+//! Fields from data (docs/fields.md "Your own device"): the ideal field exported and read back
+//! gives the ideal maps cell for cell, on every backend; a field that is not a sinusoid agrees
+//! with checks that share nothing with the program (the clarabel + SVD oracle on vectors from the
+//! analytic formula, a bisection on the formula for its equilibria, an RK4 integration for travel
+//! times and a switching window); COMSOL's layout loads with its own units; every comparison has a
+//! negative control.
 
 #[macro_use]
 mod common;

@@ -282,7 +282,7 @@ fn sorted_components(g: &ControllabilityGraph) -> Vec<Vec<usize>> {
 
 #[test]
 fn graph_table_of_the_readme() {
-    // README's table: N, vertices, then (edges, SCCs, largest SCC) for Step 1, with the
+    // docs/steering.md's table: N, vertices, then (edges, SCCs, largest SCC) for Step 1, with the
     // paper's four edges, and with every switching edge. The vertex and Step 1 edge counts are
     // computed independently here (integers); the SCCs against a brute-force closure of the
     // program's edges; the edge counts with switching or paper edges are the program's own
@@ -331,7 +331,7 @@ fn graph_table_of_the_readme() {
 
 #[test]
 fn three_particle_graph_numbers() {
-    // README: three particles, N = 9 (radii 1, 2, 1.5 um): 1,987 vertices; Step 1 13,352
+    // docs/steering.md: three particles, N = 9 (radii 1, 2, 1.5 um): 1,987 vertices; Step 1 13,352
     // edges, 267 SCCs; with switching 83,416 edges and 27 SCCs, the eight open octants of 198
     // vertices each and the pieces of the planes x_i = 1/2.
     assert_eq!(vertices_by_integers(9, 3).len(), 1_987);
@@ -375,8 +375,8 @@ fn g_side(g: &ControllabilityGraph, v: usize, half: gridmap::equilibria::Fractio
 
 #[test]
 fn triangle_claim_by_mode_count_and_scc_counts() {
-    // README: the N = 9 claim (one SCC) fails for N = 8, where the triangle's vertices fall
-    // in 4 SCCs, and holds again for N = 12; the SCC count of the whole graph goes 29, 41,
+    // docs/steering.md: the N = 9 claim (one SCC) fails for N = 8, where the triangle's vertices
+    // fall in 4 SCCs, and holds again for N = 12; the SCC count of the whole graph goes 29, 41,
     // 17, 17 for N = 6, 8, 9, 12 (Step 1), here by the brute-force closure.
     let tri = |n| region_report(&build(n, &[1, 2], false, false), "triangle");
     assert_eq!(tri(8).sccs, 4, "{:?}", tri(8));
@@ -402,7 +402,7 @@ fn the_papers_four_edges_join_the_diagonal_to_one_triangle_only() {
     let lower = region_report(&g, "0<x1<1/2, 0<x2, x2<=x1");
     let upper = region_report(&g, "0<x2<1/2, 0<x1, x1<x2");
     assert!(lower.one_scc && upper.one_scc);
-    // README: {x2 <= x1} holds 38 of them, {x2 > x1} 20.
+    // docs/steering.md: {x2 <= x1} holds 38 of them, {x2 > x1} 20.
     assert_eq!((lower.vertices, upper.vertices), (38, 20));
     assert!(!region_report(&g, "0<x2<1/2, 0<x1, x1<=x2").one_scc);
     // With every switching edge the quarter is one SCC, and G_9 falls into 9 SCCs: the four

@@ -220,8 +220,8 @@ fn simplex_agrees_with_the_lp_oracle_on_random_and_degenerate_instances() {
         ],
         "every kind of instance is generated"
     );
-    // README: "4,700 random, repeated, zero-vector, rank-deficient, boundary-by-construction
-    // and symmetry-hyperplane instances".
+    // docs/many-particles.md: "4,700 random, repeated, zero-vector, rank-deficient,
+    // boundary-by-construction and symmetry-hyperplane instances".
     assert_eq!((cases.len() + 50) / 100, 47, "{} instances", cases.len());
     let bad = disagreements(&cases, |_, _| {});
     assert!(

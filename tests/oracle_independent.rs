@@ -1,8 +1,8 @@
-//! The p-particle numbers of README against checks that share nothing with the program's
-//! kernels: full grids cell by cell (or orbit by orbit, with orbit sizes counted by brute
-//! force) through the clarabel + SVD oracle fed plain f64 sines; the sampled sweep's Wilson
-//! intervals against the full-grid shares; Wendel's theorem with the power to see a bias of
-//! a few points. Every comparison has a negative control.
+//! The p-particle numbers of docs/many-particles.md against checks that share nothing with the
+//! program's kernels: full grids cell by cell (or orbit by orbit, with orbit sizes counted by
+//! brute force) through the clarabel + SVD oracle fed plain f64 sines; the sampled sweep's Wilson
+//! intervals against the full-grid shares; Wendel's theorem with the power to see a bias of a few
+//! points. Every comparison has a negative control.
 
 mod common;
 use common::oracle::{lp_oracle, plain_sine};
@@ -78,7 +78,8 @@ fn full_grid_against_oracle(spacing: &str, dims: usize, n: u32, flip: Option<u64
 
 #[test]
 fn p3_grid_at_20um_cell_by_cell_through_clarabel() {
-    // README: p = 3 at 20 um (39^3 = 59,319 cells), N = 5: 30.83 % strict, 32.69 % closed.
+    // docs/many-particles.md: p = 3 at 20 um (39^3 = 59,319 cells), N = 5: 30.83 % strict, 32.69 %
+    // closed.
     let (bad, counts) = full_grid_against_oracle("20um", 3, 5, None);
     assert_eq!(bad, 0, "{bad} cells differ from the oracle");
     assert_eq!(counts.total(), 59_319);
@@ -112,9 +113,9 @@ fn folded_oracle_counts(g: &Grid, n: u32, cells: &[Vec<u64>], flip: Option<u64>)
 
 #[test]
 fn p4_grid_at_20um_orbit_by_orbit_through_clarabel() {
-    // README: p = 4 at 20 um (39^4 = 2.3 M cells), N = 5: 13.98 % strict. One cell per orbit
-    // of the 384-element symmetry group (8,855 orbits) through the oracle, each weighted by
-    // its orbit's size counted by brute force.
+    // docs/many-particles.md: p = 4 at 20 um (39^4 = 2.3 M cells), N = 5: 13.98 % strict. One cell
+    // per orbit of the 384-element symmetry group (8,855 orbits) through the oracle, each weighted
+    // by its orbit's size counted by brute force.
     let g = grid("20um", 4);
     let reps = canonical_cells(g.points, 4);
     assert_eq!(reps.len(), 8_855);
@@ -130,11 +131,11 @@ fn p4_grid_at_20um_orbit_by_orbit_through_clarabel() {
 
 #[test]
 fn p4_grid_at_5um_folded_share() {
-    // README: p = 4 at 5 um (159^4 = 639 M cells): 20.54 % strict, N = 5. This share is the
-    // program's own folded count (a regression guard: 1.9 M orbits are too many for the
-    // oracle here); the oracle checks the classes of a deterministic subset of the orbit
-    // cells (every 997th), and the fold itself is checked against the full visit and against
-    // brute-force orbit sizes in tests/sweep.rs.
+    // docs/many-particles.md: p = 4 at 5 um (159^4 = 639 M cells): 20.54 % strict, N = 5. This
+    // share is the program's own folded count (a regression guard: 1.9 M orbits are too many for
+    // the oracle here); the oracle checks the classes of a deterministic subset of the orbit cells
+    // (every 997th), and the fold itself is checked against the full visit and against brute-force
+    // orbit sizes in tests/sweep.rs.
     let g = grid("5um", 4);
     let modes = ModeSet::first(5).unwrap();
     let folded = run_full_grid(&Backend::Cpu, &g, &modes, NdVisit::Counts { fold: true }, &|_| {}).unwrap();
@@ -222,9 +223,9 @@ fn sampled_sweep_brackets_the_full_grid_share() {
 
 #[test]
 fn readme_sweep_figures() {
-    // README (`gridmap sweep -o out/sweep.png`, 3,000 grid samples, seed 1): p = 2, N = 3:
-    // 34.2 % (32.6-36.0 %); p = 10, N = 20: 26.7 % (25.1-28.3 %); both methods give 177,327
-    // controllable verdicts in all. These counts are the program's own output (regression
+    // docs/many-particles.md (`gridmap sweep -o out/sweep.png`, 3,000 grid samples, seed 1): p =
+    // 2, N = 3: 34.2 % (32.6-36.0 %); p = 10, N = 20: 26.7 % (25.1-28.3 %); both methods give
+    // 177,327 controllable verdicts in all. These counts are the program's own output (regression
     // guards); the threshold search is held to one LP per test here and the p = 2 value to the
     // full grid above, and the intervals are recomputed from Wilson's formula.
     let s = sweep_spec("5um", (2, 10), 3000);

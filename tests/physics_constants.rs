@@ -2,9 +2,9 @@
 //! `A_i = c_i / H = pi a_i^2 Phi_i E_ac / (2 H^2 eta)`. These tests compute it here, from the
 //! SI values written out (not from the program's defaults), and hold the program to it:
 //! the `coefficient_per_s` of the JSON, the closed-form entry and exit times of a region of
-//! attraction, the settling times of fig:steady_switch, and the control authority (README's
-//! 13.0 / 4.8 / 1.3 / 5.2 um/s), the last against a direct minimum over directions that
-//! shares nothing with the program's convex hull.
+//! attraction, the settling times of fig:steady_switch, and the control authority
+//! (docs/steering.md's 13.0 / 4.8 / 1.3 / 5.2 um/s), the last against a direct minimum over
+//! directions that shares nothing with the program's convex hull.
 
 mod common;
 use common::{grid, gridmap_bin, gridmap_json};
@@ -117,7 +117,7 @@ fn region_of_attraction_entry_and_exit_are_closed_form() {
     let a = default_a();
     let enter = 3f64.ln() / (2.0 * PI * a[1]);
     let exit = 3f64.ln() / (2.0 * PI * a[0]);
-    // README: "inside R3(1,2) from 9.3 s to 37.3 s".
+    // docs/steering.md "Global controllability": "inside R3(1,2) from 9.3 s to 37.3 s".
     assert_eq!(
         (format!("{enter:.1}"), format!("{exit:.1}")),
         ("9.3".into(), "37.3".into())
@@ -163,7 +163,7 @@ fn steady_switch_times_are_closed_form() {
         |u: f64, d0: f64, a: f64| ((PI * (0.5 - u * tol)).tan().ln() - (PI * d0).tan().ln()) / (2.0 * PI * a * u * u);
     let t2 = settle(2.0, 1.0 / 3.0, a[0]).max(settle(2.0, 1.0 / 3.0, a[1]));
     let t3 = settle(3.0, 0.25, a[0]).max(settle(3.0, 0.25, a[1]));
-    // README: "in 97 s" and "in 44 s".
+    // docs/steering.md "Global controllability": "in 97 s" and "in 44 s".
     assert_eq!((format!("{t2:.0}"), format!("{t3:.0}")), ("97".into(), "44".into()));
     let c = Coefficients::new(&default_physics(3), &ModeSet::first(3).unwrap());
     let start = [Coord::exact(frac(1, 6)), Coord::exact(frac(5, 6))];
@@ -224,7 +224,8 @@ fn min_over_directions(v: &[[f64; 2]]) -> f64 {
     if best.is_finite() { best } else { 0.0 }
 }
 
-/// `values[(round((len - 1) q)]` of the sorted positive values: the quantile the README quotes.
+/// `values[(round((len - 1) q)]` of the sorted positive values: the quantile docs/steering.md
+/// quotes.
 fn quantile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
@@ -257,13 +258,14 @@ fn authority_equals_a_direct_minimum_over_directions_on_every_cell() {
         bad.len(),
         &bad[..bad.len().min(5)]
     );
-    // README's figures, from the independent values: positive on 14,696 cells (the strict
-    // count of the map), max 13.0 um/s at (445, 600) um, median 4.8, 10th percentile 1.3.
+    // docs/steering.md's figures (Authority), from the independent values: positive on 14,696
+    // cells (the strict count of the map), max 13.0 um/s at (445, 600) um, median 4.8, 10th
+    // percentile 1.3.
     let mut pos: Vec<f64> = independent.iter().copied().filter(|&r| r > 0.0).collect();
     pos.sort_by(f64::total_cmp);
     assert_eq!(pos.len(), 14_696);
     // The maximum sits on the four mirror images of one cell (Lemma 2: reflecting either
-    // coordinate mirrors the hull); README names the one the program reports, (445, 600).
+    // coordinate mirrors the hull); docs/steering.md names the one the program reports, (445, 600).
     let max = pos[pos.len() - 1];
     let at_max: Vec<[f64; 2]> = (0..p * p)
         .filter(|&i| independent[i] > max * (1.0 - 1e-9))

@@ -1,6 +1,6 @@
-//! README's statements about the command line that no other test asserts: the modes table
-//! (a regression guard over the binary: tests/oracle_lp.rs checks every cell of every N
-//! against the independent oracle, so these counts follow from classes checked there), the
+//! The README's and docs/maps.md's statements about the command line that no other test asserts:
+//! the modes table (a regression guard over the binary: tests/oracle_lp.rs checks every cell of
+//! every N against the independent oracle, so these counts follow from classes checked there), the
 //! CPU fallback when a GPU run fails under `auto`, and the `precision` field of the JSON.
 
 mod common;
@@ -8,7 +8,7 @@ use common::{gridmap_bin, gridmap_json};
 
 #[test]
 fn modes_table_of_the_readme() {
-    // README "Results on the paper's grid": N, strict %, closed %.
+    // README and docs/maps.md "Results on the paper's grid": N, strict %, closed %.
     let table = [
         (3, "33.42", "33.86"),
         (4, "48.54", "48.80"),
@@ -69,10 +69,11 @@ fn adapter() -> Option<serde_json::Value> {
 
 #[test]
 fn a_failed_gpu_run_finishes_on_the_cpu_path_under_auto() {
-    // README: "If a GPU run fails under `auto`, the run finishes on the CPU path and says so."
-    // A run that fails on the GPU for certain: one invocation per sample for 44 vectors in
-    // R^20 passes a software adapter's loop limit (Mesa's 65,535 iterations), which the host
-    // refuses. On a hardware adapter that run works, so there is nothing to provoke.
+    // docs/maps.md "What it computes": "If a GPU run fails under `auto`, the run finishes on the
+    // CPU path and says so." A run that fails on the GPU for certain: one invocation per sample
+    // for 44 vectors in R^20 passes a software adapter's loop limit (Mesa's 65,535 iterations),
+    // which the host refuses. On a hardware adapter that run works, so there is nothing to
+    // provoke.
     let Some(a) = adapter() else { return };
     if !a["device_type"].as_str().unwrap_or("").contains("cpu") {
         use std::io::Write;
@@ -121,8 +122,9 @@ fn a_failed_gpu_run_finishes_on_the_cpu_path_under_auto() {
 
 #[test]
 fn precision_field_names_f64_where_the_adapter_has_it() {
-    // README: the JSON `backend` names the precision: f64 where the adapter has SHADER_F64,
-    // else f32 with a tolerance of 1e-5. The CPU path is f64 with CROSS_REL_TOL.
+    // docs/maps.md "What it computes": the JSON `backend` names the precision: f64 where the
+    // adapter has SHADER_F64, else f32 with a tolerance of 1e-5. The CPU path is f64 with
+    // CROSS_REL_TOL.
     let cpu = gridmap_json(&["--backend", "cpu", "--modes", "5"]);
     assert_eq!(cpu["backend"]["precision"], "f64");
     assert_eq!(cpu["backend"]["cross_rel_tol"], gridmap::cpu::interior2d::CROSS_REL_TOL);
@@ -141,10 +143,10 @@ fn precision_field_names_f64_where_the_adapter_has_it() {
 
 #[test]
 fn continuous_p10_n20_is_near_one_minus_p_over_n() {
-    // README (the reproduce report's continuous row): p = 10, N = 20 with positions uniform
-    // in ]0, 1[, 3,000 samples, seed 1: 48.8 %, near 1 - p/N = 50 %. The share is the
-    // program's own output (a regression guard); its 95 % Wilson interval must contain 1 - p/N
-    // and must not contain the paper's 30 %.
+    // docs/reproduce.md (the reproduce report's continuous row): p = 10, N = 20 with positions
+    // uniform in ]0, 1[, 3,000 samples, seed 1: 48.8 %, near 1 - p/N = 50 %. The share is the
+    // program's own output (a regression guard); its 95 % Wilson interval must contain 1 - p/N and
+    // must not contain the paper's 30 %.
     let v = gridmap_json(&[
         "--backend",
         "cpu",

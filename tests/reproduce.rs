@@ -105,7 +105,7 @@ fn quick_reproduce_writes_every_figure_and_exact_numbers() {
         sampled += 1;
     }
     assert_eq!(sampled, 3, "the p = 2 and p = 10 grid rows and the continuous row");
-    // Four of the eight claims agree (README says so).
+    // Four of the eight claims agree (docs/reproduce.md says so).
     assert_eq!(rows.len(), 8);
     assert_eq!(rows.iter().filter(|r| r["agrees"] == true).count(), 4);
 }

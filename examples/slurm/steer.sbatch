@@ -12,8 +12,8 @@
 #
 # For a real cluster: the partition (remove one '#'), --time (ONE part's wall time: time a
 # small study first; a trial at p = 2 takes about 3 ms on one core, one at p = 60 / N = 600
-# about 15 ms per control step, README "Steering"), --cpus-per-task (RAYON_NUM_THREADS follows
-# it), and --array = 1-SHARDS (change both together).
+# about 15 ms per control step, docs/steering.md "Steering"), --cpus-per-task (RAYON_NUM_THREADS
+# follows it), and --array = 1-SHARDS (change both together).
 #
 #SBATCH --job-name=gridmap-steer
 #SBATCH --array=1-100

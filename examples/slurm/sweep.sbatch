@@ -18,7 +18,7 @@
 # For a real cluster, change in the #SBATCH lines:
 # - the partition: remove one '#' from the --partition line and name yours (`sinfo` lists
 #   them);
-# - --time: the wall time of ONE part; time a small run first (README, "On a cluster");
+# - --time: the wall time of ONE part; time a small run first (docs/cluster.md);
 # - --cpus-per-task: the threads each part uses. gridmap computes on rayon's thread pool,
 #   which by default takes every core the process sees; on a node shared with other jobs
 #   that can be more than SLURM gave this task, so the script sets RAYON_NUM_THREADS to

@@ -191,7 +191,7 @@ pub struct GridArgs {
     pub json: bool,
 }
 
-/// A measured or simulated field instead of the ideal sinusoids (README "Your own device").
+/// A measured or simulated field instead of the ideal sinusoids (docs/fields.md "Your own device").
 #[derive(Args, Debug, Clone)]
 pub struct FieldArgs {
     /// Read the modes' velocity profiles from FILE instead of the ideal sin(2 pi u x): a wide

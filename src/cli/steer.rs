@@ -25,7 +25,7 @@ use std::io::{BufRead, Write};
 /// The physics, the controller's model and the plant's for `p` particles and modes 1..n.
 /// A study without --radii draws them as the sweep does (1 um, 2 um, then uniform in
 /// [1, 2] um from the seed): particles of equal radius keep their order, which would rule out
-/// most random targets (README "Steering").
+/// most random targets (docs/steering.md "Steering").
 fn models(args: &SteerArgs, p: usize, n: u32) -> Result<(Physics, Model, Model), AppError> {
     let modes = first_modes("--modes", n)?;
     let mut physics_args = args.control.physics.clone();

@@ -42,7 +42,7 @@
 //! tolerance's artefact: the vectors as given do span R^p positively) or uncertain (the
 //! ill-conditioned band, p = 60 with N = 61..64 or so). Every other verdict runs the rank test
 //! as the mirror does, first. A verdict from balanced weights is proven, so it is the LP's
-//! class wherever the LP is right (on every workload compared so far: README).
+//! class wherever the LP is right (on every workload compared so far: docs/many-particles.md).
 
 use super::certificate::{
     BalancedScratch, CertScratch, equal_level_direction, interior_from_gram, lu_factor, lu_solve, proves_interior,

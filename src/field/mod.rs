@@ -1,6 +1,6 @@
 //! Mode fields from data: a lab's measured or simulated velocity profiles as the input of every
-//! grid analysis, beside the paper's ideal sinusoids (DESIGN.md section 1; README "Your own
-//! device").
+//! grid analysis, beside the paper's ideal sinusoids (DESIGN.md section 1; docs/fields.md
+//! "Your own device").
 //!
 //! A tabulated field holds, per mode, the velocity `v_u(X)` of a reference particle at sample
 //! positions `X` (um), read from a file (`read`), and interpolates it **linearly** between

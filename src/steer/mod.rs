@@ -1,6 +1,6 @@
 //! Steering: what an experimenter does once the map says a configuration is controllable.
 //! A camera tracks the particles, a controller picks the mode (or the mix of modes) to play for
-//! a short step, the loop repeats (issue 15; README "Steering").
+//! a short step, the loop repeats (issue 15; docs/steering.md "Steering").
 //!
 //! - `Model`: the modes' velocity fields seen by each particle, ideal (`A_i u sin(2 pi u x)`,
 //!   DESIGN.md section 1) or tabulated (`field::Tabulated`), with each mode's exact flow.

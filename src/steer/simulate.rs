@@ -114,7 +114,7 @@ impl Run {
     /// they give the same end state up to rounding, which the flow can stretch: where a mix
     /// holds a particle between two modes that both push it away from their cell borders, the
     /// open-loop replay drifts from the closed-loop path (5e-5 um after 54 s for the paper's
-    /// example; README "Steering"). `played` in order replays bit for bit.
+    /// example; docs/steering.md "Steering"). `played` in order replays bit for bit.
     pub fn schedule(&self) -> Vec<(u32, f64)> {
         let mut out: Vec<(u32, f64)> = Vec::new();
         for &(u, t) in self.steps.iter().flat_map(|s| &s.played) {
