@@ -1,6 +1,6 @@
 // interior2d: the two-particle local-controllability test, one cell per grid point.
 //
-// Mirror of src/cpu/interior2d.rs: the same cone sweep, the same bindings in the same order,
+// Mirror of src/kernels/cpu/interior2d.rs: the same cone sweep, the same bindings in the same order,
 // the same constants. Change both together.
 //
 // Each invocation classifies 4 consecutive cells of one row (x1 index) and writes them as one
@@ -11,7 +11,7 @@
 //
 // The host substitutes the `alias real` line for an f32 build where the adapter has no
 // SHADER_F64, and sets the overrides CROSS_REL_TOL and REDUCE_IN_WORKGROUP for the device
-// (src/gpu/interior2d.rs); the defaults here are those of the double-precision build for
+// (src/kernels/gpu/interior2d.rs); the defaults here are those of the double-precision build for
 // hardware adapters.
 
 alias real = f64;
@@ -25,7 +25,7 @@ override CROSS_REL_TOL: real = 1e-12;
 // grid in 0.7x the time without barriers).
 override REDUCE_IN_WORKGROUP: bool = true;
 
-// WGSL struct Interior2dParams == Rust struct cpu::interior2d::Interior2dParams.
+// WGSL struct Interior2dParams == Rust struct kernels::cpu::interior2d::Interior2dParams.
 struct Interior2dParams {
     points: u32,
     n_modes: u32,

@@ -2,7 +2,7 @@
 // signed margin t* of the LP "maximise t subject to V lambda = 0, sum lambda = 1,
 // lambda_j >= t" (DESIGN.md section 2). One invocation per sample.
 //
-// Mirror: src/cpu/interior_nd.rs (same steps, constants and bindings; change both together).
+// Mirror: src/kernels/cpu/interior_nd.rs (same steps, constants and bindings; change both together).
 // Steps: normalise each vector to unit length; rank by Gaussian elimination with partial
 // pivoting (rank < p: degenerate); N = p independent vectors: outside; else the LP as
 // `min sum mu, sum_j mu_j (v_j - c) = -c, mu >= 0` (c the centroid), t* = (1 - min) / N, by a

@@ -1,8 +1,8 @@
 // interior_nd_common: what both n-dimensional kernels share. The host puts this file in front
-// of shaders/interior_nd.wgsl and shaders/interior_nd_wg.wgsl (src/gpu/interior_nd/mod.rs);
+// of shaders/interior_nd.wgsl and shaders/interior_nd_wg.wgsl (src/kernels/gpu/interior_nd/mod.rs);
 // WGSL module scope is order-independent, so the kernels use it as if written in place.
 //
-// Mirror: src/cpu/interior_nd.rs (the same constants, class codes, uniform block and bindings
+// Mirror: src/kernels/cpu/interior_nd.rs (the same constants, class codes, uniform block and bindings
 // 0..6; change all three together).
 //
 // The host substitutes the `alias real` line for an f32 build where the adapter has no
@@ -28,7 +28,7 @@ const BOUNDARY: u32 = 1u;
 const OUTSIDE: u32 = 2u;
 const DEGENERATE: u32 = 3u;
 
-// WGSL struct InteriorNdParams == Rust struct cpu::interior_nd::InteriorNdParams.
+// WGSL struct InteriorNdParams == Rust struct kernels::cpu::interior_nd::InteriorNdParams.
 struct InteriorNdParams {
     dims: u32,
     stride: u32,

@@ -2,7 +2,7 @@
 // one workgroup per sample: the 64 lanes share each elimination column and each simplex pivot
 // (cooperative pivoting, tableau in storage). Same verdicts, margins and search.
 //
-// Mirror: src/cpu/interior_nd.rs (same steps, constants and bindings 0..6; change both
+// Mirror: src/kernels/cpu/interior_nd.rs (same steps, constants and bindings 0..6; change both
 // together). Every step does the CPU body's arithmetic on the same operands in the same order:
 // row operations are element by element, sums stay sequential in one lane, and the choices
 // (elimination pivot, entering column, leaving row) are reductions whose ties break exactly as

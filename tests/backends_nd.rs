@@ -43,8 +43,8 @@ fn run(
 }
 
 /// Classes and margins of `m` samples from the kernels' CPU mirror
-/// (`cpu::interior_nd::interior_nd`): what the GPU must match bit for bit. The CPU backend
-/// runs `cpu::interior_nd_certified`, whose `interior` margins are lower bounds.
+/// (`kernels::cpu::interior_nd::interior_nd`): what the GPU must match bit for bit. The CPU backend
+/// runs `kernels::lp::interior_nd_certified`, whose `interior` margins are lower bounds.
 fn run_mirror(dims: usize, n: usize, m: usize, input: NdInput, data: &[f64], idx: &[u32]) -> (Vec<u32>, Vec<f64>) {
     let task = NdTask::Classify { n: n as u32 };
     let params = InteriorNdParams::new(dims, n, m, input, task, Hull::Strict);

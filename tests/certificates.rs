@@ -1,4 +1,4 @@
-//! The certified verdicts of the n-dimensional CPU path (`cpu::interior_nd_certified`):
+//! The certified verdicts of the n-dimensional CPU path (`kernels::lp::interior_nd_certified`):
 //! constructed sets whose class is known exactly, near the boundary from both sides, must be
 //! certified and right; the study's ill-conditioned band (p = 60, N = 61..63, continuous
 //! positions) must come out `uncertain` where floating point cannot decide, and be counted so

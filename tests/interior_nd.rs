@@ -1,4 +1,4 @@
-//! The n-dimensional interior test as the CPU runs it (`cpu::interior_nd_certified`, exact
+//! The n-dimensional interior test as the CPU runs it (`kernels::lp::interior_nd_certified`, exact
 //! margins, certificates checked) against independent checks: the clarabel LP + SVD oracle on
 //! thousands of random and degenerate instances, the two-particle kernel on every cell of the
 //! paper grid, and the exact degenerate hyperplanes of the grid. Each comparison has a

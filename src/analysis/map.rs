@@ -31,7 +31,7 @@ pub enum Visit {
     /// Every cell, classes kept (for a picture or a table).
     Classes,
     /// Counts only; on a symmetric grid (`Grid::is_symmetric`) only the fundamental domain
-    /// of its 8-fold symmetry when `fold` is set (exact: see `cpu::interior2d`).
+    /// of its 8-fold symmetry when `fold` is set (exact: see `kernels::cpu::interior2d`).
     Counts { fold: bool },
 }
 

@@ -50,7 +50,7 @@ pub struct SweepCount {
     pub modes: u32,
     pub samples: u64,
     pub controllable: u64,
-    /// Samples whose verdict at this N no certificate decides (`cpu::interior_nd_certified`;
+    /// Samples whose verdict at this N no certificate decides (`kernels::lp::interior_nd_certified`;
     /// they are counted in `controllable` by their floating-point verdict, so the certified
     /// count lies in `controllable - uncertain ..= controllable`). `None` where the backend
     /// does not check certificates (a GPU).

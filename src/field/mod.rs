@@ -327,7 +327,7 @@ impl Field {
 
     /// Normalised mode values at continuous scaled positions `x` (in `]0, 1[`, times the
     /// channel height `height_um`), modes `1..=n`, rows of `x.len()` (the layout of
-    /// `cpu::interior_nd`).
+    /// `kernels::cpu::interior_nd`).
     pub fn continuous_vectors(&self, x: &[f64], height_um: f64, n: usize, out: &mut [f64]) -> Result<(), FieldError> {
         let Some(t) = self.tabulated() else {
             crate::physics::sampling::continuous_vectors(x, n, out);

@@ -1,6 +1,6 @@
 //! Where the kernels run. Everything above this module (analysis, outputs) is written once;
-//! a `Backend` picks the body that executes a dispatch: the CPU bodies in `src/cpu/` or the
-//! WGSL kernels in `shaders/` through `src/gpu/`.
+//! a `Backend` picks the body that executes a dispatch: the CPU bodies in `src/kernels/cpu/` or the
+//! WGSL kernels in `shaders/` through `src/kernels/gpu/`.
 
 use crate::kernels::class::ClassCounts;
 use crate::kernels::cpu::interior_nd::InteriorNdParams;
@@ -74,7 +74,7 @@ impl GpuBackend {
 /// The execution engine of the kernels.
 #[derive(Clone)]
 pub enum Backend {
-    /// The CPU bodies in `src/cpu/`, parallel over grid rows with rayon.
+    /// The CPU bodies in `src/kernels/cpu/`, parallel over grid rows with rayon.
     Cpu,
     /// The WGSL kernels on a GPU adapter.
     Gpu(Arc<GpuBackend>),
@@ -135,11 +135,11 @@ impl Backend {
         }
     }
 
-    /// Runs `interior_nd` on `params.samples` samples (bindings as in `cpu::interior_nd`):
+    /// Runs `interior_nd` on `params.samples` samples (bindings as in `kernels::cpu::interior_nd`):
     /// `codes` gets two u32 per sample, `margins` one value. On the CPU this is the CPU path
-    /// `cpu::interior_nd_certified` (without certificates), whose `interior` margins are lower
+    /// `kernels::lp::interior_nd_certified` (without certificates), whose `interior` margins are lower
     /// bounds on t* (it stops once the class is decided); the GPU kernels' margins are t*,
-    /// as their mirror `cpu::interior_nd::interior_nd` computes it.
+    /// as their mirror `kernels::cpu::interior_nd::interior_nd` computes it.
     pub fn interior_nd(
         &self,
         params: &InteriorNdParams,
@@ -315,7 +315,7 @@ impl Backend {
     }
 
     /// Rows the dispatches of a counts-only run cover: every grid row, or the
-    /// `ceil(ceil(points / 2) / 2)` rows of the folded rectangle (`cpu::interior2d::fold_cell`).
+    /// `ceil(ceil(points / 2) / 2)` rows of the folded rectangle (`kernels::cpu::interior2d::fold_cell`).
     pub fn dispatch_rows(points: usize, fold: bool) -> usize {
         crate::kernels::cpu::interior2d::dispatch_rows(points, fold)
     }

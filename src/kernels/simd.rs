@@ -3,7 +3,7 @@
 //! multiplies and subtractions, which Rust does not fuse into FMAs, so every width gives the
 //! portable build's bits; a test checks it.
 
-/// The pivot of `cpu::interior_nd` (the mirror's, same operations in the same order) on
+/// The pivot of `kernels::cpu::interior_nd` (the mirror's, same operations in the same order) on
 /// (`r`, `c`) over the first `rows_total` rows of `width` of `tab`.
 pub fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     #[cfg(target_arch = "x86_64")]

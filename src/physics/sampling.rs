@@ -62,7 +62,7 @@ pub fn continuous_point(seed: u64, dims: usize, index: u64, x: &mut [f64]) {
 }
 
 /// Mode vectors `g_u(x)` for modes `1..=n` at grid point `k`, rows of `dims` (the layout of
-/// `cpu::interior_nd`), evaluated exactly through the residues `u k s mod M`.
+/// `kernels::cpu::interior_nd`), evaluated exactly through the residues `u k s mod M`.
 pub fn grid_vectors(grid: &Grid, k: &[u64], n: usize, out: &mut [f64]) {
     let dims = k.len();
     for u in 1..=n {

@@ -10,10 +10,10 @@
 //!
 //! With `c = w / s` it is the standard form `minimise sum c subject to F c = d, c >= 0`, so
 //! `s = 1 / sum c` and `w = c s`: the shape of the n-dimensional test's LP, solved by the same
-//! revised dual simplex (`cpu::dual_simplex`) on the columns `f_u / S` with `S` the largest
+//! revised dual simplex (`kernels::lp::dual_simplex`) on the columns `f_u / S` with `S` the largest
 //! |f_u|. Infeasible (a Farkas ray): `d` is not in the cone of the `f_u`, no mix moves the
 //! state along `d` (`None`). Where the dual simplex gives up (never seen) the dense two-phase
-//! tableau of `cpu::interior_nd_certified` solves it (Dantzig's rule, Bland's after a
+//! tableau of `kernels::lp::interior_nd_certified` solves it (Dantzig's rule, Bland's after a
 //! degenerate run, the artificials of phase 1 driven out).
 //!
 //! Checked against clarabel's interior-point solution in `tests/steer.rs`.

@@ -122,7 +122,7 @@ impl Model {
     }
 
     /// Every mode's velocity at the state `x_um`: `out[j * p + i]` for particle `i` under the
-    /// `j`-th mode (the layout of `cpu::interior_nd`).
+    /// `j`-th mode (the layout of `kernels::cpu::interior_nd`).
     pub fn velocities(&self, x_um: &[f64], out: &mut [f64]) {
         let p = x_um.len();
         for j in 0..self.modes.len() {

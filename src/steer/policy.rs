@@ -60,7 +60,7 @@ pub struct Decision {
     /// or, where `margin_is_bound`, a bound on it toward zero: a lower bound for a locally
     /// controllable state, an upper bound (t* at most this, below zero) for one that is not
     /// (the test stops once the verdict is certain,
-    /// `cpu::interior_nd_certified::MarginMode::Verdict`).
+    /// `kernels::lp::interior_nd_certified::MarginMode::Verdict`).
     pub margin: f64,
     pub margin_is_bound: bool,
     /// Whether the seen state is locally controllable (`interior`).

@@ -444,7 +444,7 @@ fn max_margin(dims: usize, n: usize, ws: &mut Workspace) -> f64 {
 
 /// The initial tableau of the LP for the unit vectors `unit` (module docs, step 3): the
 /// constraint rows with their artificials basic, the phase-2 and the phase-1 objective rows.
-/// Also the CPU path's (`cpu::interior_nd_certified`) first step.
+/// Also the CPU path's (`kernels::lp::interior_nd_certified`) first step.
 pub(crate) fn setup_tableau(unit: &[f64], dims: usize, n: usize, tab: &mut [f64], basis: &mut [usize]) {
     let width = n + dims + 1;
     let rhs = width - 1;

@@ -1,4 +1,4 @@
-//! Host side of `shaders/interior2d.wgsl` (mirror: `src/cpu/interior2d.rs`): uploads the axis
+//! Host side of `shaders/interior2d.wgsl` (mirror: `src/kernels/cpu/interior2d.rs`): uploads the axis
 //! table, dispatches the grid in chunks that respect the adapter's limits, reduces the counts
 //! on the device and reads the per-cell classes back only when asked.
 
@@ -62,7 +62,7 @@ pub fn chunking(caps: &DeviceCaps, points: usize, how: Dispatch, keep_classes: b
     let max_groups = caps.max_compute_workgroups_per_dimension;
     let rows_total = dispatch_rows(points, fold) as u64;
     let words = points.div_ceil(4) as u64;
-    // Folded rows hold ceil(points / 2) + 1 cells (cpu::interior2d::fold_cell).
+    // Folded rows hold ceil(points / 2) + 1 cells (kernels::cpu::interior2d::fold_cell).
     let dispatch_words = if fold {
         (points.div_ceil(2) + 1).div_ceil(4) as u64
     } else {

@@ -166,7 +166,7 @@ impl BalancedScratch {
     }
 }
 
-/// Whether weights `lambda_j > 0` on the unit vectors (`cpu::projection`'s balanced weights)
+/// Whether weights `lambda_j > 0` on the unit vectors (`kernels::lp::projection`'s balanced weights)
 /// prove 0 interior to co {v_j}, without a basis: the unit vectors and their Gram matrix are
 /// computed here, then `interior_from_gram`.
 pub fn proves_interior_balanced(

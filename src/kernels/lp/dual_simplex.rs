@@ -1,7 +1,7 @@
 //! A revised dual simplex for `minimise sum x subject to A x = b, x >= 0` (every cost 1), the
-//! shape of both the n-dimensional test's LP (`cpu::interior_nd_certified`) and the steering
+//! shape of both the n-dimensional test's LP (`kernels::lp::interior_nd_certified`) and the steering
 //! policy's (`steer::lp`). CPU only: the WGSL kernels keep the dense two-phase tableau of
-//! `cpu::interior_nd` (their mirror).
+//! `kernels::cpu::interior_nd` (their mirror).
 //!
 //! Why a dual simplex. Give each row an artificial fixed at zero (bounds `[0, 0]`). The basis
 //! of the artificials is then dual feasible (every structural reduced cost is its cost, 1)
@@ -22,7 +22,7 @@
 //! row or an early stop is re-checked on fresh factors (primal values `B^-1 b`, duals
 //! `1_B B^-1`, every reduced cost recomputed from `A`) and the iterations go on if it does
 //! not hold there. What the callers build on the result is then checked again with rigorous
-//! bounds (`cpu::certificate`).
+//! bounds (`kernels::lp::certificate`).
 //!
 //! Results:
 //! - [`Outcome::Optimal`]: primal and dual feasible within the tolerances; the objective is

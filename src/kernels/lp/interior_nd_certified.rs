@@ -1,4 +1,4 @@
-//! The n-dimensional test as the CPU runs it: the LP of `cpu::interior_nd` (the WGSL
+//! The n-dimensional test as the CPU runs it: the LP of `kernels::cpu::interior_nd` (the WGSL
 //! kernels' mirror, which stays line for line what the kernels do), with less work and with
 //! certified verdicts.
 //!
@@ -11,7 +11,7 @@
 //! 2. **Rank from the basis.** A phase-1 basis free of artificials is p independent columns,
 //!    so the rank elimination runs only where an artificial stays basic or phase 1 finds the
 //!    LP infeasible (there it tells `degenerate` from `outside`).
-//! 3. **Certificates** (`cpu::certificate`). An `interior` verdict is proven by weights
+//! 3. **Certificates** (`kernels::lp::certificate`). An `interior` verdict is proven by weights
 //!    `w > 0` with `V w = 0` on p independent vectors, an `outside` verdict by a direction y
 //!    with `y . v_j < 0` for all j (from the LP's duals), both checked with rigorous
 //!    floating-point bounds on the input vectors. A verdict whose certificate does not verify
@@ -19,14 +19,14 @@
 //!    count it apart. `boundary` (|t*| within the band) and `degenerate` (rank below p by the
 //!    elimination's tolerance) are tolerance verdicts by definition ([`Certainty::Tolerance`]).
 //!
-//! 4. **The revised dual simplex** (`cpu::dual_simplex`) for p >= [`DUAL_MIN_DIMS`]: one
+//! 4. **The revised dual simplex** (`kernels::lp::dual_simplex`) for p >= [`DUAL_MIN_DIMS`]: one
 //!    phase from the artificial basis, dual steepest edge, the constraint matrix read-only, the
 //!    result re-checked on fresh factors; it reaches interior verdicts at the optimum (exact
 //!    margin) and stops outside verdicts early (the margin an upper bound). Its verdict stands
 //!    only where its certificate verifies; elsewhere (it gave up, or could not prove its
 //!    verdict: the ill-conditioned band) the dense tableau solves the LP, so that every
 //!    unproven verdict is the dense path's.
-//! 5. **Balanced weights first** (`cpu::projection`), in `MarginMode::Verdict` where
+//! 5. **Balanced weights first** (`kernels::lp::projection`), in `MarginMode::Verdict` where
 //!    [`tries_balance`] says: the least-squares weights nearest uniform, kept only where the
 //!    basis-free certificate (`certificate::interior_from_gram`, which also proves rank p)
 //!    verifies; then the verdict is `interior` with the smallest weight as its margin (a lower
@@ -143,7 +143,7 @@ pub(super) enum EvidenceKind {
     Square,
     /// An `interior` vertex with an artificial still basic: no basis to prove it on.
     Unprovable,
-    /// `interior` with balanced weights (`cpu::projection`): `values` holds all N of them, on
+    /// `interior` with balanced weights (`kernels::lp::projection`): `values` holds all N of them, on
     /// the unit vectors (`certificate::proves_interior_balanced`).
     Weights,
 }
@@ -374,7 +374,7 @@ fn to_input_scale(vectors: &[f64], dims: usize, w: &mut [f64]) {
 }
 
 /// Whether a verdict-mode classification of `n` vectors in `dims` dimensions tries balanced
-/// weights (`cpu::projection`) before the LP: from p = 40 at N >= 1.1 p, from p = 16 at
+/// weights (`kernels::lp::projection`) before the LP: from p = 40 at N >= 1.1 p, from p = 16 at
 /// N >= 3 p. Measured per test on one thread (continuous samples; Gaussian sets in brackets),
 /// LP alone : balanced first: p = 60 / N = 600 1.29 : 0.42 ms; N = 120 0.47 : 0.21; N = 100
 /// 0.46 : 0.28; N = 85 0.40 : 0.42; N = 70 0.31 : 0.31; p = 40 / N = 80 0.31 : 0.16; p = 16 /
@@ -400,7 +400,7 @@ pub enum Algorithm {
 }
 
 /// From this many dimensions on, the LP runs on the revised dual simplex
-/// (`cpu::dual_simplex`); below, on the dense two-phase tableau, which is the kernels' own
+/// (`kernels::lp::dual_simplex`); below, on the dense two-phase tableau, which is the kernels' own
 /// algorithm and was as fast or faster there. Measured on 300 continuous samples, one thread,
 /// dense : dual time per test: p = 10 / N = 20 1 : 1.13, p = 30 / N = 64 1 : 1.6, p = 40 /
 /// N = 80 1.9 : 1, p = 40 / N = 400 1 : 1, p = 60 / N = 600 1.2 : 1.

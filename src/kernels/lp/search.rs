@@ -152,7 +152,7 @@ fn recheck(vectors: &[f64], dims: usize, evidence: &Evidence, ws: &mut Workspace
 /// `codes[2 s]` of a sample whose class (the low byte) is not certified.
 pub const UNCERTAIN_FLAG: u32 = 1 << 8;
 
-/// The dispatch of `cpu::interior_nd::interior_nd` (same bindings) on this path: every
+/// The dispatch of `kernels::cpu::interior_nd::interior_nd` (same bindings) on this path: every
 /// sample of `params` in parallel, each verdict stopped as soon as it is decided, so that the
 /// margin of an `interior` verdict is a lower bound on t*. With `spans` (two u32 per
 /// sample) the verdicts are certified: a sample whose class is uncertain gets

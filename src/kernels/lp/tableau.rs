@@ -38,8 +38,8 @@ pub(crate) fn drive_out_artificials(
     }
 }
 
-/// The mirror's simplex (`cpu::interior_nd`, same rules, same bits) with its row updates in
-/// the CPU's widest vector unit (`cpu::simd`): minimises the objective in row `obj` over the
+/// The mirror's simplex (`kernels::cpu::interior_nd`, same rules, same bits) with its row updates in
+/// the CPU's widest vector unit (`kernels::simd`): minimises the objective in row `obj` over the
 /// first `cols` columns; returns the pivots taken and whether the cap stopped it.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn simplex(
@@ -191,7 +191,7 @@ fn leaving_row(tab: &[f64], basis: &[usize], rows: usize, width: usize, col: usi
 const WIDE_ROW: usize = 64;
 
 /// The mirror's Gauss-Jordan pivot on (`r`, `c`) over all `rows_total` rows, on the mu columns
-/// and the right-hand side only (`cpu::simd::pivot_narrow`: the tableau is laid out as
+/// and the right-hand side only (`kernels::simd::pivot_narrow`: the tableau is laid out as
 /// `setup_tableau` does, `n` mu columns, then `rows_total - 2` artificials, then the right-hand
 /// side). Nothing reads the artificials' columns after the start (the outside verdicts' duals
 /// come from `tableau_duals`), so they are left out of date; every other entry has the

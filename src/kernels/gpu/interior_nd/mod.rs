@@ -1,4 +1,4 @@
-//! Host side of the n-dimensional kernels (mirror of both: `src/cpu/interior_nd.rs`), in two
+//! Host side of the n-dimensional kernels (mirror of both: `src/kernels/cpu/interior_nd.rs`), in two
 //! layouts by size, one file each:
 //! - `invocation`: `shaders/interior_nd.wgsl`, one invocation per sample, each with its own
 //!   scratch (tableau) in a storage buffer; for small p and N.
