@@ -62,30 +62,7 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), AppError> {
     let height = args.physics.channel.height.value;
     let from = point("--from", &args.from, n, height)?;
     let to = Equilibrium(point("--to", &args.to, n, height)?);
-    // A point of E^N is in E_k for its smallest k, so this is the graph's vertex test.
-    if to.first_mode().is_none_or(|(k, _)| k > args.modes) {
-        let hint = match to.first_mode() {
-            Some((k, _)) => format!(
-                "{} is a stable equilibrium of mode {k}: use --modes {k} or more",
-                to.label()
-            ),
-            None => "not a stable equilibrium of any mode (each coordinate (2i-1)/(2k) for one k)".to_string(),
-        };
-        return Err(usage(
-            "--to",
-            to.to_string(),
-            format!("is not a vertex of G_{}: {hint}", args.modes),
-        ));
-    }
-    if let Some(k) = args.first_mode
-        && k > args.modes
-    {
-        return Err(usage(
-            "--first-mode",
-            k,
-            format!("is not one of the modes 1..{} (--modes)", args.modes),
-        ));
-    }
+    check_target(args, &to)?;
     let physics = args.physics.physics(n, args.modes as usize, Contrast::Positive)?;
     if let Some(path) = &args.output
         && n != 2
@@ -125,24 +102,7 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), AppError> {
     };
 
     if let Some(path) = &args.csv {
-        write_file(path, |w| {
-            use std::io::Write;
-            writeln!(w, "step,mode,duration_s,t_start_s,t_end_s,from,to")?;
-            for (i, s) in p.schedule.iter().enumerate() {
-                writeln!(
-                    w,
-                    "{},{},{},{},{},{},{}",
-                    i + 1,
-                    s.mode,
-                    s.duration_s,
-                    s.t_start_s,
-                    s.t_end_s,
-                    s.from,
-                    s.to
-                )?;
-            }
-            Ok(())
-        })?;
+        write_schedule_csv(path, &p)?;
     }
     if let Some(path) = &args.output {
         write_figure(path, plan_png::figure(&p))?;
@@ -155,22 +115,7 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), AppError> {
             say!("wrote {}", path.display());
         }
     }
-    let v = &p.verified;
-    if !(v.reached && v.switches_inside) {
-        return Err(failed(format!(
-            "the simulated schedule ends {:.3e} from {} (largest coordinate error {:.3e}, more than twice the tolerance {:e}){}",
-            v.error,
-            p.to.label,
-            v.max_coordinate_error,
-            p.tolerance,
-            if v.switches_inside {
-                ""
-            } else {
-                "; a switch happened outside the region it aimed for"
-            }
-        )));
-    }
-    Ok(())
+    verified(&p)
 }
 
 fn um(x: &[f64]) -> String {
@@ -258,5 +203,76 @@ fn print_plan(p: &Plan, g: &GraphAnalysis) -> Result<(), AppError> {
         p.timing.search_ms,
         p.timing.verify_ms
     );
+    Ok(())
+}
+
+/// `--to` must be a vertex of G_N, and `--first-mode` one of the modes.
+fn check_target(args: &PlanArgs, to: &Equilibrium) -> Result<(), AppError> {
+    // A point of E^N is in E_k for its smallest k, so this is the graph's vertex test.
+    if to.first_mode().is_none_or(|(k, _)| k > args.modes) {
+        let hint = match to.first_mode() {
+            Some((k, _)) => format!(
+                "{} is a stable equilibrium of mode {k}: use --modes {k} or more",
+                to.label()
+            ),
+            None => "not a stable equilibrium of any mode (each coordinate (2i-1)/(2k) for one k)".to_string(),
+        };
+        return Err(usage(
+            "--to",
+            to.to_string(),
+            format!("is not a vertex of G_{}: {hint}", args.modes),
+        ));
+    }
+    if let Some(k) = args.first_mode
+        && k > args.modes
+    {
+        return Err(usage(
+            "--first-mode",
+            k,
+            format!("is not one of the modes 1..{} (--modes)", args.modes),
+        ));
+    }
+    Ok(())
+}
+
+/// `--csv`: one row per mode played.
+fn write_schedule_csv(path: &std::path::Path, p: &gridmap::analysis::plan::Plan) -> Result<(), AppError> {
+    write_file(path, |w| {
+        use std::io::Write;
+        writeln!(w, "step,mode,duration_s,t_start_s,t_end_s,from,to")?;
+        for (i, s) in p.schedule.iter().enumerate() {
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{}",
+                i + 1,
+                s.mode,
+                s.duration_s,
+                s.t_start_s,
+                s.t_end_s,
+                s.from,
+                s.to
+            )?;
+        }
+        Ok(())
+    })
+}
+
+/// The simulated schedule must end at the target, every switch inside the region it aimed for.
+fn verified(p: &gridmap::analysis::plan::Plan) -> Result<(), AppError> {
+    let v = &p.verified;
+    if !(v.reached && v.switches_inside) {
+        return Err(failed(format!(
+            "the simulated schedule ends {:.3e} from {} (largest coordinate error {:.3e}, more than twice the tolerance {:e}){}",
+            v.error,
+            p.to.label,
+            v.max_coordinate_error,
+            p.tolerance,
+            if v.switches_inside {
+                ""
+            } else {
+                "; a switch happened outside the region it aimed for"
+            }
+        )));
+    }
     Ok(())
 }
