@@ -4,7 +4,7 @@
 
 use super::args::{AuthorityArgs, GraphArgs, HullArgs, PotentialArgs, TrajectoryArgs};
 use super::error::{AppError, failed, usage};
-use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state};
+use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state, two_particle_picture};
 use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
 use gridmap::analysis::authority::{HullReport, authority_report_on, hull_panels_on, robust_count, uncertainty_map};
 use gridmap::kernels::class::Class;
@@ -64,16 +64,7 @@ pub fn trajectory_command(args: &TrajectoryArgs) -> Result<(), AppError> {
     let physics = args
         .physics
         .physics(n, max_mode.max(through) as usize, Contrast::Positive)?;
-    if args.output.is_some() && n != 2 {
-        return Err(usage(
-            "--output",
-            args.output
-                .as_ref()
-                .map(|p| p.display().to_string())
-                .unwrap_or_default(),
-            format!("the picture is of the (x1, x2) plane: it needs two particles, got {n}"),
-        ));
-    }
+    two_particle_picture(args.output.as_deref(), n, "(x1, x2) plane", false)?;
     // A CSV row holds at most about 40 bytes of indices and time and 34 per coordinate.
     let rows = starts.len() as u64 * schedules.iter().map(|s| s.len() as u64).max().unwrap_or(1) * args.samples as u64;
     let mut plan = OutputPlan::new();
@@ -161,15 +152,7 @@ pub fn graph_command(args: &GraphArgs) -> Result<(), AppError> {
         .map(|r| Region::parse(r, n).map_err(|why| usage("--region", format!("'{r}'"), why)))
         .collect::<Result<Vec<_>, _>>()?;
     let physics = args.physics.physics(n, args.modes as usize, Contrast::Positive)?;
-    if let Some(path) = &args.output
-        && n != 2
-    {
-        return Err(usage(
-            "--output",
-            path.display(),
-            format!("the picture is of the unit square: it needs two particles, got {n} (use --json)"),
-        ));
-    }
+    two_particle_picture(args.output.as_deref(), n, "unit square", true)?;
     check_files(&[("--output", args.output.as_deref())])?;
     let field = args.field.field(Some(&physics))?;
     if let Some(table) = field.tabulated() {

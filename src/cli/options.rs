@@ -219,3 +219,18 @@ pub fn field_error(args: &FieldArgs, e: FieldError) -> AppError {
         _ => usage("--field", name, e),
     }
 }
+
+/// `-o` draws the (X1, X2) plane (or the unit square): a picture of two particles only.
+pub fn two_particle_picture(output: Option<&std::path::Path>, n: usize, plane: &str, json: bool) -> Result<(), AppError> {
+    match output {
+        Some(path) if n != 2 => Err(usage(
+            "--output",
+            path.display(),
+            format!(
+                "the picture is of the {plane}: it needs two particles, got {n}{}",
+                if json { " (use --json)" } else { "" }
+            ),
+        )),
+        _ => Ok(()),
+    }
+}

@@ -4,7 +4,7 @@
 
 use super::args::{LengthArg, PhysicsArgs, PlanArgs, PlanPoint};
 use super::error::{AppError, failed, usage};
-use super::options::{Contrast, graph_spec, state};
+use super::options::{Contrast, graph_spec, state, two_particle_picture};
 use super::{check_files, print_json, say, write_figure, write_file};
 use gridmap::physics::equilibria::{Equilibrium, Fraction};
 use gridmap::analysis::graph::GraphSpec;
@@ -64,15 +64,7 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), AppError> {
     let to = Equilibrium(point("--to", &args.to, n, height)?);
     check_target(args, &to)?;
     let physics = args.physics.physics(n, args.modes as usize, Contrast::Positive)?;
-    if let Some(path) = &args.output
-        && n != 2
-    {
-        return Err(usage(
-            "--output",
-            path.display(),
-            format!("the picture is of the (X1, X2) plane: it needs two particles, got {n} (use --json)"),
-        ));
-    }
+    two_particle_picture(args.output.as_deref(), n, "(X1, X2) plane", true)?;
     check_files(&[("--output", args.output.as_deref()), ("--csv", args.csv.as_deref())])?;
 
     let g = GraphAnalysis::run(spec, &physics, &[]).map_err(failed)?;
