@@ -49,6 +49,7 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
+#[allow(clippy::large_enum_variant, reason = "parsed once per run: boxing the big variants buys nothing")]
 pub enum Command {
     /// The controllable percentage for N = FROM..TO (modes 1..N) on one grid, and the smallest
     /// N reaching the target (the paper: about 10 for 80 %).

@@ -324,7 +324,7 @@ pub(crate) fn schedule(s: &str) -> Result<Schedule, String> {
 
 pub(crate) fn robust_k(text: &str) -> Result<f64, String> {
     let k = parse_number(text).map_err(|e| e.to_string())?;
-    if !(k >= 0.0 && k <= 1e6) {
+    if !(0.0..=1e6).contains(&k) {
         return Err(format!("'{text}' is not a number of standard deviations in 0..1e6"));
     }
     Ok(k)
