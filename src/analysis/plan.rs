@@ -23,8 +23,10 @@ use crate::physics::dynamics::{Coefficients, Coord, Hold, Motion, Segment, Step,
 use crate::physics::equilibria::{Equilibrium, Fraction, RegionOfAttraction};
 use crate::analysis::graph::{ControllabilityGraph, Sccs, Witness};
 use crate::analysis::region::{Region, report};
+pub use crate::analysis::plan_report::{
+    Components, HopReport, Move, Plan, PointReport, StepReport, Timing, Unreachable, Verification, scc,
+};
 use petgraph::graph::{DiGraph, NodeIndex};
-use serde::Serialize;
 use std::cell::OnceCell;
 use std::time::Instant;
 
@@ -60,56 +62,6 @@ pub enum PlanError {
     Unreachable(Box<Unreachable>),
 }
 
-/// The refusal of a target that no chain of edges reaches, with the components of both ends
-/// and the region that no edge leaves.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Unreachable {
-    pub from: String,
-    pub to: String,
-    /// The SCCs (ids as in `gridmap graph --json`) the start is in or first settles into.
-    pub from_sccs: Vec<usize>,
-    pub from_scc_sizes: Vec<usize>,
-    /// The vertices a start that is not one first settles into (none for a vertex).
-    pub first_settles: Vec<String>,
-    pub to_scc: usize,
-    pub to_scc_size: usize,
-    /// Vertices reachable from the start.
-    pub reachable: usize,
-    /// A region holding the start (or every vertex it first settles into) but not the
-    /// target that no edge leaves, if one of the candidates is (the lines and half-planes of
-    /// x_i = 1/2, then diagonals and orders).
-    pub invariant: Option<String>,
-    pub why: String,
-}
-
-impl std::fmt::Display for Unreachable {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let sccs: Vec<String> = self
-            .from_sccs
-            .iter()
-            .zip(&self.from_scc_sizes)
-            .map(|(&c, &s)| scc(c, s))
-            .collect();
-        write!(
-            f,
-            "no plan from {} to {}: the start {} and the target in {}, and no chain of edges joins them: {}",
-            self.from,
-            self.to,
-            if self.first_settles.is_empty() {
-                format!("is in {}", sccs.join(", "))
-            } else {
-                format!(
-                    "first settles into {}, in {},",
-                    self.first_settles.join(", "),
-                    sccs.join(", ")
-                )
-            },
-            scc(self.to_scc, self.to_scc_size),
-            self.why
-        )
-    }
-}
-
 /// A vertex's label (`E6(3,2)`), or the coordinates of a point that is not one.
 fn name(graph: &ControllabilityGraph, x: &[Fraction]) -> String {
     let e = Equilibrium(x.to_vec());
@@ -118,21 +70,6 @@ fn name(graph: &ControllabilityGraph, x: &[Fraction]) -> String {
     } else {
         e.to_string()
     }
-}
-
-/// `SCC 3 (20 vertices)`.
-pub fn scc(id: usize, size: usize) -> String {
-    format!("SCC {id} ({size} vert{})", if size == 1 { "ex" } else { "ices" })
-}
-
-/// One move through the graph.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-#[serde(tag = "via", rename_all = "lowercase")]
-pub enum Move {
-    /// Hold `mode` until settled.
-    Settle { mode: u32 },
-    /// Hold `mode` for `at_s`, then `switch_to` until settled.
-    Switch { mode: u32, switch_to: u32, at_s: f64 },
 }
 
 /// An edge of the search: from a vertex (`None`: the start, not a vertex) to a vertex.
@@ -277,46 +214,6 @@ fn invariant_why(definition: &str, kind: Invariance, switching: bool, particles:
     }
 }
 
-/// A plan and its check.
-#[derive(Clone, Debug, Serialize)]
-pub struct Plan {
-    pub modes: u32,
-    pub particles: usize,
-    pub switching: bool,
-    pub tolerance: f64,
-    pub height_um: f64,
-    pub from: PointReport,
-    pub to: PointReport,
-    pub components: Components,
-    /// The graph edges used, in order (the first from the start when it is not a vertex).
-    pub hops: Vec<HopReport>,
-    /// The schedule: one step per mode played.
-    pub schedule: Vec<StepReport>,
-    pub total_time_s: f64,
-    /// The schedule as `mode:duration` pairs, comma-separated (`7:14.19s,5:6.56s`), the syntax
-    /// schedules are parsed in (`physics::dynamics`), to replay from `from.exact`.
-    pub trajectory_schedule: String,
-    /// A command that replays it, for a front end that has one to fill in (the command line
-    /// writes its `gridmap trajectory` call); empty as the library returns it.
-    pub replay: String,
-    pub verified: Verification,
-    pub timing: Timing,
-    /// The simulated steps, for figures.
-    #[serde(skip)]
-    pub segments: Vec<Segment>,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct PointReport {
-    /// `E6(3,2)`, or the coordinates when not an equilibrium.
-    pub label: String,
-    pub x: Vec<f64>,
-    pub exact: Vec<String>,
-    pub x_um: Vec<f64>,
-    /// Its vertex id, if it is one.
-    pub vertex: Option<usize>,
-}
-
 impl PointReport {
     fn of(x: &[Fraction], graph: &ControllabilityGraph, h_um: f64) -> PointReport {
         let e = Equilibrium(x.to_vec());
@@ -329,70 +226,6 @@ impl PointReport {
             vertex: graph.find(&e),
         }
     }
-}
-
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct Components {
-    /// SCC ids (as in `gridmap graph --json`) of the start (or of where it first settles)
-    /// and of the target.
-    pub from_scc: usize,
-    pub from_scc_size: usize,
-    pub to_scc: usize,
-    pub to_scc_size: usize,
-    /// Both in one SCC: the target can be left and come back to.
-    pub same: bool,
-    pub scc_count: usize,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct HopReport {
-    pub from: String,
-    pub to: String,
-    /// The vertex reached, in um.
-    pub to_um: Vec<f64>,
-    #[serde(flatten)]
-    pub how: Move,
-    pub time_s: f64,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct StepReport {
-    pub mode: u32,
-    pub duration_s: f64,
-    pub t_start_s: f64,
-    pub t_end_s: f64,
-    /// An equilibrium label, or the region of attraction switched in.
-    pub from: String,
-    pub to: String,
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct Verification {
-    /// The end state of the closed-form simulation of the schedule from the start.
-    pub end: Vec<f64>,
-    pub end_um: Vec<f64>,
-    /// Euclidean distance to the target, scaled and in um.
-    pub error: f64,
-    pub error_um: f64,
-    /// The largest coordinate difference to the target.
-    pub max_coordinate_error: f64,
-    /// Every coordinate within `END_SLACK` times the tolerance of the target.
-    pub reached: bool,
-    /// Distance to each hop's vertex at the end of the hop.
-    pub hop_errors: Vec<f64>,
-    /// Every switch happened inside the region of attraction it aimed for.
-    pub switches_inside: bool,
-}
-
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct Timing {
-    /// Building the graph and its SCCs, ms (filled in by the caller that built it).
-    pub graph_ms: f64,
-    /// Timing the edges the search reached and the Dijkstra search, ms.
-    pub search_ms: f64,
-    /// Graph edges timed so far (each once, when a search first reaches it).
-    pub edges_timed: usize,
-    pub verify_ms: f64,
 }
 
 fn settle_hop(from: Option<usize>, to: usize, mode: u32, t: f64) -> Hop {
@@ -629,69 +462,16 @@ fn realise(
         Some(v) => graph.vertices[v].label(),
         None => name(graph, start),
     };
-    let mut steps = Vec::new();
-    let mut rows = Vec::new();
-    let mut t = 0.0;
-    let mut row = |mode: u32, d: f64, from: String, to: String, steps: &mut Vec<Step>| {
-        steps.push(Step {
-            mode,
-            hold: Hold::For(d),
-        });
-        rows.push(StepReport {
-            mode,
-            duration_s: d,
-            t_start_s: t,
-            t_end_s: t + d,
-            from,
-            to,
-        });
-        t += d;
-    };
-    // Where each hop ends in `steps`, and the region each switch aims for.
-    let mut hop_ends = Vec::new();
-    let mut switches = Vec::new();
-    for h in used {
-        match h.how {
-            Move::Settle { mode } => row(mode, h.durations[0], label(h.from), label(Some(h.to)), &mut steps),
-            Move::Switch { mode, switch_to, .. } => {
-                let r = RegionOfAttraction::containing(&graph.vertices[h.to].0, switch_to);
-                let region = r.as_ref().map_or_else(String::new, |r| r.label());
-                row(mode, h.durations[0], label(h.from), region.clone(), &mut steps);
-                switches.push((steps.len() - 1, r));
-                row(switch_to, h.durations[1], region, label(Some(h.to)), &mut steps);
-            }
-        }
-        hop_ends.push((steps.len() - 1, h.to));
-    }
-    let segments = simulate(&exact(start), &steps, coefficients, 0);
-    let distance = |a: &[Coord], b: &Equilibrium| {
-        a.iter()
-            .zip(b.as_f64())
-            .map(|(c, x)| (c.value - x).powi(2))
-            .sum::<f64>()
-            .sqrt()
-    };
-    let end: Vec<Coord> = segments.last().map_or_else(|| exact(start), |s| s.end.clone());
+    let schedule = Schedule::of(graph, used, &label);
+    let segments = simulate(&exact(start), &schedule.steps, coefficients, 0);
     let target = &graph.vertices[goal];
-    let error = distance(&end, target);
-    let max_coordinate_error = end
-        .iter()
-        .zip(target.as_f64())
-        .map(|(c, x)| (c.value - x).abs())
-        .fold(0.0, f64::max);
-    let hop_errors = hop_ends
-        .iter()
-        .map(|&(s, v)| distance(&segments[s].end, &graph.vertices[v]))
-        .collect();
-    let switches_inside = switches
-        .iter()
-        .all(|(s, r)| r.as_ref().is_some_and(|r| inside(&segments[*s].end, r)));
-    let trajectory_schedule = rows
+    let verified = verify(graph, &schedule, &segments, start, target, height_um, tol);
+    let trajectory_schedule = schedule
+        .rows
         .iter()
         .map(|r| format!("{}:{}s", r.mode, r.duration_s))
         .collect::<Vec<_>>()
         .join(",");
-    let end_x: Vec<f64> = end.iter().map(|c| c.value).collect();
     Plan {
         modes: graph.spec.modes,
         particles: graph.spec.particles,
@@ -712,22 +492,118 @@ fn realise(
                 time_s: h.cost(),
             })
             .collect(),
-        total_time_s: t,
-        schedule: rows,
+        total_time_s: schedule.total_s,
+        schedule: schedule.rows,
         trajectory_schedule,
         replay: String::new(),
-        verified: Verification {
-            end_um: end_x.iter().map(|x| x * height_um).collect(),
-            end: end_x,
-            error,
-            error_um: error * height_um,
-            max_coordinate_error,
-            reached: max_coordinate_error <= END_SLACK * tol,
-            hop_errors,
-            switches_inside,
-        },
+        verified,
         timing: Timing::default(),
         segments,
+    }
+}
+
+/// The hops as steps to simulate and rows to report, with where each hop ends and the
+/// region each switch aims for.
+struct Schedule {
+    steps: Vec<Step>,
+    rows: Vec<StepReport>,
+    /// The time at the end of the last step.
+    total_s: f64,
+    /// Per hop: the index in `steps` of its last step, and its vertex.
+    hop_ends: Vec<(usize, usize)>,
+    /// Per switch: the index in `steps` of the step switched from, and the region aimed for.
+    switches: Vec<(usize, Option<RegionOfAttraction>)>,
+}
+
+impl Schedule {
+    /// One step per mode played: a settle is one, a switch two (the mode until the switch,
+    /// then the mode that settles); `label` names a vertex (`None`: the start).
+    fn of(graph: &ControllabilityGraph, used: &[Hop], label: &dyn Fn(Option<usize>) -> String) -> Schedule {
+        let mut s = Schedule {
+            steps: Vec::new(),
+            rows: Vec::new(),
+            total_s: 0.0,
+            hop_ends: Vec::new(),
+            switches: Vec::new(),
+        };
+        for h in used {
+            match h.how {
+                Move::Settle { mode } => s.push(mode, h.durations[0], label(h.from), label(Some(h.to))),
+                Move::Switch { mode, switch_to, .. } => {
+                    let r = RegionOfAttraction::containing(&graph.vertices[h.to].0, switch_to);
+                    let region = r.as_ref().map_or_else(String::new, |r| r.label());
+                    s.push(mode, h.durations[0], label(h.from), region.clone());
+                    s.switches.push((s.steps.len() - 1, r));
+                    s.push(switch_to, h.durations[1], region, label(Some(h.to)));
+                }
+            }
+            s.hop_ends.push((s.steps.len() - 1, h.to));
+        }
+        s
+    }
+
+    /// Plays `mode` for `d` seconds, from the point or region `from` to `to`.
+    fn push(&mut self, mode: u32, d: f64, from: String, to: String) {
+        self.steps.push(Step {
+            mode,
+            hold: Hold::For(d),
+        });
+        self.rows.push(StepReport {
+            mode,
+            duration_s: d,
+            t_start_s: self.total_s,
+            t_end_s: self.total_s + d,
+            from,
+            to,
+        });
+        self.total_s += d;
+    }
+}
+
+/// The check of a simulated schedule: where it ends against the target, each hop's end
+/// against its vertex, and each switch against its region.
+fn verify(
+    graph: &ControllabilityGraph,
+    schedule: &Schedule,
+    segments: &[Segment],
+    start: &[Fraction],
+    target: &Equilibrium,
+    height_um: f64,
+    tol: f64,
+) -> Verification {
+    let distance = |a: &[Coord], b: &Equilibrium| {
+        a.iter()
+            .zip(b.as_f64())
+            .map(|(c, x)| (c.value - x).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let end: Vec<Coord> = segments.last().map_or_else(|| exact(start), |s| s.end.clone());
+    let error = distance(&end, target);
+    let max_coordinate_error = end
+        .iter()
+        .zip(target.as_f64())
+        .map(|(c, x)| (c.value - x).abs())
+        .fold(0.0, f64::max);
+    let hop_errors = schedule
+        .hop_ends
+        .iter()
+        .map(|&(s, v)| distance(&segments[s].end, &graph.vertices[v]))
+        .collect();
+    let switches_inside = schedule
+        .switches
+        .iter()
+        .all(|(s, r)| r.as_ref().is_some_and(|r| inside(&segments[*s].end, r)));
+    let end_x: Vec<f64> = end.iter().map(|c| c.value).collect();
+    Verification {
+        end_um: end_x.iter().map(|x| x * height_um).collect(),
+        end: end_x,
+        error,
+        error_um: error * height_um,
+        max_coordinate_error,
+        reached: max_coordinate_error <= END_SLACK * tol,
+        hop_errors,
+        switches_inside,
     }
 }
 

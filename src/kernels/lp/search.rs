@@ -43,27 +43,64 @@ pub fn first_controllable(
     ws: &mut Workspace,
     keep: &mut SearchScratch,
 ) -> Search {
-    let probe = |ws: &mut Workspace, n: u32| classify_unchecked(vectors, dims, n as usize, MarginMode::Verdict, ws);
-    let mut top = probe(ws, hi);
+    let mut top = probe(vectors, dims, hi, ws);
     // No set of N <= p vectors has 0 in its hull with full rank (dimension bound).
     let lo = lo.max(dims as u32 + 1);
     if lo > hi || !hull.counts(top.class) {
-        if check {
-            top.certainty = verify_own(vectors, dims, ws);
-        }
-        let uncertain = if top.certainty == Certainty::Uncertain {
-            (hi, hi + 1)
-        } else {
-            (0, 0)
-        };
-        return Search {
-            top,
-            first: None,
-            uncertain,
-        };
+        return no_threshold(vectors, dims, hi, top, check, ws);
     }
     keep.above.clone_from(&ws.evidence);
     keep.below.set(EvidenceKind::Exact, lo as usize - 1);
+    let first = threshold(vectors, dims, (lo, hi), hull, ws, keep);
+    if !check {
+        return Search {
+            top,
+            first: Some(first),
+            uncertain: (0, 0),
+        };
+    }
+    let (certainty, uncertain) = certify_threshold(vectors, dims, (lo, hi), first, top.class, ws, keep);
+    top.certainty = certainty;
+    Search {
+        top,
+        first: Some(first),
+        uncertain,
+    }
+}
+
+/// The floating-point verdict on the first `n` vectors, its evidence left in `ws`.
+fn probe(vectors: &[f64], dims: usize, n: u32, ws: &mut Workspace) -> Verdict {
+    classify_unchecked(vectors, dims, n as usize, MarginMode::Verdict, ws)
+}
+
+/// The search's answer where no N in range counts (`top`, the verdict on all `hi` vectors,
+/// does not, or the range is below the dimension bound): `top` certified when `check`.
+fn no_threshold(vectors: &[f64], dims: usize, hi: u32, mut top: Verdict, check: bool, ws: &mut Workspace) -> Search {
+    if check {
+        top.certainty = verify_own(vectors, dims, ws);
+    }
+    let uncertain = if top.certainty == Certainty::Uncertain {
+        (hi, hi + 1)
+    } else {
+        (0, 0)
+    };
+    Search {
+        top,
+        first: None,
+        uncertain,
+    }
+}
+
+/// The threshold in `lo..=hi` (the verdict at `hi` counts), by galloping when `ws.gallop`
+/// and then bisection; `keep` holds the evidence of the last probes on either side of it.
+fn threshold(
+    vectors: &[f64],
+    dims: usize,
+    (lo, hi): (u32, u32),
+    hull: Hull,
+    ws: &mut Workspace,
+    keep: &mut SearchScratch,
+) -> u32 {
     let (mut a, mut b) = (lo, hi);
     if ws.gallop {
         // Galloping up from lo (steps 1, 2, 4, ...) brackets the threshold with probes at
@@ -72,7 +109,7 @@ pub fn first_controllable(
         let mut step = 1;
         while a < b {
             let probe_n = (a + step - 1).min(b - 1);
-            if hull.counts(probe(ws, probe_n).class) {
+            if hull.counts(probe(vectors, dims, probe_n, ws).class) {
                 b = probe_n;
                 keep.above.clone_from(&ws.evidence);
                 break;
@@ -84,7 +121,7 @@ pub fn first_controllable(
     }
     while a < b {
         let mid = a + (b - a) / 2;
-        if hull.counts(probe(ws, mid).class) {
+        if hull.counts(probe(vectors, dims, mid, ws).class) {
             b = mid;
             keep.above.clone_from(&ws.evidence);
         } else {
@@ -92,14 +129,21 @@ pub fn first_controllable(
             keep.below.clone_from(&ws.evidence);
         }
     }
-    let first = b;
-    if !check {
-        return Search {
-            top,
-            first: Some(first),
-            uncertain: (0, 0),
-        };
-    }
+    b
+}
+
+/// Certifies the verdicts on either side of the threshold `first`, walking on from an
+/// uncertain one until a decided verdict: the top verdict's certainty (`top_class` is its
+/// class) and the mode counts no certificate decides.
+fn certify_threshold(
+    vectors: &[f64],
+    dims: usize,
+    (lo, hi): (u32, u32),
+    first: u32,
+    top_class: Class,
+    ws: &mut Workspace,
+    keep: &mut SearchScratch,
+) -> (Certainty, (u32, u32)) {
     // The smallest N >= first with a decided verdict, and the largest N < first (the
     // dimension bound decides N < lo exactly).
     let mut upper = first;
@@ -108,7 +152,7 @@ pub fn first_controllable(
     let mut decided = recheck(vectors, dims, evidence, ws);
     while decided == Certainty::Uncertain && upper < hi {
         upper += 1;
-        probe(ws, upper);
+        probe(vectors, dims, upper, ws);
         evidence.clone_from(&ws.evidence);
         decided = recheck(vectors, dims, evidence, ws);
     }
@@ -120,23 +164,20 @@ pub fn first_controllable(
     while lower >= lo && recheck(vectors, dims, evidence, ws) == Certainty::Uncertain {
         lower -= 1;
         if lower >= lo {
-            probe(ws, lower);
+            probe(vectors, dims, lower, ws);
             evidence.clone_from(&ws.evidence);
         }
     }
     // A decided controllable verdict at upper <= hi decides the top one (monotone in N).
-    top.certainty = if upper > hi {
+    let certainty = if upper > hi {
         Certainty::Uncertain
-    } else if top.class == Class::Boundary {
+    } else if top_class == Class::Boundary {
         Certainty::Tolerance
     } else {
         decided
     };
-    Search {
-        top,
-        first: Some(first),
-        uncertain: if upper == lower + 1 { (0, 0) } else { (lower + 1, upper) },
-    }
+    let uncertain = if upper == lower + 1 { (0, 0) } else { (lower + 1, upper) };
+    (certainty, uncertain)
 }
 
 /// [`verify`], unless the classification that recorded `evidence` (on these vectors, within

@@ -1,0 +1,351 @@
+//! The parts of a sharded sweep (`--shard K/M`): each part's file (`SweepPart`, keyed by its
+//! sweep's parameters, `SweepKey`) and their merge into the whole sweep's counts
+//! (`merge_parts`), refusing parts of different sweeps, missing or repeated parts and rows
+//! that do not add up. Re-exported by [`crate::analysis::sweep`].
+
+use crate::analysis::sweep::{SweepCount, SweepSpec, shard_range};
+use crate::field::Field;
+use crate::physics::grid::Grid;
+use crate::physics::sampling::Positions;
+use crate::kernels::class::Hull;
+
+/// The parameters of a sweep as written into a shard's file, to refuse merging parts of
+/// different sweeps. Lengths are kept as their exact decimal text.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct SweepKey {
+    pub particles: (u32, u32),
+    pub modes: (u32, u32),
+    pub samples: u64,
+    pub seed: u64,
+    pub positions: Positions,
+    pub hull: Hull,
+    pub spacing: String,
+    pub height: String,
+    /// The tabulated field's source and fingerprint, when the sweep ran on one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+}
+
+impl SweepKey {
+    pub fn of(spec: &SweepSpec) -> SweepKey {
+        SweepKey {
+            particles: spec.particles,
+            modes: spec.modes,
+            samples: spec.samples,
+            seed: spec.seed,
+            positions: spec.positions,
+            hull: spec.hull,
+            spacing: spec.grid.spacing.to_string(),
+            height: spec.grid.height.to_string(),
+            field: None,
+        }
+    }
+
+    /// The key of a sweep on a field.
+    pub fn on(spec: &SweepSpec, field: &Field) -> SweepKey {
+        SweepKey {
+            field: field.tabulated().map(|t| t.fingerprint()),
+            ..SweepKey::of(spec)
+        }
+    }
+
+    /// The spec the key was written from, its grid rebuilt from the exact lengths.
+    pub fn spec(&self) -> Result<SweepSpec, String> {
+        let spacing = crate::physics::units::Length::parse(&self.spacing).map_err(|e| e.to_string())?;
+        let height = crate::physics::units::Length::parse(&self.height).map_err(|e| e.to_string())?;
+        Ok(SweepSpec {
+            particles: self.particles,
+            modes: self.modes,
+            samples: self.samples,
+            seed: self.seed,
+            positions: self.positions,
+            hull: self.hull,
+            grid: Grid::new(spacing, height, 2).map_err(|e| e.to_string())?,
+        })
+    }
+}
+
+/// Part `shard.0` of `shard.1` of a sweep: the file `--shard K/M -o` writes.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SweepPart {
+    /// Marks the file as a gridmap sweep part.
+    pub gridmap_sweep_part: u32,
+    pub sweep: SweepKey,
+    pub shard: (u64, u64),
+    /// (particles, modes, samples, controllable) of this part.
+    pub counts: Vec<(u32, u32, u64, u64)>,
+    /// The uncertain samples of each row, where the part's backend checked certificates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertain: Option<Vec<u64>>,
+}
+
+/// Version of the part format.
+pub const PART_FORMAT: u32 = 1;
+
+impl SweepPart {
+    pub fn new(spec: &SweepSpec, shard: (u64, u64), counts: &[SweepCount]) -> SweepPart {
+        SweepPart {
+            gridmap_sweep_part: PART_FORMAT,
+            sweep: SweepKey::of(spec),
+            shard,
+            counts: counts
+                .iter()
+                .map(|c| (c.particles, c.modes, c.samples, c.controllable))
+                .collect(),
+            uncertain: counts.iter().map(|c| c.uncertain).collect(),
+        }
+    }
+}
+
+/// Why parts cannot be merged; each names the part (its file) and, for a bad row, the row.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum MergeError {
+    #[error("no parts to merge")]
+    NoParts,
+    #[error("{part}: part format {found} is not {PART_FORMAT}")]
+    Format { part: String, found: u32 },
+    #[error("{part} is a part of a different sweep than {first}: its {field} is {theirs}, not {ours}")]
+    DifferentSweep {
+        part: String,
+        first: String,
+        field: &'static str,
+        theirs: String,
+        ours: String,
+    },
+    #[error("{part}: its {field} range {lo}..{hi} runs backwards")]
+    Backwards {
+        part: String,
+        field: &'static str,
+        lo: u32,
+        hi: u32,
+    },
+    #[error("{part}: part {k}/{of} does not belong to a split into {m} parts")]
+    WrongSplit { part: String, k: u64, of: u64, m: u64 },
+    #[error("{part}: part {k}/{m} is given twice")]
+    Twice { part: String, k: u64, m: u64 },
+    #[error("part {k}/{m} is missing")]
+    Missing { k: u64, m: u64 },
+    #[error("{part}: has {found} rows, but a sweep over p = {p}, N = {n} has {expected}")]
+    RowCount {
+        part: String,
+        found: usize,
+        expected: u128,
+        p: String,
+        n: String,
+    },
+    #[error("{part}: row {index} is (p = {p}, N = {n}), expected (p = {want_p}, N = {want_n})")]
+    RowCell {
+        part: String,
+        index: usize,
+        p: u32,
+        n: u32,
+        want_p: u32,
+        want_n: u32,
+    },
+    #[error("{part}: row (p = {p}, N = {n}) counts {controllable} controllable of only {samples} samples")]
+    TooManyControllable {
+        part: String,
+        p: u32,
+        n: u32,
+        controllable: u64,
+        samples: u64,
+    },
+    #[error(
+        "{part}: row (p = {p}, N = {n}) has {samples} samples, but part {k}/{m} of a {total}-sample sweep has {expected}"
+    )]
+    SampleCount {
+        part: String,
+        p: u32,
+        n: u32,
+        samples: u64,
+        k: u64,
+        m: u64,
+        total: u64,
+        expected: u64,
+    },
+}
+
+impl SweepKey {
+    fn field_name(&self) -> String {
+        self.field.clone().unwrap_or_else(|| "ideal".into())
+    }
+
+    /// The first parameter in which two sweeps differ: (name, this value, the other's).
+    pub fn difference(&self, other: &SweepKey) -> Option<(&'static str, String, String)> {
+        let range = |r: (u32, u32)| format!("{}..{}", r.0, r.1);
+        let fields = [
+            ("particle range", range(self.particles), range(other.particles)),
+            ("mode range", range(self.modes), range(other.modes)),
+            ("sample count", self.samples.to_string(), other.samples.to_string()),
+            ("seed", self.seed.to_string(), other.seed.to_string()),
+            ("positions", self.positions.name().into(), other.positions.name().into()),
+            ("hull", self.hull.name().into(), other.hull.name().into()),
+            ("spacing", self.spacing.clone(), other.spacing.clone()),
+            ("height", self.height.clone(), other.height.clone()),
+            ("field", self.field_name(), other.field_name()),
+        ];
+        fields.into_iter().find(|(_, a, b)| a != b)
+    }
+}
+
+impl SweepPart {
+    /// Reads a part file's text. Only the format is checked here; [`merge_parts`] checks the
+    /// rows against the header.
+    pub fn from_json(text: &str) -> Result<SweepPart, String> {
+        serde_json::from_str(text).map_err(|e| format!("not {}: {e}", crate::wording::SWEEP_PART))
+    }
+
+    /// Checks the rows against the header: one row per (p, N) of the sweep, in the order
+    /// the sweep writes them, each with this part's number of samples and no more
+    /// controllable samples than samples.
+    pub fn validate(&self, name: &str) -> Result<(), MergeError> {
+        let key = &self.sweep;
+        let part = || name.to_string();
+        for (field, (lo, hi)) in [("particle", key.particles), ("mode", key.modes)] {
+            if lo > hi {
+                return Err(MergeError::Backwards {
+                    part: part(),
+                    field,
+                    lo,
+                    hi,
+                });
+            }
+        }
+        let (k, m) = self.shard;
+        if k == 0 || k > m {
+            return Err(MergeError::WrongSplit {
+                part: part(),
+                k,
+                of: m,
+                m,
+            });
+        }
+        // Up to 2^64 rows: counted in u128.
+        let expected_rows =
+            ((key.particles.1 - key.particles.0) as u128 + 1) * ((key.modes.1 - key.modes.0) as u128 + 1);
+        if self.counts.len() as u128 != expected_rows {
+            return Err(MergeError::RowCount {
+                part: part(),
+                found: self.counts.len(),
+                expected: expected_rows,
+                p: format!("{}..{}", key.particles.0, key.particles.1),
+                n: format!("{}..{}", key.modes.0, key.modes.1),
+            });
+        }
+        let (start, end) = shard_range(key.samples, k, m);
+        let cells = (key.particles.0..=key.particles.1).flat_map(|p| (key.modes.0..=key.modes.1).map(move |n| (p, n)));
+        for (index, (&(p, n, samples, controllable), (want_p, want_n))) in self.counts.iter().zip(cells).enumerate() {
+            if (p, n) != (want_p, want_n) {
+                return Err(MergeError::RowCell {
+                    part: part(),
+                    index,
+                    p,
+                    n,
+                    want_p,
+                    want_n,
+                });
+            }
+            if samples != end - start {
+                return Err(MergeError::SampleCount {
+                    part: part(),
+                    p,
+                    n,
+                    samples,
+                    k,
+                    m,
+                    total: key.samples,
+                    expected: end - start,
+                });
+            }
+            if controllable > samples {
+                return Err(MergeError::TooManyControllable {
+                    part: part(),
+                    p,
+                    n,
+                    controllable,
+                    samples,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Adds up the parts of one sweep: every part 1..=M exactly once, all of the same sweep,
+/// each valid by itself ([`SweepPart::validate`]). The error says which part is wrong and why.
+pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<SweepCount>), MergeError> {
+    let (first_name, first) = parts.first().ok_or(MergeError::NoParts)?;
+    let m = first.shard.1;
+    let mut seen = std::collections::BTreeSet::new();
+    let mut total: Vec<SweepCount> = Vec::new();
+    for (name, part) in parts {
+        if part.gridmap_sweep_part != PART_FORMAT {
+            return Err(MergeError::Format {
+                part: name.clone(),
+                found: part.gridmap_sweep_part,
+            });
+        }
+        if let Some((field, theirs, ours)) = part.sweep.difference(&first.sweep) {
+            return Err(MergeError::DifferentSweep {
+                part: name.clone(),
+                first: first_name.clone(),
+                field,
+                theirs,
+                ours,
+            });
+        }
+        let (k, mk) = part.shard;
+        if mk != m || k == 0 || k > m {
+            return Err(MergeError::WrongSplit {
+                part: name.clone(),
+                k,
+                of: mk,
+                m,
+            });
+        }
+        if !seen.insert(k) {
+            return Err(MergeError::Twice {
+                part: name.clone(),
+                k,
+                m,
+            });
+        }
+        part.validate(name)?;
+        // Every part has the same (p, N) rows: validate checked them against the common key.
+        if total.is_empty() {
+            total = part
+                .counts
+                .iter()
+                .enumerate()
+                .map(|(i, &(particles, modes, samples, controllable))| SweepCount {
+                    particles,
+                    modes,
+                    samples,
+                    controllable,
+                    uncertain: part_uncertain(part, i),
+                })
+                .collect();
+        } else {
+            for (i, (a, &(_, _, samples, controllable))) in total.iter_mut().zip(&part.counts).enumerate() {
+                // No overflow: the parts' samples are disjoint shares of the sweep's u64
+                // sample count, and controllable <= samples in each.
+                a.samples += samples;
+                a.controllable += controllable;
+                a.uncertain = a.uncertain.zip(part_uncertain(part, i)).map(|(x, y)| x + y);
+            }
+        }
+    }
+    // The smallest k not given (the set holds 1..=m at most, so this ends within len + 1).
+    if let Some(missing) = (1..=m).find(|k| !seen.contains(k)) {
+        return Err(MergeError::Missing { k: missing, m });
+    }
+    Ok((first.sweep.clone(), total))
+}
+
+/// The uncertain count of row `i` of a part, where it has one for every row.
+fn part_uncertain(part: &SweepPart, i: usize) -> Option<u64> {
+    part.uncertain
+        .as_ref()
+        .filter(|u| u.len() == part.counts.len())
+        .map(|u| u[i])
+}
