@@ -43,10 +43,13 @@ pub struct FieldEdge {
     pub exit_s: Option<f64>,
 }
 
+/// A mode `k` and the box `R_k` of a vertex under it (one range per particle, um).
+type ModeBox = (u32, Vec<(f64, f64)>);
+
 pub struct FieldGraph {
     pub vertices: Vec<FieldVertex>,
     /// For each vertex, per mode `k` it is an equilibrium of, its box `R_k`.
-    boxes: Vec<Vec<(u32, Vec<(f64, f64)>)>>,
+    boxes: Vec<Vec<ModeBox>>,
     pub edges: Vec<FieldEdge>,
 }
 
@@ -59,8 +62,11 @@ pub enum FieldGraphError {
     TooLarge(usize),
 }
 
+/// A stable zero of a particle's velocity (um) and its region of attraction (um).
+type StableZero = (f64, (f64, f64));
+
 /// Per mode `k` and particle: the stable zeros and their regions of attraction.
-fn stable_sets(t: &Tabulated, k: u32, scales: &[f64]) -> Result<Vec<Vec<(f64, (f64, f64))>>, FieldError> {
+fn stable_sets(t: &Tabulated, k: u32, scales: &[f64]) -> Result<Vec<Vec<StableZero>>, FieldError> {
     let p = t.profile(k)?;
     let (lo, hi) = p.range();
     let zeros = p.zeros();
@@ -84,7 +90,7 @@ impl FieldGraph {
     /// The graph of modes `1..=n` with particle scales `scales`; switching edges if asked.
     pub fn build(t: &Tabulated, scales: &[f64], n: u32, switching: bool) -> Result<FieldGraph, FieldGraphError> {
         let mut vertices: Vec<FieldVertex> = Vec::new();
-        let mut boxes: Vec<Vec<(u32, Vec<(f64, f64)>)>> = Vec::new();
+        let mut boxes: Vec<Vec<ModeBox>> = Vec::new();
         let mut index = std::collections::HashMap::new();
         for k in 1..=n {
             let sets = stable_sets(t, k, scales)?;

@@ -121,7 +121,7 @@ impl Profile {
 
     /// The measured range, um.
     pub fn range(&self) -> (f64, f64) {
-        (self.x_um[0], *self.x_um.last().unwrap())
+        (self.x_um[0], self.x_um[self.x_um.len() - 1])
     }
 
     /// Index `i` of the segment `[x_i, x_{i+1}]` holding `x`, and the snapped sample if `x`

@@ -178,11 +178,17 @@ pub fn read_field(path: &Path, options: &ReadOptions) -> Result<Tabulated, Field
     parse_field(&bytes, &name, options)
 }
 
+/// One sample of a column: (x, value, std, line).
+type Sample = (f64, f64, Option<f64>, usize);
+
+/// A header cell's name and its unit, if it gives one.
+type NameAndUnit = (String, Option<String>);
+
 /// The columns of a file, before units: x per mode, values, optional std.
 struct RawTable {
     labels: Vec<String>,
     /// (x, value, std, line) per mode.
-    columns: Vec<Vec<(f64, f64, Option<f64>, usize)>>,
+    columns: Vec<Vec<Sample>>,
     x_unit: Option<String>,
     value_unit: Option<String>,
 }
@@ -357,12 +363,12 @@ fn comsol_columns(comments: &Comments, values: usize) -> Located<(Vec<String>, O
 }
 
 fn parse_wide<'a>(
-    header: Option<(usize, Vec<(String, Option<String>)>)>,
+    header: Option<(usize, Vec<NameAndUnit>)>,
     comments: &Comments,
     sep: Sep,
     rows: impl Iterator<Item = (usize, &'a str)>,
 ) -> Located<RawTable> {
-    let mut columns: Vec<Vec<(f64, f64, Option<f64>, usize)>> = Vec::new();
+    let mut columns: Vec<Vec<Sample>> = Vec::new();
     let mut width = header.as_ref().map(|(_, h)| h.len());
     for (no, line) in rows {
         let cells = split(line.trim(), sep);
@@ -461,7 +467,7 @@ fn parse_long<'a>(
         ));
     }
     let mut labels: Vec<String> = Vec::new();
-    let mut columns: Vec<Vec<(f64, f64, Option<f64>, usize)>> = Vec::new();
+    let mut columns: Vec<Vec<Sample>> = Vec::new();
     for (line, text) in rows {
         let cells = split(text.trim(), sep);
         if cells.len() != names.len() {
@@ -500,7 +506,7 @@ fn parse_long<'a>(
             s,
             line,
         );
-        columns.last_mut().unwrap().push(row);
+        columns.last_mut().expect("a new label pushes its column").push(row);
     }
     if columns.is_empty() {
         return Err((0, 0, "has no data rows".into()));

@@ -108,11 +108,7 @@ pub fn coordinates_over_time(run: &Run, h_um: f64, labels: &RunLabels) -> io::Re
         )?;
         let p = run.from_um.len();
         for i in 0..p {
-            let colour = if i < PALETTE.len() {
-                rgb(PALETTE[i])
-            } else {
-                RGBColor(170, 170, 170)
-            };
+            let colour = PALETTE.get(i).map_or(RGBColor(170, 170, 170), |&c| rgb(c));
             let mut line: Vec<(f64, f64)> = run.steps.iter().map(|s| (s.t_s, s.x_um[i])).collect();
             line.push((run.time_s, run.end_um[i]));
             c.draw_series(LineSeries::new(line, colour.stroke_width(2)))
@@ -135,6 +131,9 @@ pub fn coordinates_over_time(run: &Run, h_um: f64, labels: &RunLabels) -> io::Re
 
 /// A study: S against R (left) and against 1 - p/N (right), one colour per policy, 95 %
 /// Wilson intervals of S as bars, the line S = x dashed.
+/// One panel of the trials figure: its area, caption, x axis and the x of a cell.
+type Panel<'a, A> = (&'a A, String, &'static str, fn(&CellReport) -> f64);
+
 pub fn trials_figure(cells: &[CellReport], title: &str, notes: &[String]) -> io::Result<RgbImage> {
     ensure_font();
     let (w, h) = (1500u32, 700u32);
@@ -147,7 +146,7 @@ pub fn trials_figure(cells: &[CellReport], title: &str, notes: &[String]) -> io:
         policies.dedup();
         policies.sort_by_key(|p| p.name());
         policies.dedup();
-        let panels: [(&_, String, &str, fn(&CellReport) -> f64); 2] = [
+        let panels: [Panel<'_, _>; 2] = [
             (
                 &a,
                 format!("{title}: S against R"),

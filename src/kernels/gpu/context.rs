@@ -216,7 +216,7 @@ impl GpuContext {
         let mut pool = self.lock_pool();
         let mut buffers = Buffers {
             ctx: self,
-            pool: &mut *pool,
+            pool: &mut pool,
         };
         let result = work(&mut buffers);
         if result.is_err() {

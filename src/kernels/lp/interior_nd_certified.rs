@@ -427,12 +427,12 @@ fn solve(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, ws: &mut Work
         Algorithm::Dual => true,
     };
     if dual {
-        if let Some(mut v) = solve_dual(dims, n, mode, ws) {
-            if matches!(v.class, Class::Interior | Class::Outside) {
-                v.certainty = verify_own(vectors, dims, ws);
-                if v.certainty == Certainty::Certified {
-                    return v;
-                }
+        if let Some(mut v) = solve_dual(dims, n, mode, ws)
+            && matches!(v.class, Class::Interior | Class::Outside)
+        {
+            v.certainty = verify_own(vectors, dims, ws);
+            if v.certainty == Certainty::Certified {
+                return v;
             }
         }
         ws.fallbacks += 1;
