@@ -187,7 +187,7 @@ pub struct AuthoritySummary {
     pub histogram_bin_um_per_s: f64,
 }
 
-pub fn summarise(grid: &Grid, values: &[f64], bins: usize) -> AuthoritySummary {
+pub(crate) fn summarise(grid: &Grid, values: &[f64], bins: usize) -> AuthoritySummary {
     let mut pos: Vec<f64> = values.iter().copied().filter(|&v| v > 0.0).collect();
     pos.sort_by(f64::total_cmp);
     let quantile = |q: f64| {

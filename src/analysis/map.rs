@@ -19,9 +19,11 @@ pub fn memory_needed(grid: &Grid, n_modes: usize, keep_classes: bool, raw_png: b
 
 /// The result of one map.
 pub struct MapOutcome {
+    /// Cells per class.
     pub counts: ClassCounts,
     /// One class code per cell, `i1 * points + i2`, when asked for.
     pub classes: Option<Vec<u8>>,
+    /// Wall time of the run.
     pub elapsed: Duration,
 }
 
@@ -32,7 +34,10 @@ pub enum Visit {
     Classes,
     /// Counts only; on a symmetric grid (`Grid::is_symmetric`) only the fundamental domain
     /// of its 8-fold symmetry when `fold` is set (exact: see `cpu::interior2d`).
-    Counts { fold: bool },
+    Counts {
+        /// Visit only the fundamental domain where the grid is symmetric.
+        fold: bool,
+    },
 }
 
 impl Visit {
@@ -121,17 +126,23 @@ pub fn run_mode_counts_on(
 /// mode count is out of range.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// The GPU failed.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// A mode set out of range.
     #[error(transparent)]
     Modes(#[from] ModeSetError),
+    /// The tabulated field does not cover the grid or lacks a mode.
     #[error(transparent)]
     Field(#[from] FieldError),
 }
 
+/// One particle of a map's summary: its radius, contrast and coefficients.
 #[derive(Serialize)]
 pub struct ParticleSummary {
+    /// Radius, um.
     pub radius_um: f64,
+    /// Acoustic contrast factor.
     pub contrast: f64,
     /// `A_{i,u}` of eq. (5) for each mode of the set, 1/s.
     pub coefficient_per_s: Vec<f64>,
@@ -141,28 +152,46 @@ pub struct ParticleSummary {
 /// counts, controllable, percent, hull, backend, elapsed_ms).
 #[derive(Serialize)]
 pub struct MapSummary {
+    /// The modes of the set.
     pub modes: Vec<u32>,
+    /// Points per axis, one entry per particle.
     pub grid: Vec<u64>,
+    /// Grid spacing, um.
     pub spacing_um: f64,
+    /// Height H, um.
     pub height_um: f64,
+    /// Cells classified (the whole grid, folded or not).
     pub points: u64,
+    /// Cells with 0 in the interior of the hull of F(x) (eq. (13)).
     pub interior: u64,
+    /// Cells with 0 on the hull's boundary.
     pub boundary: u64,
+    /// Cells with 0 outside the hull.
     pub outside: u64,
+    /// Cells whose vectors do not span the plane.
     pub degenerate: u64,
+    /// Cells counted under `hull`.
     pub controllable: u64,
+    /// `controllable` in % of `points`.
     pub percent: f64,
     /// The percentage under the other hull, for comparison.
     pub percent_strict: f64,
+    /// The percentage under the closed hull.
     pub percent_closed: f64,
+    /// The hull definition counted.
     pub hull: Hull,
+    /// The backend that ran the map.
     pub backend: BackendInfo,
     /// Whether only the fundamental domain of the grid's symmetry was visited (8-fold for
     /// two particles, 2^p p! for p).
     pub symmetry_fold: bool,
+    /// Wall time of the classification, ms.
     pub elapsed_ms: f64,
+    /// Radius, contrast and coefficients of each particle.
     pub particles: Vec<ParticleSummary>,
+    /// Viscosity of the medium, Pa s.
     pub viscosity_pa_s: f64,
+    /// Energy density of each mode, J/m^3.
     pub energy_j_per_m3: Vec<f64>,
     /// The tabulated field the map ran on (absent for the ideal field).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -180,6 +209,7 @@ impl MapSummary {
         }
     }
 
+    /// The summary of `outcome`, a map of `modes` on `grid` (folded if `folded`).
     pub fn new(
         grid: &Grid,
         modes: &ModeSet,
@@ -228,29 +258,48 @@ impl MapSummary {
 /// One row of `gridmap modes`.
 #[derive(Serialize)]
 pub struct ModesRow {
+    /// The mode count N (modes 1..=N).
     pub modes: u32,
+    /// Cells with 0 in the interior of the hull.
     pub interior: u64,
+    /// Cells with 0 on the hull's boundary.
     pub boundary: u64,
+    /// Cells with 0 outside the hull.
     pub outside: u64,
+    /// Cells whose vectors do not span the plane.
     pub degenerate: u64,
+    /// Cells counted under the table's hull.
     pub controllable: u64,
+    /// `controllable` in % of the cells.
     pub percent: f64,
+    /// The percentage under the strict hull.
     pub percent_strict: f64,
+    /// The percentage under the closed hull.
     pub percent_closed: f64,
 }
 
+/// The JSON summary of `gridmap modes`: one row per mode count N on one grid.
 #[derive(Serialize)]
 pub struct ModesSummary {
+    /// Points per axis, one entry per particle.
     pub grid: Vec<u64>,
+    /// Grid spacing, um.
     pub spacing_um: f64,
+    /// Height H, um.
     pub height_um: f64,
+    /// Cells per map.
     pub points: u64,
+    /// The hull definition counted.
     pub hull: Hull,
+    /// The percentage asked for.
     pub target_percent: f64,
     /// The smallest N whose percentage under `hull` reaches the target, if any in range.
     pub first_reaching_target: Option<u32>,
+    /// One row per N in range.
     pub rows: Vec<ModesRow>,
+    /// The backend that ran the maps.
     pub backend: BackendInfo,
+    /// Wall time of all the maps, ms.
     pub elapsed_ms: f64,
     /// The tabulated field the table ran on (absent for the ideal field).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -258,6 +307,7 @@ pub struct ModesSummary {
 }
 
 impl ModesSummary {
+    /// The table of `counts` (index N - 1) from N = `from`, with the first N reaching `target`.
     pub fn new(
         grid: &Grid,
         from: u32,

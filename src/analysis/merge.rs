@@ -13,13 +13,21 @@ use crate::kernels::class::Hull;
 /// different sweeps. Lengths are kept as their exact decimal text.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct SweepKey {
+    /// The particle counts p, `lo..=hi`.
     pub particles: (u32, u32),
+    /// The mode counts N, `lo..=hi`.
     pub modes: (u32, u32),
+    /// Samples per (p, N) cell, over all parts.
     pub samples: u64,
+    /// The seed of the sample streams.
     pub seed: u64,
+    /// How the positions are drawn.
     pub positions: Positions,
+    /// Which points count as locally controllable (eq. (13)'s interior, or the closed hull).
     pub hull: Hull,
+    /// The grid spacing, its exact decimal text.
     pub spacing: String,
+    /// The height H, exact decimal text.
     pub height: String,
     /// The tabulated field's source and fingerprint, when the sweep ran on one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -27,6 +35,7 @@ pub struct SweepKey {
 }
 
 impl SweepKey {
+    /// The key of a sweep on the ideal field (eq. (4)).
     pub fn of(spec: &SweepSpec) -> SweepKey {
         SweepKey {
             particles: spec.particles,
@@ -70,7 +79,9 @@ impl SweepKey {
 pub struct SweepPart {
     /// Marks the file as a gridmap sweep part.
     pub gridmap_sweep_part: u32,
+    /// The sweep this is a part of.
     pub sweep: SweepKey,
+    /// `(k, m)`: part k of m, `1 <= k <= m`.
     pub shard: (u64, u64),
     /// (particles, modes, samples, controllable) of this part.
     pub counts: Vec<(u32, u32, u64, u64)>,
@@ -83,6 +94,7 @@ pub struct SweepPart {
 pub const PART_FORMAT: u32 = 1;
 
 impl SweepPart {
+    /// The part `shard` of the sweep `spec`, with its counts.
     pub fn new(spec: &SweepSpec, shard: (u64, u64), counts: &[SweepCount]) -> SweepPart {
         SweepPart {
             gridmap_sweep_part: PART_FORMAT,
@@ -100,67 +112,137 @@ impl SweepPart {
 /// Why parts cannot be merged; each names the part (its file) and, for a bad row, the row.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum MergeError {
+    /// The list of parts is empty.
     #[error("no parts to merge")]
     NoParts,
+    /// A part's `gridmap_sweep_part` is not [`PART_FORMAT`].
     #[error("{part}: part format {found} is not {PART_FORMAT}")]
-    Format { part: String, found: u32 },
+    Format {
+        /// The part (its file).
+        part: String,
+        /// The format it gives.
+        found: u32,
+    },
+    /// A part's sweep parameters differ from the first part's.
     #[error("{part} is a part of a different sweep than {first}: its {field} is {theirs}, not {ours}")]
     DifferentSweep {
+        /// The part (its file).
         part: String,
+        /// The first part, the one compared against.
         first: String,
+        /// The first parameter that differs ([`SweepKey::difference`]).
         field: &'static str,
+        /// Its value in this part.
         theirs: String,
+        /// Its value in the first part.
         ours: String,
     },
+    /// A particle or mode range `lo..hi` with `lo > hi`.
     #[error("{part}: its {field} range {lo}..{hi} runs backwards")]
     Backwards {
+        /// The part (its file).
         part: String,
+        /// `particle` or `mode`.
         field: &'static str,
+        /// The range's start.
         lo: u32,
+        /// The range's end.
         hi: u32,
     },
+    /// Part `k/of` is not a part of the first part's split into `m`.
     #[error("{part}: part {k}/{of} does not belong to a split into {m} parts")]
-    WrongSplit { part: String, k: u64, of: u64, m: u64 },
+    WrongSplit {
+        /// The part (its file).
+        part: String,
+        /// Its number.
+        k: u64,
+        /// The number of parts it says the sweep has.
+        of: u64,
+        /// The number of parts of the split.
+        m: u64,
+    },
+    /// Part `k/m` appears more than once.
     #[error("{part}: part {k}/{m} is given twice")]
-    Twice { part: String, k: u64, m: u64 },
+    Twice {
+        /// The second part (its file) with this number.
+        part: String,
+        /// Its number.
+        k: u64,
+        /// The number of parts.
+        m: u64,
+    },
+    /// No part `k/m` is given.
     #[error("part {k}/{m} is missing")]
-    Missing { k: u64, m: u64 },
+    Missing {
+        /// The smallest missing number.
+        k: u64,
+        /// The number of parts.
+        m: u64,
+    },
+    /// A part has not one row per (p, N) of its sweep.
     #[error("{part}: has {found} rows, but a sweep over p = {p}, N = {n} has {expected}")]
     RowCount {
+        /// The part (its file).
         part: String,
+        /// Its number of rows.
         found: usize,
+        /// The number of (p, N) cells of the sweep.
         expected: u128,
+        /// The particle range, `lo..hi`.
         p: String,
+        /// The mode range, `lo..hi`.
         n: String,
     },
+    /// Row `index` is not the (p, N) cell the sweep writes there.
     #[error("{part}: row {index} is (p = {p}, N = {n}), expected (p = {want_p}, N = {want_n})")]
     RowCell {
+        /// The part (its file).
         part: String,
+        /// The row, from 0.
         index: usize,
+        /// Its particle count.
         p: u32,
+        /// Its mode count.
         n: u32,
+        /// The particle count expected there.
         want_p: u32,
+        /// The mode count expected there.
         want_n: u32,
     },
+    /// A row counts more controllable samples than samples.
     #[error("{part}: row (p = {p}, N = {n}) counts {controllable} controllable of only {samples} samples")]
     TooManyControllable {
+        /// The part (its file).
         part: String,
+        /// The row's particle count.
         p: u32,
+        /// The row's mode count.
         n: u32,
+        /// Its controllable samples.
         controllable: u64,
+        /// Its samples.
         samples: u64,
     },
+    /// A row's samples are not this part's share of the sweep ([`shard_range`]).
     #[error(
         "{part}: row (p = {p}, N = {n}) has {samples} samples, but part {k}/{m} of a {total}-sample sweep has {expected}"
     )]
     SampleCount {
+        /// The part (its file).
         part: String,
+        /// The row's particle count.
         p: u32,
+        /// The row's mode count.
         n: u32,
+        /// Its samples.
         samples: u64,
+        /// The part's number.
         k: u64,
+        /// The number of parts.
         m: u64,
+        /// The sweep's samples.
         total: u64,
+        /// The part's share of them.
         expected: u64,
     },
 }

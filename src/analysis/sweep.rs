@@ -25,11 +25,17 @@ use rayon::prelude::*;
 /// What a sweep computes (everything that determines its numbers).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SweepSpec {
+    /// The particle counts p, `lo..=hi`.
     pub particles: (u32, u32),
+    /// The mode counts N, `lo..=hi`.
     pub modes: (u32, u32),
+    /// Samples per (p, N) cell.
     pub samples: u64,
+    /// The seed of the sample streams.
     pub seed: u64,
+    /// How the positions are drawn.
     pub positions: Positions,
+    /// Which points count as locally controllable (eq. (13)'s interior, or the closed hull).
     pub hull: Hull,
     /// Spacing and height of the grid the points are drawn from (`Positions::Grid`).
     pub grid: Grid,
@@ -47,9 +53,13 @@ pub enum Method {
 /// Controllable samples of one (particles, modes) cell of a sweep.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SweepCount {
+    /// The particle count p.
     pub particles: u32,
+    /// The mode count N.
     pub modes: u32,
+    /// Samples drawn.
     pub samples: u64,
+    /// Samples whose first N vectors count under the hull (floating-point verdicts).
     pub controllable: u64,
     /// Samples whose verdict at this N no certificate decides (`cpu::interior_nd_certified`;
     /// they are counted in `controllable` by their floating-point verdict, so the certified
@@ -357,16 +367,25 @@ pub fn run_wendel_certified(
 /// One row of a sweep's output (keys fixed by the issue; percentages in %).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SweepRecord {
+    /// The particle count p.
     pub particles: u32,
+    /// The mode count N.
     pub modes: u32,
+    /// Samples drawn.
     pub samples: u64,
+    /// Samples locally controllable with N modes (`fig:multiple_part`'s count).
     pub controllable: u64,
+    /// `100 controllable / samples`.
     pub percent: f64,
     /// 95 % Wilson score interval of the percentage.
     pub wilson_low: f64,
+    /// Its upper end.
     pub wilson_high: f64,
+    /// The seed of the sample streams.
     pub seed: u64,
+    /// How the positions were drawn.
     pub positions: Positions,
+    /// The hull definition counted.
     pub hull: Hull,
     /// Radii of the p particles in micrometres (they change speeds, not the verdicts).
     pub radii_um: Vec<f64>,
@@ -377,6 +396,7 @@ pub struct SweepRecord {
 }
 
 impl SweepRecord {
+    /// The row of one cell's counts, with its Wilson interval and the particles' radii.
     pub fn new(spec: &SweepSpec, count: &SweepCount) -> SweepRecord {
         let (lo, hi) = crate::analysis::statistics::wilson_interval(count.controllable, count.samples, crate::analysis::statistics::Z_95);
         SweepRecord {
@@ -400,13 +420,21 @@ impl SweepRecord {
 /// exact probability (keys `measured`, `wilson_low`, `wilson_high`, `exact`).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct WendelReport {
+    /// The dimension p of the vectors.
     pub particles: u32,
+    /// Vectors per set, N.
     pub modes: u32,
+    /// Sets drawn.
     pub samples: u64,
+    /// The seed of the Gaussian stream.
     pub seed: u64,
+    /// Sets with 0 in the interior of their hull.
     pub interior: u64,
+    /// Sets with 0 on the boundary (within the margin band).
     pub boundary: u64,
+    /// Sets with 0 outside the hull.
     pub outside: u64,
+    /// Sets that do not span R^p.
     pub degenerate: u64,
     /// Sets whose verdict no certificate decides (counted in the four classes above by their
     /// floating-point verdict); absent where the backend does not check certificates.
@@ -414,14 +442,19 @@ pub struct WendelReport {
     pub uncertain: Option<u64>,
     /// Share of the sets whose vectors positively span R^p (interior), in [0, 1].
     pub measured: f64,
+    /// 95 % Wilson score interval of `measured`: its lower end.
     pub wilson_low: f64,
+    /// Its upper end.
     pub wilson_high: f64,
     /// Wendel's exact probability.
     pub exact: f64,
     /// Whether the exact value lies in the 95 % interval.
     pub within: bool,
+    /// Wall time of the classification, ms.
     pub elapsed_ms: f64,
+    /// Sets classified per second.
     pub tests_per_second: f64,
+    /// The backend that classified them.
     pub backend: crate::kernels::backend::BackendInfo,
     /// The margin band of the boundary class on that backend.
     pub margin_tol: f64,

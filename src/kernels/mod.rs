@@ -8,7 +8,7 @@ pub mod class;
 pub mod cpu;
 pub mod gpu;
 pub mod lp;
-pub mod simd;
+pub(crate) mod simd;
 
 /// Lengthens a scratch vector to at least `len` (new entries zero, as the mirrors' buffers
 /// start); never shortens it, so a workspace reused across sizes keeps its allocation.

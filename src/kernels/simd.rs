@@ -4,7 +4,10 @@
 //! portable build's bits; a test checks it.
 
 /// The pivot of `cpu::interior_nd` (the mirror's, same operations in the same order) on
-/// (`r`, `c`) over the first `rows_total` rows of `width` of `tab`.
+/// (`r`, `c`) over the first `rows_total` rows of `width` of `tab`. Only the test below uses
+/// it (the LP paths pivot with [`pivot_narrow`]): it checks that every width gives the
+/// portable bits.
+#[cfg(test)]
 pub fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -20,19 +23,21 @@ pub fn pivot(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: u
     pivot_portable(tab, pivot_row, rows_total, width, r, c);
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(test, target_arch = "x86_64"))]
 #[target_feature(enable = "avx512f")]
 unsafe fn pivot_avx512(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     pivot_portable(tab, pivot_row, rows_total, width, r, c);
 }
 
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(test, target_arch = "x86_64"))]
 #[target_feature(enable = "avx2")]
 unsafe fn pivot_avx2(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     pivot_portable(tab, pivot_row, rows_total, width, r, c);
 }
 
-/// The portable build (inlined into the wide ones, which compile it for their unit).
+/// The portable build (inlined into the wide ones, which compile it for their unit); the
+/// reference [`pivot_narrow_portable`] is tested against.
+#[cfg(test)]
 #[inline(always)]
 pub fn pivot_portable(tab: &mut [f64], pivot_row: &mut [f64], rows_total: usize, width: usize, r: usize, c: usize) {
     let inv = 1.0 / tab[r * width + c];
@@ -119,7 +124,7 @@ macro_rules! wide {
 }
 pub(crate) use wide;
 
-/// [`pivot_portable`] on the first `cols` columns and the last (the right-hand side) only: the
+/// `pivot_portable` on the first `cols` columns and the last (the right-hand side) only: the
 /// same operations on each of them, the columns in between (the artificials) left as they are.
 #[inline(always)]
 pub fn pivot_narrow_portable(

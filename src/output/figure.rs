@@ -8,7 +8,7 @@ use image::{ImageEncoder, RgbImage};
 use std::io::{self, Write};
 use std::sync::Once;
 
-pub const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 /// Registers the embedded font with plotters; call before drawing text.
 pub fn ensure_font() {
@@ -40,7 +40,7 @@ pub fn write_png(img: &RgbImage, w: &mut impl Write) -> io::Result<()> {
         .map_err(io::Error::other)
 }
 
-pub fn plot_error<E: std::fmt::Display>(e: E) -> io::Error {
+pub(crate) fn plot_error<E: std::fmt::Display>(e: E) -> io::Error {
     io::Error::other(format!("drawing the figure failed: {e}"))
 }
 

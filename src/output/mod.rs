@@ -10,7 +10,7 @@ pub mod heatmap;
 pub mod hull_png;
 pub mod map_png;
 pub mod plan_png;
-pub mod plot2d;
+pub(crate) mod plot2d;
 pub mod steer_png;
 pub mod sweep_png;
 pub mod trajectory_png;

@@ -162,7 +162,7 @@ impl PixelMap {
     }
 
     /// The chart coordinates of a pixel's centre.
-    pub fn from_px(&self, px: i32, py: i32) -> (f64, f64) {
+    pub fn chart_at(&self, px: i32, py: i32) -> (f64, f64) {
         let fx = ((px - self.px.start) as f64 + 0.5) / (self.px.end - self.px.start) as f64;
         let fy = ((self.py.end - 1 - py) as f64 + 0.5) / (self.py.end - self.py.start) as f64;
         (
@@ -212,7 +212,7 @@ pub fn heatmap(
     }
     for py in map.py.clone() {
         for px in map.px.clone() {
-            let (x1, x2) = map.from_px(px, py);
+            let (x1, x2) = map.chart_at(px, py);
             let o = ((py as u32 * w + px as u32) * 3) as usize;
             buf[o..o + 3].copy_from_slice(&colour(x1, x2));
         }
@@ -243,7 +243,7 @@ mod tests {
         };
         assert_eq!(m.to_px(0.0, 0.0), (100, 450));
         assert_eq!(m.to_px(1.0, 1.0), (500, 50));
-        let (x, y) = m.from_px(100, 449);
+        let (x, y) = m.chart_at(100, 449);
         assert!(x < 0.01 && y < 0.01);
     }
 }

@@ -21,7 +21,7 @@ crate::choice! {
 }
 
 /// Tags that keep the streams of different uses apart.
-pub mod stream_tag {
+pub(crate) mod stream_tag {
     pub const GRID_SAMPLE: u64 = 1;
     pub const CONTINUOUS_SAMPLE: u64 = 2;
     pub const GAUSSIAN: u64 = 3;

@@ -67,7 +67,7 @@ impl Length {
         }
     }
 
-    pub fn meters(&self) -> f64 {
+    pub(crate) fn meters(&self) -> f64 {
         self.mantissa as f64 * 10f64.powi(self.exp10)
     }
 

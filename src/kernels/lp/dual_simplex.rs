@@ -118,10 +118,6 @@ pub struct Problem<'a> {
 }
 
 impl DualWorkspace {
-    pub fn new() -> DualWorkspace {
-        DualWorkspace::default()
-    }
-
     fn prepare(&mut self, m: usize, n: usize) {
         self.m = m;
         self.n = n;
@@ -625,7 +621,7 @@ mod tests {
         // x1 + x2 = 1, x1 - x2 = 0.5: x = (0.75, 0.25) with objective 1 (the only solution).
         let a = [1.0, 1.0, 1.0, -1.0];
         let b = [1.0, 0.5];
-        let mut ws = DualWorkspace::new();
+        let mut ws = DualWorkspace::default();
         let out = ws.solve(
             Problem {
                 a: &a,
@@ -665,7 +661,7 @@ mod tests {
             let a: Vec<f64> = (0..m * n).map(|_| lcg(&mut s)).collect();
             let b: Vec<f64> = (0..m).map(|_| lcg(&mut s)).collect();
             let lp = Problem { a: &a, b: &b, m, n };
-            let mut ws = DualWorkspace::new();
+            let mut ws = DualWorkspace::default();
             match ws.solve(lp, f64::INFINITY, 10_000) {
                 Outcome::Optimal => {
                     optimal += 1;
@@ -696,7 +692,7 @@ mod tests {
                     // From its own optimal basis, a warm start takes no pivot.
                     let basis = ws.basis[..m].to_vec();
                     let objective = ws.objective();
-                    let mut warm = DualWorkspace::new();
+                    let mut warm = DualWorkspace::default();
                     let (out, was_warm) = warm.solve_from(lp, &basis, f64::INFINITY, 10_000);
                     assert_eq!((out, was_warm, warm.pivots), (Outcome::Optimal, true, 0));
                     assert!((warm.objective() - objective).abs() < 1e-10);

@@ -4,11 +4,11 @@
 //! (`projection`), and the certificates that prove a verdict in exact arithmetic
 //! (`certificate`).
 
-pub mod certificate;
-pub mod cholesky;
-pub mod dual_simplex;
+pub(crate) mod certificate;
+pub(crate) mod cholesky;
+pub(crate) mod dual_simplex;
 pub mod interior_nd_certified;
-pub mod lu;
-pub mod projection;
+pub(crate) mod lu;
+pub(crate) mod projection;
 pub mod search;
-pub mod tableau;
+pub(crate) mod tableau;
