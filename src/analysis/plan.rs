@@ -50,14 +50,35 @@ pub const SWITCH_SAMPLES: usize = 65;
 /// Why there is no plan.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PlanError {
+    /// The target is not a vertex of `G_N`.
     #[error("{label} {point} is not a vertex of G_{modes}: not a stable equilibrium of modes 1..{modes}")]
-    NotAVertex { label: String, point: String, modes: u32 },
+    NotAVertex {
+        /// Its label.
+        label: String,
+        /// Its coordinates.
+        point: String,
+        /// The mode count N.
+        modes: u32,
+    },
+    /// The mode asked for the first settle is not one of the graph's.
     #[error("mode {mode} is not in 1..{modes}")]
-    NoSuchMode { mode: u32, modes: u32 },
+    NoSuchMode {
+        /// The mode asked for.
+        mode: u32,
+        /// The graph's mode count N.
+        modes: u32,
+    },
+    /// The start lies on a cell border of the mode asked for (an unstable equilibrium).
     #[error(
         "the start {point} lies on a cell border of mode {mode} (an unstable equilibrium of it): mode {mode} does not move it into a region of attraction"
     )]
-    OnBorder { point: String, mode: u32 },
+    OnBorder {
+        /// The start.
+        point: String,
+        /// The mode.
+        mode: u32,
+    },
+    /// No chain of edges joins the start to the target.
     #[error("{0}")]
     Unreachable(Box<Unreachable>),
 }

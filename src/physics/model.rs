@@ -18,16 +18,31 @@ pub struct ModeSet(Vec<u32>);
 /// Why a set of modes is refused.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ModeSetError {
+    /// No mode at all.
     #[error("needs at least one mode, got 0")]
     None,
+    /// More than `MAX_MODE` modes (the count asked for).
     #[error("at most {MAX_MODE} modes are supported, got {0}")]
     TooMany(u32),
+    /// A mode number outside `1..=MAX_MODE`.
     #[error("mode numbers run from 1 to {MAX_MODE}, got {0}")]
     OutOfRange(u32),
+    /// A part of the list that is neither a number nor a range.
     #[error("'{part}' in '{text}' is neither a mode number nor a range like 5-9")]
-    NotAMode { part: String, text: String },
+    NotAMode {
+        /// The part.
+        part: String,
+        /// The whole list.
+        text: String,
+    },
+    /// A range `a-b` with `a > b`.
     #[error("range '{part}' in '{text}' runs backwards")]
-    Backwards { part: String, text: String },
+    Backwards {
+        /// The range.
+        part: String,
+        /// The whole list.
+        text: String,
+    },
 }
 
 impl ModeSet {
@@ -42,6 +57,7 @@ impl ModeSet {
         Ok(ModeSet((1..=n).collect()))
     }
 
+    /// The set of `modes` (any order, repeats merged), each in `1..=MAX_MODE`.
     pub fn from_modes(mut modes: Vec<u32>) -> Result<ModeSet, ModeSetError> {
         if let Some(&bad) = modes.iter().find(|&&u| u == 0 || u > MAX_MODE) {
             return Err(ModeSetError::OutOfRange(bad));
@@ -92,14 +108,17 @@ impl ModeSet {
         ModeSet::from_modes(modes)
     }
 
+    /// The modes, increasing.
     pub fn modes(&self) -> &[u32] {
         &self.0
     }
 
+    /// The number of modes N.
     pub fn len(&self) -> usize {
         self.0.len()
     }
 
+    /// Whether the set is empty (a validated set never is).
     pub fn is_empty(&self) -> bool {
         self.0.is_empty()
     }
@@ -127,6 +146,7 @@ impl ModeSet {
 /// One particle of eq. (4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Particle {
+    /// Radius a of the particle.
     pub radius: Length,
     /// Acoustic contrast factor Phi (dimensionless, either sign, nonzero).
     pub contrast: f64,
@@ -136,8 +156,11 @@ pub struct Particle {
 pub mod defaults {
     use crate::physics::units::Length;
 
+    /// Channel height H, um.
     pub const HEIGHT_UM: i64 = 800;
+    /// Grid spacing, um.
     pub const SPACING_UM: i64 = 5;
+    /// Radii of the first two particles, um.
     pub const RADII_UM: [i64; 2] = [1, 2];
     /// The radius of every particle after the first two, in tenths of a um (1.5 um).
     pub const FURTHER_RADIUS_DECI_UM: i64 = 15;
@@ -166,6 +189,7 @@ pub mod defaults {
         (0..particles).map(radius).collect()
     }
 
+    /// The default channel height H.
     pub fn height() -> Length {
         Length::from_um(HEIGHT_UM)
     }
@@ -175,20 +199,43 @@ pub mod defaults {
 /// put the right flag in front.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PhysicsError {
+    /// Not one radius per particle.
     #[error("needs one radius per particle ({particles}), got {given}")]
-    RadiusCount { particles: usize, given: usize },
+    RadiusCount {
+        /// The particle count.
+        particles: usize,
+        /// The radii given.
+        given: usize,
+    },
+    /// A radius that is not positive.
     #[error("radii must be positive, got {0}")]
     RadiusNotPositive(Length),
+    /// Neither one contrast factor nor one per particle.
     #[error("needs one value or one per particle ({particles}), got {given}")]
-    ContrastCount { particles: usize, given: usize },
+    ContrastCount {
+        /// The particle count.
+        particles: usize,
+        /// The factors given.
+        given: usize,
+    },
+    /// A contrast factor of zero.
     #[error("a contrast factor of 0 means the particle does not move; give a nonzero value")]
     ContrastZero,
+    /// Neither one energy density nor one per mode.
     #[error("needs one value or one per mode ({modes}), got {given}")]
-    EnergyCount { modes: usize, given: usize },
+    EnergyCount {
+        /// The mode count.
+        modes: usize,
+        /// The densities given.
+        given: usize,
+    },
+    /// An energy density that is not positive.
     #[error("acoustic energy densities must be positive, got {0}")]
     EnergyNotPositive(f64),
+    /// A viscosity that is not positive.
     #[error("viscosity must be positive, got {0}")]
     ViscosityNotPositive(f64),
+    /// A constant outside its physical range ([`ranges`]).
     #[error(
         "{} {value:e} {} is outside the physical range {:e}..{:e} this tool computes in",
         quantity.name(),
@@ -197,10 +244,14 @@ pub enum PhysicsError {
         range.1
     )]
     OutOfRange {
+        /// Which constant.
         quantity: Quantity,
+        /// Its value.
         value: f64,
+        /// The range of its absolute value.
         range: (f64, f64),
     },
+    /// A channel height that is not positive.
     #[error("the channel height must be positive")]
     HeightNotPositive(Length),
 }
@@ -221,13 +272,18 @@ pub mod ranges {
 /// A physical constant of eq. (4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Quantity {
+    /// The fluid's dynamic viscosity eta, Pa s.
     Viscosity,
+    /// A particle's radius a, um.
     Radius,
+    /// A particle's acoustic contrast factor Phi.
     Contrast,
+    /// A mode's acoustic energy density E_ac, J/m^3.
     Energy,
 }
 
 impl Quantity {
+    /// Its name in messages (`contrast factor`).
     pub fn name(self) -> &'static str {
         match self {
             Quantity::Viscosity => "viscosity",
@@ -237,6 +293,7 @@ impl Quantity {
         }
     }
 
+    /// The unit its value is given in.
     pub fn unit(self) -> &'static str {
         match self {
             Quantity::Viscosity => "Pa s",
@@ -278,8 +335,11 @@ fn one_or_each(values: &[f64], count: usize) -> Option<Vec<f64>> {
 /// The device: channel, fluid, particles and the energy of each mode.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Physics {
+    /// Channel height H.
     pub height: Length,
+    /// Dynamic viscosity eta of the fluid, Pa s.
     pub viscosity: f64,
+    /// The particles, in order.
     pub particles: Vec<Particle>,
     /// E_ac of each mode of the mode set, in the same order, J/m^3, positive.
     pub energy: Vec<f64>,
