@@ -170,20 +170,27 @@ fn per_cell(grid: &Grid, n: usize, table: &[f64], f: impl Fn(&[f64], &[f64]) -> 
 /// The distribution of the authority over a grid.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AuthoritySummary {
+    /// Cells of the grid.
     pub points: usize,
     /// Cells with a positive authority (locally controllable, strict hull).
     pub controllable: usize,
+    /// `controllable` in % of `points`.
     pub percent_controllable: f64,
     /// Over the controllable cells, um/s.
     pub max_um_per_s: f64,
+    /// The mean over the controllable cells, um/s.
     pub mean_um_per_s: f64,
+    /// The median, um/s.
     pub median_um_per_s: f64,
+    /// The 10th percentile, um/s.
     pub p10_um_per_s: f64,
+    /// The 90th percentile, um/s.
     pub p90_um_per_s: f64,
     /// Where the largest value is, um; none where no cell is controllable.
     pub argmax_um: Option<[f64; 2]>,
     /// Counts of controllable cells per bin of width `max / bins`, from 0 up.
     pub histogram: Vec<usize>,
+    /// The width of a histogram bin, um/s.
     pub histogram_bin_um_per_s: f64,
 }
 
@@ -281,11 +288,13 @@ mod tests {
 /// (`gridmap hull`, the paper's fig:example_cvxhull).
 #[derive(Clone, Debug)]
 pub struct HullPanel {
+    /// The mode count N (modes `1..=N`).
     pub modes: u32,
     /// f_u(x), um/s, u = 1..modes.
     pub vectors: Vec<DVec2>,
     /// co F(x), counter-clockwise.
     pub hull: Vec<DVec2>,
+    /// Where 0 lies against the hull.
     pub class: Class,
     /// um/s.
     pub authority: f64,
@@ -362,21 +371,31 @@ pub fn hull_panels_on(
 /// What a program reads (`gridmap hull --json`).
 #[derive(Clone, Debug, Serialize)]
 pub struct HullReport {
+    /// The state, scaled.
     pub at: Vec<f64>,
+    /// The state, um.
     pub at_um: Vec<f64>,
+    /// One panel per mode count.
     pub panels: Vec<HullPanelReport>,
 }
 
+/// One panel of `gridmap hull --json`: the mode vectors of modes `1..=N` and where 0 lies.
 #[derive(Clone, Debug, Serialize)]
 pub struct HullPanelReport {
+    /// The mode count N.
     pub modes: u32,
+    /// Where 0 lies against the hull of the vectors.
     pub class: Class,
+    /// Whether 0 is in the interior (eq. (13)).
     pub locally_controllable: bool,
+    /// The control authority: the distance from 0 to the hull's border, um/s.
     pub authority_um_per_s: f64,
+    /// The mode vectors f_u(x), um/s.
     pub vectors_um_per_s: Vec<[f64; 2]>,
 }
 
 impl HullReport {
+    /// The report of `panels` at the exact state `x`.
     pub fn new(x: &[Fraction], height_um: f64, panels: &[HullPanel]) -> HullReport {
         let at: Vec<f64> = x.iter().map(|f| to_f64(*f)).collect();
         HullReport {
@@ -399,10 +418,14 @@ impl HullReport {
 /// `gridmap authority --json`: the distribution, with the modes and the grid.
 #[derive(Clone, Debug, Serialize)]
 pub struct AuthorityReport {
+    /// The distribution over the grid.
     #[serde(flatten)]
     pub summary: AuthoritySummary,
+    /// The modes of the set.
     pub modes: Vec<u32>,
+    /// Points per axis.
     pub grid: [u64; 2],
+    /// Wall time, ms.
     pub elapsed_ms: f64,
     /// The tabulated field it ran on (absent for the ideal field).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -418,7 +441,9 @@ pub struct AuthorityReport {
 pub struct RobustCount {
     /// K: the ball around 0 the hull keeps, in standard deviations of the mode vectors.
     pub k: f64,
+    /// Cells whose authority exceeds K times the uncertainty.
     pub cells: usize,
+    /// `cells` in % of the grid.
     pub percent: f64,
 }
 

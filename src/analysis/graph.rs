@@ -26,23 +26,34 @@ pub const MAX_SWITCH_WORK: u128 = 20_000_000_000;
 #[serde(tag = "via", rename_all = "lowercase")]
 pub enum Witness {
     /// Step 1: `p` lies in `R_mode(q)`.
-    Settle { mode: u32 },
+    Settle {
+        /// The mode whose region of attraction holds `p`.
+        mode: u32,
+    },
     /// Mode `mode` from `p` holds the state in `R_switch_to(q)` from `enter_s` to `exit_s`
     /// seconds (`None`: for ever) after it is switched on.
     Switch {
+        /// The mode switched on at `p`.
         mode: u32,
+        /// The mode switched to, whose region `R(q)` the state passes through.
         switch_to: u32,
+        /// When the state enters `R_switch_to(q)`, s.
         enter_s: f64,
+        /// When it leaves it, s (`None`: never).
         exit_s: Option<f64>,
     },
     /// One of the four edges the paper adds by hand (fig:with-diag N9).
     Paper,
 }
 
+/// A directed edge `p -> q` of `G_N` and why it is there.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Edge {
+    /// The vertex it leaves.
     pub from: usize,
+    /// The vertex it reaches.
     pub to: usize,
+    /// Why it is there.
     #[serde(flatten)]
     pub witness: Witness,
 }
@@ -50,9 +61,13 @@ pub struct Edge {
 /// What to build.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GraphSpec {
+    /// The mode count N: modes `1..=N`.
     pub modes: u32,
+    /// The particle count p.
     pub particles: usize,
+    /// Whether to add switching edges (beyond Step 1's).
     pub switching: bool,
+    /// Whether to add the paper's four edges by hand (fig:with-diag N9).
     pub paper_edges: bool,
 }
 
@@ -89,18 +104,41 @@ impl GraphSpec {
 /// Why a graph is not built.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum GraphError {
+    /// More vertices than `MAX_VERTICES`.
     #[error(
         "the graph for {particles} particles and {modes} modes has up to {bound} vertices (sum of k^{particles} for k <= {modes}), more than the {MAX_VERTICES} a run may build"
     )]
-    TooManyVertices { particles: usize, modes: u32, bound: u128 },
+    TooManyVertices {
+        /// The particle count p.
+        particles: usize,
+        /// The mode count N.
+        modes: u32,
+        /// The bound on the vertices.
+        bound: u128,
+    },
+    /// Switching edges that take more than `MAX_SWITCH_WORK`.
     #[error(
         "switching edges for {particles} particles and {modes} modes take about {work} border crossings, more than the {MAX_SWITCH_WORK} a run may compute"
     )]
-    TooMuchSwitching { particles: usize, modes: u32, work: u128 },
+    TooMuchSwitching {
+        /// The particle count p.
+        particles: usize,
+        /// The mode count N.
+        modes: u32,
+        /// The border crossings, about.
+        work: u128,
+    },
+    /// The paper's edges asked for where they do not exist.
     #[error(
         "the paper's four edges join E_3 and E_6 points of two particles: they need 2 particles and 6 modes or more, got {particles} and {modes}"
     )]
-    PaperEdges { particles: usize, modes: u32 },
+    PaperEdges {
+        /// The particle count p.
+        particles: usize,
+        /// The mode count N.
+        modes: u32,
+    },
+    /// Switching edges asked for without the coefficients of modes `1..=N` (N given).
     #[error("switching edges need the coefficients A_i of modes 1..{0}")]
     MissingCoefficients(u32),
 }
@@ -117,10 +155,15 @@ pub fn paper_edges() -> [(Equilibrium, Equilibrium); 4] {
     ]
 }
 
+/// The controllability graph `G_N`: the stable equilibria of modes `1..=N` as vertices, and
+/// an edge `p -> q` where some mode (or a switch of modes) takes `p` to `q`.
 #[derive(Clone, Debug)]
 pub struct ControllabilityGraph {
+    /// What was built.
     pub spec: GraphSpec,
+    /// The vertices, by mode and then cells.
     pub vertices: Vec<Equilibrium>,
+    /// The edges, each with its witness.
     pub edges: Vec<Edge>,
     /// Border-crossing groups merged as near-simultaneous while computing switching edges
     /// (`dynamics::TIE_REL_TOL`); nonzero means a cube was skipped that is held for less than
@@ -250,6 +293,7 @@ impl ControllabilityGraph {
         self.index.get(e).copied()
     }
 
+    /// Whether the edge `p -> q` is there.
     pub fn has_edge(&self, p: usize, q: usize) -> bool {
         self.edges.iter().any(|e| e.from == p && e.to == q)
     }
@@ -294,11 +338,14 @@ pub fn sccs_of(vertices: usize, edges: impl Iterator<Item = (usize, usize)>) -> 
 /// The SCCs, largest first, and the component of each vertex.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sccs {
+    /// The members of each SCC, increasing.
     pub components: Vec<Vec<usize>>,
+    /// The SCC of each vertex (an index into `components`).
     pub of_vertex: Vec<usize>,
 }
 
 impl Sccs {
+    /// The number of vertices of the largest SCC (0 for no vertex).
     pub fn largest(&self) -> usize {
         self.components.first().map_or(0, Vec::len)
     }

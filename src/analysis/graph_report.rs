@@ -11,8 +11,11 @@ use std::time::Instant;
 /// A built graph with its components and region reports.
 #[derive(Clone, Debug)]
 pub struct GraphAnalysis {
+    /// The graph `G_N`.
     pub graph: ControllabilityGraph,
+    /// Its SCCs.
     pub sccs: Sccs,
+    /// Each region checked against it.
     pub regions: Vec<RegionReport>,
     /// `A_{i,u}` for modes `1..=N`.
     pub coefficients: Coefficients,
@@ -23,8 +26,11 @@ pub struct GraphAnalysis {
 /// Edges by the reason they are there.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub struct EdgeCounts {
+    /// Step-1 edges (`Witness::Settle`).
     pub step1: usize,
+    /// Switching edges.
     pub switching: usize,
+    /// The paper's hand-added edges.
     pub paper: usize,
 }
 
@@ -61,6 +67,7 @@ impl GraphAnalysis {
         })
     }
 
+    /// The edges of the graph by the reason they are there.
     pub fn edge_counts(&self) -> EdgeCounts {
         let count = |f: fn(&Witness) -> bool| self.graph.edges.iter().filter(|e| f(&e.witness)).count();
         EdgeCounts {
@@ -117,38 +124,63 @@ impl GraphAnalysis {
     }
 }
 
+/// `gridmap graph --json`: the graph, its SCCs and its regions.
 #[derive(Clone, Debug, Serialize)]
 pub struct GraphReport<'a> {
+    /// The mode count N.
     pub modes: u32,
+    /// The particle count p.
     pub particles: usize,
+    /// Whether switching edges were added.
     pub switching: bool,
+    /// Whether the paper's edges were added.
     pub paper_edges: bool,
+    /// Vertices of `G_N`.
     pub vertex_count: usize,
+    /// Edges of `G_N`.
     pub edge_count: usize,
+    /// Strongly connected components.
     pub scc_count: usize,
+    /// Vertices of the largest SCC.
     pub largest_scc: usize,
+    /// Border-crossing groups merged as near-simultaneous (`ControllabilityGraph::near_ties`).
     pub near_ties: usize,
+    /// Building the graph and its SCCs, ms.
     pub elapsed_ms: f64,
+    /// `A_{i,u}` of eq. (5), per particle and mode, 1/s.
     pub coefficients_per_s: Vec<Vec<f64>>,
+    /// The vertices.
     pub vertices: Vec<VertexReport>,
+    /// The edges.
     pub edges: &'a [Edge],
+    /// The SCCs, largest first.
     pub sccs: Vec<SccReport<'a>>,
+    /// Each region checked against the graph.
     pub regions: &'a [RegionReport],
 }
 
 /// A vertex: its label `E_k(i, j)`, exact coordinates, and its SCC.
 #[derive(Clone, Debug, Serialize)]
 pub struct VertexReport {
+    /// Its index in `vertices`.
     pub id: usize,
+    /// `E6(3,2)`.
     pub label: String,
+    /// Exact coordinates (fractions as text).
     pub x: Vec<String>,
+    /// The same as floating point.
     pub x_f64: Vec<f64>,
+    /// Its SCC.
     pub scc: usize,
 }
 
+/// One SCC: its id, size and vertices.
 #[derive(Clone, Debug, Serialize)]
 pub struct SccReport<'a> {
+    /// Its id (its index, largest first).
     pub id: usize,
+    /// Its number of vertices.
     pub size: usize,
+    /// Its vertices, increasing.
     pub members: &'a [usize],
 }

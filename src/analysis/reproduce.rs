@@ -8,17 +8,24 @@ use serde_json::Value;
 /// One figure: its label in the paper, the file written, the command that made it.
 #[derive(Clone, Debug, Serialize)]
 pub struct FigureRecord {
+    /// The figure's label in the paper (`fig:grid`).
     pub figure: String,
+    /// The file written.
     pub file: String,
+    /// The command that made it.
     pub command: String,
+    /// How long it took, s.
     pub seconds: f64,
 }
 
 /// One number the paper states, beside gridmap's.
 #[derive(Clone, Debug, Serialize)]
 pub struct ClaimRow {
+    /// The figure the claim is about.
     pub figure: String,
+    /// The claim, in words.
     pub claim: String,
+    /// The paper's value.
     pub paper: String,
     /// gridmap's value under the strict hull (the paper's definition), where it applies.
     pub strict: Option<String>,
@@ -26,20 +33,32 @@ pub struct ClaimRow {
     pub closed: Option<String>,
     /// gridmap's value where strict/closed does not apply.
     pub gridmap: Option<String>,
+    /// Whether gridmap's value agrees with the paper's.
     pub agrees: bool,
+    /// Why it agrees or not.
     pub note: String,
 }
 
+/// `report.json` of `gridmap reproduce`: the figures made and the claims checked.
 #[derive(Clone, Debug, Serialize)]
 pub struct Report {
+    /// gridmap's version.
     pub version: &'static str,
+    /// The backend the steps ran on.
     pub backend: String,
+    /// The GPU adapter, where one ran them.
     pub adapter: Option<String>,
+    /// The seed of the sampled steps.
     pub seed: u64,
+    /// Whether it was the quick run (fewer samples).
     pub quick: bool,
+    /// Samples per (p, N) cell of the sweeps.
     pub samples_per_cell: u64,
+    /// The figures made.
     pub figures: Vec<FigureRecord>,
+    /// The claims checked.
     pub rows: Vec<ClaimRow>,
+    /// Wall time of every step, s.
     pub elapsed_s: f64,
 }
 
@@ -56,11 +75,17 @@ fn f(v: &Value, key: &str) -> f64 {
 
 /// The JSON reports of the steps the claims are read from, each as its command printed it.
 pub struct Results {
+    /// `gridmap map --json` on the paper's grid.
     pub map: Value,
+    /// `gridmap modes --json`.
     pub modes: Value,
+    /// `gridmap sweep --json` (`fig:multiple_part`).
     pub sweep: Value,
+    /// `gridmap graph --json` of `G_9` without the paper's edges.
     pub no_diag: Value,
+    /// The same with the paper's four edges (fig:with-diag).
     pub with_diag: Value,
+    /// The same with switching edges.
     pub switching: Value,
     /// The p = 10, N = 20 sweep with continuous positions.
     pub continuous: Value,

@@ -10,7 +10,9 @@ use serde::Serialize;
 /// One start state and what its schedule did.
 #[derive(Clone, Debug)]
 pub struct Run {
+    /// The start state, exact.
     pub from: Vec<Fraction>,
+    /// One closed-form segment per step of the schedule.
     pub segments: Vec<Segment>,
 }
 
@@ -31,11 +33,13 @@ impl Run {
 /// Several runs under the same physics.
 #[derive(Clone, Debug)]
 pub struct Trajectories {
+    /// One run per start.
     pub runs: Vec<Run>,
     /// `A_{i,u}` for the modes `1..=max(max_mode, through)`.
     pub coefficients: Coefficients,
     /// The largest mode any schedule plays.
     pub max_mode: u32,
+    /// Height H, um.
     pub height_um: f64,
 }
 
@@ -91,6 +95,7 @@ impl Trajectories {
         }
     }
 
+    /// The particle count p.
     pub fn particles(&self) -> usize {
         self.coefficients.particles()
     }
@@ -123,19 +128,25 @@ pub fn sample(segment: &Segment, samples: usize) -> Vec<(f64, Vec<f64>)> {
         .collect()
 }
 
+/// `gridmap trajectory --json`: every run and the coefficients it ran under.
 #[derive(Clone, Debug, Serialize)]
 pub struct TrajectoryReport {
+    /// The particle count p.
     pub particles: usize,
+    /// Height H, um.
     pub height_um: f64,
     /// `A_{i,u}` for `u = 1..=` the largest mode played.
     pub coefficients_per_s: Vec<Vec<f64>>,
+    /// One report per run.
     pub trajectories: Vec<RunReport>,
 }
 
 /// A state: scaled coordinates, and each as an exact fraction where it is one.
 #[derive(Clone, Debug, Serialize)]
 pub struct StateReport {
+    /// Scaled coordinates `x_i = X_i / H`.
     pub x: Vec<f64>,
+    /// Each as a fraction (text) where it is exact.
     pub exact: Vec<Option<String>>,
 }
 
@@ -148,13 +159,19 @@ impl StateReport {
     }
 }
 
+/// One run: its start, its steps and where it ends.
 #[derive(Clone, Debug, Serialize)]
 pub struct RunReport {
+    /// The start, scaled.
     pub from: Vec<f64>,
+    /// The start, exact (fractions as text).
     pub from_exact: Vec<String>,
+    /// One per step of the schedule.
     pub segments: Vec<SegmentReport>,
+    /// The state at the end of the schedule.
     #[serde(rename = "final")]
     pub final_state: StateReport,
+    /// The schedule's end time, s.
     pub t_final_s: f64,
 }
 
@@ -170,13 +187,20 @@ impl RunReport {
     }
 }
 
+/// One step of a run: a mode held from `t0_s` to `t1_s` (eq. (4) in closed form).
 #[derive(Clone, Debug, Serialize)]
 pub struct SegmentReport {
+    /// The mode held.
     pub mode: u32,
+    /// Its start time, s.
     pub t0_s: f64,
+    /// Its end time, s.
     pub t1_s: f64,
+    /// The state at its start, scaled.
     pub start: Vec<f64>,
+    /// The state at its end.
     pub end: StateReport,
+    /// The regions of attraction it passes through.
     pub passages: Vec<PassageReport>,
 }
 
@@ -206,8 +230,12 @@ impl SegmentReport {
 /// equilibrium. Times are absolute; no exit time while the step still holds it at its end.
 #[derive(Clone, Debug, Serialize)]
 pub struct PassageReport {
+    /// The region's label.
     pub region: String,
+    /// The label of its equilibrium.
     pub equilibrium: String,
+    /// When the state enters it, s.
     pub enter_s: f64,
+    /// When it leaves, s (`None`: still inside at the end of the step).
     pub exit_s: Option<f64>,
 }

@@ -19,12 +19,16 @@ pub const MAX_VERTICES: usize = 1_000_000;
 /// Windows shorter than this fraction of their start count as no window (a tie).
 pub const WINDOW_REL_TOL: f64 = 1e-9;
 
+/// A vertex of the graph on a tabulated field: a point where every particle sits at a stable
+/// zero of one mode's velocity.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FieldVertex {
     /// The smallest mode it is an equilibrium of, and the index (from 1, in increasing X)
     /// of the stable zero each coordinate sits at.
     pub mode: u32,
+    /// Per coordinate, the index of its stable zero (see `mode`).
     pub cells: Vec<usize>,
+    /// The positions, um.
     pub x_um: Vec<f64>,
 }
 
@@ -32,13 +36,19 @@ pub struct FieldVertex {
 /// the window `[enter_s, exit_s]` (`None`: for ever).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct FieldEdge {
+    /// The vertex it leaves.
     pub from: usize,
+    /// The vertex it reaches.
     pub to: usize,
+    /// The mode held (for a switch, the first one).
     pub mode: u32,
+    /// The mode switched to, for a switching edge.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub switch_to: Option<u32>,
+    /// When the state enters the target's box under `switch_to`, s.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub enter_s: Option<f64>,
+    /// When it leaves it, s (`None`: never).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exit_s: Option<f64>,
 }
@@ -46,18 +56,24 @@ pub struct FieldEdge {
 /// A mode `k` and the box `R_k` of a vertex under it (one range per particle, um).
 type ModeBox = (u32, Vec<(f64, f64)>);
 
+/// The controllability graph on a tabulated field: the analogue of `G_N` with the measured
+/// velocity profiles in place of eq. (4)'s sines.
 pub struct FieldGraph {
+    /// The vertices, by mode.
     pub vertices: Vec<FieldVertex>,
     /// For each vertex, per mode `k` it is an equilibrium of, its box `R_k`.
     boxes: Vec<Vec<ModeBox>>,
+    /// The edges, Step 1 and switching.
     pub edges: Vec<FieldEdge>,
 }
 
 /// Why a graph is not built.
 #[derive(Debug, thiserror::Error)]
 pub enum FieldGraphError {
+    /// The field lacks a mode or a profile.
     #[error(transparent)]
     Field(#[from] FieldError),
+    /// More vertices (given) than `MAX_VERTICES`.
     #[error("{0} vertices, more than the {MAX_VERTICES} a graph may have: use fewer modes")]
     TooLarge(usize),
 }
@@ -185,6 +201,7 @@ impl FieldGraph {
         Ok(())
     }
 
+    /// Strongly connected components, largest first.
     pub fn sccs(&self) -> Sccs {
         sccs_of(self.vertices.len(), self.edges.iter().map(|e| (e.from, e.to)))
     }
@@ -199,21 +216,34 @@ impl FieldGraph {
 /// `gridmap graph --field --json`.
 #[derive(Serialize)]
 pub struct FieldGraphReport<'a> {
+    /// The field the graph was built on.
     pub field: super::FieldReport,
+    /// The mode count N.
     pub modes: u32,
+    /// The particle count p.
     pub particles: usize,
+    /// Whether switching edges were added.
     pub switching: bool,
+    /// Vertices of the graph.
     pub vertex_count: usize,
+    /// Step-1 edges.
     pub step_one_edges: usize,
+    /// Switching edges.
     pub switching_edges: usize,
+    /// Strongly connected components.
     pub scc_count: usize,
+    /// Vertices of the largest SCC.
     pub largest_scc: usize,
+    /// The vertices.
     pub vertices: &'a [FieldVertex],
+    /// The edges.
     pub edges: &'a [FieldEdge],
+    /// The members of each SCC, largest first.
     pub sccs: Vec<Vec<usize>>,
 }
 
 impl FieldGraph {
+    /// The report of the graph of modes `1..=n` of `t` for `particles` particles.
     pub fn report(&self, t: &Tabulated, n: u32, particles: usize, switching: bool) -> FieldGraphReport<'_> {
         let sccs = self.sccs();
         let (step, switch) = self.edge_counts();

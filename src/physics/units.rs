@@ -12,6 +12,7 @@ use std::fmt;
 pub struct Length {
     /// Signed so that a negative input can be reported by the caller with its flag.
     pub mantissa: i128,
+    /// The power of ten.
     pub exp10: i32,
 }
 
@@ -32,34 +33,59 @@ const LENGTH_HINT: &str = "write a length with its unit, e.g. 5um, 5\u{b5}m, 0.0
 /// the command line puts the flag in front.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ParseError {
+    /// Not a number with a unit.
     #[error("'{0}' is not a length: {LENGTH_HINT}")]
     NotALength(String),
+    /// A number without a unit.
     #[error("'{0}' has no unit: {LENGTH_HINT}")]
     NoUnit(String),
+    /// A unit that is not a length's.
     #[error("unknown length unit '{unit}' in '{text}': use m, cm, mm, um (\u{b5}m) or nm")]
-    UnknownLengthUnit { unit: String, text: String },
+    UnknownLengthUnit {
+        /// The unit.
+        unit: String,
+        /// The whole text.
+        text: String,
+    },
+    /// More digits than an `i128` mantissa holds.
     #[error("'{0}' has too many digits")]
     TooManyDigits(String),
+    /// Not a finite number.
     #[error("'{0}' is not a finite number")]
     NotANumber(String),
+    /// Not a number, where a bare number in SI units is taken.
     #[error("'{text}' is not a number in {si}")]
-    NotANumberIn { text: String, si: String },
-    #[error("unknown unit '{unit}' in '{text}': use {known} (or a bare number in {si})")]
-    UnknownUnit {
-        unit: String,
+    NotANumberIn {
+        /// The text.
         text: String,
-        known: String,
+        /// The SI unit.
         si: String,
     },
+    /// A unit the quantity does not know.
+    #[error("unknown unit '{unit}' in '{text}': use {known} (or a bare number in {si})")]
+    UnknownUnit {
+        /// The unit.
+        unit: String,
+        /// The whole text.
+        text: String,
+        /// The units it knows.
+        known: String,
+        /// Its SI unit.
+        si: String,
+    },
+    /// Neither a number nor a fraction `a/b`.
     #[error("'{0}' is not a number or fraction like 0.25 or 1/6")]
     NotAFraction(String),
+    /// More digits than an exact fraction holds.
     #[error("'{0}' has too many digits to hold exactly")]
     TooFine(String),
+    /// A fraction with denominator zero.
     #[error("'{0}' divides by zero")]
     DividesByZero(String),
 }
 
 impl Length {
+    /// `um` micrometres.
     pub fn from_um(um: i64) -> Length {
         Length {
             mantissa: um as i128,
@@ -71,6 +97,7 @@ impl Length {
         self.mantissa as f64 * 10f64.powi(self.exp10)
     }
 
+    /// The length in micrometres (rounded to f64).
     pub fn micrometers(&self) -> f64 {
         self.mantissa as f64 * 10f64.powi(self.exp10 + 6)
     }
@@ -88,6 +115,7 @@ impl Length {
         exact_decimal(self.mantissa, self.exp10 + 6)
     }
 
+    /// Whether the length is above zero.
     pub fn is_positive(&self) -> bool {
         self.mantissa > 0
     }
@@ -182,7 +210,9 @@ pub fn exact_decimal(mantissa: i128, exp10: i32) -> String {
 /// An exact decimal number `mantissa * 10^exp10`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Decimal {
+    /// The digits, signed.
     pub mantissa: i128,
+    /// The power of ten.
     pub exp10: i32,
 }
 
@@ -226,6 +256,7 @@ impl Decimal {
         })
     }
 
+    /// The value as the nearest f64 (its decimal text parsed).
     pub fn value(&self) -> f64 {
         format!("{}e{}", self.mantissa, self.exp10).parse().unwrap_or(f64::NAN)
     }
