@@ -91,20 +91,38 @@ fn too_large() -> RegionError {
 /// Why a region expression is refused; `at` says where in it.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum RegionError {
+    /// A coefficient past 64-bit fractions.
     #[error("its numbers grow too large to compute exactly (past 64-bit fractions)")]
     TooLarge,
+    /// `x` followed by something other than a coordinate number.
     #[error("'x{digits}' is not a coordinate: use x1..x{particles}")]
-    NotACoordinate { digits: String, particles: usize },
+    NotACoordinate {
+        /// What follows `x`.
+        digits: String,
+        /// The particle count p.
+        particles: usize,
+    },
+    /// A character the syntax does not have there.
     #[error("unexpected '{0}'")]
     Unexpected(char),
+    /// A division by zero or by a coordinate.
     #[error("can only divide by a nonzero number")]
     DivideByZero,
+    /// A product of two coordinates.
     #[error("a product of two coordinates is not linear")]
     NotLinear,
+    /// Something else where `what` was expected.
     #[error("expected {what} {at}")]
-    Expected { what: String, at: String },
+    Expected {
+        /// What was expected.
+        what: String,
+        /// Where it was met.
+        at: String,
+    },
+    /// No constraint and no name.
     #[error("the region is empty: give constraints like '0<x1<1/2, x2<x1' or a name")]
     Empty,
+    /// A number that does not parse.
     #[error(transparent)]
     Number(#[from] crate::physics::units::ParseError),
 }
@@ -378,7 +396,9 @@ impl Region {
 /// What the graph says about a region.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RegionReport {
+    /// The region's name, or its text.
     pub region: String,
+    /// Its constraints, as parsed.
     pub definition: String,
     /// Vertices inside.
     pub vertices: usize,
@@ -394,6 +414,7 @@ pub struct RegionReport {
     pub invariant: bool,
 }
 
+/// What the graph says about `region`: its vertices, their SCCs and the edges leaving it.
 pub fn report(graph: &ControllabilityGraph, sccs: &Sccs, region: &Region) -> RegionReport {
     let inside: Vec<bool> = graph.vertices.iter().map(|v| region.contains(&v.0)).collect();
     let mut per_scc: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();

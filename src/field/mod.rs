@@ -66,6 +66,7 @@ crate::choice! {
 pub struct Profile {
     /// The file's name for the mode (a number or a frequency such as `1.93MHz`).
     pub label: String,
+    /// Sample positions, um, increasing.
     pub x_um: Vec<f64>,
     /// Private, with the peak computed from it once: see `velocity_um_s()`.
     velocity_um_s: Vec<f64>,
@@ -78,14 +79,31 @@ pub struct Profile {
 /// Why a field cannot serve an analysis (the file's own errors are `read::FieldFileError`).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FieldError {
+    /// A mode past the field's columns.
     #[error("the field has {available} modes; mode {asked} was asked for")]
-    NoSuchMode { asked: u32, available: usize },
+    NoSuchMode {
+        /// The mode asked for.
+        asked: u32,
+        /// The field's number of modes.
+        available: usize,
+    },
+    /// A grid point outside a profile's measured range (no extrapolation).
     #[error(
         "grid point {x_um} um lies outside the measured range {lo} um..{hi} um of mode '{label}' \
          (no extrapolation: give a field that covers the grid, or {outside} zero)",
         outside = crate::wording::FIELD_OUTSIDE
     )]
-    OutsideRange { x_um: f64, lo: f64, hi: f64, label: String },
+    OutsideRange {
+        /// The point, um.
+        x_um: f64,
+        /// The range's start, um.
+        lo: f64,
+        /// Its end, um.
+        hi: f64,
+        /// The mode's label.
+        label: String,
+    },
+    /// A mode (its label) whose velocity is zero at every sample.
     #[error("mode '{0}' is zero everywhere: it moves nothing")]
     AllZero(String),
 }
@@ -180,13 +198,16 @@ pub struct Tabulated {
     pub source: String,
     /// What the file held.
     pub quantity: FieldQuantity,
+    /// One profile per mode, in the file's order (mode `u` is `profiles[u - 1]`).
     pub profiles: Vec<Profile>,
     /// The reference particle's radius, um (the particle the profiles describe).
     pub reference_radius_um: f64,
+    /// What the velocity is outside a profile's range.
     pub outside: Outside,
 }
 
 impl Tabulated {
+    /// The profile of `mode` (from 1).
     pub fn profile(&self, mode: u32) -> Result<&Profile, FieldError> {
         self.profiles
             .get((mode as usize).wrapping_sub(1))
@@ -260,16 +281,20 @@ impl Tabulated {
 pub struct FieldReport {
     /// The file, with a fingerprint of its data.
     pub source: String,
+    /// What the file held.
     pub quantity: FieldQuantity,
     /// The file's labels of the modes played, in order.
     pub modes: Vec<String>,
+    /// The reference particle's radius, um.
     pub reference_radius_um: f64,
+    /// What the velocity is outside the measured range.
     pub outside: Outside,
     /// Always false: a tabulated field is never folded.
     pub symmetry_fold: bool,
 }
 
 impl Tabulated {
+    /// The report of the field for the modes `modes` played.
     pub fn report(&self, modes: &ModeSet) -> FieldReport {
         FieldReport {
             source: self.fingerprint(),
@@ -293,6 +318,7 @@ pub enum Field {
 }
 
 impl Field {
+    /// The tabulated field, unless it is the ideal one.
     pub fn tabulated(&self) -> Option<&Tabulated> {
         match self {
             Field::Ideal => None,

@@ -17,6 +17,7 @@ use std::sync::Arc;
 
 /// An open GPU device with its compiled kernels.
 pub struct GpuBackend {
+    /// The device, its queue and its buffer pool.
     pub ctx: GpuContext,
     interior2d: Interior2dKernel,
     /// Its pipelines are built on first use: the two-particle runs do not need them.
@@ -26,6 +27,7 @@ pub struct GpuBackend {
 }
 
 impl GpuBackend {
+    /// Compiles the two-particle kernel on `ctx` (the n-dimensional one is built on first use).
     pub fn new(ctx: GpuContext) -> Result<GpuBackend, GpuError> {
         let interior2d = Interior2dKernel::new(&ctx)?;
         Ok(GpuBackend {
@@ -83,11 +85,15 @@ pub enum Backend {
 /// What ran the analysis, for the JSON summary.
 #[derive(Clone, Debug, Serialize)]
 pub struct BackendInfo {
+    /// `cpu` or `gpu`.
     pub kind: &'static str,
+    /// Worker threads, on the CPU.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub threads: Option<usize>,
+    /// The adapter's name, on a GPU.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub adapter: Option<String>,
+    /// The adapter's device type (`DiscreteGpu`, `Cpu`), on a GPU.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub device_type: Option<String>,
     /// The wgpu backend the adapter runs on: "vulkan", "metal", "dx12" or "gl".
@@ -96,6 +102,7 @@ pub struct BackendInfo {
     /// Floating-point precision of the kernels and the cross-product tolerance of the
     /// two-particle kernel used with it.
     pub precision: &'static str,
+    /// The relative tolerance of `interior2d`'s cross products.
     pub cross_rel_tol: f64,
     /// The margin band of the n-dimensional kernel, for runs that used it.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -107,6 +114,7 @@ pub struct BackendInfo {
 const ROWS_PER_DISPATCH: usize = 8;
 
 impl Backend {
+    /// What this backend is, for a report.
     pub fn info(&self) -> BackendInfo {
         match self {
             Backend::Cpu => BackendInfo {
@@ -350,9 +358,11 @@ pub const AUTO_GPU_MIN_WORK: f64 = 2e7;
 /// caller to show.
 #[derive(Clone, Debug)]
 pub struct BackendPolicy {
+    /// CPU, GPU, or chosen by size.
     pub choice: BackendChoice,
     /// The adapter asked for (`--adapter`): a backend, `BACKEND:NAME` or part of a name.
     pub adapter: Option<String>,
+    /// Which layout of the n-dimensional kernel a GPU runs.
     pub nd_layout: NdLayout,
 }
 

@@ -19,12 +19,15 @@ pub enum Class {
 }
 
 impl Class {
+    /// The four classes, in code order.
     pub const ALL: [Class; 4] = [Class::Interior, Class::Boundary, Class::Outside, Class::Degenerate];
 
+    /// The class of a kernel's code (its low two bits).
     pub fn from_code(code: u8) -> Class {
         Class::ALL[code as usize & 3]
     }
 
+    /// Its name in reports (`interior`).
     pub fn name(self) -> &'static str {
         match self {
             Class::Interior => "interior",
@@ -46,6 +49,7 @@ crate::choice! {
 }
 
 impl Hull {
+    /// Whether `class` counts as locally controllable under this hull.
     pub fn counts(self, class: Class) -> bool {
         match self {
             Hull::Strict => class == Class::Interior,
@@ -59,6 +63,7 @@ impl Hull {
 pub struct ClassCounts(pub [u64; 4]);
 
 impl ClassCounts {
+    /// Counts one cell of `class`.
     pub fn add(&mut self, class: Class) {
         self.0[class as usize] += 1;
     }
@@ -68,14 +73,17 @@ impl ClassCounts {
         self.0[class as usize] += weight;
     }
 
+    /// The cells of `class`.
     pub fn get(&self, class: Class) -> u64 {
         self.0[class as usize]
     }
 
+    /// Every cell counted.
     pub fn total(&self) -> u64 {
         self.0.iter().sum()
     }
 
+    /// The cells that count under `hull`.
     pub fn controllable(&self, hull: Hull) -> u64 {
         Class::ALL
             .iter()
@@ -84,6 +92,7 @@ impl ClassCounts {
             .sum()
     }
 
+    /// `controllable(hull)` in % of the total (0 for no cell).
     pub fn percent(&self, hull: Hull) -> f64 {
         let total = self.total();
         if total == 0 {
@@ -93,6 +102,7 @@ impl ClassCounts {
         }
     }
 
+    /// The sum of two counts.
     pub fn merge(mut self, other: ClassCounts) -> ClassCounts {
         for i in 0..4 {
             self.0[i] += other.0[i];

@@ -87,6 +87,7 @@ impl TargetKind {
         matches!(self, TargetKind::Missing | TargetKind::Regular)
     }
 
+    /// What it is, in messages (`regular file`, `FIFO`).
     pub fn name(self) -> &'static str {
         match self {
             TargetKind::Missing => "new file",
@@ -105,6 +106,7 @@ impl TargetKind {
 pub struct Target {
     /// The file that is written: `path` itself, or where its chain of links ends.
     pub resolved: PathBuf,
+    /// What `resolved` is.
     pub kind: TargetKind,
     /// Metadata of `resolved`, when it exists.
     pub metadata: Option<Metadata>,
@@ -277,20 +279,33 @@ fn stream(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>
 /// Why an output path cannot be written; the caller adds the flag and the path.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum Unwritable {
+    /// An empty path.
     #[error("the output path is empty")]
     Empty,
+    /// A folder.
     #[error("is a folder, not a file")]
     Directory,
+    /// A socket or block device (its kind named).
     #[error("is a {0}: only regular files, FIFOs and character devices can be written")]
     Special(&'static str),
+    /// The parent folder (named) does not exist.
     #[error("folder '{0}' does not exist")]
     NoFolder(String),
+    /// The parent (named) is not a folder.
     #[error("'{0}' is not a folder")]
     NotAFolder(String),
+    /// The parent folder does not let a file be created in it.
     #[error("folder '{folder}' is not writable ({why})")]
-    FolderNotWritable { folder: String, why: String },
+    FolderNotWritable {
+        /// The folder.
+        folder: String,
+        /// The system's reason.
+        why: String,
+    },
+    /// The file does not open for writing (the system's reason).
     #[error("cannot be opened for writing ({0})")]
     NotWritable(String),
+    /// The path's metadata cannot be read (the system's reason).
     #[error("cannot be inspected ({0})")]
     Inspect(String),
 }

@@ -67,6 +67,7 @@ impl Coefficients {
         &self.values[j]
     }
 
+    /// The particle count p.
     pub fn particles(&self) -> usize {
         self.values.first().map_or(0, Vec::len)
     }
@@ -115,11 +116,14 @@ pub fn position(x0: f64, u: u32, a: f64, t: f64) -> f64 {
 /// whether a coordinate sits on an equilibrium or a cell border.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coord {
+    /// The value, scaled (`x = X / H`).
     pub value: f64,
+    /// The exact fraction it equals, while it has not moved.
     pub exact: Option<Fraction>,
 }
 
 impl Coord {
+    /// A coordinate at the exact fraction `x`.
     pub fn exact(x: Fraction) -> Coord {
         Coord {
             value: to_f64(x),
@@ -127,6 +131,7 @@ impl Coord {
         }
     }
 
+    /// A coordinate at `value`, not known exactly.
     pub fn float(value: f64) -> Coord {
         Coord { value, exact: None }
     }
@@ -157,7 +162,9 @@ fn border_distance(x: Fraction, mode: u32, cell: i64) -> f64 {
 /// equilibrium it settles at.
 #[derive(Clone, Copy, Debug)]
 pub struct Motion {
+    /// The start.
     pub start: Coord,
+    /// The mode played.
     pub mode: u32,
     /// `A_{i,u}`, 1/s.
     pub a: f64,
@@ -171,6 +178,7 @@ pub struct Motion {
 }
 
 impl Motion {
+    /// The motion from `start` under mode `mode` with coefficient `a > 0` (eq. (4)'s `A_{i,u}`).
     pub fn new(start: Coord, mode: u32, a: f64) -> Motion {
         debug_assert!(a > 0.0, "the closed form of a Motion assumes A > 0");
         let (cell, _) = start.scaled_floor(mode);
@@ -286,6 +294,7 @@ impl Motion {
 /// A stretch of time during which a trajectory stays in one region of attraction.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Passage {
+    /// The region (of attraction of some mode).
     pub region: RegionOfAttraction,
     /// Seconds after the mode was switched on.
     pub enter: f64,
@@ -359,18 +368,24 @@ pub enum Hold {
 /// One step of a schedule: a mode and how long it is held.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Step {
+    /// The mode played.
     pub mode: u32,
+    /// How long.
     pub hold: Hold,
 }
 
 /// One step of a simulated schedule.
 #[derive(Clone, Debug)]
 pub struct Segment {
+    /// The mode played.
     pub mode: u32,
     /// Time (s) at which the mode was switched on, and off.
     pub t0: f64,
+    /// ... and off.
     pub t1: f64,
+    /// Each coordinate's motion.
     pub motions: Vec<Motion>,
+    /// The state at `t1`.
     pub end: Vec<Coord>,
     /// Regions of attraction of modes `1..=through` entered before the mode is switched off,
     /// with times relative to `t0`.

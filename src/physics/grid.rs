@@ -18,20 +18,36 @@ pub const MAX_PERIOD: u128 = 1 << 48;
 /// Why a grid is refused.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum GridError {
+    /// A height that is not positive.
     #[error("the channel height must be positive, got {0}")]
     HeightNotPositive(Length),
+    /// A spacing that is not positive.
     #[error("the grid spacing must be positive, got {0}")]
     SpacingNotPositive(Length),
+    /// Spacing over height is not a fraction the exact sines evaluate (past `MAX_PERIOD`).
     #[error("spacing {spacing} over height {height} is too fine a fraction to evaluate exactly")]
-    TooFine { spacing: Length, height: Length },
+    TooFine {
+        /// The spacing.
+        spacing: Length,
+        /// The height.
+        height: Length,
+    },
+    /// The spacing is not below the height.
     #[error("spacing {spacing} is not inside the channel (height {height}): no grid point")]
-    NoPoint { spacing: Length, height: Length },
+    NoPoint {
+        /// The spacing.
+        spacing: Length,
+        /// The height.
+        height: Length,
+    },
 }
 
 /// A regular grid on `]0, H[^dims`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grid {
+    /// Distance between neighbouring points.
     pub spacing: Length,
+    /// The channel height H.
     pub height: Length,
     /// Numerator of spacing / height, reduced.
     pub step: u64,
@@ -39,6 +55,7 @@ pub struct Grid {
     pub period: u64,
     /// Points per axis.
     pub points: u64,
+    /// Dimensions: the particle count p.
     pub dims: usize,
 }
 
@@ -139,7 +156,9 @@ pub fn exact_sine(r: u64, m: u64) -> f64 {
 /// `interior2d`): row `k - 1` holds the `n_modes` values of point `k`.
 #[derive(Clone, Debug)]
 pub struct AxisTable {
+    /// Modes per point.
     pub n_modes: usize,
+    /// Row-major: `n_modes` values per grid point.
     pub values: Vec<f64>,
     /// Whether the values are the exact sines, so that the grid's symmetries hold bit for bit
     /// and a count may fold (false for a tabulated field: `field::Field::axis_table`).
@@ -147,6 +166,7 @@ pub struct AxisTable {
 }
 
 impl AxisTable {
+    /// The exact sines of `modes` at the points of `grid` (`exact_sine`).
     pub fn new(grid: &Grid, modes: &ModeSet) -> AxisTable {
         let n = modes.len();
         let mut values = Vec::with_capacity(grid.points as usize * n);
@@ -171,6 +191,7 @@ impl AxisTable {
         &self.values[i..i + self.n_modes]
     }
 
+    /// The bytes of a table of `points` rows of `n_modes` values.
     pub fn bytes(points: u64, n_modes: usize) -> u128 {
         points as u128 * n_modes as u128 * 8
     }

@@ -91,12 +91,15 @@ pub struct InteriorNdParams {
     /// Nonzero: search the smallest N in `n_lo..=n_hi` whose first N vectors count under the
     /// hull (`first_controllable`); zero: classify the first `n_hi` vectors only.
     pub search: u32,
+    /// The smallest N searched.
     pub n_lo: u32,
+    /// The largest N (all the vectors classified).
     pub n_hi: u32,
     /// Nonzero: the closed hull counts (interior + boundary).
     pub closed: u32,
     /// Reals of scratch per invocation (`scratch_len(dims, n_hi)`).
     pub scratch_stride: u32,
+    /// Padding to 48 bytes, a multiple of 16 as a uniform block needs.
     pub _pad: [u32; 3],
 }
 
@@ -125,10 +128,18 @@ impl NdInput {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NdTask {
     /// The class of the first `n` vectors.
-    Classify { n: u32 },
+    Classify {
+        /// Vectors classified.
+        n: u32,
+    },
     /// The class of the first `hi` vectors, and the smallest N in `lo..=hi` whose first N
     /// vectors count under the hull (`first_controllable`).
-    Search { lo: u32, hi: u32 },
+    Search {
+        /// The smallest N searched.
+        lo: u32,
+        /// The largest.
+        hi: u32,
+    },
 }
 
 impl InteriorNdParams {
@@ -249,6 +260,7 @@ pub fn interior_nd(
 /// The verdict on one point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Verdict {
+    /// Where 0 lies against the hull.
     pub class: Class,
     /// The LP optimum t* over the unit-normalised vectors: positive inside, 0 on the boundary,
     /// negative outside (minus infinity when 0 is not even in the affine hull); 0 for
@@ -277,6 +289,7 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// An empty workspace.
     pub fn new() -> Workspace {
         Workspace::default()
     }

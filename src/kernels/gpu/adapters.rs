@@ -24,17 +24,27 @@ pub const BACKEND_ORDER: [(wgpu::Backend, &str); 4] = [
 /// One adapter as `gridmap adapters` lists it.
 #[derive(Clone, Debug, Serialize)]
 pub struct AdapterSummary {
+    /// The adapter's name.
     pub name: String,
     /// The wgpu backend: "vulkan", "metal", "dx12" or "gl".
     pub backend: String,
+    /// `DiscreteGpu`, `IntegratedGpu`, `Cpu` (software) and so on.
     pub device_type: String,
+    /// The driver and its version.
     pub driver: String,
+    /// Whether it runs f64 shaders (the kernels then run in f64).
     pub shader_f64: bool,
+    /// The largest storage binding, bytes.
     pub max_storage_buffer_binding_size: u64,
+    /// The largest buffer, bytes.
     pub max_buffer_size: u64,
+    /// Workgroups per dispatch dimension.
     pub max_compute_workgroups_per_dimension: u32,
+    /// Invocations per workgroup.
     pub max_compute_invocations_per_workgroup: u32,
+    /// Storage buffers per shader stage.
     pub max_storage_buffers_per_shader_stage: u32,
+    /// Uniform buffers per shader stage.
     pub max_uniform_buffers_per_shader_stage: u32,
 }
 

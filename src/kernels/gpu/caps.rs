@@ -9,8 +9,11 @@ use super::GpuError;
 /// The buffers one kernel binds in its compute stage: the least a device must allow.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Bindings {
+    /// The kernel's name.
     pub kernel: &'static str,
+    /// Storage buffers.
     pub storage: u32,
+    /// Uniform buffers.
     pub uniform: u32,
 }
 
@@ -39,12 +42,17 @@ pub const INTERIOR_ND_WG_BINDINGS: Bindings = Bindings {
 pub struct DeviceCaps {
     /// The adapter's name, for messages.
     pub name: String,
+    /// The largest storage binding, bytes.
     pub max_storage_buffer_binding_size: u64,
+    /// The largest buffer, bytes.
     pub max_buffer_size: u64,
+    /// Workgroups per dispatch dimension.
     pub max_compute_workgroups_per_dimension: u32,
+    /// Invocations per workgroup.
     pub max_compute_invocations_per_workgroup: u32,
     /// Storage and uniform buffers one compute shader may bind (`DeviceCaps::fit`).
     pub max_storage_buffers_per_shader_stage: u32,
+    /// Uniform buffers, likewise.
     pub max_uniform_buffers_per_shader_stage: u32,
     /// The kernels run in f64 (SHADER_F64), else in f32.
     pub f64: bool,
