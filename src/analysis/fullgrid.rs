@@ -23,13 +23,20 @@ use std::time::{Duration, Instant};
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NdVisit {
     /// Counts only, one cell per symmetry orbit when `fold` and the grid is symmetric.
-    Counts { fold: bool },
+    Counts {
+        /// Fold by the grid's symmetry.
+        fold: bool,
+    },
     /// Every cell; per-(x1, x2) counts over the other coordinates (for the picture), and the
     /// class of every cell when `classes` is set (for a table).
-    Cells { classes: bool },
+    Cells {
+        /// Keep the class of every cell.
+        classes: bool,
+    },
 }
 
 impl NdVisit {
+    /// Whether this visit folds on this grid.
     pub fn folds(self, grid: &Grid) -> bool {
         matches!(self, NdVisit::Counts { fold: true }) && grid.is_symmetric()
     }
@@ -37,6 +44,7 @@ impl NdVisit {
 
 /// The result of one p-dimensional run.
 pub struct NdOutcome {
+    /// Cells per class, over the whole grid (a folded visit's orbits weighted).
     pub counts: ClassCounts,
     /// Counts over the other coordinates at each (k1, k2), index `(k1 - 1) * points + k2 - 1`.
     pub plane: Option<Vec<ClassCounts>>,
@@ -44,6 +52,7 @@ pub struct NdOutcome {
     pub classes: Option<Vec<u8>>,
     /// Cells classified (fewer than the grid's cells when folded).
     pub visited: u64,
+    /// Wall time of the run.
     pub elapsed: Duration,
 }
 

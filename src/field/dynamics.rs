@@ -17,6 +17,7 @@ use serde::Serialize;
 /// One zero of a profile.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Zero {
+    /// Where it lies, um.
     pub x_um: f64,
     /// `v` decreases through it: stable for a positive particle scale.
     pub stable: bool,
@@ -243,10 +244,15 @@ impl Profile {
 /// One step of a schedule on a tabulated field: positions in um, times in s.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FieldStep {
+    /// The mode held.
     pub mode: u32,
+    /// Its start time.
     pub t0_s: f64,
+    /// Its end time.
     pub t1_s: f64,
+    /// The positions at its start.
     pub start_um: Vec<f64>,
+    /// The positions at its end.
     pub end_um: Vec<f64>,
     /// Per coordinate: the stable equilibrium it is heading to under this mode, if any.
     pub limit_um: Vec<Option<f64>>,

@@ -25,7 +25,9 @@ crate::choice! {
 /// wall.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Sampling {
+    /// Every multiple of this spacing.
     Spacing(Length),
+    /// This many samples, evenly spaced (at least two).
     Samples(u64),
 }
 
@@ -45,9 +47,11 @@ pub fn positions(sampling: Sampling, height: Length) -> Option<Vec<(i64, i64, i6
 
 /// The exported table: the rows of the ideal field.
 pub struct Export {
+    /// Sample positions, um.
     pub x_um: Vec<f64>,
     /// `velocity[j][k]`, um/s, for the `j`-th mode of the set at `x_um[k]`.
     pub velocity: Vec<Vec<f64>>,
+    /// The modes of the set.
     pub modes: Vec<u32>,
 }
 

@@ -26,11 +26,13 @@ pub const MIN_SAMPLES: usize = 4;
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{file}{}: {message}", location(*line, *column))]
 pub struct FieldFileError {
+    /// The file, as named.
     pub file: String,
     /// 1-based; 0 when the error is about the whole file.
     pub line: usize,
     /// 1-based; 0 when the error is about the whole line.
     pub column: usize,
+    /// What is wrong.
     pub message: String,
 }
 
@@ -45,7 +47,9 @@ fn location(line: usize, column: usize) -> String {
 /// A value unit: what the quantity is and its factor to the base unit (um/s, N, J, um).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ValueUnit {
+    /// What the values are (velocity, force, potential, displacement).
     pub quantity: FieldQuantity,
+    /// The factor from the unit to the quantity's base unit.
     pub factor: f64,
 }
 
@@ -54,6 +58,7 @@ pub struct ValueUnit {
 pub struct FieldUnits {
     /// um per unit of x.
     pub x_um: Option<f64>,
+    /// The value unit, where the file does not give it.
     pub value: Option<ValueUnit>,
     /// Duration of one actuation step, s (for displacements).
     pub step_s: Option<f64>,
@@ -146,11 +151,13 @@ fn duration(text: &str) -> Option<f64> {
 /// How to turn the file's values into the reference particle's velocity.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReadOptions {
+    /// Units the file does not give.
     pub units: FieldUnits,
     /// Dynamic viscosity, Pa s (the Stokes drag of a force).
     pub viscosity_pa_s: f64,
     /// The reference particle's radius, um.
     pub reference_radius_um: f64,
+    /// What the velocity is outside the measured range.
     pub outside: Outside,
 }
 

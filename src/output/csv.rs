@@ -63,6 +63,7 @@ pub fn write_cells(grid: &Grid, classes: &[u8], w: &mut impl Write) -> io::Resul
     Ok(())
 }
 
+/// Writes a sweep's rows as CSV, with a header.
 pub fn write_sweep(records: &[SweepRecord], w: &mut impl Write) -> io::Result<()> {
     writeln!(
         w,

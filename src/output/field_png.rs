@@ -12,6 +12,7 @@ use std::io;
 /// The most modes drawn with their own legend entry; further ones are drawn, not named.
 const LEGEND_MODES: usize = 12;
 
+/// The figure of a tabulated field's profiles.
 pub fn field_figure(field: &Tabulated, title: &str) -> io::Result<RgbImage> {
     ensure_font();
     let (w, h) = (1200u32, 750u32);

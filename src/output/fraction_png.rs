@@ -30,9 +30,13 @@ pub fn ramp(share: f64) -> [u8; 3] {
     out
 }
 
+/// What the figure of a p-dimensional map's (x1, x2) plane says about the run.
 pub struct FractionLabels<'a> {
+    /// The mode set, as text (`1-5`).
     pub modes: &'a str,
+    /// The hull definition counted.
     pub hull: Hull,
+    /// The run's counts.
     pub counts: ClassCounts,
 }
 

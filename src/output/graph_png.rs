@@ -11,6 +11,7 @@ use std::io;
 
 const OTHER: [u8; 3] = [175, 175, 175];
 
+/// A two-particle graph `G_N` over the plane, with its SCCs coloured.
 pub fn figure(graph: &ControllabilityGraph, sccs: &Sccs) -> io::Result<RgbImage> {
     ensure_font();
     let (w, h) = (1160u32, 860u32);

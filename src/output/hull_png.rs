@@ -13,6 +13,7 @@ pub use crate::analysis::authority::HullPanel as Panel;
 /// The most panels one figure holds.
 pub const MAX_PANELS: usize = 16;
 
+/// `fig:example_cvxhull`: one panel per mode count, the mode vectors at `x` and their hull.
 pub fn figure(panels: &[Panel], x: &[f64], h_um: f64) -> io::Result<RgbImage> {
     ensure_font();
     let side = 620u32;

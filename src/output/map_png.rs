@@ -31,8 +31,11 @@ pub fn raw_map(grid: &Grid, classes: &[u8], hull: Hull) -> RgbImage {
 
 /// What the figure says about the run.
 pub struct MapLabels<'a> {
+    /// The mode set, as text (`1-5`).
     pub modes: &'a str,
+    /// The hull definition counted.
     pub hull: Hull,
+    /// The run's counts.
     pub counts: ClassCounts,
 }
 

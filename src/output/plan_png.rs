@@ -13,6 +13,7 @@ use std::io;
 /// Samples per step of the drawn path.
 const SAMPLES: usize = 300;
 
+/// The figure of a two-particle plan: its path over the plane.
 pub fn figure(plan: &Plan) -> io::Result<RgbImage> {
     ensure_font();
     let (w, h) = (1160u32, 860u32);

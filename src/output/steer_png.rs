@@ -15,7 +15,9 @@ use std::io;
 
 /// What the figure says of the run.
 pub struct RunLabels {
+    /// The figure's title.
     pub title: String,
+    /// Lines of notes beside the legend.
     pub notes: Vec<String>,
 }
 
@@ -134,6 +136,8 @@ pub fn coordinates_over_time(run: &Run, h_um: f64, labels: &RunLabels) -> io::Re
 /// One panel of the trials figure: its area, caption, x axis and the x of a cell.
 type Panel<'a, A> = (&'a A, String, &'static str, fn(&CellReport) -> f64);
 
+/// The figure of a steering study: success rate against each cell's controllable share and
+/// against `1 - p/N`, one colour per policy.
 pub fn trials_figure(cells: &[CellReport], title: &str, notes: &[String]) -> io::Result<RgbImage> {
     ensure_font();
     let (w, h) = (1500u32, 700u32);

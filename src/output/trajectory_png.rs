@@ -12,7 +12,9 @@ use std::io;
 
 /// One trajectory: its label and, per step, the mode and the sampled path.
 pub struct Path {
+    /// Its name in the legend.
     pub label: String,
+    /// Per step: the mode and the sampled (x1, x2) path.
     pub segments: Vec<(u32, Vec<(f64, f64)>)>,
 }
 
@@ -58,6 +60,7 @@ pub fn modes_drawn(t: &Trajectories, extra: Option<&ModeSet>) -> Vec<u32> {
 /// Light colours for the cell borders and equilibria of each mode played.
 const MODE_SHADES: [[u8; 3]; 4] = [[150, 150, 150], [230, 160, 90], [120, 170, 220], [150, 200, 130]];
 
+/// Two-particle trajectories over the plane (`h_um` the height), with the cell borders of `modes`.
 pub fn figure(paths: &[Path], modes: &[u32], h_um: f64) -> io::Result<RgbImage> {
     ensure_font();
     let (w, h) = (1160u32, 860u32);

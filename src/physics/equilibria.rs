@@ -13,10 +13,12 @@ use std::fmt;
 /// An exact scaled coordinate `x = X / H`.
 pub type Fraction = Ratio<i64>;
 
+/// The fraction `num / den`, reduced (panics for `den = 0`).
 pub fn frac(num: i64, den: i64) -> Fraction {
     Ratio::new(num, den)
 }
 
+/// The nearest f64, near enough: numerator over denominator, each rounded once.
 pub fn to_f64(x: Fraction) -> f64 {
     *x.numer() as f64 / *x.denom() as f64
 }
@@ -155,6 +157,7 @@ impl Equilibrium {
         cells.map(|c| (k as u32, c))
     }
 
+    /// The coordinates as f64.
     pub fn as_f64(&self) -> Vec<f64> {
         self.0.iter().map(|&x| to_f64(x)).collect()
     }
@@ -186,6 +189,7 @@ impl fmt::Display for Equilibrium {
 /// of `E_k(i_1, ..., i_n)` under mode `k` (section III.A).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct RegionOfAttraction {
+    /// The mode k.
     pub mode: u32,
     /// 1-based cell indices.
     pub cells: Vec<u32>,
@@ -198,10 +202,12 @@ impl RegionOfAttraction {
         cells.map(|cells| RegionOfAttraction { mode: k, cells })
     }
 
+    /// `E_k(i_1, ..., i_n)`, the equilibrium the cube attracts to.
     pub fn equilibrium(&self) -> Equilibrium {
         Equilibrium::of_mode(self.mode, &self.cells)
     }
 
+    /// `R6(3,2)`.
     pub fn label(&self) -> String {
         let idx: Vec<String> = self.cells.iter().map(|i| i.to_string()).collect();
         format!("R{}({})", self.mode, idx.join(","))

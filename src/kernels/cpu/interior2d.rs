@@ -48,6 +48,7 @@ pub struct Interior2dParams {
     pub folded: u32,
     /// Nonzero: write the class of every cell (binding 2).
     pub write_classes: u32,
+    /// Padding to the WGSL struct's size, a multiple of 16 bytes.
     pub _pad: [u32; 2],
 }
 

@@ -21,9 +21,13 @@ pub fn one_line(text: impl std::fmt::Display) -> String {
 
 /// An open device and what the kernels need to know about it.
 pub struct GpuContext {
+    /// The wgpu device.
     pub device: wgpu::Device,
+    /// Its queue.
     pub queue: wgpu::Queue,
+    /// The adapter it was opened on.
     pub adapter: AdapterSummary,
+    /// The limits it was opened with.
     pub limits: wgpu::Limits,
     /// The limits and properties the kernels are sized by.
     pub caps: DeviceCaps,

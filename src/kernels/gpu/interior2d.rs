@@ -38,7 +38,9 @@ pub fn shader(f64: bool, reduce_in_workgroup: bool) -> Result<Shader, GpuError> 
 /// How to cover the grid: folded (counts only), and an optional cap on rows per dispatch.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Dispatch {
+    /// Counts only, over the fundamental domain where the grid is symmetric.
     pub fold: bool,
+    /// At most this many rows per dispatch (default: as many as the limits allow).
     pub max_chunk_rows: Option<u64>,
 }
 

@@ -85,12 +85,15 @@ pub enum Certainty {
 /// The verdict on one point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Verdict {
+    /// Where 0 lies against the hull.
     pub class: Class,
     /// t* (or, where `margin_is_bound`, a bound on it toward zero: a lower bound for
     /// `interior`, an upper bound for `outside`); minus infinity where 0 is not in
     /// the affine hull; 0 for degenerate sets.
     pub margin: f64,
+    /// Whether `margin` is a bound rather than t* itself.
     pub margin_is_bound: bool,
+    /// Whether a certificate decided the class.
     pub certainty: Certainty,
 }
 
@@ -182,6 +185,7 @@ pub struct Workspace {
     /// Verdicts taken from balanced weights, and tries that fell through to the LP, since the
     /// workspace was made.
     pub balanced: usize,
+    /// Tries of balanced weights that fell through to the LP.
     pub balance_misses: usize,
     /// Interior vertices of an LP proven by the Gram matrix's check (not the basis's).
     pub gram_proofs: usize,
@@ -210,6 +214,7 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// An empty workspace, with the default settings.
     pub fn new() -> Workspace {
         Workspace::default()
     }

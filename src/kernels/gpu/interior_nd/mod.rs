@@ -164,6 +164,7 @@ struct Io<'a> {
 }
 
 impl InteriorNdKernel {
+    /// The kernel, its pipelines not built yet (built on first use).
     pub fn new() -> InteriorNdKernel {
         InteriorNdKernel::default()
     }
