@@ -25,6 +25,8 @@
 //! assert_eq!(map.counts.get(Class::Interior), 14_696);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod analysis;
 pub mod choice;
 pub mod field;

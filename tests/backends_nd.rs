@@ -7,6 +7,8 @@
 //! are the CPU's bit for bit, and the comparison asserts that; other adapters get the margin
 //! band.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 #[macro_use]
 mod common;
 use common::{gpu, gpu_workgroup};

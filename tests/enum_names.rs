@@ -3,6 +3,8 @@
 //! with) and serde (the JSON). This holds them equal for every variant, so the three cannot
 //! drift apart.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 use gridmap::choice::Choice;
 use gridmap::field::export::Layout;
 use gridmap::field::{FieldQuantity, Outside};

@@ -5,6 +5,8 @@
 //! travel times and a switching window); COMSOL's layout loads with its own units; every
 //! comparison has a negative control.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 #[macro_use]
 mod common;
 use common::oracle::lp_oracle;

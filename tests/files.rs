@@ -2,6 +2,8 @@
 //! runs leave no temporary file and the old output untouched; FIFOs and symbolic links are
 //! written, not replaced; sweep parts whose rows disagree with their header are refused.
 //! Everything happens inside each test's own temporary folder.
+
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
 #![cfg(unix)]
 
 use nix::sys::signal::{Signal, kill};
@@ -235,6 +237,9 @@ fn edit(path: &Path, change: impl FnOnce(&mut serde_json::Value)) {
     fs::write(path, serde_json::to_string(&v).unwrap()).unwrap();
 }
 
+/// A broken part: what is wrong, the edit that breaks it, and the error expected.
+type Case = (&'static str, fn(&mut serde_json::Value), &'static str);
+
 #[test]
 fn parts_whose_rows_disagree_with_their_header_are_refused_by_name_and_row() {
     let dir = tempfile::tempdir().unwrap();
@@ -246,7 +251,7 @@ fn parts_whose_rows_disagree_with_their_header_are_refused_by_name_and_row() {
     assert!(target.exists());
     fs::remove_file(&target).unwrap();
     // Row 0 of part 2 is (p = 2, N = 3), 20 samples (40 split in two).
-    let cases: [(&str, fn(&mut serde_json::Value), &str); 4] = [
+    let cases: [Case; 4] = [
         (
             // More controllable samples than samples: merge panicked here before (exit 101).
             "controllable > samples",

@@ -1,6 +1,8 @@
 //! The controllability graph against the paper's claims (section III.C), checked by
 //! computation, and its invariants.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 use gridmap::physics::dynamics::Coefficients;
 use gridmap::physics::equilibria::{Equilibrium, frac};
 use gridmap::analysis::graph::{ControllabilityGraph, GraphSpec, Witness, paper_edges, vertex};

@@ -5,6 +5,8 @@
 //! negative control. A certified verdict that disagrees with the oracle is a failure like any
 //! other disagreement.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 mod common;
 use common::grid;
 use common::oracle::{OracleVerdict, lp_oracle, plain_sine};

@@ -4,6 +4,8 @@
 //! intervals against the full-grid shares; Wendel's theorem with the power to see a bias of
 //! a few points. Every comparison has a negative control.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 mod common;
 use common::oracle::{lp_oracle, plain_sine};
 use common::orbits::{canonical_cells, orbit_size};

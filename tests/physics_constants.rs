@@ -70,8 +70,8 @@ fn eq5_coefficients_at_the_defaults_from_first_principles() {
     // The library, through the dynamics' coefficient table.
     let c = Coefficients::new(&default_physics(3), &ModeSet::first(3).unwrap());
     for u in 1..=3 {
-        for i in 0..2 {
-            assert!(rel(c.of_mode(u)[i], a[i]) < 1e-12);
+        for (i, &want) in a.iter().enumerate().take(2) {
+            assert!(rel(c.of_mode(u)[i], want) < 1e-12);
         }
     }
     // A factor-of-H slip (A = c instead of c / H) would scale as 1/H, not 1/H^2: halving the

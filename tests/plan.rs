@@ -2,6 +2,8 @@
 //! them in closed form from the start (no snapping to the vertices), and the refusal of
 //! targets no edge chain reaches.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 mod common;
 
 use common::{gridmap_bin as gridmap, gridmap_json as json};

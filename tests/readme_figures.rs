@@ -3,6 +3,8 @@
 //! against the independent oracle, so these counts follow from classes checked there), the
 //! CPU fallback when a GPU run fails under `auto`, and the `precision` field of the JSON.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 mod common;
 use common::{gridmap_bin, gridmap_json};
 

@@ -2,6 +2,8 @@
 //! not reachable, replay), mixing limits, the trials' R against the sweep's, shard merging,
 //! and the controller's protocol.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 use assert_cmd::Command;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT};

@@ -1,6 +1,8 @@
 //! The p-particle analyses: full p-dimensional grids, the sampled sweep (threshold search,
 //! determinism, shards and merge), Wendel's theorem, and their command-line errors.
 
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+
 #[macro_use]
 mod common;
 use assert_cmd::Command;

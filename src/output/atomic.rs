@@ -365,7 +365,8 @@ pub fn check_writable(path: &Path) -> Result<(), String> {
     check_target(path).map(|_| ()).map_err(|e| e.to_string())
 }
 
-#[cfg(all(test, unix))]
+#[cfg(test)]
+#[cfg(unix)]
 mod tests {
     use super::*;
     use nix::sys::stat::Mode;

@@ -1,4 +1,6 @@
 //! Helpers shared by the integration tests.
+
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
 #![allow(dead_code)]
 
 pub mod oracle;

@@ -125,7 +125,7 @@ pub fn lp_oracle(vectors: &[f64], dims: usize, dedup: bool) -> OracleVerdict {
 /// once the oracle normalises the vector (a zero vector is `boundary`; a tiny one is not).
 pub fn plain_sine(u: u64, k: u64, step: u64, period: u64) -> f64 {
     let r = (u as u128 * k as u128 * step as u128) % period as u128;
-    if (2 * r) % period as u128 == 0 {
+    if (2 * r).is_multiple_of(period as u128) {
         0.0
     } else {
         (std::f64::consts::TAU * r as f64 / period as f64).sin()
