@@ -1,6 +1,6 @@
 //! Enums a user picks by name: a hull definition, a backend, a sampling of positions, a
 //! policy. Each has one name per variant, the same in the text output, in the JSON (serde)
-//! and wherever a caller parses it (a flag, a Python string); [`choice!`] defines the enum
+//! and wherever a caller parses it (a flag, a Python string); [`choice!`](crate::choice!) defines the enum
 //! together with that table so the three cannot drift apart. The library parses with
 //! [`std::str::FromStr`]; a front end (the command line, the Python package) lists
 //! [`Choice::ALL`] with [`Choice::help`] for its own help.
