@@ -18,7 +18,7 @@ pub fn frac(num: i64, den: i64) -> Fraction {
     Ratio::new(num, den)
 }
 
-/// The nearest f64, near enough: numerator over denominator, each rounded once.
+/// The value in f64: the numerator over the denominator, each converted to f64 first.
 pub fn to_f64(x: Fraction) -> f64 {
     *x.numer() as f64 / *x.denom() as f64
 }
