@@ -24,6 +24,7 @@ pub mod dynamics;
 pub mod export;
 pub mod graph;
 pub mod read;
+mod units;
 
 use crate::physics::grid::{AxisTable, Grid};
 use crate::physics::model::ModeSet;
