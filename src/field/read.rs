@@ -13,6 +13,7 @@
 //! (`J`) or a displacement per step (`um/step`, with `step=DUR`).
 
 use crate::wording::FIELD_UNITS;
+pub use super::units::{FieldUnits, ValueUnit, length_unit, parse_units, value_unit};
 use super::{FieldQuantity, Outside, Profile, Tabulated};
 use std::path::Path;
 
@@ -26,11 +27,13 @@ pub const MIN_SAMPLES: usize = 4;
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{file}{}: {message}", location(*line, *column))]
 pub struct FieldFileError {
+    /// The file, as named.
     pub file: String,
     /// 1-based; 0 when the error is about the whole file.
     pub line: usize,
     /// 1-based; 0 when the error is about the whole line.
     pub column: usize,
+    /// What is wrong.
     pub message: String,
 }
 
@@ -42,115 +45,16 @@ fn location(line: usize, column: usize) -> String {
     }
 }
 
-/// A value unit: what the quantity is and its factor to the base unit (um/s, N, J, um).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ValueUnit {
-    pub quantity: FieldQuantity,
-    pub factor: f64,
-}
-
-/// Units given on the command line (`--field-units`).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct FieldUnits {
-    /// um per unit of x.
-    pub x_um: Option<f64>,
-    pub value: Option<ValueUnit>,
-    /// Duration of one actuation step, s (for displacements).
-    pub step_s: Option<f64>,
-}
-
-const LENGTHS: &[(&str, f64)] = &[
-    ("m", 1e6),
-    ("cm", 1e4),
-    ("mm", 1e3),
-    ("um", 1.0),
-    ("\u{b5}m", 1.0),
-    ("\u{3bc}m", 1.0),
-    ("micron", 1.0),
-    ("nm", 1e-3),
-];
-const SI_PREFIXES: &[(&str, f64)] = &[
-    ("", 1.0),
-    ("m", 1e-3),
-    ("u", 1e-6),
-    ("\u{b5}", 1e-6),
-    ("\u{3bc}", 1e-6),
-    ("n", 1e-9),
-    ("p", 1e-12),
-    ("f", 1e-15),
-    ("a", 1e-18),
-    ("z", 1e-21),
-];
-const DURATIONS: &[(&str, f64)] = &[("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("\u{b5}s", 1e-6)];
-
-fn lookup(table: &[(&str, f64)], unit: &str) -> Option<f64> {
-    table.iter().find(|(u, _)| *u == unit).map(|&(_, f)| f)
-}
-
-/// um per unit of a length unit (`m`, `mm`, `um`, `µm`, `nm`).
-pub fn length_unit(unit: &str) -> Option<f64> {
-    lookup(LENGTHS, unit.trim())
-}
-
-/// A value unit: `um/s` (velocity), `pN` (force), `J` (potential), `um/step` (displacement).
-pub fn value_unit(unit: &str) -> Option<ValueUnit> {
-    let unit = unit.trim();
-    if let Some((len, per)) = unit.split_once('/') {
-        let factor = length_unit(len)?;
-        return match per.trim() {
-            "s" => Some(ValueUnit {
-                quantity: FieldQuantity::Velocity,
-                factor,
-            }),
-            "step" => Some(ValueUnit {
-                quantity: FieldQuantity::Displacement,
-                factor,
-            }),
-            _ => None,
-        };
-    }
-    let (stem, quantity) = match unit.chars().last()? {
-        'N' => (&unit[..unit.len() - 1], FieldQuantity::Force),
-        'J' => (&unit[..unit.len() - 1], FieldQuantity::Potential),
-        _ => return None,
-    };
-    lookup(SI_PREFIXES, stem).map(|factor| ValueUnit { quantity, factor })
-}
-
-/// Parses `--field-units x=um,value=um/s[,step=0.1s]`.
-pub fn parse_units(text: &str) -> Result<FieldUnits, String> {
-    let mut units = FieldUnits::default();
-    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let (key, unit) = part
-            .split_once('=')
-            .ok_or_else(|| format!("'{part}' is not KEY=UNIT (keys: x, value, step)"))?;
-        match key.trim() {
-            "x" => units.x_um = Some(length_unit(unit).ok_or_else(|| format!("unknown length unit '{unit}' for x: use m, mm, um or nm"))?),
-            "value" => units.value = Some(value_unit(unit).ok_or_else(|| format!("unknown value unit '{unit}': use a speed (um/s), a force (pN, N), a potential (J, fJ) or a displacement per step (um/step)"))?),
-            "step" => units.step_s = Some(duration(unit).ok_or_else(|| format!("'{unit}' is not a positive duration like 0.1s or 200ms"))?),
-            other => return Err(format!("unknown key '{other}' in '{part}' (keys: x, value, step)")),
-        }
-    }
-    Ok(units)
-}
-
-fn duration(text: &str) -> Option<f64> {
-    let text = text.trim();
-    let split = text.find(|c: char| c.is_alphabetic() || c == '\u{b5}')?;
-    let (number, unit) = text.split_at(split);
-    let v: f64 = number.trim().parse().ok()?;
-    let v = v * lookup(DURATIONS, unit)?;
-    (v.is_finite() && v > 0.0).then_some(v)
-}
-
 /// How to turn the file's values into the reference particle's velocity.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReadOptions {
+    /// Units the file does not give.
     pub units: FieldUnits,
     /// Dynamic viscosity, Pa s (the Stokes drag of a force).
     pub viscosity_pa_s: f64,
     /// The reference particle's radius, um.
     pub reference_radius_um: f64,
+    /// What the velocity is outside the measured range.
     pub outside: Outside,
 }
 
@@ -178,11 +82,17 @@ pub fn read_field(path: &Path, options: &ReadOptions) -> Result<Tabulated, Field
     parse_field(&bytes, &name, options)
 }
 
+/// One sample of a column: (x, value, std, line).
+type Sample = (f64, f64, Option<f64>, usize);
+
+/// A header cell's name and its unit, if it gives one.
+type NameAndUnit = (String, Option<String>);
+
 /// The columns of a file, before units: x per mode, values, optional std.
 struct RawTable {
     labels: Vec<String>,
     /// (x, value, std, line) per mode.
-    columns: Vec<Vec<(f64, f64, Option<f64>, usize)>>,
+    columns: Vec<Vec<Sample>>,
     x_unit: Option<String>,
     value_unit: Option<String>,
 }
@@ -357,12 +267,12 @@ fn comsol_columns(comments: &Comments, values: usize) -> Located<(Vec<String>, O
 }
 
 fn parse_wide<'a>(
-    header: Option<(usize, Vec<(String, Option<String>)>)>,
+    header: Option<(usize, Vec<NameAndUnit>)>,
     comments: &Comments,
     sep: Sep,
     rows: impl Iterator<Item = (usize, &'a str)>,
 ) -> Located<RawTable> {
-    let mut columns: Vec<Vec<(f64, f64, Option<f64>, usize)>> = Vec::new();
+    let mut columns: Vec<Vec<Sample>> = Vec::new();
     let mut width = header.as_ref().map(|(_, h)| h.len());
     for (no, line) in rows {
         let cells = split(line.trim(), sep);
@@ -461,7 +371,7 @@ fn parse_long<'a>(
         ));
     }
     let mut labels: Vec<String> = Vec::new();
-    let mut columns: Vec<Vec<(f64, f64, Option<f64>, usize)>> = Vec::new();
+    let mut columns: Vec<Vec<Sample>> = Vec::new();
     for (line, text) in rows {
         let cells = split(text.trim(), sep);
         if cells.len() != names.len() {
@@ -500,7 +410,7 @@ fn parse_long<'a>(
             s,
             line,
         );
-        columns.last_mut().unwrap().push(row);
+        columns.last_mut().expect("a new label pushes its column").push(row);
     }
     if columns.is_empty() {
         return Err((0, 0, "has no data rows".into()));

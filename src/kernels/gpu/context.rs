@@ -21,9 +21,13 @@ pub fn one_line(text: impl std::fmt::Display) -> String {
 
 /// An open device and what the kernels need to know about it.
 pub struct GpuContext {
+    /// The wgpu device.
     pub device: wgpu::Device,
+    /// Its queue.
     pub queue: wgpu::Queue,
+    /// The adapter it was opened on.
     pub adapter: AdapterSummary,
+    /// The limits it was opened with.
     pub limits: wgpu::Limits,
     /// The limits and properties the kernels are sized by.
     pub caps: DeviceCaps,
@@ -216,7 +220,7 @@ impl GpuContext {
         let mut pool = self.lock_pool();
         let mut buffers = Buffers {
             ctx: self,
-            pool: &mut *pool,
+            pool: &mut pool,
         };
         let result = work(&mut buffers);
         if result.is_err() {
