@@ -163,6 +163,21 @@ pub fn state(flag: &str, given: &PositionList, height: Length) -> Result<Vec<Fra
     Ok(out)
 }
 
+/// `-o` draws the (X1, X2) plane (or the unit square): a picture of two particles only.
+pub fn two_particle_picture(output: Option<&std::path::Path>, n: usize, plane: &str, json: bool) -> Result<(), AppError> {
+    match output {
+        Some(path) if n != 2 => Err(usage(
+            "--output",
+            path.display(),
+            format!(
+                "the picture is of the {plane}: it needs two particles, got {n}{}",
+                if json { " (use --json)" } else { "" }
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -217,20 +232,5 @@ pub fn field_error(args: &FieldArgs, e: FieldError) -> AppError {
     match e {
         FieldError::NoSuchMode { .. } => usage("--field", name, format!("{e}: ask for fewer modes")),
         _ => usage("--field", name, e),
-    }
-}
-
-/// `-o` draws the (X1, X2) plane (or the unit square): a picture of two particles only.
-pub fn two_particle_picture(output: Option<&std::path::Path>, n: usize, plane: &str, json: bool) -> Result<(), AppError> {
-    match output {
-        Some(path) if n != 2 => Err(usage(
-            "--output",
-            path.display(),
-            format!(
-                "the picture is of the {plane}: it needs two particles, got {n}{}",
-                if json { " (use --json)" } else { "" }
-            ),
-        )),
-        _ => Ok(()),
     }
 }

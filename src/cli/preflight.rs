@@ -268,7 +268,8 @@ impl OutputPlan {
     }
 }
 
-#[cfg(all(test, unix))]
+#[cfg(test)]
+#[cfg(unix)]
 mod tests {
     use super::*;
     use nix::sys::stat::Mode;
