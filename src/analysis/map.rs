@@ -162,22 +162,9 @@ pub struct MapSummary {
     pub height_um: f64,
     /// Cells classified (the whole grid, folded or not).
     pub points: u64,
-    /// Cells with 0 in the interior of the hull of F(x) (eq. (13)).
-    pub interior: u64,
-    /// Cells with 0 on the hull's boundary.
-    pub boundary: u64,
-    /// Cells with 0 outside the hull.
-    pub outside: u64,
-    /// Cells whose vectors do not span the plane.
-    pub degenerate: u64,
-    /// Cells counted under `hull`.
-    pub controllable: u64,
-    /// `controllable` in % of `points`.
-    pub percent: f64,
-    /// The percentage under the other hull, for comparison.
-    pub percent_strict: f64,
-    /// The percentage under the closed hull.
-    pub percent_closed: f64,
+    /// The four counts and the percentages (flattened into the JSON).
+    #[serde(flatten)]
+    pub tally: Tally,
     /// The hull definition counted.
     pub hull: Hull,
     /// The backend that ran the map.
@@ -202,10 +189,10 @@ impl MapSummary {
     /// The cells of one class.
     pub fn count(&self, class: Class) -> u64 {
         match class {
-            Class::Interior => self.interior,
-            Class::Boundary => self.boundary,
-            Class::Outside => self.outside,
-            Class::Degenerate => self.degenerate,
+            Class::Interior => self.tally.interior,
+            Class::Boundary => self.tally.boundary,
+            Class::Outside => self.tally.outside,
+            Class::Degenerate => self.tally.degenerate,
         }
     }
 
@@ -226,14 +213,7 @@ impl MapSummary {
             spacing_um: grid.spacing.micrometers(),
             height_um: grid.height.micrometers(),
             points: c.total(),
-            interior: c.get(Class::Interior),
-            boundary: c.get(Class::Boundary),
-            outside: c.get(Class::Outside),
-            degenerate: c.get(Class::Degenerate),
-            controllable: c.controllable(hull),
-            percent: c.percent(hull),
-            percent_strict: c.percent(Hull::Strict),
-            percent_closed: c.percent(Hull::Closed),
+            tally: Tally::of(c, hull),
             hull,
             backend,
             symmetry_fold: folded,
@@ -255,12 +235,10 @@ impl MapSummary {
     }
 }
 
-/// One row of `gridmap modes`.
-#[derive(Serialize)]
-pub struct ModesRow {
-    /// The mode count N (modes 1..=N).
-    pub modes: u32,
-    /// Cells with 0 in the interior of the hull.
+/// A map's four counts, what counts under the hull, and the percentages under both hulls.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Tally {
+    /// Cells with 0 in the interior of the hull of F(x) (eq. (13)).
     pub interior: u64,
     /// Cells with 0 on the hull's boundary.
     pub boundary: u64,
@@ -268,14 +246,40 @@ pub struct ModesRow {
     pub outside: u64,
     /// Cells whose vectors do not span the plane.
     pub degenerate: u64,
-    /// Cells counted under the table's hull.
+    /// Cells counted under `hull`.
     pub controllable: u64,
     /// `controllable` in % of the cells.
     pub percent: f64,
-    /// The percentage under the strict hull.
+    /// The percentage under the other hull, for comparison.
     pub percent_strict: f64,
     /// The percentage under the closed hull.
     pub percent_closed: f64,
+}
+
+impl Tally {
+    /// The tally of `c` under `hull`.
+    pub fn of(c: &ClassCounts, hull: Hull) -> Tally {
+        Tally {
+            interior: c.get(Class::Interior),
+            boundary: c.get(Class::Boundary),
+            outside: c.get(Class::Outside),
+            degenerate: c.get(Class::Degenerate),
+            controllable: c.controllable(hull),
+            percent: c.percent(hull),
+            percent_strict: c.percent(Hull::Strict),
+            percent_closed: c.percent(Hull::Closed),
+        }
+    }
+}
+
+/// One row of `gridmap modes`.
+#[derive(Serialize)]
+pub struct ModesRow {
+    /// The mode count N (modes 1..=N).
+    pub modes: u32,
+    /// The four counts and the percentages (flattened into the JSON).
+    #[serde(flatten)]
+    pub tally: Tally,
 }
 
 /// The JSON summary of `gridmap modes`: one row per mode count N on one grid.
@@ -323,14 +327,7 @@ impl ModesSummary {
             .skip(from as usize - 1)
             .map(|(j, c)| ModesRow {
                 modes: j as u32 + 1,
-                interior: c.get(Class::Interior),
-                boundary: c.get(Class::Boundary),
-                outside: c.get(Class::Outside),
-                degenerate: c.get(Class::Degenerate),
-                controllable: c.controllable(hull),
-                percent: c.percent(hull),
-                percent_strict: c.percent(Hull::Strict),
-                percent_closed: c.percent(Hull::Closed),
+                tally: Tally::of(c, hull),
             })
             .collect();
         ModesSummary {
@@ -340,7 +337,7 @@ impl ModesSummary {
             points: counts.first().map(|c| c.total()).unwrap_or(0),
             hull,
             target_percent: target,
-            first_reaching_target: rows.iter().find(|r| r.percent >= target).map(|r| r.modes),
+            first_reaching_target: rows.iter().find(|r| r.tally.percent >= target).map(|r| r.modes),
             rows,
             backend,
             elapsed_ms: elapsed.as_secs_f64() * 1e3,

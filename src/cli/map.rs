@@ -206,11 +206,11 @@ pub(crate) fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArg
     say!(
         "  locally controllable ({}): {} of {} = {:.2} %   (strict {:.2} %, closed {:.2} %)",
         s.hull.name(),
-        thousands(s.controllable),
+        thousands(s.tally.controllable),
         thousands(s.points),
-        s.percent,
-        s.percent_strict,
-        s.percent_closed
+        s.tally.percent,
+        s.tally.percent_strict,
+        s.tally.percent_closed
     );
     let fold = match (s.symmetry_fold, g.dims) {
         (false, _) => String::new(),
@@ -300,12 +300,12 @@ fn print_modes(summary: &ModesSummary, grid: &Grid, args: &ModesArgs) -> Result<
         say!(
             "{:>4} {:>10} {:>10} {:>10} {:>10} {:>9.2} {:>9.2}",
             r.modes,
-            r.interior,
-            r.boundary,
-            r.outside,
-            r.degenerate,
-            r.percent_strict,
-            r.percent_closed
+            r.tally.interior,
+            r.tally.boundary,
+            r.tally.outside,
+            r.tally.degenerate,
+            r.tally.percent_strict,
+            r.tally.percent_closed
         );
     }
     match summary.first_reaching_target {

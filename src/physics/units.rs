@@ -141,13 +141,7 @@ impl Length {
     /// Parses `5um`, `5 um`, `5µm`, `0.005mm`, `5e-6m`. A bare number is refused with a
     /// message saying which unit to add.
     pub fn parse(text: &str) -> Result<Length, ParseError> {
-        let t = text.trim();
-        let split = t
-            .char_indices()
-            .find(|&(i, c)| c.is_alphabetic() && !((c == 'e' || c == 'E') && exponent_follows(&t[i + 1..])))
-            .map(|(i, _)| i)
-            .unwrap_or(t.len());
-        let (number, unit) = (t[..split].trim(), t[split..].trim());
+        let (number, unit) = split_unit(text);
         let dec = Decimal::parse(number).ok_or_else(|| ParseError::NotALength(text.to_string()))?;
         if unit.is_empty() {
             return Err(ParseError::NoUnit(text.to_string()));
@@ -270,16 +264,22 @@ pub fn parse_number(text: &str) -> Result<f64, ParseError> {
         .ok_or_else(|| ParseError::NotANumber(text.to_string()))
 }
 
-/// A quantity with an optional unit from `units` (name, factor to the SI unit); a bare
-/// number is taken in the SI unit `si`.
-pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f64, ParseError> {
+/// `text` split into its number and its unit (both trimmed): the unit starts at the first
+/// letter that is not an exponent's `e` (`1e-3mm` is `1e-3` and `mm`).
+fn split_unit(text: &str) -> (&str, &str) {
     let t = text.trim();
     let split = t
         .char_indices()
         .find(|&(i, c)| c.is_alphabetic() && !((c == 'e' || c == 'E') && exponent_follows(&t[i + 1..])))
         .map(|(i, _)| i)
         .unwrap_or(t.len());
-    let (number, unit) = (t[..split].trim(), t[split..].trim());
+    (t[..split].trim(), t[split..].trim())
+}
+
+/// A quantity with an optional unit from `units` (name, factor to the SI unit); a bare
+/// number is taken in the SI unit `si`.
+pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f64, ParseError> {
+    let (number, unit) = split_unit(text);
     let value = parse_number(number).map_err(|_| ParseError::NotANumberIn {
         text: text.to_string(),
         si: si.to_string(),

@@ -79,15 +79,23 @@ fn no_threshold(vectors: &[f64], dims: usize, hi: u32, mut top: Verdict, check: 
     if check {
         top.certainty = verify_own(vectors, dims, ws);
     }
-    let uncertain = if top.certainty == Certainty::Uncertain {
-        (hi, hi + 1)
-    } else {
-        (0, 0)
-    };
-    Search {
-        top,
-        first: None,
-        uncertain,
+    Search::without_threshold(top, hi)
+}
+
+impl Search {
+    /// No threshold: `top`, the verdict on all `n` vectors, is the answer, and the sample
+    /// is uncertain at `n` where `top` is.
+    fn without_threshold(top: Verdict, n: u32) -> Search {
+        let uncertain = if top.certainty == Certainty::Uncertain {
+            (n, n + 1)
+        } else {
+            (0, 0)
+        };
+        Search {
+            top,
+            first: None,
+            uncertain,
+        }
     }
 }
 
@@ -242,17 +250,7 @@ pub fn interior_nd(
                 let search = if params.search != 0 {
                     first_controllable(own, dims, (params.n_lo, params.n_hi), hull, check, ws, keep)
                 } else {
-                    let top = classify(own, dims, n, MarginMode::Verdict, check, ws);
-                    let uncertain = if top.certainty == Certainty::Uncertain {
-                        (n as u32, n as u32 + 1)
-                    } else {
-                        (0, 0)
-                    };
-                    Search {
-                        top,
-                        first: None,
-                        uncertain,
-                    }
+                    Search::without_threshold(classify(own, dims, n, MarginMode::Verdict, check, ws), n as u32)
                 };
                 let flag = if search.top.certainty == Certainty::Uncertain {
                     UNCERTAIN_FLAG
