@@ -14,7 +14,7 @@ use gridmap::physics::grid::Grid;
 use gridmap::physics::model::ModeSet;
 use gridmap::physics::sampling::Positions;
 use gridmap::analysis::statistics::{Z_95, wendel_probability, wilson_interval};
-use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel};
+use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel_certified};
 use gridmap::physics::units::Length;
 
 fn grid(spacing: &str, dims: usize) -> Grid {
@@ -207,7 +207,7 @@ fn body_wendel_fraction_matches_the_theorem_at_small_and_large_sizes(backend: &B
             let _ = writeln!(std::io::stderr(), "SKIPPED: wendel p={p} N={n} on this backend: {why}");
             continue;
         }
-        let c = run_wendel(backend, p, n, samples, 17, &|_| {}).unwrap();
+        let c = run_wendel_certified(backend, p, n, samples, 17, &|_| {}).unwrap().classes;
         let hits = c.get(Class::Interior);
         // 99.9 % interval: one failure in a thousand runs of a correct test.
         let (lo, hi) = wilson_interval(hits, samples, 3.29);
@@ -223,7 +223,7 @@ fn body_wendel_fraction_matches_the_theorem_at_small_and_large_sizes(backend: &B
 
 fn body_negative_control_wendel_check_detects_a_wrong_dimension(backend: &Backend) {
     // Measured at p = 4, compared with the theorem at p = 3: far outside the interval.
-    let c = run_wendel(backend, 4, 8, 4000, 17, &|_| {}).unwrap();
+    let c = run_wendel_certified(backend, 4, 8, 4000, 17, &|_| {}).unwrap().classes;
     let (lo, hi) = wilson_interval(c.get(Class::Interior), 4000, Z_95);
     let wrong = wendel_probability(3, 8);
     assert!(wrong < lo || wrong > hi);

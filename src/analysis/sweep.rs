@@ -300,18 +300,6 @@ fn classify_batch(
     Ok(checked)
 }
 
-/// Classes of `samples` sets of `n` i.i.d. Gaussian vectors in R^dims, on `backend`.
-pub fn run_wendel(
-    backend: &Backend,
-    dims: usize,
-    n: usize,
-    samples: u64,
-    seed: u64,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Result<ClassCounts, crate::kernels::gpu::error::GpuError> {
-    run_wendel_certified(backend, dims, n, samples, seed, progress).map(|c| c.classes)
-}
-
 /// What [`run_wendel_certified`] counts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct WendelCounts {
@@ -322,7 +310,8 @@ pub struct WendelCounts {
     pub uncertain: Option<u64>,
 }
 
-/// [`run_wendel`] with the uncertain verdicts counted.
+/// The classes of `samples` sets of `n` i.i.d. Gaussian vectors in R^dims, on `backend`
+/// (Wendel's check), with the verdicts no certificate decides counted.
 pub fn run_wendel_certified(
     backend: &Backend,
     dims: usize,

@@ -87,7 +87,7 @@ fn time_sweeps(
         samples: 10_000,
         ..large.clone()
     };
-    use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel};
+    use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel_certified};
     let mut sweep_row = |what: &str, spec: &SweepSpec, method: Method, repeat: u32| -> Result<f64, AppError> {
         if let Err(why) = backend.nd_fits(spec.particles.1, spec.modes.1) {
             crate::cli::note(&format!("skipping {what} on {name}: {why}"));
@@ -146,7 +146,7 @@ fn time_sweeps(
     let what = "wendel p=30, N=64, 10^5 sets";
     let layout = backend.nd_layout(30, 64);
     let sets = software_share(backend, layout, 100_000, name, what);
-    let (t, counts) = time(1, || run_wendel(backend, 30, 64, sets, 1, &|_| {}));
+    let (t, counts) = time(1, || run_wendel_certified(backend, 30, 64, sets, 1, &|_| {}).map(|c| c.classes));
     let counts = counts.map_err(|e| AppError::Failed(format!("benchmark on {name} failed: {e}")))?;
     rows.push(SweepRow {
         workload: format!("{name}: {what}"),

@@ -176,6 +176,23 @@ impl GpuContext {
         Ok(pipeline)
     }
 
+    /// The bind group of `pipeline`'s group 0 with `buffers` at bindings 0, 1, ... in order.
+    pub fn bind_group(&self, label: &str, pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &entries,
+        })
+    }
+
     /// Maps `slice` of a staging buffer after the submitted work, waiting for the device and
     /// turning a device loss, a validation error or a failed mapping into one error.
     pub fn read_back<'a>(&self, slice: &wgpu::BufferSlice<'a>) -> Result<wgpu::BufferView, GpuError> {

@@ -186,19 +186,7 @@ impl Interior2dKernel {
         let classes = pool.storage("interior2d classes", class_bytes, src);
         let counts = pool.storage("interior2d counts", COUNTS_BYTES, src | wgpu::BufferUsages::COPY_DST);
         let staging = pool.staging("interior2d readback", COUNTS_BYTES + if keep { class_bytes } else { 0 });
-        let entries: Vec<wgpu::BindGroupEntry> = [&params, &axis, &classes, &counts]
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
-        let bind = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("interior2d"),
-            layout: &self.pipeline.get_bind_group_layout(0),
-            entries: &entries,
-        });
+        let bind = ctx.bind_group("interior2d", &self.pipeline, &[&params, &axis, &classes, &counts]);
         Bound {
             bind,
             params,

@@ -123,19 +123,7 @@ pub(super) fn nd_buffers(
     if let Some(wg) = &workgroup {
         entries.extend([&wg.state, &wg.finished, &wg.rounds]);
     }
-    let entries: Vec<wgpu::BindGroupEntry> = entries
-        .iter()
-        .enumerate()
-        .map(|(i, b)| wgpu::BindGroupEntry {
-            binding: i as u32,
-            resource: b.as_entire_binding(),
-        })
-        .collect();
-    let bind = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("interior_nd"),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &entries,
-    });
+    let bind = ctx.bind_group("interior_nd", pipeline, &entries);
     Ok(NdBuffers {
         params: params_buf,
         vectors,
