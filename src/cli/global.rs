@@ -10,7 +10,6 @@ use gridmap::analysis::authority::{HullReport, authority_report_on, hull_panels_
 use gridmap::kernels::class::Class;
 use gridmap::field::dynamics::{FieldStep, simulate as simulate_on_field};
 use gridmap::field::{Field, particle_scale};
-use gridmap::analysis::graph::GraphSpec;
 use gridmap::analysis::graph_report::GraphAnalysis;
 use gridmap::physics::grid::Grid;
 use gridmap::physics::model::{ModeSet, Physics};
@@ -140,12 +139,7 @@ fn print_run(number: usize, run: &Run, h_um: f64) -> Result<(), AppError> {
 
 pub fn graph_command(args: &GraphArgs) -> Result<(), AppError> {
     let n = args.particles as usize;
-    let spec = graph_spec(GraphSpec {
-        modes: args.modes,
-        particles: n,
-        switching: args.switching,
-        paper_edges: args.paper_edges,
-    })?;
+    let spec = graph_spec(args.modes, n, args.switching, args.paper_edges)?;
     let regions = args
         .region
         .iter()

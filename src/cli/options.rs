@@ -115,7 +115,13 @@ fn number_list(text: &str) -> Result<Vec<f64>, String> {
 }
 
 /// The graph's size and edge options, named.
-pub fn graph_spec(spec: GraphSpec) -> Result<GraphSpec, AppError> {
+pub fn graph_spec(modes: u32, particles: usize, switching: bool, paper_edges: bool) -> Result<GraphSpec, AppError> {
+    let spec = GraphSpec {
+        modes,
+        particles,
+        switching,
+        paper_edges,
+    };
     spec.check_size().map_err(|e| match e {
         GraphError::PaperEdges { particles, modes } => usage(
             "--paper-edges",

@@ -7,7 +7,6 @@ use super::error::{AppError, failed, usage};
 use super::options::{Contrast, graph_spec, state, two_particle_picture};
 use super::{check_files, print_json, say, write_figure, write_file};
 use gridmap::physics::equilibria::{Equilibrium, Fraction};
-use gridmap::analysis::graph::GraphSpec;
 use gridmap::analysis::graph_report::GraphAnalysis;
 use gridmap::physics::model::defaults;
 use gridmap::output::plan_png;
@@ -53,12 +52,7 @@ fn physics_flags(p: &PhysicsArgs) -> String {
 
 pub fn plan_command(args: &PlanArgs) -> Result<(), AppError> {
     let n = args.particles as usize;
-    let spec = graph_spec(GraphSpec {
-        modes: args.modes,
-        particles: n,
-        switching: args.switching,
-        paper_edges: false,
-    })?;
+    let spec = graph_spec(args.modes, n, args.switching, false)?;
     let height = args.physics.channel.height.value;
     let from = point("--from", &args.from, n, height)?;
     let to = Equilibrium(point("--to", &args.to, n, height)?);
