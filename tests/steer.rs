@@ -28,6 +28,22 @@ fn json_of(args: &[&str]) -> Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
+/// `steer --json`'s report, whether or not the target was reached: exit 0 when it was, 1
+/// when not (issue 27).
+fn steer_json(args: &[&str]) -> Value {
+    let out = gridmap().args(args).output().unwrap();
+    let v: Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{args:?}: {e}: {}", String::from_utf8_lossy(&out.stderr)));
+    let want = if v["reached"] == true { 0 } else { 1 };
+    assert_eq!(
+        out.status.code(),
+        Some(want),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    v
+}
+
 /// clarabel's `max s subject to F w = s d, sum w = 1, w >= 0` (s free): the optimum s, or
 /// `None` where it reports the problem infeasible.
 fn clarabel_speed(f: &[f64], dims: usize, n: usize, d: &[f64]) -> Option<f64> {
@@ -208,7 +224,7 @@ fn a_target_across_the_middle_is_not_claimed_reached() {
     // of every mode; and the x2 = 1/2 case. Noise off: no controller gets there.
     for (from, to, particle) in [("100um,300um", "500um,200um", 1), ("100um,300um", "100um,500um", 2)] {
         for policy in ["lp", "greedy"] {
-            let v = json_of(&[
+            let v = steer_json(&[
                 "steer",
                 "--from",
                 from,
@@ -233,7 +249,7 @@ fn a_target_across_the_middle_is_not_claimed_reached() {
 fn greedy_either_reaches_or_says_it_is_stuck_and_the_csv_has_every_step() {
     // Greedy plays whole steps of one mode: it can stop short where no single mode's step
     // lands nearer. Then it must say so, not claim success.
-    let g = json_of(&[
+    let g = steer_json(&[
         "steer",
         "--from",
         "100um,300um",
@@ -406,7 +422,10 @@ fn the_controller_answers_every_line_and_keeps_serving_after_bad_ones() {
     let errors: Vec<bool> = replies.iter().map(|r| r.get("error").is_some()).collect();
     assert_eq!(errors, [false, true, true, true, false, true, false]);
     assert_eq!(replies[0]["id"], 1);
-    assert_eq!(replies[0]["controllable"], true);
+    // (100, 300) um is a node of mode 4 for both particles: `hull` says boundary (issue 27;
+    // this line said controllable while the rounding noise of sin(pi) counted as a vector).
+    assert_eq!(replies[0]["class"], "boundary");
+    assert_eq!(replies[0]["controllable"], false);
     assert!(replies[0]["mode"].as_u64().is_some_and(|u| (1..=5).contains(&u)));
     assert_eq!(replies[4]["weights"].as_array().unwrap().len(), 3);
     assert!(replies[5]["error"].as_str().unwrap().contains("targets_um"));

@@ -88,11 +88,20 @@ pub enum Command {
     /// lands nearest) picks what to play each --step, the plant moves (exact dynamics, with
     /// Brownian motion and tracking noise if asked). With --trials K: the success rate S over
     /// random start/target pairs beside the controllable share R, per (p, N) and policy.
+    /// Exit status of one run, as `plan`'s: 0 when the target is reached, 1 when it is not
+    /// (stuck or timed out; the report and files are still written), 2 for a usage error. A
+    /// study (--trials) exits 0 whatever its success rate.
     Steer(SteerArgs),
     /// A long-running controller for a lab's own tracking loop: one JSON request per tracked
     /// frame ({"positions_um": [...], "targets_um": [...]}) on stdin or a TCP socket, one JSON
     /// reply per line ({"mode": u, "weights": [...], "speed_um_s": ..., "margin": ...,
-    /// "controllable": ...}). Bad requests get {"error": "..."} and the controller keeps serving.
+    /// "class": ..., "controllable": ..., "authority_um_s": ...}). Bad requests get
+    /// {"error": "..."} and the controller keeps serving. Positions must lie strictly inside
+    /// the channel (the walls are refused, as by `steer` and `hull`); a request line may hold
+    /// at most 1 MB (a longer one gets an error reply and is skipped; on a socket the
+    /// connection is closed). Threshold on
+    /// authority_um_s (the speed available in every direction, two particles), not on margin
+    /// (a shape measure on unit vectors).
     Controller(ControllerArgs),
     /// Measured or simulated mode fields (the input of --field): write the ideal model in the
     /// input format (`field export`), or plot a file's profiles and equilibria (`field show`).
@@ -438,11 +447,12 @@ pub struct SteerArgs {
     /// average of the modes' velocities for the whole step (the limit of fast switching).
     #[arg(long, value_enum, default_value_t = gridmap::steer::simulate::Mixing::Multiplex)]
     pub mixing: gridmap::steer::simulate::Mixing,
-    /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen).
-    #[arg(long, value_name = "DURATION", default_value = "20ms", value_parser = duration_arg)]
-    pub substep: f64,
-    /// Reached when every particle is within this distance of its target.
-    #[arg(long, value_name = "LEN", default_value = "5um", value_parser = length_arg)]
+    /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen);
+    /// default 20ms, and no longer than --step.
+    #[arg(long, value_name = "DURATION", value_parser = duration_arg)]
+    pub substep: Option<f64>,
+    /// Reached when every particle is within this distance of its target (positive).
+    #[arg(long, value_name = "LEN", default_value = "5um", value_parser = length_arg, allow_hyphen_values = true)]
     pub tolerance: LengthArg,
     /// Give up after this long (simulated time).
     #[arg(long, value_name = "DURATION", default_value = "600s", value_parser = duration_arg)]
@@ -517,12 +527,21 @@ pub struct ControllerArgs {
     #[command(flatten)]
     pub control: ControlArgs,
     /// Serve JSON lines on a TCP socket at ADDRESS (e.g. 127.0.0.1:7878) instead of stdin and
-    /// stdout, one client at a time.
+    /// stdout. Clients are served concurrently, at most --max-clients at once (one more is
+    /// told so in an error reply and closed), each with its own controller state; a client
+    /// silent for --idle-timeout is closed; a line may hold at most 1 MB (a longer one gets an
+    /// error reply and the connection is closed).
     #[arg(long, value_name = "ADDRESS")]
     pub listen: Option<String>,
     /// With --listen: stop after this many connections (default: serve until killed).
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", requires = "listen")]
     pub connections: Option<u64>,
+    /// With --listen: the most clients served at once.
+    #[arg(long, value_name = "K", default_value = "8", value_parser = clap::value_parser!(u32).range(1..=1024), requires = "listen")]
+    pub max_clients: u32,
+    /// With --listen: how long a client may stay silent before it is closed.
+    #[arg(long, value_name = "DURATION", default_value = "60s", value_parser = duration_arg, requires = "listen")]
+    pub idle_timeout: f64,
 }
 
 #[derive(Args, Debug)]

@@ -67,13 +67,47 @@ fn model_of(field_args: &FieldArgs, physics: &Physics, modes: &ModeSet) -> Resul
     Model::new(&field, physics, modes).map_err(|e| field_error(field_args, e))
 }
 
+/// The multiplexing sub-step where --substep is not given, s.
+const DEFAULT_SUBSTEP_S: f64 = 0.02;
+
+/// --substep as given, or its default.
+fn substep_s(args: &SteerArgs) -> f64 {
+    args.substep.unwrap_or(DEFAULT_SUBSTEP_S)
+}
+
 fn setup(args: &SteerArgs, physics: &Physics) -> Result<Setup, AppError> {
     let step = args.control.step;
-    if args.substep > step {
+    let substep = substep_s(args);
+    match args.substep {
+        Some(typed) if typed > step => {
+            return Err(usage(
+                "--substep",
+                format!("{typed}s"),
+                format!("is longer than the control step --step ({step} s)"),
+            ));
+        }
+        // Not typed: the default is what does not fit, so the flag typed is named.
+        None if args.mixing == Mixing::Multiplex && substep > step => {
+            return Err(usage(
+                "--step",
+                format!("{step}s"),
+                format!(
+                    "is shorter than the default multiplexing sub-step ({substep} s): give --substep no longer than the step, or --mixing continuous"
+                ),
+            ));
+        }
+        _ => {}
+    }
+    let tolerance = &args.tolerance;
+    if !(tolerance.value.micrometers() > 0.0) {
+        return Err(usage("--tolerance", &tolerance.text, "must be a positive length"));
+    }
+    let tracking = &args.tracking_noise;
+    if tracking.value.micrometers() < 0.0 {
         return Err(usage(
-            "--substep",
-            format!("{}s", args.substep),
-            format!("is longer than the control step --step ({step} s)"),
+            "--tracking-noise",
+            &tracking.text,
+            "is a standard deviation: it cannot be negative",
         ));
     }
     if step > args.timeout {
@@ -101,7 +135,7 @@ fn setup(args: &SteerArgs, physics: &Physics) -> Result<Setup, AppError> {
     };
     Ok(Setup {
         step_s: step,
-        substep_s: args.substep,
+        substep_s: substep.min(step),
         mixing: args.mixing,
         tolerance_um: args.tolerance.value.micrometers(),
         timeout_s: args.timeout,
@@ -216,7 +250,8 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
         run: &r,
     };
     if args.json {
-        return print_json(&report);
+        print_json(&report)?;
+        return not_reached(&r);
     }
     say!(
         "{} from ({}) um to ({}) um: {}",
@@ -257,7 +292,20 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     for path in [&args.output, &args.csv].into_iter().flatten() {
         say!("wrote {}", path.display());
     }
-    Ok(())
+    not_reached(&r)
+}
+
+/// Exit 1 where the target was not reached (as `plan` refuses an unreachable target), after
+/// the report is out.
+fn not_reached(r: &Run) -> Result<(), AppError> {
+    if r.reached {
+        return Ok(());
+    }
+    Err(AppError::Failed(format!(
+        "the target was not reached ({} after {:.2} s)",
+        ending_name(r),
+        r.time_s
+    )))
 }
 
 fn one_policy(control: &ControlArgs) -> Result<Policy, AppError> {
@@ -366,7 +414,7 @@ fn study_key(args: &SteerArgs, physics_text: String, fields: String) -> BTreeMap
     put("modes", format!("{:?}", args.modes));
     put("policy", format!("{:?}", args.control.policy));
     put("step_s", args.control.step.to_string());
-    put("substep_s", args.substep.to_string());
+    put("substep_s", substep_s(args).to_string());
     put("mixing", format!("{:?}", args.mixing));
     put("tolerance_um", args.tolerance.value.micrometers().to_string());
     put("timeout_s", args.timeout.to_string());
@@ -621,6 +669,9 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
         })?;
         parts.push((name, part));
     }
+    for (name, part) in &parts {
+        check_part(part).map_err(|why| usage("PARTS", name, why))?;
+    }
     let (_, first) = &parts[0];
     let m = first.shard.1;
     let mut seen = vec![false; m as usize];
@@ -683,6 +734,119 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
     Ok(())
 }
 
+/// `(a, b)` as `study_key` writes a range.
+fn key_range(key: &BTreeMap<String, String>, name: &str) -> Result<(u32, u32), String> {
+    let text = key.get(name).ok_or_else(|| format!("its key has no {name}"))?;
+    let inner = text.trim().strip_prefix('(').and_then(|t| t.strip_suffix(')'));
+    let parsed = inner.and_then(|t| {
+        let (a, b) = t.split_once(',')?;
+        Some((a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?))
+    });
+    match parsed {
+        Some((a, b)) if a >= 1 && a <= b => Ok((a, b)),
+        _ => Err(format!("its key's {name} '{text}' is not a range")),
+    }
+}
+
+/// A part checked against its own key, as strictly as `SweepPart::validate` checks a sweep's:
+/// its shard, its rows (one per (p, N, policy) of the study, in the study's order), each with
+/// this part's share of the trials, no more successes, controllable starts or stuck runs than
+/// trials, the key's control step, and no more steps than the timeout allows.
+fn check_part(part: &TrialPart) -> Result<(), String> {
+    let key = &part.key;
+    let number = |name: &str| -> Result<f64, String> {
+        let text = key.get(name).ok_or_else(|| format!("its key has no {name}"))?;
+        text.parse::<f64>()
+            .map_err(|_| format!("its key's {name} '{text}' is not a number"))
+    };
+    let (k, m) = part.shard;
+    if k == 0 || k > m {
+        return Err(format!("is part {k} of {m}: K must lie in 1..=M"));
+    }
+    let trials = number("trials")?;
+    if !(trials >= 1.0 && trials.fract() == 0.0 && trials <= u64::MAX as f64) {
+        return Err(format!("its key's trial count {trials} is not a positive integer"));
+    }
+    let trials = trials as u64;
+    let step = number("step_s")?;
+    let timeout = number("timeout_s")?;
+    for (name, v) in [
+        ("step_s", step),
+        ("timeout_s", timeout),
+        ("substep_s", number("substep_s")?),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!("its key's {name} is {v}, not a positive duration"));
+        }
+    }
+    let (p0, p1) = key_range(key, "particles")?;
+    let (n0, n1) = key_range(key, "modes")?;
+    let policies_text = key.get("policy").ok_or("its key has no policy")?;
+    // `{:?}` of the policies as typed ("[Lp, Greedy]"), run in that order, repeats dropped
+    // as `trials_command` drops them.
+    let mut policies = Vec::new();
+    let inner = policies_text.trim().strip_prefix('[').and_then(|t| t.strip_suffix(']'));
+    for name in inner.unwrap_or("").split(',').map(str::trim) {
+        let policy = [Policy::Lp, Policy::Greedy]
+            .into_iter()
+            .find(|p| format!("{p:?}") == name)
+            .ok_or_else(|| format!("its key's policy '{policies_text}' is not a list of policies"))?;
+        policies.push(policy);
+    }
+    policies.dedup();
+    let expected: Vec<(u32, u32, Policy)> = (p0..=p1)
+        .flat_map(|p| (n0..=n1).map(move |n| (p, n)))
+        .flat_map(|(p, n)| policies.iter().map(move |&policy| (p, n, policy)))
+        .collect();
+    if part.cells.len() != expected.len() {
+        return Err(format!(
+            "has {} rows; its study (p {p0}..{p1}, N {n0}..{n1}, policies {policies_text}) has {}",
+            part.cells.len(),
+            expected.len()
+        ));
+    }
+    let (start, end) = shard_range(trials, k, m);
+    let share = end - start;
+    let max_steps = (timeout / step).ceil() + 1.0;
+    for (c, (p, n, policy)) in part.cells.iter().zip(expected) {
+        let row = format!("row p {} N {} {}", c.particles, c.modes, c.policy.name());
+        if (c.particles, c.modes, c.policy) != (p, n, policy) {
+            return Err(format!("{row}: the study's row here is p {p} N {n} {}", policy.name()));
+        }
+        if c.trials != share {
+            return Err(format!(
+                "{row}: {} trials, but part {k} of {m} of a {trials}-trial study holds {share}",
+                c.trials
+            ));
+        }
+        for (what, count) in [
+            ("successes", c.successes),
+            ("controllable starts", c.controllable_starts),
+            ("stuck runs", c.stuck),
+        ] {
+            if count > c.trials {
+                return Err(format!("{row}: {count} {what} in {} trials", c.trials));
+            }
+        }
+        if c.successes + c.stuck > c.trials {
+            return Err(format!(
+                "{row}: {} successes and {} stuck runs in {} trials",
+                c.successes, c.stuck, c.trials
+            ));
+        }
+        if c.step_s.to_bits() != step.to_bits() {
+            return Err(format!("{row}: control step {} s, its study's is {step} s", c.step_s));
+        }
+        if c.success_steps as f64 > c.successes as f64 * max_steps {
+            return Err(format!(
+                "{row}: {} control steps over {} successes, more than the timeout allows",
+                c.success_steps, c.successes
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// One request of the controller's protocol.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -709,7 +873,12 @@ struct Reply<'a> {
     /// The margin is a bound toward zero (the test stops once sure): a lower bound for a
     /// locally controllable state, an upper bound for one that is not.
     margin_is_bound: bool,
+    /// The verdict at the seen state (for two particles `gridmap hull`'s test).
+    class: gridmap::class::Class,
     controllable: bool,
+    /// The speed available in every direction, um/s (two particles; null for more): the
+    /// physical number to threshold on, where `margin` is on unit vectors.
+    authority_um_s: Option<f64>,
     rule: gridmap::steer::policy::Rule,
 }
 
@@ -740,9 +909,10 @@ impl Server {
                     v.len()
                 ));
             }
-            if let Some(bad) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0 && **x <= h)) {
+            // The walls are refused, as `steer` and `hull` refuse them (strictly inside).
+            if let Some(bad) = v.iter().find(|x| !(x.is_finite() && **x > 0.0 && **x < h)) {
                 return Err(format!(
-                    "{name} holds {bad}, not a position inside the channel (0..{h} um)"
+                    "{name} holds {bad}, not a position strictly inside the channel (between the walls 0 and {h} um)"
                 ));
             }
         }
@@ -766,30 +936,131 @@ impl Server {
             speed_um_s: d.speed_um_s,
             margin: d.margin.is_finite().then_some(d.margin),
             margin_is_bound: d.margin_is_bound,
+            class: d.class,
             controllable: d.controllable,
+            authority_um_s: d.authority_um_s,
             rule: d.rule,
         };
         serde_json::to_string(&reply).map_err(|e| e.to_string())
     }
 
-    /// Answers every line of `input` on `output`, one reply per line, flushed each time.
-    fn serve(&mut self, input: impl BufRead, mut output: impl Write) -> std::io::Result<u64> {
-        let mut count = 0;
-        for line in input.lines() {
-            let line = match line {
-                Ok(l) => l,
-                Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
-                    writeln!(output, "{}", serde_json::json!({ "error": "bad request: not UTF-8" }))?;
-                    output.flush()?;
-                    continue;
-                }
-                Err(e) => return Err(e),
-            };
-            writeln!(output, "{}", self.answer(&line))?;
-            output.flush()?;
-            count += 1;
+    /// A server with the same model and settings and no state of its own (another client's).
+    fn fresh(&self) -> Server {
+        Server {
+            model: self.model.clone(),
+            policy: self.policy,
+            step_s: self.step_s,
+            per_n: BTreeMap::new(),
         }
-        Ok(count)
+    }
+
+    /// Answers every line of `input` on `output`, one reply per line, flushed each time. A
+    /// line longer than [`MAX_LINE_BYTES`] gets an error reply; then, with `skip_long`, its
+    /// rest is dropped and serving goes on, else serving ends (a socket is closed).
+    fn serve(&mut self, mut input: impl BufRead, output: &mut impl Write, skip_long: bool) -> std::io::Result<u64> {
+        let mut count = 0;
+        let mut line = Vec::new();
+        loop {
+            match read_line_capped(&mut input, &mut line, MAX_LINE_BYTES, skip_long)? {
+                LineRead::End => return Ok(count),
+                LineRead::TooLong => {
+                    let why = format!("bad request: a line may hold at most {MAX_LINE_BYTES} bytes (1 MB)");
+                    writeln!(output, "{}", serde_json::json!({ "error": why }))?;
+                    output.flush()?;
+                    if !skip_long {
+                        return Ok(count);
+                    }
+                }
+                LineRead::Line => {
+                    let reply = match std::str::from_utf8(&line) {
+                        Ok(text) => self.answer(text),
+                        Err(_) => serde_json::json!({ "error": "bad request: not UTF-8" }).to_string(),
+                    };
+                    writeln!(output, "{reply}")?;
+                    output.flush()?;
+                    count += 1;
+                }
+            }
+        }
+    }
+}
+
+/// The longest request line the controller reads, bytes (1 MB): a client cannot grow the
+/// process by sending no newline.
+const MAX_LINE_BYTES: usize = 1 << 20;
+
+enum LineRead {
+    /// A line is in the buffer (without its newline).
+    Line,
+    /// The line was longer than the cap (its rest dropped up to the newline where asked).
+    TooLong,
+    /// End of input.
+    End,
+}
+
+/// Reads one line into `line`, holding at most `cap` bytes of it.
+fn read_line_capped(
+    input: &mut impl BufRead,
+    line: &mut Vec<u8>,
+    cap: usize,
+    skip_rest: bool,
+) -> std::io::Result<LineRead> {
+    line.clear();
+    let mut too_long = false;
+    loop {
+        let chunk = match input.fill_buf() {
+            Ok(c) => c,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if chunk.is_empty() {
+            return Ok(if too_long {
+                LineRead::TooLong
+            } else if line.is_empty() {
+                LineRead::End
+            } else {
+                LineRead::Line
+            });
+        }
+        let newline = chunk.iter().position(|&b| b == b'\n');
+        let take = newline.unwrap_or(chunk.len());
+        if !too_long {
+            if line.len() + take > cap {
+                too_long = true;
+                line.clear();
+            } else {
+                line.extend_from_slice(&chunk[..take]);
+            }
+        }
+        input.consume(take + newline.is_some() as usize);
+        if newline.is_some() || (too_long && !skip_rest) {
+            return Ok(if too_long { LineRead::TooLong } else { LineRead::Line });
+        }
+    }
+}
+
+/// One client of `--listen`: served until it closes, stays silent for the idle timeout, or
+/// sends an over-long line.
+fn serve_client(mut server: Server, stream: std::net::TcpStream, idle: std::time::Duration) {
+    let _ = stream.set_nodelay(true);
+    let _ = stream.set_read_timeout(Some(idle));
+    let _ = stream.set_write_timeout(Some(idle));
+    let reader = match stream.try_clone() {
+        Ok(r) => std::io::BufReader::new(r),
+        Err(e) => {
+            eprintln!("note: a connection failed: {e}");
+            return;
+        }
+    };
+    let mut writer = std::io::BufWriter::new(stream);
+    match server.serve(reader, &mut writer, false) {
+        Ok(_) => {}
+        Err(e) if matches!(e.kind(), std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut) => {
+            let why = format!("idle for {} s: connection closed", idle.as_secs_f64());
+            let _ = writeln!(writer, "{}", serde_json::json!({ "error": why }));
+            let _ = writer.flush();
+        }
+        Err(e) => eprintln!("note: the connection ended: {e}"),
     }
 }
 
@@ -810,38 +1081,50 @@ pub fn controller_command(args: &ControllerArgs) -> Result<(), AppError> {
     let Some(address) = &args.listen else {
         let stdin = std::io::stdin();
         server
-            .serve(stdin.lock(), std::io::stdout().lock())
+            .serve(stdin.lock(), &mut std::io::stdout().lock(), true)
             .map_err(AppError::Stdout)?;
         return Ok(());
     };
     let listener = std::net::TcpListener::bind(address)
         .map_err(|e| usage("--listen", address, format!("cannot listen there: {e}")))?;
     let local = listener.local_addr().map_err(|e| AppError::Failed(e.to_string()))?;
+    // The first line is what clients parse: "listening on ADDRESS".
     eprintln!("listening on {local}");
+    eprintln!(
+        "note: at most {} clients at once; one silent for {} s is closed",
+        args.max_clients, args.idle_timeout
+    );
+    let idle = std::time::Duration::from_secs_f64(args.idle_timeout);
+    let active = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let mut clients: Vec<std::thread::JoinHandle<()>> = Vec::new();
     let mut served = 0u64;
     for stream in listener.incoming() {
-        let stream = match stream {
+        let mut stream = match stream {
             Ok(s) => s,
             Err(e) => {
                 eprintln!("note: a connection failed: {e}");
                 continue;
             }
         };
-        let _ = stream.set_nodelay(true);
-        let reader = match stream.try_clone() {
-            Ok(r) => std::io::BufReader::new(r),
-            Err(e) => {
-                eprintln!("note: a connection failed: {e}");
-                continue;
-            }
-        };
-        if let Err(e) = server.serve(reader, std::io::BufWriter::new(stream)) {
-            eprintln!("note: the connection ended: {e}");
+        clients.retain(|c| !c.is_finished());
+        if active.load(std::sync::atomic::Ordering::SeqCst) >= args.max_clients as usize {
+            let why = format!("busy: {} clients are served already; try again later", args.max_clients);
+            let _ = writeln!(stream, "{}", serde_json::json!({ "error": why }));
+        } else {
+            active.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            let (client, active) = (server.fresh(), active.clone());
+            clients.push(std::thread::spawn(move || {
+                serve_client(client, stream, idle);
+                active.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
+            }));
         }
         served += 1;
         if args.connections.is_some_and(|k| served >= k) {
             break;
         }
+    }
+    for client in clients {
+        let _ = client.join();
     }
     Ok(())
 }

@@ -198,10 +198,13 @@ impl Tabulated {
     }
 
     /// The velocity of mode `mode` (1-based column) at `x_um`, with the `outside` rule.
+    /// Within `ZERO_REL` times the mode's peak |velocity| of 0 it is 0 (the zero floor of
+    /// tabulated fields, the same as `normalised`'s): a node written as 1e-17, or as -1e-17 in
+    /// a file with flipped signs, is still, not a vector of arbitrary direction.
     pub fn velocity(&self, mode: u32, x_um: f64) -> Result<f64, FieldError> {
         let p = self.profile(mode)?;
         match (p.velocity_at(x_um), self.outside) {
-            (Some(v), _) => Ok(v),
+            (Some(v), _) => Ok(if v.abs() <= ZERO_REL * p.peak() { 0.0 } else { v }),
             (None, Outside::Zero) => Ok(0.0),
             (None, Outside::Refuse) => {
                 let (lo, hi) = p.range();

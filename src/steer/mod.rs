@@ -108,12 +108,26 @@ impl Model {
         matches!(self.kind, Kind::Ideal { .. })
     }
 
-    /// Velocity (um/s) of particle `i` at `x_um` under the `j`-th mode.
+    /// Velocity (um/s) of particle `i` at `x_um` under the `j`-th mode, with noise-level
+    /// values counted as zero (issue 27). The zero floor: for the ideal field the error bound
+    /// of the evaluated sine, [`ideal_sine_error_bound`], times the amplitude `H |A_{i,u}| u`;
+    /// for a tabulated field `field::ZERO_REL` (1e-12) times the mode's largest |velocity|
+    /// (`Tabulated::velocity`). At an exact node the floating-point sine is about 1e-16, not 0,
+    /// and the tests normalise vectors: without the floor that rounding noise becomes a unit
+    /// vector of arbitrary direction and flips verdicts (`hull` evaluates the same states with
+    /// exact sines).
     pub fn velocity(&self, j: usize, i: usize, x_um: f64) -> f64 {
         match &self.kind {
             Kind::Ideal { a } => {
                 let u = self.modes[j] as f64;
-                self.height_um * a[j][i] * u * (2.0 * PI * u * x_um / self.height_um).sin()
+                let theta = 2.0 * PI * u * x_um / self.height_um;
+                let amplitude = self.height_um * a[j][i] * u;
+                let s = theta.sin();
+                if s.abs() <= ideal_sine_error_bound(theta) {
+                    0.0
+                } else {
+                    amplitude * s
+                }
             }
             // `new` checked that every mode covers the channel (or that outside is zero), and
             // positions stay inside it, so the lookup does not fail; a wall is still.
@@ -269,6 +283,16 @@ impl Model {
         }
         out
     }
+}
+
+/// A bound on `|fl(sin(fl(2 pi u X / H))) - sin(2 pi u X' / H)|` for the phase `theta`
+/// computed as `Model::velocity` does, where `X'` is any real position the float `X` rounds
+/// (a node such as `H / 3` is not a float): three roundings of the phase (`2 pi u`, `* X`,
+/// `/ H`) and `PI`'s own error are at most `2 eps theta`, the position's rounding
+/// `eps theta / 2`, the sine's at most `eps`, with `eps = f64::EPSILON`; stated with margin as
+/// `(3 theta + 1) eps`. A sine this small cannot be told from a node: it counts as 0.
+pub fn ideal_sine_error_bound(theta: f64) -> f64 {
+    (3.0 * theta.abs() + 1.0) * f64::EPSILON
 }
 
 /// The diffusion coefficient `k_B T / (6 pi eta a)` of a sphere of radius `radius_um`, um^2/s.

@@ -18,8 +18,11 @@
 
 use super::Model;
 use super::lp::{Workspace as LpWorkspace, fastest_toward};
+use crate::authority::authority;
 use crate::class::Class;
 use crate::cpu::interior_nd_certified::{MarginMode, Workspace as NdWorkspace, classify};
+use crate::cpu::interior2d::classify_vectors;
+use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -71,8 +74,18 @@ pub struct Decision {
     /// `cpu::interior_nd_certified::MarginMode::Verdict`).
     pub margin: f64,
     pub margin_is_bound: bool,
-    /// Whether the seen state is locally controllable (`interior`).
+    /// Where 0 lies with respect to the hull of the mode vectors at the seen state. For two
+    /// particles the class of `cpu::interior2d::classify_vectors`, the test `gridmap hull`
+    /// runs (exact on the degenerate lines); otherwise the n-dimensional test's. The vectors
+    /// are `Model::velocities`, noise-level values zeroed (the zero floor of `Model::velocity`).
+    pub class: Class,
+    /// Whether the seen state is locally controllable (`class` is `interior`).
     pub controllable: bool,
+    /// The control authority, um/s: the speed available in every direction (the distance
+    /// from 0 to the hull's boundary, `authority::authority`; 0 unless `interior`), for two
+    /// particles; `None` for more (it needs the hull's facets). Unlike `margin`, which is on
+    /// unit vectors, it is in physical units: the one to threshold on.
+    pub authority_um_s: Option<f64>,
     pub rule: Rule,
 }
 
@@ -118,12 +131,24 @@ impl Controller {
         self.velocities.resize(n * p, 0.0);
         self.model.velocities(seen_um, &mut self.velocities);
         let verdict = classify(&self.velocities, p, n, MarginMode::Verdict, false, &mut self.nd);
+        let (class, authority_um_s) = if p == 2 {
+            let vectors: Vec<DVec2> = self
+                .velocities
+                .chunks_exact(2)
+                .map(|v| DVec2::new(v[0], v[1]))
+                .collect();
+            (classify_vectors(vectors.iter().copied()), Some(authority(&vectors)))
+        } else {
+            (verdict.class, None)
+        };
         let mut decision = Decision {
             weights: vec![0.0; n],
             speed_um_s: 0.0,
             margin: verdict.margin,
             margin_is_bound: verdict.margin_is_bound,
-            controllable: verdict.class == Class::Interior,
+            class,
+            controllable: class == Class::Interior,
+            authority_um_s,
             rule: Rule::Arrived,
         };
         let dist = distance(seen_um, target_um);
