@@ -377,3 +377,27 @@ fn a_step_shorter_than_the_default_substep_names_the_step_not_an_untyped_substep
     assert!(code == 0 || code == 1, "{err}");
     assert!(!err.starts_with("error: --"), "{err}");
 }
+
+// Item 1 (only its warning): a sub-step longer than the fastest mode's relaxation time.
+
+#[test]
+fn a_substep_longer_than_the_fastest_modes_relaxation_is_noted() {
+    let base = [
+        "steer",
+        "--from",
+        "100um,300um",
+        "--to",
+        "300um,200um",
+        "--timeout",
+        "0.4s",
+    ];
+    // Mode 600 relaxes in about 2e-5 s: the default 20 ms sub-step snaps onto its nodes.
+    let (_, _, err) = run(&[&base[..], &["--modes", "600"]].concat());
+    assert!(err.contains("note: mode 600 relaxes in"), "{err}");
+    // Negative controls: modes 1..5 (mode 5 relaxes in about 0.3 s), and a sub-step that
+    // follows mode 600.
+    let (_, _, err) = run(&[&base[..], &["--modes", "5"]].concat());
+    assert!(!err.contains("relaxes"), "{err}");
+    let (_, _, err) = run(&[&base[..], &["--modes", "600", "--substep", "1us", "--step", "0.1ms"]].concat());
+    assert!(!err.contains("relaxes"), "{err}");
+}

@@ -231,7 +231,11 @@ fn on_a_field_file_hull_and_the_controller_say_the_exact_verdict_at_the_nodes() 
     // `hull --field` said interior, authority 0.0000 um/s, at (200, 600) um on this file.)
     let dir = tempfile::tempdir().unwrap();
     let physics = Physics::with_defaults(2, MODES as usize).unwrap();
-    assert_eq!(physics.height.micrometers(), 800.0, "the noise below is written for H = 800 um");
+    assert_eq!(
+        physics.height.micrometers(),
+        800.0,
+        "the noise below is written for H = 800 um"
+    );
     let at_nodes = [80, 100, 200, 240, 300, 400, 600, 700];
     let mut states = Vec::new();
     for (i, &a) in at_nodes.iter().enumerate() {

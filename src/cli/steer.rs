@@ -184,6 +184,7 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     check_outputs(&plan)?;
     let (physics, model, plant) = models(args, p, n0)?;
     let setup = setup(args, &physics)?;
+    warn_time_scales(&setup, &model);
     let mut controller = Controller::new(model.clone(), policy, setup.step_s);
     let mut rng = stream(args.seed, stream_tag::NOISE, p as u64, 0);
     let r = run(&mut controller, &plant, &setup, &from_um, &to_um, &mut rng, true);
@@ -293,6 +294,37 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
         say!("wrote {}", path.display());
     }
     not_reached(&r)
+}
+
+/// A note on stderr where the multiplexed sub-step is longer than a tenth of the relaxation
+/// time `1 / (2 pi max_i |A_i,u| u^2)` of the fastest mode the controller may play (issue 27,
+/// item 1): a sub-step of that mode then snaps the particles onto its nodes instead of
+/// moving them a little, and the duty-cycle mix is no longer the motion the LP asked for.
+/// Only a note: the LP may never play that mode. (Time steps derived from the modes each
+/// decision plays are not built yet.)
+fn warn_time_scales(setup: &Setup, model: &Model) {
+    if setup.mixing != Mixing::Multiplex {
+        return;
+    }
+    let n = model.modes().len();
+    let mut fastest = (0.0f64, 0u32);
+    for j in 0..n {
+        let mut one = vec![0.0; n];
+        one[j] = 1.0;
+        let rate = model.stiffness(&one);
+        if rate > fastest.0 {
+            fastest = (rate, model.modes()[j]);
+        }
+    }
+    let (rate, mode) = fastest;
+    if rate > 0.0 && setup.substep_s > 0.1 / rate {
+        eprintln!(
+            "note: mode {mode} relaxes in {:.3e} s, and the sub-step is {} s: where the controller plays it, a sub-step snaps the particles onto its nodes (a sub-step below {:.1e} s follows it)",
+            1.0 / rate,
+            setup.substep_s,
+            0.1 / rate
+        );
+    }
 }
 
 /// Exit 1 where the target was not reached (as `plan` refuses an unreachable target), after
@@ -477,8 +509,12 @@ fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
                         .map_or("same".to_string(), |f| f.display().to_string())
                 );
             }
+            let cell_setup = setup(args, &physics)?;
+            if p == p0 && n == n1 {
+                warn_time_scales(&cell_setup, &model);
+            }
             let study = Study {
-                setup: setup(args, &physics)?,
+                setup: cell_setup,
                 positions: args.positions,
                 grid: grid(&args.spacing, &args.control.physics.channel, p as usize)?,
                 targets: args.targets,
@@ -1039,6 +1075,14 @@ fn read_line_capped(
     }
 }
 
+/// A line on stderr that is dropped, not a panic, where stderr is closed (a client that read
+/// the "listening on" line and went away).
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 /// One client of `--listen`: served until it closes, stays silent for the idle timeout, or
 /// sends an over-long line.
 fn serve_client(mut server: Server, stream: std::net::TcpStream, idle: std::time::Duration) {
@@ -1048,7 +1092,7 @@ fn serve_client(mut server: Server, stream: std::net::TcpStream, idle: std::time
     let reader = match stream.try_clone() {
         Ok(r) => std::io::BufReader::new(r),
         Err(e) => {
-            eprintln!("note: a connection failed: {e}");
+            note!("note: a connection failed: {e}");
             return;
         }
     };
@@ -1060,7 +1104,7 @@ fn serve_client(mut server: Server, stream: std::net::TcpStream, idle: std::time
             let _ = writeln!(writer, "{}", serde_json::json!({ "error": why }));
             let _ = writer.flush();
         }
-        Err(e) => eprintln!("note: the connection ended: {e}"),
+        Err(e) => note!("note: the connection ended: {e}"),
     }
 }
 
@@ -1090,9 +1134,11 @@ pub fn controller_command(args: &ControllerArgs) -> Result<(), AppError> {
     let local = listener.local_addr().map_err(|e| AppError::Failed(e.to_string()))?;
     // The first line is what clients parse: "listening on ADDRESS".
     eprintln!("listening on {local}");
-    eprintln!(
+    // Later notes must not take the server down where nobody reads stderr any more.
+    note!(
         "note: at most {} clients at once; one silent for {} s is closed",
-        args.max_clients, args.idle_timeout
+        args.max_clients,
+        args.idle_timeout
     );
     let idle = std::time::Duration::from_secs_f64(args.idle_timeout);
     let active = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
@@ -1102,7 +1148,7 @@ pub fn controller_command(args: &ControllerArgs) -> Result<(), AppError> {
         let mut stream = match stream {
             Ok(s) => s,
             Err(e) => {
-                eprintln!("note: a connection failed: {e}");
+                note!("note: a connection failed: {e}");
                 continue;
             }
         };
