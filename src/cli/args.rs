@@ -99,9 +99,8 @@ pub enum Command {
     /// {"error": "..."} and the controller keeps serving. Positions must lie strictly inside
     /// the channel (the walls are refused, as by `steer` and `hull`); a request line may hold
     /// at most 1 MB (a longer one gets an error reply and is skipped; on a socket the
-    /// connection is closed). Threshold on
-    /// authority_um_s (the speed available in every direction, two particles), not on margin
-    /// (a shape measure on unit vectors).
+    /// connection is closed). Threshold on authority_um_s (the speed available in every
+    /// direction, two particles), not on margin (a shape measure on unit vectors).
     Controller(ControllerArgs),
     /// Measured or simulated mode fields (the input of --field): write the ideal model in the
     /// input format (`field export`), or plot a file's profiles and equilibria (`field show`).
