@@ -2,13 +2,22 @@
 //! one-dimensional standing wave (the paper in `shared/paper/`, the mathematics in
 //! `shared/DESIGN.md`).
 //!
-//! Layout, top-down: `units` and `model` (the physics of eq. (4)) -> `grid` and `sampling`
-//! (exact mode values, sample points) -> the kernels (`cpu/`, mirrored by `shaders/`, hosted
-//! by `gpu/`) run by a `backend` -> the analyses, each returning a `Serialize` report
-//! (`analysis` for maps and mode tables, `fullgrid`, `sweep` and wendel, `trajectory`,
-//! `graph_report`, `authority` and its hulls) -> `output` (PNG, CSV, atomic files). The
-//! command line is the binary crate (`src/main.rs`, `src/cli/`): it parses, validates, calls
-//! these and writes.
+//! The layers, top-down (a module uses only those below it):
+//!
+//! - [`steer`]: what an experimenter does once the map says a state is controllable
+//!   (policies, the steering LP, the closed loop, trials);
+//! - [`analysis`]: the analyses, each returning a `Serialize` report (the map and the modes
+//!   table, the sampled sweep and Wendel's check, the full grid, authority and hulls, the
+//!   graph, plans, trajectories, the paper's claims); [`output`] draws and writes them;
+//! - [`field`]: a lab's mode profiles in place of the ideal sinusoids;
+//! - [`kernels`]: where the interior test runs: the four verdicts, the CPU bodies beside
+//!   their WGSL (`shaders/`), the GPU hosts, the linear programs, the backend between them;
+//! - [`physics`]: units, the model of eq. (4), the grid, the sample points, the motion.
+//!
+//! [`choice`](mod@choice) and [`wording`] are how the library speaks to a front end: enums chosen by
+//! name, and its words for the options a caller sets. The command line (`src/main.rs`,
+//! `src/cli/`) and the Python package (`python/`) are two callers of this library; neither
+//! is part of it. The entry points most callers need are re-exported here.
 //!
 //! ```
 //! use gridmap::analysis::map::{Visit, run_map};
@@ -35,3 +44,13 @@ pub mod output;
 pub mod physics;
 pub mod steer;
 pub mod wording;
+
+pub use analysis::map::{MapSummary, Visit, run_map, run_mode_counts};
+pub use analysis::sweep::{SweepSpec, run_sweep};
+pub use field::Field;
+pub use kernels::backend::{Backend, BackendChoice};
+pub use kernels::class::{Class, ClassCounts, Hull};
+pub use kernels::lp::interior_nd_certified::{Certainty, MarginMode, Verdict, classify};
+pub use physics::grid::Grid;
+pub use physics::model::{ModeSet, Physics};
+pub use physics::units::Length;
