@@ -178,6 +178,73 @@ pub fn read_field(path: &Path, options: &ReadOptions) -> Result<Tabulated, Field
     parse_field(&bytes, &name, options)
 }
 
+/// A field from arrays in memory (the Python package's `Field.from_arrays`): the positions
+/// `x_um` (um) shared by every mode, one column of values per mode in `unit`, optionally one
+/// std column per mode, and the modes' labels (`1..=N` when `None`). The same checks and
+/// conversions as a file's (`parse_field`): at least `MIN_SAMPLES` finite samples, strictly
+/// increasing x, a force or potential turned into the reference particle's velocity. An
+/// error's line is the sample's row, from 1.
+pub fn from_columns(
+    name: &str,
+    x_um: &[f64],
+    columns: &[Vec<f64>],
+    std: Option<&[Vec<f64>]>,
+    labels: Option<Vec<String>>,
+    unit: ValueUnit,
+    options: &ReadOptions,
+) -> Result<Tabulated, FieldFileError> {
+    let err = |line: usize, message: String| FieldFileError {
+        file: name.to_string(),
+        line,
+        column: 0,
+        message,
+    };
+    if columns.is_empty() {
+        return Err(err(0, "has no mode columns".into()));
+    }
+    let labels = labels.unwrap_or_else(|| (1..=columns.len()).map(|j| j.to_string()).collect());
+    if labels.len() != columns.len() {
+        return Err(err(0, format!("{} labels for {} modes", labels.len(), columns.len())));
+    }
+    if std.is_some_and(|s| s.len() != columns.len()) {
+        return Err(err(0, format!("{} std columns for {} modes", std.map_or(0, <[_]>::len), columns.len())));
+    }
+    let mut table = Vec::with_capacity(columns.len());
+    for (j, column) in columns.iter().enumerate() {
+        let s = std.map(|s| &s[j]);
+        if column.len() != x_um.len() || s.is_some_and(|s| s.len() != x_um.len()) {
+            return Err(err(0, format!("mode '{}' has {} values for {} positions", labels[j], column.len(), x_um.len())));
+        }
+        let mut rows = Vec::with_capacity(x_um.len());
+        for (i, (&x, &v)) in x_um.iter().zip(column).enumerate() {
+            let sd = s.map(|s| s[i]);
+            if let Some(bad) = [Some(x), Some(v), sd].into_iter().flatten().find(|a| !a.is_finite()) {
+                return Err(err(i + 1, format!("{bad} is not finite (NaN and inf are refused)")));
+            }
+            if let Some(sd) = sd.filter(|&sd| sd < 0.0) {
+                return Err(err(i + 1, format!("std {sd} is negative")));
+            }
+            rows.push((x, v, sd, i + 1));
+        }
+        table.push(rows);
+    }
+    let raw = RawTable {
+        labels,
+        columns: table,
+        x_unit: None,
+        value_unit: None,
+    };
+    let mut options = options.clone();
+    options.units.x_um = Some(1.0);
+    options.units.value = Some(unit);
+    convert(raw, name, &options).map_err(|(l, c, m)| FieldFileError {
+        file: name.to_string(),
+        line: l,
+        column: c,
+        message: m,
+    })
+}
+
 /// The columns of a file, before units: x per mode, values, optional std.
 struct RawTable {
     labels: Vec<String>,
@@ -787,5 +854,23 @@ mod tests {
         for (xi, d) in x.iter().zip(derivative(&x, &u)) {
             assert!((d - (6.0 * xi - 1.0)).abs() < 1e-12, "{xi}: {d}");
         }
+    }
+
+    #[test]
+    fn columns_give_the_field_their_file_gives() {
+        let text = "x (um), 1 (pN), 2 (pN)\n0,1,-2\n200,0.5,0\n400,0,2\n600,-0.5,0\n800,-1,-2\n";
+        let file = parse_field(text.as_bytes(), "t.csv", &options("")).unwrap();
+        let x = vec![0.0, 200.0, 400.0, 600.0, 800.0];
+        let columns = vec![vec![1.0, 0.5, 0.0, -0.5, -1.0], vec![-2.0, 0.0, 2.0, 0.0, -2.0]];
+        let pn = value_unit("pN").unwrap();
+        let arrays = from_columns("t.csv", &x, &columns, None, None, pn, &options("")).unwrap();
+        assert_eq!(arrays, file);
+        // Negative control: the same columns read as velocities are another field.
+        let v = from_columns("t.csv", &x, &columns, None, None, value_unit("um/s").unwrap(), &options("")).unwrap();
+        assert_ne!(v, file);
+        // The file's checks hold: x must increase.
+        let back = vec![0.0, 200.0, 100.0, 600.0, 800.0];
+        let e = from_columns("a", &back, &columns, None, None, pn, &options("")).unwrap_err();
+        assert!(e.to_string().contains("strictly increasing"), "{e}");
     }
 }
