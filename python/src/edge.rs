@@ -166,6 +166,39 @@ impl Numbers {
     }
 }
 
+/// A dynamic viscosity: a number in Pa s, or a string with its unit (`"0.89mPa.s"`, `"1cP"`).
+#[derive(FromPyObject, Clone, Debug)]
+pub enum Viscosity {
+    PaS(f64),
+    Text(String),
+}
+
+/// The command line's viscosity units (`cli::args::viscosity`).
+pub const VISCOSITY_UNITS: [(&str, f64); 4] = [("Pas", 1.0), ("mPas", 1e-3), ("cP", 1e-3), ("P", 0.1)];
+
+impl Viscosity {
+    pub fn pa_s(&self) -> PyResult<f64> {
+        let v = match self {
+            Viscosity::PaS(v) => *v,
+            Viscosity::Text(t) => parse_with_units(t, "Pa s", &VISCOSITY_UNITS).map_err(|e| bad("viscosity", format!("{t:?}"), e))?,
+        };
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(bad("viscosity", v, "viscosity must be positive"));
+        }
+        Ok(v)
+    }
+
+    /// The default viscosity as the command line reads its default text
+    /// (`defaults::VISCOSITY_TEXT`), so that both fronts compute with the same bits.
+    pub fn default_pa_s() -> f64 {
+        parse_with_units(defaults::VISCOSITY_TEXT, "Pa s", &VISCOSITY_UNITS).unwrap_or(defaults::VISCOSITY)
+    }
+
+    pub fn or_default(v: Option<&Viscosity>) -> PyResult<f64> {
+        v.map_or(Ok(Viscosity::default_pa_s()), Viscosity::pa_s)
+    }
+}
+
 /// Lengths, one per particle.
 #[derive(FromPyObject, Clone, Debug)]
 pub enum Lens {
@@ -179,11 +212,11 @@ pub struct Device {
     pub radii: Option<Lens>,
     pub contrast: Option<Numbers>,
     pub energy: Option<Numbers>,
-    pub viscosity: Option<f64>,
+    pub viscosity: Option<Viscosity>,
 }
 
 impl Device {
-    pub fn new(radii: Option<Lens>, contrast: Option<Numbers>, energy: Option<Numbers>, viscosity: Option<f64>) -> Device {
+    pub fn new(radii: Option<Lens>, contrast: Option<Numbers>, energy: Option<Numbers>, viscosity: Option<Viscosity>) -> Device {
         Device {
             radii,
             contrast,
@@ -206,7 +239,7 @@ impl Device {
         let radii = self.radii(particles)?;
         let contrast = self.contrast.as_ref().map_or(vec![defaults::CONTRAST], Numbers::values);
         let energy = self.energy.as_ref().map_or(vec![defaults::ENERGY], Numbers::values);
-        let viscosity = self.viscosity.unwrap_or(defaults::VISCOSITY);
+        let viscosity = Viscosity::or_default(self.viscosity.as_ref())?;
         if radii.len() != particles {
             return Err(self.physics_error(PhysicsError::RadiusCount {
                 particles,
@@ -223,7 +256,7 @@ impl Device {
             Some(Lens::Text(t)) => format!("{t:?}"),
             Some(Lens::Many(v)) => format!("{v:?}"),
         };
-        let viscosity = self.viscosity.map_or("(the default)".to_string(), |v| v.to_string());
+        let viscosity = self.viscosity.as_ref().map_or("(the default)".to_string(), |v| format!("{v:?}"));
         match e {
             PhysicsError::RadiusCount { .. } | PhysicsError::RadiusNotPositive(_) => bad("radii", radii, e),
             PhysicsError::ContrastCount { .. } | PhysicsError::ContrastZero => bad("contrast", shown(&self.contrast), e),

@@ -5,7 +5,8 @@ use crate::edge::{Len, bad, file_not_found, keyworded, report, value_error};
 use gridmap::field::read::{ReadOptions, from_columns, parse_units, read_field, value_unit};
 use gridmap::field::{Field, FieldQuantity, Outside, Tabulated};
 use gridmap::physics::model::defaults;
-use numpy::{PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::prelude::*;
+use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use std::sync::Arc;
 
@@ -28,7 +29,7 @@ pub fn field_of(field: Option<&PyField>) -> Field {
     field.map_or(Field::Ideal, PyField::field)
 }
 
-fn options(units: &str, radius: Option<&Len>, viscosity: Option<f64>, outside: &str) -> PyResult<ReadOptions> {
+fn options(units: &str, radius: Option<&Len>, viscosity: Option<&crate::edge::Viscosity>, outside: &str) -> PyResult<ReadOptions> {
     let units = parse_units(units).map_err(|why| bad("units", format!("{units:?}"), why))?;
     let reference = match radius {
         None => defaults::radius(0).micrometers(),
@@ -42,7 +43,7 @@ fn options(units: &str, radius: Option<&Len>, viscosity: Option<f64>, outside: &
     };
     Ok(ReadOptions {
         units,
-        viscosity_pa_s: viscosity.unwrap_or(defaults::VISCOSITY),
+        viscosity_pa_s: crate::edge::Viscosity::or_default(viscosity)?,
         reference_radius_um: reference,
         outside: crate::edge::choice::<Outside>("outside", outside)?,
     })
@@ -60,10 +61,10 @@ impl PyField {
         path: std::path::PathBuf,
         units: &str,
         radius: Option<Len>,
-        viscosity: Option<f64>,
+        viscosity: Option<crate::edge::Viscosity>,
         outside: &str,
     ) -> PyResult<PyField> {
-        let opts = options(units, radius.as_ref(), viscosity, outside)?;
+        let opts = options(units, radius.as_ref(), viscosity.as_ref(), outside)?;
         match read_field(&path, &opts) {
             Ok(t) => Ok(PyField { table: Arc::new(t) }),
             Err(e) if !path.exists() => Err(file_not_found(e)),
@@ -88,11 +89,11 @@ impl PyField {
         labels: Option<Vec<String>>,
         step: Option<crate::edge::Duration>,
         radius: Option<Len>,
-        viscosity: Option<f64>,
+        viscosity: Option<crate::edge::Viscosity>,
         outside: &str,
         name: &str,
     ) -> PyResult<PyField> {
-        let mut opts = options("", radius.as_ref(), viscosity, outside)?;
+        let mut opts = options("", radius.as_ref(), viscosity.as_ref(), outside)?;
         if let Some(s) = &step {
             opts.units.step_s = Some(s.seconds("step")?);
         }

@@ -5,7 +5,8 @@ use crate::edge::{bad, runtime_error};
 use gridmap::kernels::class::Class;
 use gridmap::kernels::lp::interior_nd_certified::{Certainty, MarginMode, Verdict, Workspace, classify};
 use numpy::ndarray::Array1;
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::prelude::*;
+use numpy::{PyArray1, PyReadonlyArrayDyn};
 use pyo3::prelude::*;
 use rayon::prelude::*;
 

@@ -12,7 +12,8 @@ use gridmap::kernels::gpu::interior_nd::NdLayout;
 use gridmap::physics::model::{MAX_MODE, ModeSet};
 use gridmap::physics::sampling::Positions;
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2};
+use numpy::prelude::*;
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::time::Instant;
@@ -113,7 +114,7 @@ pub fn map(
     fold: bool,
     contrast: Option<Numbers>,
     energy: Option<Numbers>,
-    viscosity: Option<f64>,
+    viscosity: Option<crate::edge::Viscosity>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<MapResult> {
     let hull = choice::<Hull>("hull", hull)?;

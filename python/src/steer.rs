@@ -15,7 +15,8 @@ use gridmap::steer::policy::{Controller, Multiplexer, Policy};
 use gridmap::steer::simulate::{Mixing, Noise, Setup, run};
 use gridmap::steer::trials::stream_tag;
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
+use numpy::prelude::*;
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::collections::BTreeMap;
@@ -63,7 +64,7 @@ impl PyController {
         radii: Option<Lens>,
         contrast: Option<Numbers>,
         energy: Option<Numbers>,
-        viscosity: Option<f64>,
+        viscosity: Option<crate::edge::Viscosity>,
     ) -> PyResult<PyController> {
         if particles == 0 || particles > 256 {
             return Err(bad("particles", particles, "must lie in 1..256"));
@@ -228,7 +229,7 @@ pub fn steer(
     radii: Option<Lens>,
     contrast: Option<Numbers>,
     energy: Option<Numbers>,
-    viscosity: Option<f64>,
+    viscosity: Option<crate::edge::Viscosity>,
 ) -> PyResult<SteerResult> {
     let policy = choice::<Policy>("policy", policy)?;
     let mixing = choice::<Mixing>("mixing", mixing)?;
@@ -392,7 +393,7 @@ pub fn trajectory(
     radii: Option<Lens>,
     contrast: Option<Numbers>,
     energy: Option<Numbers>,
-    viscosity: Option<f64>,
+    viscosity: Option<crate::edge::Viscosity>,
 ) -> PyResult<TrajectoryResult> {
     if !(2..=100_000).contains(&samples) {
         return Err(bad("samples", samples, "must lie in 2..100000"));

@@ -12,10 +12,12 @@ import gridmap
 
 def requests(count, p, n, seed):
     rng = random.Random(seed)
+    # Positions with 4 decimals: serde_json (without its float_roundtrip feature) parses some
+    # 17-digit decimals one ulp off, so the command would not see the floats Python holds.
+    u = lambda: round(rng.uniform(0.5, 799.5), 4)  # noqa: E731
     out = []
     for k in range(count):
-        req = {"positions_um": [rng.uniform(0.5, 799.5) for _ in range(p)],
-               "targets_um": [rng.uniform(0.5, 799.5) for _ in range(p)]}
+        req = {"positions_um": [u() for _ in range(p)], "targets_um": [u() for _ in range(p)]}
         if k % 7 == 3:
             req["modes"] = rng.randint(1, n)
         if k % 11 == 5:
