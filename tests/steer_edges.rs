@@ -1,12 +1,16 @@
 //! Issue 27, item 6: the rough edges of `steer`, `controller` and `merge` found by trying them
 //! as a new user would. Each test holds a case that was accepted (or hung, or panicked) beside
 //! one that must still work.
+#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
 
 use assert_cmd::Command;
 use serde_json::Value;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::time::Duration;
+
+/// A change made to a part's JSON before it is merged.
+type Tamper = Box<dyn Fn(&mut Value)>;
 
 fn gridmap() -> Command {
     Command::cargo_bin("gridmap").unwrap()
@@ -81,7 +85,7 @@ fn merge_refuses_steer_parts_that_cannot_come_from_the_study() {
     let v: Value = serde_json::from_str(&std::fs::read_to_string(&merged).unwrap()).unwrap();
     assert_eq!(v["cells"][0]["trials"], 6);
     std::fs::remove_file(&merged).unwrap();
-    let cases: [(&str, Box<dyn Fn(&mut Value)>, &str); 7] = [
+    let cases: [(&str, Tamper, &str); 7] = [
         (
             "successes.json",
             Box::new(|v| v["cells"][0]["successes"] = 99.into()),

@@ -184,17 +184,6 @@ pub fn two_particle_picture(output: Option<&std::path::Path>, n: usize, plane: &
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_viscosity_default_text_is_the_default_value() {
-        let parsed = super::super::args::viscosity(defaults::VISCOSITY_TEXT).unwrap();
-        assert!((parsed - defaults::VISCOSITY).abs() <= 1e-18, "{parsed}");
-    }
-}
-
 impl FieldArgs {
     /// The field of `--field`, read and converted to the reference particle's velocity, or the
     /// ideal field. `physics` gives the viscosity of a force's Stokes drag and the default
@@ -238,5 +227,16 @@ pub fn field_error(args: &FieldArgs, e: FieldError) -> AppError {
     match e {
         FieldError::NoSuchMode { .. } => usage("--field", name, format!("{e}: ask for fewer modes")),
         _ => usage("--field", name, e),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_viscosity_default_text_is_the_default_value() {
+        let parsed = super::super::args::viscosity(defaults::VISCOSITY_TEXT).unwrap();
+        assert!((parsed - defaults::VISCOSITY).abs() <= 1e-18, "{parsed}");
     }
 }

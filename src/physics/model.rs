@@ -349,7 +349,6 @@ impl Physics {
     /// The device of eq. (4), validated: one radius per particle (positive), contrast factors
     /// (one for all or one per particle, nonzero), mode energies (one for all or one per mode,
     /// positive), a positive viscosity and height.
-    #[allow(clippy::neg_cmp_op_on_partial_ord, reason = "`!(x > y)` is true for NaN: a NaN must fail the test")]
     pub fn new(
         height: Length,
         viscosity: f64,

@@ -58,6 +58,7 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// An empty workspace; it grows to the largest problem it solves.
     pub fn new() -> Workspace {
         Workspace::default()
     }

@@ -89,14 +89,17 @@ impl Model {
         }
     }
 
+    /// The channel height H, um.
     pub fn height_um(&self) -> f64 {
         self.height_um
     }
 
+    /// The modes, in the order of the velocity layout.
     pub fn modes(&self) -> &[u32] {
         &self.modes
     }
 
+    /// The number of particles p.
     pub fn particles(&self) -> usize {
         match &self.kind {
             Kind::Ideal { a } => a.first().map_or(0, Vec::len),
@@ -104,6 +107,7 @@ impl Model {
         }
     }
 
+    /// Whether the modes are the ideal sinusoids (no field file).
     pub fn is_ideal(&self) -> bool {
         matches!(self.kind, Kind::Ideal { .. })
     }

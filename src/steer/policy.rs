@@ -65,6 +65,7 @@ pub struct Decision {
     /// (the test stops once the verdict is certain,
     /// `kernels::lp::interior_nd_certified::MarginMode::Verdict`).
     pub margin: f64,
+    /// Whether `margin` is a bound on t* rather than t* itself.
     pub margin_is_bound: bool,
     /// Where 0 lies with respect to the hull of the mode vectors at the seen state. For two
     /// particles the class of `cpu::interior2d::classify_vectors`, the test `gridmap hull`
@@ -78,14 +79,18 @@ pub struct Decision {
     /// particles; `None` for more (it needs the hull's facets). Unlike `margin`, which is on
     /// unit vectors, it is in physical units: the one to threshold on.
     pub authority_um_s: Option<f64>,
+    /// Which rule chose what to play (the LP, its fallback, silence).
     pub rule: Rule,
 }
 
 /// A controller: the model it believes, the policy, the step, and its buffers.
 #[derive(Clone, Debug)]
 pub struct Controller {
+    /// What the controller believes: the physics and the modes.
     pub model: Model,
+    /// How it picks what to play.
     pub policy: Policy,
+    /// The control step, s: one decision per step.
     pub step_s: f64,
     velocities: Vec<f64>,
     lp: LpWorkspace,
@@ -98,6 +103,7 @@ pub fn distance(a: &[f64], b: &[f64]) -> f64 {
 }
 
 impl Controller {
+    /// A controller for `model` deciding once per `step_s` by `policy`, its accumulator empty.
     pub fn new(model: Model, policy: Policy, step_s: f64) -> Controller {
         Controller {
             model,
@@ -216,6 +222,7 @@ pub struct Multiplexer {
 }
 
 impl Multiplexer {
+    /// An accumulator with no mode played yet.
     pub fn new() -> Multiplexer {
         Multiplexer::default()
     }
@@ -225,8 +232,8 @@ impl Multiplexer {
         let n = weights.len();
         self.credit.resize(n + 1, 0.0);
         let silence = (1.0 - weights.iter().sum::<f64>()).max(0.0);
-        for j in 0..=n {
-            self.credit[j] += if j < n { weights[j] } else { silence };
+        for (credit, w) in self.credit.iter_mut().zip(weights.iter().chain([&silence])) {
+            *credit += w;
         }
         // The largest credit; ties go to the lowest mode (silence last).
         let mut best = 0;
@@ -239,6 +246,7 @@ impl Multiplexer {
         (best < n).then_some(best)
     }
 
+    /// Forgets what was played: the next mix starts from an empty accumulator.
     pub fn reset(&mut self) {
         self.credit.clear();
     }

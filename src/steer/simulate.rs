@@ -41,6 +41,7 @@ pub struct Noise {
 }
 
 impl Noise {
+    /// Whether the run is noise-free (no Brownian motion, no tracking noise).
     pub fn is_off(&self) -> bool {
         self.diffusion_um2_s.iter().all(|&d| d == 0.0) && self.tracking_um == 0.0
     }
@@ -49,13 +50,17 @@ impl Noise {
 /// How a run is set up.
 #[derive(Clone, Debug)]
 pub struct Setup {
+    /// The control step, s: the controller decides once per step.
     pub step_s: f64,
     /// Sub-step of the multiplexed mix, s.
     pub substep_s: f64,
+    /// How a mix of modes is played within a step.
     pub mixing: Mixing,
     /// Reached when every particle is within this distance of its target, um.
     pub tolerance_um: f64,
+    /// The run ends unreached after this long, s.
     pub timeout_s: f64,
+    /// Brownian motion and tracking noise.
     pub noise: Noise,
 }
 
@@ -68,6 +73,7 @@ pub struct StepRecord {
     pub x_um: Vec<f64>,
     /// What the controller saw, um.
     pub seen_um: Vec<f64>,
+    /// What the controller decided at the seen state.
     #[serde(flatten)]
     pub decision: Decision,
     /// What the plant played: (mode, seconds) per sub-step in order; mode 0 is silence.
@@ -78,7 +84,9 @@ pub struct StepRecord {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Ending {
+    /// Every particle within the tolerance of its target.
     Reached,
+    /// The timeout passed first.
     Timeout,
     /// Noise off and nothing moves the state closer (or the state stopped moving).
     Stuck,
@@ -87,7 +95,9 @@ pub enum Ending {
 /// A simulated run.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Run {
+    /// Whether every particle ended within the tolerance of its target.
     pub reached: bool,
+    /// Why the run ended.
     pub ending: Ending,
     /// Control steps taken.
     pub control_steps: usize,
@@ -95,8 +105,11 @@ pub struct Run {
     pub time_s: f64,
     /// Length of the path in R^p, um (the sum of the plant's moves).
     pub path_length_um: f64,
+    /// The start, um.
     pub from_um: Vec<f64>,
+    /// The target, um.
     pub to_um: Vec<f64>,
+    /// The true state at the end, um.
     pub end_um: Vec<f64>,
     /// The largest |x_i - target_i| at the end, um.
     pub end_error_um: f64,

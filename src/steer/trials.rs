@@ -24,7 +24,9 @@ use serde::{Deserialize, Serialize};
 
 /// Stream tags of the trials (beside `sampling::stream_tag`).
 pub mod stream_tag {
+    /// The stream of the trials' targets.
     pub const TARGET: u64 = 101;
+    /// The stream of the trials' noise (Brownian steps and tracking errors).
     pub const NOISE: u64 = 102;
 }
 
@@ -102,21 +104,32 @@ fn last_barrier_below(model: &Model, y: f64) -> f64 {
 /// What a study runs.
 #[derive(Clone, Debug)]
 pub struct Study {
+    /// How each run is set up (steps, mixing, tolerance, timeout, noise).
     pub setup: Setup,
+    /// Where the starts are drawn (grid points or continuous).
     pub positions: Positions,
+    /// The grid the starts are drawn from with grid positions.
     pub grid: Grid,
+    /// Where the targets are drawn.
     pub targets: Targets,
+    /// The seed of the trials' streams: the same seed gives the same trials.
     pub seed: u64,
+    /// Trials per (p, N, policy) cell.
     pub trials: u64,
 }
 
 /// The counts of one (p, N, policy) cell over a range of trials.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Cell {
+    /// The particle count p.
     pub particles: u32,
+    /// The mode count N (modes 1..=N).
     pub modes: u32,
+    /// The policy that steered.
     pub policy: Policy,
+    /// Trials run.
     pub trials: u64,
+    /// Trials that reached their target.
     pub successes: u64,
     /// Starts that are locally controllable (`interior`) under the N modes.
     pub controllable_starts: u64,
@@ -129,6 +142,7 @@ pub struct Cell {
 }
 
 impl Cell {
+    /// Adds another part's counts of the same cell (a shard of the trials).
     pub fn add(&mut self, other: &Cell) {
         self.trials += other.trials;
         self.successes += other.successes;
@@ -197,13 +211,16 @@ pub fn run_cell(
 /// A cell's rates with 95 % Wilson intervals.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct CellReport {
+    /// The counts.
     #[serde(flatten)]
     pub cell: Cell,
     /// S, the success rate.
     pub success: f64,
+    /// The 95 % Wilson interval of `success`.
     pub success_ci95: (f64, f64),
     /// R, the locally controllable share of the starts.
     pub controllable: f64,
+    /// The 95 % Wilson interval of `controllable`.
     pub controllable_ci95: (f64, f64),
     /// 1 - p/N, the follow-up's noise-free estimate of S.
     pub one_minus_p_over_n: f64,
@@ -212,6 +229,7 @@ pub struct CellReport {
 }
 
 impl CellReport {
+    /// The rates and intervals of `cell`.
     pub fn new(cell: &Cell) -> CellReport {
         let n = cell.trials.max(1) as f64;
         CellReport {

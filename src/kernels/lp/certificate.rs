@@ -209,7 +209,6 @@ crate::kernels::simd::wide! {
     ///
     /// The shift c is chosen from what the last line needs (twice it, plus the error terms), so one
     /// Cholesky factorisation (p^3 / 6) decides.
-    #[allow(clippy::neg_cmp_op_on_partial_ord, reason = "`!(x > y)` is true for NaN: a NaN must fail the test")]
     pub(crate) fn interior_from_gram(
         vectors: &[f64],
         unit: &[f64],

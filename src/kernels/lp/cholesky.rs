@@ -71,7 +71,6 @@ fn gram_portable(unit: &[f64], dims: usize, n: usize, g: &mut [f64]) {
 /// clearly positive. The inner products in four independent sums (vectorisable, and no chain
 /// of dependent adds): any order keeps Higham's bound (Theorem 10.3), which the certificate
 /// uses.
-#[allow(clippy::neg_cmp_op_on_partial_ord, reason = "`!(x > y)` is true for NaN: a NaN must fail the test")]
 #[inline(always)]
 pub fn cholesky(g: &mut [f64], m: usize) -> bool {
     for k in 0..m {

@@ -477,7 +477,6 @@ impl DualWorkspace {
     /// `B^-1 b`, the duals `B^-T 1_B` and every reduced cost from them. The explicit inverse is
     /// rebuilt only when a pivot needs it ([`Self::invert`]). `false` where the basis is
     /// singular.
-    #[allow(clippy::neg_cmp_op_on_partial_ord, reason = "`!(x > y)` is true for NaN: a NaN must fail the test")]
     #[inline(always)]
     fn refactor(&mut self, lp: Problem) -> bool {
         let (m, n) = (lp.m, lp.n);
