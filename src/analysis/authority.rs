@@ -300,6 +300,19 @@ pub struct HullPanel {
     pub authority: f64,
 }
 
+impl HullPanel {
+    /// The panel of the first `modes` modes' vectors: their hull, authority and verdict.
+    pub fn of(modes: u32, vectors: Vec<DVec2>) -> HullPanel {
+        HullPanel {
+            modes,
+            hull: convex_hull(&vectors),
+            authority: authority(&vectors),
+            class: classify_vectors(vectors.iter().copied()),
+            vectors,
+        }
+    }
+}
+
 /// One panel per mode count at the exact state `x` (two coordinates in `]0, 1[`); `physics`
 /// holds an energy per mode `1..=max(counts)`.
 ///
@@ -321,13 +334,7 @@ pub fn hull_panels(x: &[Fraction], counts: &[u32], physics: &Physics) -> Vec<Hul
                 .map(|u| [0, 1].map(|i| exact_sine_at(*x[i].numer(), *x[i].denom(), u)))
                 .collect();
             let vectors = physical_vectors(physics, &modes, &sines);
-            Some(HullPanel {
-                modes: n,
-                hull: convex_hull(&vectors),
-                authority: authority(&vectors),
-                class: classify_vectors(vectors.iter().copied()),
-                vectors,
-            })
+            Some(HullPanel::of(n, vectors))
         })
         .collect()
 }
@@ -357,13 +364,7 @@ pub fn hull_panels_on(
                     ))
                 })
                 .collect::<Result<Vec<DVec2>, FieldError>>()?;
-            Ok(HullPanel {
-                modes: n,
-                hull: convex_hull(&vectors),
-                authority: authority(&vectors),
-                class: classify_vectors(vectors.iter().copied()),
-                vectors,
-            })
+            Ok(HullPanel::of(n, vectors))
         })
         .collect()
 }

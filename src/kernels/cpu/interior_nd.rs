@@ -214,6 +214,32 @@ pub fn first_controllable(
     (top, Some(hi))
 }
 
+
+/// The `n_hi` vectors of `sample`, row-major: gathered from the axis table into `set` for grid
+/// input (coordinate i of vector j is the axis value of point k_i, mode j), or the sample's
+/// own rows of `vectors` otherwise (the kernels' load of one sample).
+pub fn sample_vectors<'a>(
+    params: &InteriorNdParams,
+    vectors: &'a [f64],
+    indices: &[u32],
+    sample: usize,
+    set: &'a mut [f64],
+) -> &'a [f64] {
+    let dims = params.dims as usize;
+    let (stride, n) = (params.stride as usize, params.n_hi as usize);
+    if params.input == INPUT_GRID {
+        for i in 0..dims {
+            let k = indices[sample * dims + i] as usize;
+            for j in 0..n {
+                set[j * dims + i] = vectors[(k - 1) * stride + j];
+            }
+        }
+        set
+    } else {
+        &vectors[sample * stride * dims..(sample * stride + n) * dims]
+    }
+}
+
 /// The dispatch: every sample of `params`, in parallel. `vectors` and `indices` as bindings 1
 /// and 2; `codes` (2 per sample) and `margins` (1 per sample) as 5 and 6.
 pub fn interior_nd(
@@ -224,7 +250,7 @@ pub fn interior_nd(
     margins: &mut [f64],
 ) {
     let dims = params.dims as usize;
-    let (stride, n) = (params.stride as usize, params.n_hi as usize);
+    let n = params.n_hi as usize;
     let hull = if params.closed != 0 { Hull::Closed } else { Hull::Strict };
     codes[..2 * params.samples as usize]
         .par_chunks_mut(2)
@@ -233,18 +259,7 @@ pub fn interior_nd(
         .for_each_init(
             || (Workspace::new(), vec![0.0; n * dims]),
             |(ws, set), (sample, (code, margin))| {
-                let own: &[f64] = if params.input == INPUT_GRID {
-                    // Gather: coordinate i of vector j is the axis value of point k_i, mode j.
-                    for i in 0..dims {
-                        let k = indices[sample * dims + i] as usize;
-                        for j in 0..n {
-                            set[j * dims + i] = vectors[(k - 1) * stride + j];
-                        }
-                    }
-                    set
-                } else {
-                    &vectors[sample * stride * dims..(sample * stride + n) * dims]
-                };
+                let own = sample_vectors(params, vectors, indices, sample, set);
                 let (verdict, first) = if params.search != 0 {
                     first_controllable(own, dims, params.n_lo, params.n_hi, hull, ws)
                 } else {

@@ -6,7 +6,7 @@
 
 use super::interior_nd_certified::*;
 use crate::kernels::class::{Class, Hull};
-use crate::kernels::cpu::interior_nd::{INPUT_GRID, InteriorNdParams};
+use crate::kernels::cpu::interior_nd::{InteriorNdParams, sample_vectors};
 use rayon::prelude::*;
 
 /// The result of a threshold search on one sample.
@@ -216,7 +216,7 @@ pub fn interior_nd(
     spans: Option<&mut [u32]>,
 ) {
     let dims = params.dims as usize;
-    let (stride, n) = (params.stride as usize, params.n_hi as usize);
+    let n = params.n_hi as usize;
     let hull = if params.closed != 0 { Hull::Closed } else { Hull::Strict };
     let samples = params.samples as usize;
     let check = spans.is_some();
@@ -236,17 +236,7 @@ pub fn interior_nd(
         .for_each_init(
             || (Workspace::new(), SearchScratch::default(), vec![0.0; n * dims]),
             |(ws, keep, set), (sample, ((code, margin), span))| {
-                let own: &[f64] = if params.input == INPUT_GRID {
-                    for i in 0..dims {
-                        let k = indices[sample * dims + i] as usize;
-                        for j in 0..n {
-                            set[j * dims + i] = vectors[(k - 1) * stride + j];
-                        }
-                    }
-                    set
-                } else {
-                    &vectors[sample * stride * dims..(sample * stride + n) * dims]
-                };
+                let own = sample_vectors(params, vectors, indices, sample, set);
                 let search = if params.search != 0 {
                     first_controllable(own, dims, (params.n_lo, params.n_hi), hull, check, ws, keep)
                 } else {
