@@ -207,6 +207,18 @@ pub struct GridArgs {
     pub json: bool,
 }
 
+/// The grid, the channel and the field of a command that counts cells or samples without the
+/// particles' physics (`modes`, `sweep`).
+#[derive(Args, Debug, Clone)]
+pub struct SpaceArgs {
+    #[command(flatten)]
+    pub grid: GridArgs,
+    #[command(flatten)]
+    pub channel: ChannelArgs,
+    #[command(flatten)]
+    pub field: FieldArgs,
+}
+
 /// A measured or simulated field instead of the ideal sinusoids (docs/fields.md "Your own device").
 #[derive(Args, Debug, Clone)]
 pub struct FieldArgs {

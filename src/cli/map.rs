@@ -244,10 +244,10 @@ pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<
             "gridmap modes has no GPU kernel for the per-N counts yet: it runs on the CPU (drop --backend gpu)",
         ));
     }
-    let grid = check_cells(&grid(&args.grid.spacing, &args.channel, 2)?, &args.grid.spacing.spacing)?;
+    let grid = check_cells(&grid(&args.space.grid.spacing, &args.space.channel, 2)?, &args.space.grid.spacing.spacing)?;
     check_memory(&grid, args.to as usize, false, false)?;
     let all = first_modes("--to", args.to)?;
-    let field = args.field.field_for(None, &grid, &all)?;
+    let field = args.space.field.field_for(None, &grid, &all)?;
     let backend = Backend::Cpu;
     let start = Instant::now();
     let p = grid.points;
@@ -260,7 +260,7 @@ pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<
         let fold = !args.no_fold && field.is_ideal();
         run_mode_counts_on(&backend, &grid, &field, args.to, fold, &|rows| bar.tick(rows)).map_err(failed)?
     };
-    let hull = args.grid.hull;
+    let hull = args.space.grid.hull;
     let mut summary = ModesSummary::new(
         &grid,
         args.from,
@@ -271,14 +271,14 @@ pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<
         start.elapsed(),
     );
     summary.field = field.tabulated().map(|t| t.report(&all));
-    if args.grid.json {
+    if args.space.grid.json {
         return print_json(&summary);
     }
     print_modes(&summary, &grid, args)
 }
 
 fn print_modes(summary: &ModesSummary, grid: &Grid, args: &ModesArgs) -> Result<(), AppError> {
-    let hull = args.grid.hull;
+    let hull = args.space.grid.hull;
     say!(
         "gridmap modes: {} x {} grid (spacing {}, height {}), modes 1..N",
         grid.points,

@@ -26,8 +26,8 @@ fn spec_of(args: &SweepArgs) -> Result<SweepSpec, AppError> {
         samples: args.samples,
         seed: args.seed,
         positions: args.positions,
-        hull: args.grid.hull,
-        grid: grid(&args.grid.spacing, &args.channel, 2)?,
+        hull: args.space.grid.hull,
+        grid: grid(&args.space.grid.spacing, &args.space.channel, 2)?,
     })
 }
 
@@ -98,7 +98,7 @@ fn write_outputs(
 /// outputs, more parts than samples.
 fn check_sweep_options(args: &SweepArgs, spec: &SweepSpec) -> Result<(), AppError> {
     if let Some((k, m)) = args.shard {
-        for (flag, given) in [("--csv", args.csv.is_some()), ("--json", args.grid.json)] {
+        for (flag, given) in [("--csv", args.csv.is_some()), ("--json", args.space.grid.json)] {
             if given {
                 return Err(usage(
                     flag,
@@ -131,13 +131,13 @@ fn check_sweep_options(args: &SweepArgs, spec: &SweepSpec) -> Result<(), AppErro
 
 /// The field of `--field`, checked for the sweep's modes and positions before any work.
 fn sweep_field(args: &SweepArgs, spec: &SweepSpec) -> Result<Field, AppError> {
-    let field = args.field.field(None)?;
+    let field = args.space.field.field(None)?;
     let modes = ModeSet::first(spec.modes.1).map_err(|e| usage("--modes", spec.modes.1, e))?;
     let checked = match spec.positions {
         Positions::Grid => field.check_grid(&spec.grid, &modes),
         Positions::Continuous => field.check_channel(spec.grid.height.micrometers(), spec.modes.1),
     };
-    checked.map_err(|e| field_error(&args.field, e))?;
+    checked.map_err(|e| field_error(&args.space.field, e))?;
     Ok(field)
 }
 
@@ -180,7 +180,7 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
     let key = SweepKey::on(&spec, &field);
     let records: Vec<SweepRecord> = counts.iter().map(|c| SweepRecord::new(&spec, c)).collect();
     write_outputs(&records, &key, args.output.as_deref(), args.csv.as_deref())?;
-    if args.grid.json {
+    if args.space.grid.json {
         return print_json(&records);
     }
     print_table(&records, &header_of(&key))?;

@@ -55,11 +55,7 @@ pub struct ModesArgs {
     #[arg(long, value_name = "PCT", default_value = "80", value_parser = percent, allow_hyphen_values = true)]
     pub target: f64,
     #[command(flatten)]
-    pub grid: GridArgs,
-    #[command(flatten)]
-    pub channel: ChannelArgs,
-    #[command(flatten)]
-    pub field: FieldArgs,
+    pub space: SpaceArgs,
     #[arg(long, help = NO_FOLD_HELP)]
     pub no_fold: bool,
 }
@@ -140,11 +136,7 @@ pub struct SweepArgs {
     #[arg(long, value_parser = choice::<Positions>(), default_value_t = Positions::Grid)]
     pub positions: Positions,
     #[command(flatten)]
-    pub grid: GridArgs,
-    #[command(flatten)]
-    pub channel: ChannelArgs,
-    #[command(flatten)]
-    pub field: FieldArgs,
+    pub space: SpaceArgs,
     /// Write the plot (percentage against N, one line per p, Wilson bounds dashed) as PNG;
     /// with --shard, write this part's counts as JSON instead (for `gridmap merge`).
     #[arg(short, long, value_name = "PATH")]
