@@ -56,13 +56,13 @@ def main():
     # 3. A chip's field from arrays (here synthetic forces in pN, as a COMSOL export read with
     #    numpy.loadtxt would give: x, then one column per mode).
     x = np.linspace(0.0, 800.0, 321)
-    forces = np.stack([np.sin(2 * np.pi * u * x / 800.0) * (1 + 0.3 * x / 800.0) for u in range(1, 6)], axis=1)
+    forces = np.stack([np.sin(2 * np.pi * u * x / 800.0 + 0.15 * u * x / 800.0) for u in range(1, 6)], axis=1)
     chip = gridmap.Field.from_arrays(x, forces, unit="pN")
     c = gridmap.map(modes=5, field=chip)
     print(f"chip field ({chip.modes} modes, {chip.quantity}): {c.percent:.2f} % interior, ideal {m.percent:.2f} %")
 
     # 4. Steering two particles to their targets in closed loop, and the controller in-process.
-    run = gridmap.steer([100.0, 300.0], [300.0, 500.0], modes=5)
+    run = gridmap.steer([100.0, 300.0], [300.0, 200.0], modes=5)  # README "Steering"
     print(f"steer: reached={run.reached} in {run.report['time_s']:.1f} s, {len(run.t_s) - 1} control steps")
     fig, ax = plt.subplots(figsize=(5, 3.5))
     for i in range(run.x_um.shape[1]):

@@ -3,10 +3,11 @@
 
 1. Controller.decide at p = 2 / N = 10 (timeit median per call) against `gridmap controller`
    over stdio (median round trip of one JSON line);
-2. gridmap.map at N = 5 on the paper grid (wall time, conversion to numpy included) against the
-   same work in the Rust library, as the command line reports it (`elapsed_ms` of its run:
-   every cell kept with --csv, and counts only with --json);
-3. gridmap.interior on a (S, N, p) batch (default (1000, 600, 60)) against scipy's linprog
+2. gridmap.map at N = 5 on the paper grid (median wall time, conversion to numpy included)
+   against the same work in the Rust library in-process (`gridmap bench --suite grid`: run_map
+   with per-cell classes, and counts only on the 8-fold domain);
+3. gridmap.interior on (S, N, p) batches (default (1000, 600, 60); Gaussian vectors, and the
+   acoustic workload of the sweep) against scipy's linprog
    (HiGHS), per core: linprog runs a subset of the sets on one core and is scaled to the batch;
    its verdicts are compared with gridmap's wherever both are certain.
 
@@ -18,14 +19,17 @@ import json
 import os
 import statistics
 import subprocess
-import tempfile
 import time
 import timeit
 from pathlib import Path
 
+import sys
+
 import numpy as np
 
-import gridmap
+# The installed package, not the source folder beside this script.
+sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+import gridmap  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -62,32 +66,29 @@ def controller_row(cli, calls):
 
 def map_row(cli, repeat):
     def wall(**kw):
+        gridmap.map(modes=5, backend="cpu", **kw)  # the thread pool started
         times = []
-        for _ in range(repeat):
+        for _ in range(max(repeat, 5) * 20):
             t0 = time.perf_counter()
             gridmap.map(modes=5, backend="cpu", **kw)
             times.append(time.perf_counter() - t0)
         return statistics.median(times) * 1e3
 
-    def cli_ms(*extra):
-        times = []
-        for _ in range(repeat):
-            out = subprocess.run([str(cli), "--modes", "5", "--backend", "cpu", "--json", *extra],
-                                 capture_output=True, text=True, check=True)
-            times.append(json.loads(out.stdout)["elapsed_ms"])
-        return statistics.median(times)
-
-    with tempfile.TemporaryDirectory() as d:
-        peer_cells = cli_ms("--csv", os.path.join(d, "cells.csv"))
+    # The same work in the Rust library, in-process and warm: `gridmap bench --suite grid`
+    # (its median of 100 runs of run_map on the paper grid).
+    out = subprocess.run([str(cli), "bench", "--suite", "grid", "--backend", "cpu", "--large-spacing", "5um",
+                          "--repeat", str(repeat), "--json"], capture_output=True, text=True, check=True)
+    rows = {r["workload"]: r["median_s"] * 1e3 for r in json.loads(out.stdout.splitlines()[0])["rows"]}
+    peer_cells = rows["cpu: paper grid 159^2, N=5, per-cell classes"]
+    peer_counts = rows["cpu: paper grid 159^2, N=5, counts, 8-fold"]
     ours_cells = wall(classes=True)
     ours_counts = wall(classes=False)
-    peer_counts = cli_ms()
     return [
-        ("gridmap.map N = 5, every cell as a uint8 array (wall)", f"{ours_cells:.2f} ms",
-         "the library's run_map, every cell kept (CLI elapsed_ms)", f"{peer_cells:.2f} ms",
+        ("gridmap.map N = 5, paper grid, every cell as a uint8 array (median wall)", f"{ours_cells:.3f} ms",
+         "run_map in the library, per-cell classes (`gridmap bench --suite grid`)", f"{peer_cells:.3f} ms",
          f"{ours_cells / peer_cells:.2f}x the library's time"),
-        ("gridmap.map N = 5, counts only (classes=False, folded)", f"{ours_counts:.2f} ms",
-         "the library's run_map, counts only (CLI --json elapsed_ms)", f"{peer_counts:.2f} ms",
+        ("gridmap.map N = 5, counts only (classes=False, 8-fold)", f"{ours_counts:.3f} ms",
+         "run_map in the library, counts, 8-fold (same bench)", f"{peer_counts:.3f} ms",
          f"{ours_counts / peer_counts:.2f}x the library's time"),
     ]
 
@@ -111,10 +112,22 @@ def highs_margin(v):
     return -np.inf if res.status == 2 else -res.fun
 
 
-def interior_row(shape, subset):
+def batch_of(shape, workload, rng):
+    """S sets of N vectors in R^p: Gaussian, or the acoustic workload of the library's sweep
+    (`v_u(x)_i = u sin(2 pi u x_i)`, x uniform in ]0, 1[^p, modes u = 1..N), which mixes
+    interior and outside verdicts."""
+    s, n, p = shape
+    if workload == "gaussian":
+        return rng.standard_normal(shape)
+    u = np.arange(1, n + 1)[None, :, None]
+    x = rng.random((s, 1, p))
+    return u * np.sin(2 * np.pi * u * x)
+
+
+def interior_row(shape, subset, workload):
     s, n, p = shape
     rng = np.random.default_rng(5)
-    batch = rng.standard_normal(shape)
+    batch = batch_of(shape, workload, rng)
     t0 = time.perf_counter()
     r = gridmap.interior(batch)
     wall = time.perf_counter() - t0
@@ -132,7 +145,7 @@ def interior_row(shape, subset):
             agree += r.verdicts[k] == hv
             disagree += r.verdicts[k] != hv
     verdicts = {v: r.verdicts.count(v) for v in set(r.verdicts)}
-    return (f"gridmap.interior on ({s}, {n}, {p}), per core ({cores} cores, wall {wall:.2f} s; {verdicts})",
+    return (f"gridmap.interior on ({s}, {n}, {p}) {workload}, per core ({cores} cores, wall {wall:.2f} s; {verdicts})",
             f"{ours_core:.2f} core-s",
             f"scipy linprog (HiGHS), {len(idx)} sets on one core scaled to {s} "
             f"({agree} verdicts equal, {disagree} differ, where both certain)",
@@ -154,7 +167,8 @@ def main():
                 cli = c
                 break
     rows = [controller_row(cli, args.calls), *map_row(cli, args.repeat),
-            interior_row(tuple(int(v) for v in args.shape.split(",")), args.subset)]
+            *(interior_row(tuple(int(v) for v in args.shape.split(",")), args.subset, w)
+              for w in ("gaussian", "acoustic"))]
     print(f"gridmap {gridmap.__version__}, CLI {cli}")
     print("| gridmap from Python | time | peer (same run) | time | ratio |")
     print("|---|---|---|---|---|")

@@ -16,7 +16,7 @@ use gridmap::steer::simulate::{Mixing, Noise, Setup, run};
 use gridmap::steer::trials::stream_tag;
 use numpy::ndarray::Array2;
 use numpy::prelude::*;
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use std::collections::BTreeMap;
@@ -29,12 +29,22 @@ fn model(device: &Device, height: &Len, field: &gridmap::field::Field, p: usize,
     Ok((physics, model, modes))
 }
 
-/// Positions from a list or a 1-D array, um.
-fn positions(obj: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
-    if let Ok(a) = obj.extract::<PyReadonlyArray1<'_, f64>>() {
-        return Ok(a.as_array().to_vec());
+/// Positions from a list, a tuple or a 1-D array, um, into `out` (reused: no allocation
+/// per decision).
+fn positions_into(obj: &Bound<'_, PyAny>, out: &mut Vec<f64>) -> PyResult<()> {
+    out.clear();
+    if let Ok(list) = obj.cast::<PyList>() {
+        for x in list.iter() {
+            out.push(x.extract::<f64>()?);
+        }
+        return Ok(());
     }
-    obj.extract::<Vec<f64>>()
+    if let Ok(a) = obj.cast::<PyArray1<f64>>() {
+        out.extend(a.readonly().as_array().iter());
+        return Ok(());
+    }
+    out.extend(obj.extract::<Vec<f64>>()?);
+    Ok(())
 }
 
 /// The closed-loop controller of `gridmap controller`, in-process: one decision per call.
@@ -95,8 +105,8 @@ impl PyController {
         modes: Option<u32>,
         policy: Option<&str>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.seen = positions(positions_um)?;
-        self.target = positions(targets_um)?;
+        positions_into(positions_um, &mut self.seen)?;
+        positions_into(targets_um, &mut self.target)?;
         let p = self.model.particles();
         let h = self.model.height_um();
         for (name, v) in [("positions_um", &self.seen), ("targets_um", &self.target)] {
@@ -121,14 +131,15 @@ impl PyController {
             .or_insert_with(|| (Controller::new(model.first(n), default, step), Multiplexer::new()));
         let d = controller.decide(&self.seen, &self.target, policy);
         let mode = mux.next(&d.weights).map(|j| controller.model.modes()[j]);
+        use pyo3::intern;
         let out = PyDict::new(py);
-        out.set_item("mode", mode)?;
-        out.set_item("weights", PyList::new(py, &d.weights)?)?;
-        out.set_item("speed_um_s", d.speed_um_s)?;
-        out.set_item("margin", d.margin.is_finite().then_some(d.margin))?;
-        out.set_item("margin_is_bound", d.margin_is_bound)?;
-        out.set_item("controllable", d.controllable)?;
-        out.set_item("rule", rule_name(d.rule))?;
+        out.set_item(intern!(py, "mode"), mode)?;
+        out.set_item(intern!(py, "weights"), PyList::new(py, &d.weights)?)?;
+        out.set_item(intern!(py, "speed_um_s"), d.speed_um_s)?;
+        out.set_item(intern!(py, "margin"), d.margin.is_finite().then_some(d.margin))?;
+        out.set_item(intern!(py, "margin_is_bound"), d.margin_is_bound)?;
+        out.set_item(intern!(py, "controllable"), d.controllable)?;
+        out.set_item(intern!(py, "rule"), rule_name(py, d.rule))?;
         Ok(out)
     }
 
@@ -153,15 +164,16 @@ impl PyController {
     }
 }
 
-fn rule_name(r: gridmap::steer::policy::Rule) -> &'static str {
+/// The rule's name in its serde form (kebab-case), as the command's replies carry it.
+fn rule_name(py: Python<'_>, r: gridmap::steer::policy::Rule) -> &Bound<'_, pyo3::types::PyString> {
     use gridmap::steer::policy::Rule;
-    // The names of the rule's serde form (kebab-case), as the command's replies carry.
+    use pyo3::intern;
     match r {
-        Rule::Exact => "exact",
-        Rule::BestAngle => "best-angle",
-        Rule::Greedy => "greedy",
-        Rule::Stuck => "stuck",
-        Rule::Arrived => "arrived",
+        Rule::Exact => intern!(py, "exact"),
+        Rule::BestAngle => intern!(py, "best-angle"),
+        Rule::Greedy => intern!(py, "greedy"),
+        Rule::Stuck => intern!(py, "stuck"),
+        Rule::Arrived => intern!(py, "arrived"),
     }
 }
 

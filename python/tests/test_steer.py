@@ -7,8 +7,9 @@ import gridmap
 
 
 def test_steer_is_the_cli_run(cli):
-    want = cli.json("steer", "--from", "100um,300um", "--to", "300um,500um", "--modes", "5")
-    r = gridmap.steer([100.0, 300.0], [300.0, 500.0], modes=5)
+    want = cli.json("steer", "--from", "100um,300um", "--to", "300um,200um", "--modes", "5")
+    r = gridmap.steer([100.0, 300.0], [300.0, 200.0], modes=5)
+    assert r.reached
     assert r.report == want
     assert r.x_um.shape == (len(r.t_s), 2) and r.weights.shape == (len(r.t_s) - 1, 5)
     assert (np.diff(r.t_s) > 0).all()
