@@ -21,6 +21,7 @@ from ._gridmap import (
     Range as Range,
     SteerResult as SteerResult,
     TrajectoryResult as TrajectoryResult,
+    Viscosity as Viscosity,
     __version__ as __version__,
     steer as steer,
     trajectory as trajectory,
@@ -32,7 +33,7 @@ def map(modes: Union[int, Sequence[int]] = 5, spacing: Length = 5.0, height: Len
         radii: Optional[Lengths] = None, hull: str = "strict", field: Optional[Field] = None,
         backend: str = "auto", adapter: Optional[str] = None, classes: bool = True,
         fold: bool = True, contrast: Optional[Numbers] = None, energy: Optional[Numbers] = None,
-        viscosity: Optional[float] = None, progress: ProgressArg = None) -> MapResult: ...
+        viscosity: Optional[Viscosity] = None, progress: ProgressArg = None) -> MapResult: ...
 def modes_table(to: int = 20, start: int = 1, spacing: Length = 5.0, height: Length = 800.0,
                 hull: str = "strict", target: float = 80.0, field: Optional[Field] = None,
                 fold: bool = True, progress: ProgressArg = None) -> list[dict[str, Any]]: ...

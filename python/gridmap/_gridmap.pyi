@@ -12,6 +12,8 @@ Length = Union[float, str]
 """A length: micrometres as a number, or a string with its unit ("5um", "0.8mm")."""
 Duration = Union[float, str]
 """A duration: seconds as a number, or a string with its unit ("0.2s", "20ms")."""
+Viscosity = Union[float, str]
+"""A dynamic viscosity: Pa s as a number, or a string with its unit ("0.89mPa.s", "1cP")."""
 Range = Union[int, Tuple[int, int], str]
 Numbers = Union[float, Sequence[float]]
 Lengths = Union[Sequence[Length], str]
@@ -25,12 +27,12 @@ class Field:
     """A mode field from data: per mode, the reference particle's velocity at sample positions."""
     @staticmethod
     def read(path: Union[str, PathLike[str]], units: str = "", radius: Optional[Length] = None,
-             viscosity: Optional[float] = None, outside: str = "refuse") -> Field: ...
+             viscosity: Optional[Viscosity] = None, outside: str = "refuse") -> Field: ...
     @staticmethod
     def from_arrays(x_um: npt.ArrayLike, values: npt.ArrayLike, quantity: str = "velocity",
                     std: Optional[npt.ArrayLike] = None, unit: Optional[str] = None,
                     labels: Optional[Sequence[str]] = None, step: Optional[Duration] = None,
-                    radius: Optional[Length] = None, viscosity: Optional[float] = None,
+                    radius: Optional[Length] = None, viscosity: Optional[Viscosity] = None,
                     outside: str = "refuse", name: str = "arrays") -> Field: ...
     @property
     def modes(self) -> int: ...
@@ -75,10 +77,10 @@ class InteriorResult:
 
 class Controller:
     """The closed-loop controller of `gridmap controller`, in-process."""
-    def __init__(self, modes: int = 5, particles: int = 2, field: Optional[Field] = None,
-                 policy: str = "lp", step: Duration = 0.2, height: Length = 800.0,
-                 radii: Optional[Lengths] = None, contrast: Optional[Numbers] = None,
-                 energy: Optional[Numbers] = None, viscosity: Optional[float] = None) -> None: ...
+    def __new__(cls, modes: int = 5, particles: int = 2, field: Optional[Field] = None,
+                policy: str = "lp", step: Duration = 0.2, height: Length = 800.0,
+                radii: Optional[Lengths] = None, contrast: Optional[Numbers] = None,
+                energy: Optional[Numbers] = None, viscosity: Optional[Viscosity] = None) -> Controller: ...
     def decide(self, positions_um: Union[Sequence[float], npt.NDArray[np.float64]],
                targets_um: Union[Sequence[float], npt.NDArray[np.float64]],
                modes: Optional[int] = None, policy: Optional[str] = None) -> dict[str, Any]: ...
@@ -109,7 +111,7 @@ def map(modes: Union[int, Sequence[int]] = 5, spacing: Length = 5.0, height: Len
         radii: Optional[Lengths] = None, hull: str = "strict", field: Optional[Field] = None,
         backend: str = "auto", adapter: Optional[str] = None, classes: bool = True,
         fold: bool = True, contrast: Optional[Numbers] = None, energy: Optional[Numbers] = None,
-        viscosity: Optional[float] = None, progress: Progress = None) -> MapResult: ...
+        viscosity: Optional[Viscosity] = None, progress: Progress = None) -> MapResult: ...
 def modes_table(to: int = 20, start: int = 1, spacing: Length = 5.0, height: Length = 800.0,
                 hull: str = "strict", target: float = 80.0, field: Optional[Field] = None,
                 fold: bool = True, progress: Progress = None) -> list[dict[str, Any]]: ...
@@ -127,11 +129,11 @@ def steer(start_um: Sequence[float], target_um: Sequence[float], modes: int = 5,
           seed: int = 1, field: Optional[Field] = None, plant_field: Optional[Field] = None,
           height: Length = 800.0, radii: Optional[Lengths] = None,
           contrast: Optional[Numbers] = None, energy: Optional[Numbers] = None,
-          viscosity: Optional[float] = None) -> SteerResult: ...
+          viscosity: Optional[Viscosity] = None) -> SteerResult: ...
 def trajectory(start_um: Sequence[float], schedule: Sequence[Tuple[int, Union[float, str]]],
                samples: int = 400, field: Optional[Field] = None, height: Length = 800.0,
                radii: Optional[Lengths] = None, contrast: Optional[Numbers] = None,
                energy: Optional[Numbers] = None,
-               viscosity: Optional[float] = None) -> TrajectoryResult: ...
+               viscosity: Optional[Viscosity] = None) -> TrajectoryResult: ...
 def _keyworded(text: str) -> str: ...
 def _wording() -> list[Tuple[str, str]]: ...
