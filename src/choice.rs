@@ -43,7 +43,11 @@ pub struct UnknownChoice {
 
 /// Parses `text` as a variant of `T`, with an error that lists the names.
 pub fn parse<T: Choice>(text: &str) -> Result<T, UnknownChoice> {
-    T::from_name(text).ok_or_else(|| UnknownChoice { given: text.to_string(), what: T::WHAT, expected: T::names() })
+    T::from_name(text).ok_or_else(|| UnknownChoice {
+        given: text.to_string(),
+        what: T::WHAT,
+        expected: T::names(),
+    })
 }
 
 /// Defines a fieldless enum with its names and one-line help per variant, and implements

@@ -4,7 +4,10 @@
 //! GRIDMAP_REQUIRE_GPU=1 (as in CI) makes that a failure. Parity: the GPU gives the class of
 //! every cell exactly as the CPU body does; a negative control shows the comparison can fail.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 #[macro_use]
 mod common;

@@ -15,7 +15,10 @@
 //! The figures are printed (`--nocapture` not needed). Negative controls show each check can
 //! fail.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 

@@ -7,15 +7,18 @@
 //! are the CPU's bit for bit, and the comparison asserts that; other adapters get the margin
 //! band.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 #[macro_use]
 mod common;
 use common::{gpu, gpu_workgroup};
+use gridmap::analysis::fullgrid::{NdVisit, run_full_grid};
 use gridmap::kernels::backend::Backend;
 use gridmap::kernels::class::{Class, Hull};
 use gridmap::kernels::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
-use gridmap::analysis::fullgrid::{NdVisit, run_full_grid};
 use gridmap::physics::grid::{AxisTable, Grid};
 use gridmap::physics::model::ModeSet;
 use gridmap::physics::sampling::{continuous_point, continuous_vectors, gaussian_vectors, grid_point};

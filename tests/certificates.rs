@@ -4,12 +4,12 @@
 //! positions) must come out `uncertain` where floating point cannot decide, and be counted so
 //! in the sweep and wendel reports; a wrong certificate is refused (negative controls).
 
+use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel_certified};
 use gridmap::kernels::backend::Backend;
 use gridmap::kernels::class::{Class, Hull};
 use gridmap::kernels::lp::interior_nd_certified::{Certainty, MarginMode, Workspace, classify};
 use gridmap::kernels::lp::search::{SearchScratch, first_controllable};
 use gridmap::physics::sampling::{Positions, continuous_point, continuous_vectors, gaussian_vectors};
-use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel_certified};
 
 /// A random orthogonal p x p matrix (Gram-Schmidt on Gaussian columns), row-major.
 fn rotation(p: usize, seed: u64) -> Vec<f64> {

@@ -2,7 +2,10 @@
 //! `error:` line that names the flag and echoes the value as typed, written before any work,
 //! and options a command cannot honour are refused, not ignored.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 

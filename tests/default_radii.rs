@@ -2,7 +2,10 @@
 //! (1 um, 2 um, then 1.5 um for every further particle), for any particle count, so a
 //! command given no `--radii` never refuses radii the user did not type.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 

@@ -3,7 +3,10 @@
 //! with) and serde (the JSON). This holds them equal for every variant, so the three cannot
 //! drift apart.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 use gridmap::choice::Choice;
 use gridmap::field::export::Layout;
@@ -29,7 +32,12 @@ where
     let mut seen = std::collections::HashSet::new();
     for v in T::ALL {
         assert_eq!(name(v), serde_name(v), "name() and serde differ");
-        assert_eq!(T::from_str(name(v)).unwrap(), *v, "FromStr does not give back {}", name(v));
+        assert_eq!(
+            T::from_str(name(v)).unwrap(),
+            *v,
+            "FromStr does not give back {}",
+            name(v)
+        );
         assert!(seen.insert(name(v)), "{} named twice", name(v));
         assert!(!v.help().is_empty(), "{} has no help line", name(v));
     }

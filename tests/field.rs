@@ -5,21 +5,24 @@
 //! times and a switching window); COMSOL's layout loads with its own units; every comparison has a
 //! negative control.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 #[macro_use]
 mod common;
 use common::oracle::lp_oracle;
 use common::{gridmap_bin, gridmap_json, refuses};
 use gridmap::analysis::map::{Visit, run_map, run_map_on};
-use gridmap::kernels::backend::Backend;
-use gridmap::kernels::class::Class;
+use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_sweep_on};
 use gridmap::field::export::{Export, Layout, Sampling};
 use gridmap::field::read::{ReadOptions, parse_field};
 use gridmap::field::{Field, Outside, Profile, Tabulated};
+use gridmap::kernels::backend::Backend;
+use gridmap::kernels::class::Class;
 use gridmap::physics::grid::Grid;
 use gridmap::physics::model::{ModeSet, Physics};
-use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_sweep_on};
 use gridmap::physics::units::Length;
 use std::sync::Arc;
 

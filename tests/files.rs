@@ -3,7 +3,10 @@
 //! written, not replaced; sweep parts whose rows disagree with their header are refused.
 //! Everything happens inside each test's own temporary folder.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 #![cfg(unix)]
 
 use nix::sys::signal::{Signal, kill};

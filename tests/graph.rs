@@ -1,13 +1,16 @@
 //! The controllability graph against the paper's claims (section III.C), checked by
 //! computation, and its invariants.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
+use gridmap::analysis::graph::{ControllabilityGraph, GraphSpec, Witness, paper_edges, vertex};
+use gridmap::analysis::region::{Region, report};
 use gridmap::physics::dynamics::Coefficients;
 use gridmap::physics::equilibria::{Equilibrium, frac};
-use gridmap::analysis::graph::{ControllabilityGraph, GraphSpec, Witness, paper_edges, vertex};
 use gridmap::physics::model::{ModeSet, Particle, Physics};
-use gridmap::analysis::region::{Region, report};
 use gridmap::physics::units::Length;
 
 fn physics(radii_um: &[i64], modes: u32) -> Physics {

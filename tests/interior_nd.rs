@@ -5,14 +5,17 @@
 //! negative control. A certified verdict that disagrees with the oracle is a failure like any
 //! other disagreement.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 use common::grid;
 use common::oracle::{OracleVerdict, lp_oracle, plain_sine};
 use gridmap::kernels::class::Class;
-use gridmap::kernels::lp::interior_nd_certified::{Certainty, MarginMode, Verdict, Workspace};
 use gridmap::kernels::cpu::interior2d::interior2d_cell_prefixes;
+use gridmap::kernels::lp::interior_nd_certified::{Certainty, MarginMode, Verdict, Workspace};
 use gridmap::physics::grid::{AxisTable, Grid};
 use gridmap::physics::model::ModeSet;
 use gridmap::physics::sampling::{gaussian_vectors, grid_point, grid_vectors};
@@ -390,7 +393,8 @@ fn balanced_against_oracle(oracle_shift: f64) -> (usize, Vec<String>) {
                 gridmap::physics::sampling::continuous_vectors(&x, n, &mut v);
             }
             let before = ws.balanced;
-            let got = gridmap::kernels::lp::interior_nd_certified::classify(&v, dims, n, MarginMode::Verdict, true, &mut ws);
+            let got =
+                gridmap::kernels::lp::interior_nd_certified::classify(&v, dims, n, MarginMode::Verdict, true, &mut ws);
             if ws.balanced == before {
                 continue;
             }

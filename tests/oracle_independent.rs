@@ -4,21 +4,24 @@
 //! intervals against the full-grid shares; Wendel's theorem with the power to see a bias of a few
 //! points. Every comparison has a negative control.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 use common::oracle::{lp_oracle, plain_sine};
 use common::orbits::{canonical_cells, orbit_size};
+use gridmap::analysis::fullgrid::{NdVisit, run_full_grid};
+use gridmap::analysis::statistics::{Z_95, wendel_probability, wilson_interval};
+use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep};
 use gridmap::kernels::backend::Backend;
 use gridmap::kernels::class::{Class, ClassCounts, Hull};
 use gridmap::kernels::lp::interior_nd_certified::{Certainty, MarginMode, Workspace, classify};
 use gridmap::kernels::lp::search::{SearchScratch, first_controllable};
-use gridmap::analysis::fullgrid::{NdVisit, run_full_grid};
 use gridmap::physics::grid::Grid;
 use gridmap::physics::model::ModeSet;
 use gridmap::physics::sampling::{Positions, gaussian_vectors, grid_point};
-use gridmap::analysis::statistics::{Z_95, wendel_probability, wilson_interval};
-use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep};
 use gridmap::physics::units::Length;
 use rayon::prelude::*;
 

@@ -15,7 +15,10 @@
 //! checked by exact integers (`common::on_degenerate_line`). Both functions the program uses are
 //! held to it: `interior2d_cell` (the map's) and `interior2d_cell_prefixes` (the mode table's).
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 use common::grid;

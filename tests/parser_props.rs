@@ -2,10 +2,10 @@
 //! the valid syntax, and corrupted sweep parts give an `Err` or a value, never a panic.
 //! (A panic fails the property; proptest then shrinks it to the smallest input.)
 
-use gridmap::physics::equilibria::parse_fraction;
-use gridmap::physics::model::ModeSet;
 use gridmap::analysis::region::Region;
 use gridmap::analysis::sweep::{SweepPart, merge_parts};
+use gridmap::physics::equilibria::parse_fraction;
+use gridmap::physics::model::ModeSet;
 use gridmap::physics::units::{Decimal, Length, parse_number, parse_with_units};
 use proptest::prelude::*;
 

@@ -4,7 +4,10 @@
 //! must be below it. Skipped (loudly) where python3 with scipy is missing, unless
 //! GRIDMAP_REQUIRE_PEER=1, as in CI, turns the skip into a failure.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 use gridmap::kernels::class::Hull;

@@ -11,7 +11,10 @@
 //! Each comparison has a negative control (the peer with mode 3 reversed). Skipped (loudly)
 //! where python3 with numpy and scipy is missing, unless GRIDMAP_REQUIRE_PEER=1, as in CI.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 use gridmap::kernels::backend::Backend;

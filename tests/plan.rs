@@ -2,18 +2,21 @@
 //! them in closed form from the start (no snapping to the vertices), and the refusal of
 //! targets no edge chain reaches.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 
 use common::{gridmap_bin as gridmap, gridmap_json as json};
-use gridmap::physics::dynamics::Coefficients;
-use gridmap::physics::equilibria::{Equilibrium, Fraction, frac};
 use gridmap::analysis::graph::Sccs;
 use gridmap::analysis::graph::{ControllabilityGraph, GraphSpec};
-use gridmap::physics::model::{ModeSet, Physics};
 use gridmap::analysis::plan::{DEFAULT_TOLERANCE, Move, PlanError, Planner};
 use gridmap::analysis::region::Region;
+use gridmap::physics::dynamics::Coefficients;
+use gridmap::physics::equilibria::{Equilibrium, Fraction, frac};
+use gridmap::physics::model::{ModeSet, Physics};
 
 /// G_N of the paper's two particles under the model's default physics, as `gridmap plan`
 /// builds it, with its SCCs.

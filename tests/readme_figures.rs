@@ -3,7 +3,10 @@
 //! every N against the independent oracle, so these counts follow from classes checked there), the
 //! CPU fallback when a GPU run fails under `auto`, and the `precision` field of the JSON.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 mod common;
 use common::{gridmap_bin, gridmap_json};
@@ -129,7 +132,10 @@ fn precision_field_names_f64_where_the_adapter_has_it() {
     // CROSS_REL_TOL.
     let cpu = gridmap_json(&["--backend", "cpu", "--modes", "5"]);
     assert_eq!(cpu["backend"]["precision"], "f64");
-    assert_eq!(cpu["backend"]["cross_rel_tol"], gridmap::kernels::cpu::interior2d::CROSS_REL_TOL);
+    assert_eq!(
+        cpu["backend"]["cross_rel_tol"],
+        gridmap::kernels::cpu::interior2d::CROSS_REL_TOL
+    );
     let Some(a) = adapter() else { return };
     let name = a["name"].as_str().unwrap();
     let gpu = gridmap_json(&["--backend", "gpu", "--adapter", name, "--modes", "5"]);

@@ -4,7 +4,10 @@
 //! the host makes for adapters without SHADER_F64, with the override constants the host sets.
 //! Each kernel keeps its CPU mirror's constants, read from naga's parsed module.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 use gridmap::kernels::gpu::Shader;
 use gridmap::kernels::gpu::interior_nd::NdLayout;

@@ -9,7 +9,10 @@
 //! needs the test's folders on a filesystem the nodes see, so a one-node cluster is what it
 //! is meant for.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 use std::path::Path;
 use std::process::{Command, Output, Stdio};

@@ -2,7 +2,10 @@
 //! not reachable, replay), mixing limits, the trials' R against the sweep's, shard merging,
 //! and the controller's protocol.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 use assert_cmd::Command;
 use clarabel::algebra::CscMatrix;

@@ -1,7 +1,10 @@
 //! Issue 27, item 6: the rough edges of `steer`, `controller` and `merge` found by trying them
 //! as a new user would. Each test holds a case that was accepted (or hung, or panicked) beside
 //! one that must still work.
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 use assert_cmd::Command;
 use serde_json::Value;

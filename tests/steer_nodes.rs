@@ -2,7 +2,10 @@
 //! (exact sines there), for the ideal modes and for a field file made from their profiles;
 //! off the nodes both agree on `interior`. Without the zero floor the rounding noise of the
 //! sines at a node flips the verdict (checked below, so the comparison is not vacuous).
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 use assert_cmd::Command;
 use glam::DVec2;

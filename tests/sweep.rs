@@ -1,20 +1,23 @@
 //! The p-particle analyses: full p-dimensional grids, the sampled sweep (threshold search,
 //! determinism, shards and merge), Wendel's theorem, and their command-line errors.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 
 #[macro_use]
 mod common;
 use assert_cmd::Command;
 use common::refuses;
+use gridmap::analysis::fullgrid::{NdVisit, run_full_grid};
+use gridmap::analysis::statistics::{Z_95, wendel_probability, wilson_interval};
+use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel_certified};
 use gridmap::kernels::backend::Backend;
 use gridmap::kernels::class::{Class, ClassCounts, Hull};
-use gridmap::analysis::fullgrid::{NdVisit, run_full_grid};
 use gridmap::physics::grid::Grid;
 use gridmap::physics::model::ModeSet;
 use gridmap::physics::sampling::Positions;
-use gridmap::analysis::statistics::{Z_95, wendel_probability, wilson_interval};
-use gridmap::analysis::sweep::{Method, SweepSpec, run_sweep, run_wendel_certified};
 use gridmap::physics::units::Length;
 
 fn grid(spacing: &str, dims: usize) -> Grid {
@@ -207,7 +210,9 @@ fn body_wendel_fraction_matches_the_theorem_at_small_and_large_sizes(backend: &B
             let _ = writeln!(std::io::stderr(), "SKIPPED: wendel p={p} N={n} on this backend: {why}");
             continue;
         }
-        let c = run_wendel_certified(backend, p, n, samples, 17, &|_| {}).unwrap().classes;
+        let c = run_wendel_certified(backend, p, n, samples, 17, &|_| {})
+            .unwrap()
+            .classes;
         let hits = c.get(Class::Interior);
         // 99.9 % interval: one failure in a thousand runs of a correct test.
         let (lo, hi) = wilson_interval(hits, samples, 3.29);

@@ -91,7 +91,9 @@ impl Duration {
     pub fn seconds(&self, keyword: &str) -> PyResult<f64> {
         let v = match self {
             Duration::S(v) => *v,
-            Duration::Text(t) => parse_with_units(t, "s", &DURATION_UNITS).map_err(|e| bad(keyword, format!("{t:?}"), e))?,
+            Duration::Text(t) => {
+                parse_with_units(t, "s", &DURATION_UNITS).map_err(|e| bad(keyword, format!("{t:?}"), e))?
+            }
         };
         if !(v > 0.0 && v.is_finite()) {
             return Err(bad(keyword, v, "a duration must be a positive number of seconds"));
@@ -114,7 +116,11 @@ impl Range {
             Range::One(v) => (*v, *v),
             Range::Pair(p) => *p,
             Range::Text(t) => {
-                let parse = |s: &str| s.trim().parse::<u32>().map_err(|_| bad(keyword, format!("{t:?}"), "not N or FROM-TO"));
+                let parse = |s: &str| {
+                    s.trim()
+                        .parse::<u32>()
+                        .map_err(|_| bad(keyword, format!("{t:?}"), "not N or FROM-TO"))
+                };
                 match t.split_once('-') {
                     Some((x, y)) => (parse(x)?, parse(y)?),
                     None => {
@@ -180,7 +186,9 @@ impl Viscosity {
     pub fn pa_s(&self) -> PyResult<f64> {
         let v = match self {
             Viscosity::PaS(v) => *v,
-            Viscosity::Text(t) => parse_with_units(t, "Pa s", &VISCOSITY_UNITS).map_err(|e| bad("viscosity", format!("{t:?}"), e))?,
+            Viscosity::Text(t) => {
+                parse_with_units(t, "Pa s", &VISCOSITY_UNITS).map_err(|e| bad("viscosity", format!("{t:?}"), e))?
+            }
         };
         if !(v > 0.0 && v.is_finite()) {
             return Err(bad("viscosity", v, "viscosity must be positive"));
@@ -216,7 +224,12 @@ pub struct Device {
 }
 
 impl Device {
-    pub fn new(radii: Option<Lens>, contrast: Option<Numbers>, energy: Option<Numbers>, viscosity: Option<Viscosity>) -> Device {
+    pub fn new(
+        radii: Option<Lens>,
+        contrast: Option<Numbers>,
+        energy: Option<Numbers>,
+        viscosity: Option<Viscosity>,
+    ) -> Device {
         Device {
             radii,
             contrast,
@@ -230,7 +243,10 @@ impl Device {
         match &self.radii {
             None => Ok(defaults::radii(particles)),
             Some(Lens::Many(v)) => v.iter().map(|l| l.length("radii")).collect(),
-            Some(Lens::Text(t)) => t.split(',').map(|s| Len::Text(s.trim().to_string()).length("radii")).collect(),
+            Some(Lens::Text(t)) => t
+                .split(',')
+                .map(|s| Len::Text(s.trim().to_string()).length("radii"))
+                .collect(),
         }
     }
 
@@ -250,17 +266,27 @@ impl Device {
     }
 
     fn physics_error(&self, e: PhysicsError) -> PyErr {
-        let shown = |v: &Option<Numbers>| v.as_ref().map_or("(the default)".to_string(), |n| format!("{:?}", n.values()));
+        let shown = |v: &Option<Numbers>| {
+            v.as_ref()
+                .map_or("(the default)".to_string(), |n| format!("{:?}", n.values()))
+        };
         let radii = match &self.radii {
             None => "(the default radii)".to_string(),
             Some(Lens::Text(t)) => format!("{t:?}"),
             Some(Lens::Many(v)) => format!("{v:?}"),
         };
-        let viscosity = self.viscosity.as_ref().map_or("(the default)".to_string(), |v| format!("{v:?}"));
+        let viscosity = self
+            .viscosity
+            .as_ref()
+            .map_or("(the default)".to_string(), |v| format!("{v:?}"));
         match e {
             PhysicsError::RadiusCount { .. } | PhysicsError::RadiusNotPositive(_) => bad("radii", radii, e),
-            PhysicsError::ContrastCount { .. } | PhysicsError::ContrastZero => bad("contrast", shown(&self.contrast), e),
-            PhysicsError::EnergyCount { .. } | PhysicsError::EnergyNotPositive(_) => bad("energy", shown(&self.energy), e),
+            PhysicsError::ContrastCount { .. } | PhysicsError::ContrastZero => {
+                bad("contrast", shown(&self.contrast), e)
+            }
+            PhysicsError::EnergyCount { .. } | PhysicsError::EnergyNotPositive(_) => {
+                bad("energy", shown(&self.energy), e)
+            }
             PhysicsError::ViscosityNotPositive(_) => bad("viscosity", viscosity, e),
             PhysicsError::OutOfRange { quantity, .. } => match quantity {
                 Quantity::Viscosity => bad("viscosity", viscosity, e),

@@ -29,7 +29,12 @@ pub fn field_of(field: Option<&PyField>) -> Field {
     field.map_or(Field::Ideal, PyField::field)
 }
 
-fn options(units: &str, radius: Option<&Len>, viscosity: Option<&crate::edge::Viscosity>, outside: &str) -> PyResult<ReadOptions> {
+fn options(
+    units: &str,
+    radius: Option<&Len>,
+    viscosity: Option<&crate::edge::Viscosity>,
+    outside: &str,
+) -> PyResult<ReadOptions> {
     let units = parse_units(units).map_err(|why| bad("units", format!("{units:?}"), why))?;
     let reference = match radius {
         None => defaults::radius(0).micrometers(),
@@ -99,7 +104,11 @@ impl PyField {
         }
         let unit = match unit {
             Some(u) => value_unit(u).ok_or_else(|| {
-                bad("unit", format!("{u:?}"), "use a speed (um/s), a force (pN, N), a potential (J, fJ) or a displacement per step (um/step)")
+                bad(
+                    "unit",
+                    format!("{u:?}"),
+                    "use a speed (um/s), a force (pN, N), a potential (J, fJ) or a displacement per step (um/step)",
+                )
             })?,
             None => gridmap::field::read::ValueUnit {
                 quantity: crate::edge::choice::<FieldQuantity>("quantity", quantity)?,
@@ -107,15 +116,25 @@ impl PyField {
             },
         };
         if x_um.ndim() != 1 {
-            return Err(bad("x_um", format!("an array of shape {:?}", x_um.shape()), "must be one-dimensional"));
+            return Err(bad(
+                "x_um",
+                format!("an array of shape {:?}", x_um.shape()),
+                "must be one-dimensional",
+            ));
         }
         let x: Vec<f64> = x_um.as_array().iter().copied().collect();
         let columns = |a: &PyReadonlyArrayDyn<'_, f64>, what: &str| -> PyResult<Vec<Vec<f64>>> {
             let a = a.as_array();
             match a.ndim() {
                 1 => Ok(vec![a.iter().copied().collect()]),
-                2 => Ok((0..a.shape()[1]).map(|j| (0..a.shape()[0]).map(|i| a[[i, j]]).collect()).collect()),
-                _ => Err(bad(what, format!("an array of shape {:?}", a.shape()), "must be (S,) or (S, N)")),
+                2 => Ok((0..a.shape()[1])
+                    .map(|j| (0..a.shape()[0]).map(|i| a[[i, j]]).collect())
+                    .collect()),
+                _ => Err(bad(
+                    what,
+                    format!("an array of shape {:?}", a.shape()),
+                    "must be (S,) or (S, N)",
+                )),
             }
         };
         let cols = columns(&values, "values")?;
@@ -190,7 +209,10 @@ impl PyField {
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
         let Ok(o) = other.cast::<PyField>() else { return false };
         let (a, b) = (&*self.table, &*o.get().table);
-        a.profiles == b.profiles && a.quantity == b.quantity && a.reference_radius_um == b.reference_radius_um && a.outside == b.outside
+        a.profiles == b.profiles
+            && a.quantity == b.quantity
+            && a.reference_radius_um == b.reference_radius_um
+            && a.outside == b.outside
     }
 
     fn __repr__(&self) -> String {

@@ -89,20 +89,41 @@ impl InteriorResult {
 /// The certified test of "0 in the interior of the convex hull" for each set of vectors.
 #[pyfunction]
 #[pyo3(signature = (vectors, margin="verdict", certify=true))]
-pub fn interior(py: Python<'_>, vectors: PyReadonlyArrayDyn<'_, f64>, margin: &str, certify: bool) -> PyResult<InteriorResult> {
+pub fn interior(
+    py: Python<'_>,
+    vectors: PyReadonlyArrayDyn<'_, f64>,
+    margin: &str,
+    certify: bool,
+) -> PyResult<InteriorResult> {
     let mode = match margin {
         "verdict" => MarginMode::Verdict,
         "exact" => MarginMode::Exact,
-        other => return Err(bad("margin", format!("{other:?}"), "expected \"verdict\" (stop once decided) or \"exact\" (t* itself)")),
+        other => {
+            return Err(bad(
+                "margin",
+                format!("{other:?}"),
+                "expected \"verdict\" (stop once decided) or \"exact\" (t* itself)",
+            ));
+        }
     };
     let shape = vectors.shape().to_vec();
     let (single, s, n, p) = match shape[..] {
         [n, p] => (true, 1, n, p),
         [s, n, p] => (false, s, n, p),
-        _ => return Err(bad("vectors", format!("an array of shape {shape:?}"), "must be (N, p) for one set or (S, N, p) for a batch")),
+        _ => {
+            return Err(bad(
+                "vectors",
+                format!("an array of shape {shape:?}"),
+                "must be (N, p) for one set or (S, N, p) for a batch",
+            ));
+        }
     };
     if p == 0 {
-        return Err(bad("vectors", format!("an array of shape {shape:?}"), "the vectors need at least one coordinate"));
+        return Err(bad(
+            "vectors",
+            format!("an array of shape {shape:?}"),
+            "the vectors need at least one coordinate",
+        ));
     }
     let owned;
     let data: &[f64] = match vectors.as_slice() {

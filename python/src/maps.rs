@@ -2,7 +2,10 @@
 //! map, `modes` and `sweep` commands (`src/cli/map.rs`, `src/cli/sweep.rs`), results as numpy
 //! arrays and dicts.
 
-use crate::edge::{Device, Len, Lens, Modes, Numbers, Progress, Range, bad, choice, field_error, grid, report, runtime_error, value_error};
+use crate::edge::{
+    Device, Len, Lens, Modes, Numbers, Progress, Range, bad, choice, field_error, grid, report, runtime_error,
+    value_error,
+};
 use crate::field::{PyField, field_of};
 use gridmap::analysis::map::{MapSummary, ModesSummary, RunError, Visit, run_map_on, run_mode_counts_on};
 use gridmap::analysis::sweep::{Method, SweepRecord, SweepSpec, run_sweep_on};
@@ -23,7 +26,11 @@ const MAX_PARTICLES: u32 = 256;
 
 /// The backend of `backend=` and `adapter=` for a job of `work` cell-modes, and the note
 /// saying which and why.
-pub fn open_backend(backend: &str, adapter: Option<String>, work: f64) -> PyResult<(BackendPolicy, Backend, Option<String>)> {
+pub fn open_backend(
+    backend: &str,
+    adapter: Option<String>,
+    work: f64,
+) -> PyResult<(BackendPolicy, Backend, Option<String>)> {
     let policy = BackendPolicy {
         choice: choice::<BackendChoice>("backend", backend)?,
         adapter,
@@ -124,7 +131,11 @@ pub fn map(
     let field = field_of(field.as_deref());
     field.check_grid(&g, &modes).map_err(|e| field_error(&field, e))?;
     if g.cells().is_none_or(|c| c > 100_000_000_000) {
-        return Err(bad("spacing", g.spacing, "gives more than the 10^11 cells a run may take (hours of work); use a coarser spacing"));
+        return Err(bad(
+            "spacing",
+            g.spacing,
+            "gives more than the 10^11 cells a run may take (hours of work); use a coarser spacing",
+        ));
     }
     let visit = if classes {
         Visit::Classes
@@ -252,11 +263,12 @@ pub fn sweep(
     let (policy, b, _note) = open_backend(backend, adapter, work)?;
     let bar = Progress::new(progress, samples * ps);
     let (counts, _, _) = py
-        .detach(|| policy.run(b, |b| run_sweep_on(b, &spec, &field, (0, samples), method, &|n| bar.tick(n))))
+        .detach(|| {
+            policy.run(b, |b| {
+                run_sweep_on(b, &spec, &field, (0, samples), method, &|n| bar.tick(n))
+            })
+        })
         .map_err(|e| run_error(&field, e))?;
     bar.finish();
-    counts
-        .iter()
-        .map(|c| report(py, &SweepRecord::new(&spec, c)))
-        .collect()
+    counts.iter().map(|c| report(py, &SweepRecord::new(&spec, c))).collect()
 }

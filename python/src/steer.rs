@@ -22,7 +22,13 @@ use pyo3::types::{PyDict, PyList};
 use std::collections::BTreeMap;
 
 /// The physics and the model for `p` particles under modes `1..=n` on `field`.
-fn model(device: &Device, height: &Len, field: &gridmap::field::Field, p: usize, n: u32) -> PyResult<(Physics, Model, ModeSet)> {
+fn model(
+    device: &Device,
+    height: &Len,
+    field: &gridmap::field::Field,
+    p: usize,
+    n: u32,
+) -> PyResult<(Physics, Model, ModeSet)> {
     let modes = ModeSet::first(n).map_err(|e| bad("modes", n, e))?;
     let physics = device.physics(height.length("height")?, p, modes.len())?;
     let model = Model::new(field, &physics, &modes).map_err(|e| field_error(field, e))?;
@@ -81,7 +87,13 @@ impl PyController {
         }
         let policy = choice::<Policy>("policy", policy)?;
         let field = field_of(field.as_deref());
-        let (_, model, _) = model(&Device::new(radii, contrast, energy, viscosity), &height, &field, particles, modes)?;
+        let (_, model, _) = model(
+            &Device::new(radii, contrast, energy, viscosity),
+            &height,
+            &field,
+            particles,
+            modes,
+        )?;
         Ok(PyController {
             model,
             policy,
@@ -111,10 +123,15 @@ impl PyController {
         let h = self.model.height_um();
         for (name, v) in [("positions_um", &self.seen), ("targets_um", &self.target)] {
             if v.len() != p {
-                return Err(value_error(format!("{name} has {} values; the controller steers {p} particles", v.len())));
+                return Err(value_error(format!(
+                    "{name} has {} values; the controller steers {p} particles",
+                    v.len()
+                )));
             }
             if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0 && **x <= h)) {
-                return Err(value_error(format!("{name} holds {x}, not a position inside the channel (0..{h} um)")));
+                return Err(value_error(format!(
+                    "{name} holds {x}, not a position inside the channel (0..{h} um)"
+                )));
             }
         }
         let all = self.model.modes().len();
@@ -206,7 +223,12 @@ pub struct SteerResult {
 impl SteerResult {
     fn __repr__(&self, py: Python<'_>) -> String {
         let t = self.t_s.bind(py).readonly();
-        format!("SteerResult(reached={}, steps={}, time_s={:?})", self.reached, t.len().saturating_sub(1), t.as_array().last())
+        format!(
+            "SteerResult(reached={}, steps={}, time_s={:?})",
+            self.reached,
+            t.len().saturating_sub(1),
+            t.as_array().last()
+        )
     }
 }
 
@@ -247,12 +269,20 @@ pub fn steer(
     let mixing = choice::<Mixing>("mixing", mixing)?;
     let p = start_um.len();
     if target_um.len() != p {
-        return Err(bad("target_um", format!("{target_um:?}"), format!("has {} coordinates, start_um has {p}", target_um.len())));
+        return Err(bad(
+            "target_um",
+            format!("{target_um:?}"),
+            format!("has {} coordinates, start_um has {p}", target_um.len()),
+        ));
     }
     let h = height.um("height")?;
     for (name, v) in [("start_um", &start_um), ("target_um", &target_um)] {
         if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x > 0.0 && **x < h)) {
-            return Err(bad(name, x, format!("is not a position strictly inside the channel (0..{h} um)")));
+            return Err(bad(
+                name,
+                x,
+                format!("is not a position strictly inside the channel (0..{h} um)"),
+            ));
         }
     }
     let device = Device::new(radii, contrast, energy, viscosity);
@@ -260,20 +290,41 @@ pub fn steer(
     let (physics, model, _) = model(&device, &height, &field, p, modes)?;
     let plant = match plant_field.as_deref() {
         None => model.clone(),
-        Some(f) => Model::new(&f.field(), &physics, &ModeSet::first(modes).map_err(value_error)?).map_err(|e| field_error(&f.field(), e))?,
+        Some(f) => Model::new(&f.field(), &physics, &ModeSet::first(modes).map_err(value_error)?)
+            .map_err(|e| field_error(&f.field(), e))?,
     };
-    let (step_s, substep_s, timeout_s) = (step.seconds("step")?, substep.seconds("substep")?, timeout.seconds("timeout")?);
+    let (step_s, substep_s, timeout_s) = (
+        step.seconds("step")?,
+        substep.seconds("substep")?,
+        timeout.seconds("timeout")?,
+    );
     if substep_s > step_s {
-        return Err(bad("substep", substep_s, format!("is longer than the control step ({step_s} s)")));
+        return Err(bad(
+            "substep",
+            substep_s,
+            format!("is longer than the control step ({step_s} s)"),
+        ));
     }
     if step_s > timeout_s {
-        return Err(bad("timeout", timeout_s, format!("is shorter than one control step ({step_s} s)")));
+        return Err(bad(
+            "timeout",
+            timeout_s,
+            format!("is shorter than one control step ({step_s} s)"),
+        ));
     }
     if timeout_s / step_s > 1e7 {
-        return Err(bad("timeout", timeout_s, format!("is {:.0} control steps of {step_s} s; at most 10^7", timeout_s / step_s)));
+        return Err(bad(
+            "timeout",
+            timeout_s,
+            format!("is {:.0} control steps of {step_s} s; at most 10^7", timeout_s / step_s),
+        ));
     }
     if !(temperature > 0.0 && temperature < 1e4) {
-        return Err(bad("temperature", temperature, "a temperature must be above 0 K (and below 10^4 K)"));
+        return Err(bad(
+            "temperature",
+            temperature,
+            "a temperature must be above 0 K (and below 10^4 K)",
+        ));
     }
     let diffusion = if brownian {
         physics
@@ -305,7 +356,12 @@ pub fn steer(
     let seen: Vec<Vec<f64>> = r.steps.iter().map(|s| s.seen_um.clone()).collect();
     let weights: Vec<Vec<f64>> = r.steps.iter().map(|s| s.decision.weights.clone()).collect();
     // The command line's `steer --json` report: these keys, then the run's own (flattened).
-    let replay = r.schedule().iter().map(|(u, t)| format!("{u}:{t:e}s")).collect::<Vec<_>>().join(",");
+    let replay = r
+        .schedule()
+        .iter()
+        .map(|(u, t)| format!("{u}:{t:e}s"))
+        .collect::<Vec<_>>()
+        .join(",");
     let mut rep = serde_json::json!({
         "policy": policy,
         "modes": modes,
@@ -321,7 +377,10 @@ pub fn steer(
         "replay": replay,
         "unreachable": plant.obstacles(&start_um, &target_um),
     });
-    if let (Some(top), serde_json::Value::Object(run)) = (rep.as_object_mut(), serde_json::to_value(&r).map_err(crate::edge::runtime_error)?) {
+    if let (Some(top), serde_json::Value::Object(run)) = (
+        rep.as_object_mut(),
+        serde_json::to_value(&r).map_err(crate::edge::runtime_error)?,
+    ) {
         top.extend(run);
     }
     Ok(SteerResult {
@@ -356,7 +415,13 @@ fn parse_schedule(steps: Vec<(u32, HoldArg)>) -> PyResult<Vec<Step>> {
                 HoldArg::Text(t) if t == "until-settled" || t == "settle" => Hold::UntilSettled,
                 HoldArg::Text(t) => Hold::For(Duration::Text(t).seconds("schedule")?),
                 HoldArg::S(v) if v >= 0.0 && v.is_finite() => Hold::For(v),
-                HoldArg::S(v) => return Err(bad("schedule", v, "a duration must be a non-negative number of seconds")),
+                HoldArg::S(v) => {
+                    return Err(bad(
+                        "schedule",
+                        v,
+                        "a duration must be a non-negative number of seconds",
+                    ));
+                }
             };
             Ok(Step { mode, hold })
         })
@@ -368,7 +433,11 @@ fn fraction(x: f64, h: &Length) -> PyResult<Fraction> {
     let l = Len::Um(x).length("start_um")?;
     match l.ratio(h) {
         Some((n, d)) if n > 0 && n < d && d <= i64::MAX as u128 => Ok(Fraction::new(n as i64, d as i64)),
-        _ => Err(bad("start_um", x, format!("is not a position strictly inside the channel (height {h})"))),
+        _ => Err(bad(
+            "start_um",
+            x,
+            format!("is not a position strictly inside the channel (height {h})"),
+        )),
     }
 }
 
@@ -422,13 +491,19 @@ pub fn trajectory(
     let device = Device::new(radii, contrast, energy, viscosity);
     let physics = device.physics(hl, p, max_mode as usize)?;
     if let Some(q) = physics.particles.iter().find(|q| q.contrast < 0.0) {
-        return Err(bad("contrast", q.contrast, "a negative contrast factor sends particles to the pressure antinodes; trajectories assume positive ones"));
+        return Err(bad(
+            "contrast",
+            q.contrast,
+            "a negative contrast factor sends particles to the pressure antinodes; trajectories assume positive ones",
+        ));
     }
     let (mut t, mut x, mut m) = (Vec::new(), Vec::new(), Vec::new());
     let field = field_of(field.as_deref());
     let rep = match field.tabulated() {
         None => {
-            let tr = py.detach(|| gridmap::analysis::trajectory::Trajectories::simulate(&[start], &[steps], &physics, max_mode));
+            let tr = py.detach(|| {
+                gridmap::analysis::trajectory::Trajectories::simulate(&[start], &[steps], &physics, max_mode)
+            });
             for seg in &tr.runs[0].segments {
                 for (time, state) in gridmap::analysis::trajectory::sample(seg, samples) {
                     t.push(time);
@@ -439,13 +514,23 @@ pub fn trajectory(
             report(py, &tr.report())?
         }
         Some(table) => {
-            let scales: Vec<f64> = (0..p).map(|i| particle_scale(&physics, i, table.reference_radius_um)).collect();
-            let from: Vec<f64> = start.iter().map(|&f| gridmap::physics::equilibria::to_f64(f) * h).collect();
-            let run = gridmap::field::dynamics::simulate(table, &scales, &from, &steps, SETTLE_TOL * h).map_err(|e| field_error(&field, e))?;
+            let scales: Vec<f64> = (0..p)
+                .map(|i| particle_scale(&physics, i, table.reference_radius_um))
+                .collect();
+            let from: Vec<f64> = start
+                .iter()
+                .map(|&f| gridmap::physics::equilibria::to_f64(f) * h)
+                .collect();
+            let run = gridmap::field::dynamics::simulate(table, &scales, &from, &steps, SETTLE_TOL * h)
+                .map_err(|e| field_error(&field, e))?;
             for s in &run {
                 let k = if s.t1_s > s.t0_s { samples } else { 1 };
                 for j in 0..k {
-                    let time = if k == 1 { s.t0_s } else { s.t0_s + (s.t1_s - s.t0_s) * j as f64 / (k - 1) as f64 };
+                    let time = if k == 1 {
+                        s.t0_s
+                    } else {
+                        s.t0_s + (s.t1_s - s.t0_s) * j as f64 / (k - 1) as f64
+                    };
                     t.push(time);
                     x.push(s.state_at(table, &scales, time));
                     m.push(s.mode);

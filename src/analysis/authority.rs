@@ -5,10 +5,10 @@
 //! locally controllable (eq. (13)) and is 0 elsewhere. In physical units: the vectors are
 //! `H A_{i,u} u sin(2 pi u x_i)`, micrometres per second.
 
+use crate::field::{Field, FieldError, Tabulated, particle_scale};
 use crate::kernels::class::Class;
 use crate::kernels::cpu::interior2d::classify_vectors;
 use crate::physics::equilibria::{Fraction, to_f64};
-use crate::field::{Field, FieldError, Tabulated, particle_scale};
 use crate::physics::grid::{AxisTable, Grid, exact_sine_at};
 use crate::physics::model::{ModeSet, Physics};
 use glam::DVec2;
@@ -351,7 +351,10 @@ pub fn hull_panels_on(
         return Ok(hull_panels(x, counts, physics));
     };
     let h_um = physics.height.micrometers();
-    let at: Vec<f64> = x.iter().map(|&f| crate::physics::equilibria::to_f64(f) * h_um).collect();
+    let at: Vec<f64> = x
+        .iter()
+        .map(|&f| crate::physics::equilibria::to_f64(f) * h_um)
+        .collect();
     let scale = [0, 1].map(|i| particle_scale(physics, i, t.reference_radius_um));
     counts
         .iter()

@@ -11,10 +11,10 @@
 //! The host enumerates the cells in batches of grid indices; a `Backend` runs the kernel
 //! `interior_nd` on them (gathering the vectors from the exact axis table).
 
+use crate::field::Field;
 use crate::kernels::backend::Backend;
 use crate::kernels::class::{Class, ClassCounts, Hull};
 use crate::kernels::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
-use crate::field::Field;
 use crate::physics::grid::Grid;
 use crate::physics::model::ModeSet;
 use std::time::{Duration, Instant};

@@ -1,10 +1,10 @@
 //! The global controllability analysis (`gridmap graph`): the graph `G_N` of the physics'
 //! particles, its SCCs, regions checked against it, and the report a program reads.
 
-use crate::physics::dynamics::Coefficients;
 use crate::analysis::graph::{ControllabilityGraph, Edge, GraphError, GraphSpec, Sccs, Witness};
-use crate::physics::model::{ModeSet, Physics};
 use crate::analysis::region::{Region, RegionReport, report};
+use crate::physics::dynamics::Coefficients;
+use crate::physics::model::{ModeSet, Physics};
 use serde::Serialize;
 use std::time::Instant;
 

@@ -1,9 +1,9 @@
 //! The analyses the tool runs, as a library: the two-particle map (`fig:grid`) and the
 //! percentage as the mode count grows. The binary only parses, reports and writes.
 
+use crate::field::{Field, FieldError};
 use crate::kernels::backend::{Backend, BackendInfo};
 use crate::kernels::class::{Class, ClassCounts, Hull};
-use crate::field::{Field, FieldError};
 use crate::kernels::gpu::error::GpuError;
 use crate::physics::grid::{AxisTable, Grid};
 use crate::physics::model::{ModeSet, ModeSetError, Physics};

@@ -5,9 +5,9 @@
 
 use crate::analysis::sweep::{SweepCount, SweepSpec, shard_range};
 use crate::field::Field;
+use crate::kernels::class::Hull;
 use crate::physics::grid::Grid;
 use crate::physics::sampling::Positions;
-use crate::kernels::class::Hull;
 
 /// The parameters of a sweep as written into a shard's file, to refuse merging parts of
 /// different sweeps. Lengths are kept as their exact decimal text.

@@ -19,13 +19,13 @@
 //! one ended, within the tolerance of its vertex, so the end state's distance to the target is
 //! a measurement, not a promise.
 
-use crate::physics::dynamics::{Coefficients, Coord, Hold, Motion, Segment, Step, simulate};
-use crate::physics::equilibria::{Equilibrium, Fraction, RegionOfAttraction};
 use crate::analysis::graph::{ControllabilityGraph, Sccs, Witness};
-use crate::analysis::region::{Region, report};
 pub use crate::analysis::plan_report::{
     Components, HopReport, Move, Plan, PointReport, StepReport, Timing, Unreachable, Verification, scc,
 };
+use crate::analysis::region::{Region, report};
+use crate::physics::dynamics::{Coefficients, Coord, Hold, Motion, Segment, Step, simulate};
+use crate::physics::equilibria::{Equilibrium, Fraction, RegionOfAttraction};
 use petgraph::graph::{DiGraph, NodeIndex};
 use std::cell::OnceCell;
 use std::time::Instant;
@@ -708,7 +708,10 @@ pub fn parse_label(text: &str) -> Result<Equilibrium, String> {
         .map(|c| c.trim().parse::<u32>().map_err(|_| bad()))
         .collect::<Result<_, _>>()?;
     if k == 0 || k > crate::physics::model::MAX_MODE {
-        return Err(format!("'{t}': mode {k} is not in 1..{}", crate::physics::model::MAX_MODE));
+        return Err(format!(
+            "'{t}': mode {k} is not in 1..{}",
+            crate::physics::model::MAX_MODE
+        ));
     }
     if let Some(c) = cells.iter().find(|&&c| c == 0 || c > k) {
         return Err(format!("'{t}': cell {c} is not in 1..{k} (mode {k} has {k} cells)"));

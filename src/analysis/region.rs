@@ -3,8 +3,8 @@
 //! `x1+x2=1`, or a name. They let the paper's claims be checked by computation: how many
 //! vertices a region holds, in how many SCCs, and whether any edge leaves it.
 
-use crate::physics::equilibria::{Fraction, checked_add, checked_mul, parse_fraction, to_f64};
 use crate::analysis::graph::{ControllabilityGraph, Sccs};
+use crate::physics::equilibria::{Fraction, checked_add, checked_mul, parse_fraction, to_f64};
 use serde::Serialize;
 
 /// Regions with a name, and what they stand for (two particles; `diagonal` and the
@@ -243,7 +243,8 @@ impl Parser<'_> {
                     return Err(RegionError::DivideByZero);
                 }
                 acc = acc.scale(
-                    crate::physics::equilibria::checked_div(Fraction::from_integer(1), f.constant).ok_or_else(too_large)?,
+                    crate::physics::equilibria::checked_div(Fraction::from_integer(1), f.constant)
+                        .ok_or_else(too_large)?,
                 )?;
             } else {
                 acc = Self::product(acc, f)?;

@@ -12,14 +12,14 @@
 //! The host draws the samples (grid indices, or vectors), in batches, and a `Backend` runs the
 //! kernel `interior_nd` on them: the same points on every backend.
 
+pub use crate::analysis::merge::{MergeError, PART_FORMAT, SweepKey, SweepPart, merge_parts};
+use crate::field::{Field, FieldError};
 use crate::kernels::backend::Backend;
 use crate::kernels::class::{Class, ClassCounts, Hull};
 use crate::kernels::cpu::interior_nd::{InteriorNdParams, NdInput, NdTask};
-use crate::field::{Field, FieldError};
 use crate::physics::grid::{AxisTable, Grid};
 use crate::physics::model::ModeSet;
 use crate::physics::sampling::{Positions, continuous_point, gaussian_vectors, grid_point};
-pub use crate::analysis::merge::{MergeError, PART_FORMAT, SweepKey, SweepPart, merge_parts};
 use rayon::prelude::*;
 
 /// What a sweep computes (everything that determines its numbers).
@@ -387,7 +387,11 @@ pub struct SweepRecord {
 impl SweepRecord {
     /// The row of one cell's counts, with its Wilson interval and the particles' radii.
     pub fn new(spec: &SweepSpec, count: &SweepCount) -> SweepRecord {
-        let (lo, hi) = crate::analysis::statistics::wilson_interval(count.controllable, count.samples, crate::analysis::statistics::Z_95);
+        let (lo, hi) = crate::analysis::statistics::wilson_interval(
+            count.controllable,
+            count.samples,
+            crate::analysis::statistics::Z_95,
+        );
         SweepRecord {
             particles: count.particles,
             modes: count.modes,

@@ -3,9 +3,9 @@
 
 use super::choice::choice;
 use clap::{Args, Parser, Subcommand};
+use gridmap::field::Outside;
 use gridmap::kernels::backend::BackendChoice;
 use gridmap::kernels::class::Hull;
-use gridmap::field::Outside;
 use gridmap::kernels::gpu::interior_nd::NdLayout;
 use gridmap::physics::model::{ModeSet, defaults};
 use gridmap::physics::sampling::Positions;
@@ -49,7 +49,10 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-#[allow(clippy::large_enum_variant, reason = "parsed once per run: boxing the big variants buys nothing")]
+#[allow(
+    clippy::large_enum_variant,
+    reason = "parsed once per run: boxing the big variants buys nothing"
+)]
 pub enum Command {
     /// The controllable percentage for N = FROM..TO (modes 1..N) on one grid, and the smallest
     /// N reaching the target (the paper: about 10 for 80 %).
@@ -407,4 +410,3 @@ pub struct ControllerArgs {
     #[arg(long, value_name = "DURATION", default_value = "60s", value_parser = duration_arg, requires = "listen")]
     pub idle_timeout: f64,
 }
-

@@ -50,7 +50,9 @@ pub fn flagged(text: &str) -> String {
         (QUICK, "--quick"),
         (SWEEP_PART, "a part written by `gridmap sweep --shard`"),
     ];
-    flags.iter().fold(text.to_string(), |t, (words, flag)| t.replace(words, flag))
+    flags
+        .iter()
+        .fold(text.to_string(), |t, (words, flag)| t.replace(words, flag))
 }
 
 #[cfg(test)]

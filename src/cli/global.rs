@@ -6,17 +6,17 @@ use super::args::{AuthorityArgs, GraphArgs, HullArgs, PotentialArgs, TrajectoryA
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state, two_particle_picture};
 use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
-use gridmap::analysis::authority::{HullReport, authority_report_on, hull_panels_on, robust_count, uncertainty_map};
-use gridmap::kernels::class::Class;
-use gridmap::field::dynamics::{FieldStep, simulate as simulate_on_field};
-use gridmap::field::{Field, particle_scale};
-use gridmap::analysis::graph_report::GraphAnalysis;
-use gridmap::physics::grid::Grid;
-use gridmap::physics::model::{ModeSet, Physics};
 use crate::cli::preflight::OutputPlan;
-use gridmap::output::{csv, graph_png, heatmap, hull_png, trajectory_png};
+use gridmap::analysis::authority::{HullReport, authority_report_on, hull_panels_on, robust_count, uncertainty_map};
+use gridmap::analysis::graph_report::GraphAnalysis;
 use gridmap::analysis::region::Region;
 use gridmap::analysis::trajectory::{Run, Trajectories};
+use gridmap::field::dynamics::{FieldStep, simulate as simulate_on_field};
+use gridmap::field::{Field, particle_scale};
+use gridmap::kernels::class::Class;
+use gridmap::output::{csv, graph_png, heatmap, hull_png, trajectory_png};
+use gridmap::physics::grid::Grid;
+use gridmap::physics::model::{ModeSet, Physics};
 
 fn fmt_state(x: &[f64], h_um: f64) -> String {
     let s: Vec<String> = x.iter().map(|v| format!("{v:.6}")).collect();
@@ -412,7 +412,10 @@ fn field_trajectory(
     let settle_um = gridmap::physics::dynamics::SETTLE_TOL * h_um;
     let mut runs = Vec::new();
     for (i, x) in starts.iter().enumerate() {
-        let from: Vec<f64> = x.iter().map(|&f| gridmap::physics::equilibria::to_f64(f) * h_um).collect();
+        let from: Vec<f64> = x
+            .iter()
+            .map(|&f| gridmap::physics::equilibria::to_f64(f) * h_um)
+            .collect();
         let schedule = &schedules[if schedules.len() == 1 { 0 } else { i }];
         let steps =
             simulate_on_field(table, &scales, &from, schedule, settle_um).map_err(|e| field_error(&args.field, e))?;

@@ -20,8 +20,8 @@ fn interrupt_exit_code(signal: nix::sys::signal::Signal) -> i32 {
 /// exit status must say.)
 #[cfg(unix)]
 pub fn install() {
-    use std::sync::Once;
     use nix::sys::signal::{SigSet, Signal};
+    use std::sync::Once;
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         let mut set = SigSet::empty();
@@ -47,7 +47,6 @@ pub fn install() {
         }
     });
 }
-
 
 /// Elsewhere the default handling stays: an interrupt ends the run, and a temporary file may
 /// remain beside its target (its name says what it was).

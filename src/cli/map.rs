@@ -6,16 +6,16 @@ use super::error::{AppError, failed, usage};
 use super::options::{Contrast, first_modes, grid};
 use super::{Progress, check_outputs, human_bytes, memory_budget, ndmap, open_backend, print_json, run_job, say};
 use super::{write_figure, write_file};
+use crate::cli::preflight::OutputPlan;
 use gridmap::analysis::map::{MapSummary, ModesSummary, Visit, memory_needed, run_map_on, run_mode_counts_on};
+use gridmap::field::Field;
 use gridmap::kernels::backend::{Backend, BackendChoice, BackendPolicy};
 use gridmap::kernels::class::{Class, Hull};
-use gridmap::field::Field;
-use gridmap::physics::grid::Grid;
-use gridmap::physics::model::{ModeSet, Physics};
 use gridmap::output::csv::cells_csv_bytes;
 use gridmap::output::figure::thousands;
-use crate::cli::preflight::OutputPlan;
 use gridmap::output::{csv, map_png};
+use gridmap::physics::grid::Grid;
+use gridmap::physics::model::{ModeSet, Physics};
 use std::time::Instant;
 
 /// The largest grid accepted even for counts only: 10^11 cells, about a quarter of an hour at
@@ -244,7 +244,10 @@ pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<
             "gridmap modes has no GPU kernel for the per-N counts yet: it runs on the CPU (drop --backend gpu)",
         ));
     }
-    let grid = check_cells(&grid(&args.space.grid.spacing, &args.space.channel, 2)?, &args.space.grid.spacing.spacing)?;
+    let grid = check_cells(
+        &grid(&args.space.grid.spacing, &args.space.channel, 2)?,
+        &args.space.grid.spacing.spacing,
+    )?;
     check_memory(&grid, args.to as usize, false, false)?;
     let all = first_modes("--to", args.to)?;
     let field = args.space.field.field_for(None, &grid, &all)?;

@@ -4,8 +4,8 @@
 //! exit 2, other failures 1, each as one `error:` line; a closed stdout ends quietly.
 
 pub mod args;
-pub mod choice;
 pub mod bench;
+pub mod choice;
 pub mod error;
 pub mod field;
 pub mod global;
@@ -19,12 +19,12 @@ pub mod reproduce;
 pub mod steer;
 pub mod sweep;
 
+use crate::cli::preflight::OutputPlan;
 use args::{AdaptersArgs, Cli, Command};
 use error::{AppError, usage};
 use gridmap::kernels::backend::{Backend, BackendPolicy};
 use gridmap::output::atomic::write_atomic;
 use gridmap::output::figure::write_png;
-use crate::cli::preflight::OutputPlan;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::Write;
 use std::path::Path;

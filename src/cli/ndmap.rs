@@ -8,12 +8,12 @@ use super::map::{MapOptions, print_map_summary};
 use super::options::grid as grid_of;
 use super::write_file;
 use super::{Progress, human_bytes, memory_budget, open_backend, print_json, run_job, say, write_figure};
+use gridmap::analysis::fullgrid::{NdVisit, cells_visited, progress_steps, run_full_grid_on};
 use gridmap::analysis::map::{MapOutcome, MapSummary};
 use gridmap::kernels::backend::BackendPolicy;
-use gridmap::analysis::fullgrid::{NdVisit, cells_visited, progress_steps, run_full_grid_on};
-use gridmap::physics::grid::Grid;
 use gridmap::output::figure::thousands;
 use gridmap::output::{csv, fraction_png};
+use gridmap::physics::grid::Grid;
 
 /// The most cells a p-dimensional run classifies: about ten minutes on two cores at the
 /// ~10^6 small tests per second the CPU body manages.

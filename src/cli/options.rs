@@ -5,10 +5,10 @@
 
 use super::args::{ChannelArgs, FieldArgs, PhysicsArgs, Position, PositionList, SpacingArg};
 use super::error::{AppError, usage};
-use gridmap::physics::equilibria::Fraction;
+use gridmap::analysis::graph::{GraphError, GraphSpec};
 use gridmap::field::read::{ReadOptions, parse_units, read_field};
 use gridmap::field::{Field, FieldError};
-use gridmap::analysis::graph::{GraphError, GraphSpec};
+use gridmap::physics::equilibria::Fraction;
 use gridmap::physics::grid::{Grid, GridError};
 use gridmap::physics::model::{ModeSet, Physics, PhysicsError, Quantity, defaults};
 use gridmap::physics::units::{Length, parse_number};
@@ -170,7 +170,12 @@ pub fn state(flag: &str, given: &PositionList, height: Length) -> Result<Vec<Fra
 }
 
 /// `-o` draws the (X1, X2) plane (or the unit square): a picture of two particles only.
-pub fn two_particle_picture(output: Option<&std::path::Path>, n: usize, plane: &str, json: bool) -> Result<(), AppError> {
+pub fn two_particle_picture(
+    output: Option<&std::path::Path>,
+    n: usize,
+    plane: &str,
+    json: bool,
+) -> Result<(), AppError> {
     match output {
         Some(path) if n != 2 => Err(usage(
             "--output",

@@ -6,11 +6,11 @@ use super::args::{LengthArg, PhysicsArgs, PlanArgs, PlanPoint};
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, graph_spec, state, two_particle_picture};
 use super::{check_files, print_json, say, write_figure, write_file};
-use gridmap::physics::equilibria::{Equilibrium, Fraction};
 use gridmap::analysis::graph_report::GraphAnalysis;
-use gridmap::physics::model::defaults;
-use gridmap::output::plan_png;
 use gridmap::analysis::plan::{Plan, PlanError, Planner, scc};
+use gridmap::output::plan_png;
+use gridmap::physics::equilibria::{Equilibrium, Fraction};
+use gridmap::physics::model::defaults;
 use gridmap::physics::units::Length;
 
 /// The exact point of `--from`/`--to`, with `particles` coordinates.

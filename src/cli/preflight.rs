@@ -241,7 +241,9 @@ impl OutputPlan {
             }
             let folder = folder_of(&target.resolved);
             // The folder was checked to exist; if it vanished since, the write reports it.
-            let Some((dev, _)) = fs::metadata(folder).ok().and_then(|m| file_id(&m)) else { continue };
+            let Some((dev, _)) = fs::metadata(folder).ok().and_then(|m| file_id(&m)) else {
+                continue;
+            };
             let Some(free) = free_bytes(folder) else { continue };
             let slot = match per_fs.iter().position(|(d, _, _)| *d == dev) {
                 Some(i) => i,

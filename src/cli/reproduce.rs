@@ -6,9 +6,9 @@
 use super::args::ReproduceArgs;
 use super::error::AppError;
 use super::{Progress, check_outputs, say, write_file};
-use gridmap::kernels::backend::BackendPolicy;
 use crate::cli::preflight::OutputPlan;
 use gridmap::analysis::reproduce::{ABOUT, FigureRecord, Report, Results};
+use gridmap::kernels::backend::BackendPolicy;
 use serde_json::Value;
 use std::collections::HashMap;
 use std::path::Path;

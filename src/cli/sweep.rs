@@ -4,17 +4,17 @@ use super::args::{MergeArgs, SweepArgs, WendelArgs};
 use super::error::{AppError, usage};
 use super::options::{field_error, grid};
 use super::{Progress, check_outputs, open_backend, print_json, run_job, say, write_figure, write_file};
-use gridmap::kernels::backend::{Backend, BackendPolicy};
-use gridmap::field::Field;
-use gridmap::physics::model::ModeSet;
-use gridmap::output::csv;
-use gridmap::output::figure::thousands;
 use crate::cli::preflight::OutputPlan;
-use gridmap::output::sweep_png;
-use gridmap::physics::sampling::Positions;
 use gridmap::analysis::sweep::{
     Method, SweepKey, SweepPart, SweepRecord, SweepSpec, WendelReport, merge_parts, run_sweep_on, shard_range,
 };
+use gridmap::field::Field;
+use gridmap::kernels::backend::{Backend, BackendPolicy};
+use gridmap::output::csv;
+use gridmap::output::figure::thousands;
+use gridmap::output::sweep_png;
+use gridmap::physics::model::ModeSet;
+use gridmap::physics::sampling::Positions;
 use std::io::Write;
 use std::path::Path;
 use std::time::Instant;

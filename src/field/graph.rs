@@ -247,8 +247,8 @@ impl FieldGraph {
     pub fn report(&self, t: &Tabulated, n: u32, particles: usize, switching: bool) -> FieldGraphReport<'_> {
         let sccs = self.sccs();
         let (step, switch) = self.edge_counts();
-        let modes =
-            crate::physics::model::ModeSet::first(n).unwrap_or_else(|_| crate::physics::model::ModeSet::first(1).expect("1 mode"));
+        let modes = crate::physics::model::ModeSet::first(n)
+            .unwrap_or_else(|_| crate::physics::model::ModeSet::first(1).expect("1 mode"));
         FieldGraphReport {
             field: t.report(&modes),
             modes: n,

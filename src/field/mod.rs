@@ -20,6 +20,7 @@
 //! off) and Lemma 2's exact degenerate lines, except `x1 = x2`, where both coordinates read
 //! the same table entry and stay exactly collinear.
 
+mod columns;
 pub mod dynamics;
 pub mod export;
 pub mod graph;

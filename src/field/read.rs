@@ -12,9 +12,10 @@
 //! The value unit says the quantity: a speed (`um/s`), a force (`pN`), a potential energy
 //! (`J`) or a displacement per step (`um/step`, with `step=DUR`).
 
-use crate::wording::FIELD_UNITS;
+pub use super::columns::from_columns;
 pub use super::units::{FieldUnits, ValueUnit, length_unit, parse_units, value_unit};
 use super::{FieldQuantity, Outside, Profile, Tabulated};
+use crate::wording::FIELD_UNITS;
 use std::path::Path;
 
 /// The largest field file read: far above any measured table (100 modes at 10^5 samples is
@@ -88,80 +89,13 @@ type Sample = (f64, f64, Option<f64>, usize);
 /// A header cell's name and its unit, if it gives one.
 type NameAndUnit = (String, Option<String>);
 
-/// A field from arrays in memory (the Python package's `Field.from_arrays`): the positions
-/// `x_um` (um) shared by every mode, one column of values per mode in `unit`, optionally one
-/// std column per mode, and the modes' labels (`1..=N` when `None`). The same checks and
-/// conversions as a file's (`parse_field`): at least `MIN_SAMPLES` finite samples, strictly
-/// increasing x, a force or potential turned into the reference particle's velocity. An
-/// error's line is the sample's row, from 1.
-pub fn from_columns(
-    name: &str,
-    x_um: &[f64],
-    columns: &[Vec<f64>],
-    std: Option<&[Vec<f64>]>,
-    labels: Option<Vec<String>>,
-    unit: ValueUnit,
-    options: &ReadOptions,
-) -> Result<Tabulated, FieldFileError> {
-    let err = |line: usize, message: String| FieldFileError {
-        file: name.to_string(),
-        line,
-        column: 0,
-        message,
-    };
-    if columns.is_empty() {
-        return Err(err(0, "has no mode columns".into()));
-    }
-    let labels = labels.unwrap_or_else(|| (1..=columns.len()).map(|j| j.to_string()).collect());
-    if labels.len() != columns.len() {
-        return Err(err(0, format!("{} labels for {} modes", labels.len(), columns.len())));
-    }
-    if std.is_some_and(|s| s.len() != columns.len()) {
-        return Err(err(0, format!("{} std columns for {} modes", std.map_or(0, <[_]>::len), columns.len())));
-    }
-    let mut table = Vec::with_capacity(columns.len());
-    for (j, column) in columns.iter().enumerate() {
-        let s = std.map(|s| &s[j]);
-        if column.len() != x_um.len() || s.is_some_and(|s| s.len() != x_um.len()) {
-            return Err(err(0, format!("mode '{}' has {} values for {} positions", labels[j], column.len(), x_um.len())));
-        }
-        let mut rows = Vec::with_capacity(x_um.len());
-        for (i, (&x, &v)) in x_um.iter().zip(column).enumerate() {
-            let sd = s.map(|s| s[i]);
-            if let Some(bad) = [Some(x), Some(v), sd].into_iter().flatten().find(|a| !a.is_finite()) {
-                return Err(err(i + 1, format!("{bad} is not finite (NaN and inf are refused)")));
-            }
-            if let Some(sd) = sd.filter(|&sd| sd < 0.0) {
-                return Err(err(i + 1, format!("std {sd} is negative")));
-            }
-            rows.push((x, v, sd, i + 1));
-        }
-        table.push(rows);
-    }
-    let raw = RawTable {
-        labels,
-        columns: table,
-        x_unit: None,
-        value_unit: None,
-    };
-    let mut options = options.clone();
-    options.units.x_um = Some(1.0);
-    options.units.value = Some(unit);
-    convert(raw, name, &options).map_err(|(l, c, m)| FieldFileError {
-        file: name.to_string(),
-        line: l,
-        column: c,
-        message: m,
-    })
-}
-
 /// The columns of a file, before units: x per mode, values, optional std.
-struct RawTable {
-    labels: Vec<String>,
+pub(super) struct RawTable {
+    pub(super) labels: Vec<String>,
     /// (x, value, std, line) per mode.
-    columns: Vec<Vec<Sample>>,
-    x_unit: Option<String>,
-    value_unit: Option<String>,
+    pub(super) columns: Vec<Vec<Sample>>,
+    pub(super) x_unit: Option<String>,
+    pub(super) value_unit: Option<String>,
 }
 
 /// Parses the bytes of a field file named `name`.
@@ -513,7 +447,7 @@ fn resolve<T: PartialEq + Copy>(
     }
 }
 
-fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Located<Tabulated> {
+pub(super) fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Located<Tabulated> {
     let x_um = resolve("x", raw.x_unit.as_ref(), length_unit, options.units.x_um, "x=um")?;
     let unit = resolve(
         "value",
@@ -776,7 +710,16 @@ mod tests {
         let arrays = from_columns("t.csv", &x, &columns, None, None, pn, &options("")).unwrap();
         assert_eq!(arrays, file);
         // Negative control: the same columns read as velocities are another field.
-        let v = from_columns("t.csv", &x, &columns, None, None, value_unit("um/s").unwrap(), &options("")).unwrap();
+        let v = from_columns(
+            "t.csv",
+            &x,
+            &columns,
+            None,
+            None,
+            value_unit("um/s").unwrap(),
+            &options(""),
+        )
+        .unwrap();
         assert_ne!(v, file);
         // The file's checks hold: x must increase.
         let back = vec![0.0, 200.0, 100.0, 600.0, 800.0];

@@ -4,12 +4,12 @@
 
 use crate::kernels::class::ClassCounts;
 use crate::kernels::cpu::interior_nd::InteriorNdParams;
-use crate::kernels::lp::search as certified;
 use crate::kernels::cpu::interior2d::{Interior2dParams, interior2d, interior2d_counts, interior2d_prefixes};
 use crate::kernels::gpu::GpuContext;
 use crate::kernels::gpu::error::GpuError;
 use crate::kernels::gpu::interior_nd::{InteriorNdKernel, NdLayout};
 use crate::kernels::gpu::interior2d::{Dispatch, Interior2dKernel};
+use crate::kernels::lp::search as certified;
 use crate::physics::grid::AxisTable;
 use rayon::prelude::*;
 use serde::Serialize;

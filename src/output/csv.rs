@@ -1,10 +1,10 @@
 //! CSV tables: one row per cell (`x1_um,...,xp_um,class`), one row per sweep record, and one
 //! row per time sample of a trajectory.
 
-use crate::kernels::class::Class;
-use crate::physics::grid::Grid;
 use crate::analysis::sweep::SweepRecord;
 use crate::analysis::trajectory::{Trajectories, sample};
+use crate::kernels::class::Class;
+use crate::physics::grid::Grid;
 use std::io::{self, Write};
 
 /// The positions of one axis as [`write_cells`] writes them (micrometres, exact).

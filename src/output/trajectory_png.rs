@@ -3,9 +3,9 @@
 
 use super::figure::{ensure_font, plot_error};
 use super::plot2d::{PALETTE, chart, legend, rgb};
+use crate::analysis::trajectory::{Trajectories, sample};
 use crate::physics::equilibria::Equilibrium;
 use crate::physics::model::ModeSet;
-use crate::analysis::trajectory::{Trajectories, sample};
 use image::RgbImage;
 use plotters::prelude::*;
 use std::io;

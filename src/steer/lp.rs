@@ -18,8 +18,8 @@
 //!
 //! Checked against clarabel's interior-point solution in `tests/steer.rs`.
 
-use crate::kernels::lp::dual_simplex::{DualWorkspace, Outcome, Problem};
 use crate::kernels::cpu::interior_nd::{FEASIBILITY_TOL, PIVOT_CAP_FACTOR};
+use crate::kernels::lp::dual_simplex::{DualWorkspace, Outcome, Problem};
 use crate::kernels::lp::tableau::{drive_out_artificials, simplex};
 
 /// A mix of modes and the speed it moves the state at along the asked direction.

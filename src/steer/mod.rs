@@ -16,8 +16,8 @@ pub mod policy;
 pub mod simulate;
 pub mod trials;
 
-use crate::physics::dynamics::{Coefficients, position};
 use crate::field::{Field, FieldError, Tabulated, particle_scale};
+use crate::physics::dynamics::{Coefficients, position};
 use crate::physics::model::{ModeSet, Physics};
 use std::f64::consts::PI;
 use std::sync::Arc;

@@ -13,11 +13,11 @@
 use super::Model;
 use super::policy::{Controller, Policy};
 use super::simulate::{Ending, Setup, run};
+use crate::analysis::statistics::{Z_95, wilson_interval};
 use crate::kernels::class::Class;
 use crate::kernels::lp::interior_nd_certified::{MarginMode, Workspace as NdWorkspace, classify};
 use crate::physics::grid::Grid;
 use crate::physics::sampling::{Positions, continuous_point, grid_point, stream};
-use crate::analysis::statistics::{Z_95, wilson_interval};
 use rand::RngExt;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};

@@ -1,6 +1,9 @@
 //! Helpers shared by the integration tests.
 
-#![allow(clippy::unwrap_used, reason = "test code: its helpers and per-backend bodies are not #[test] functions")]
+#![allow(
+    clippy::unwrap_used,
+    reason = "test code: its helpers and per-backend bodies are not #[test] functions"
+)]
 #![allow(dead_code)]
 
 pub mod oracle;
@@ -211,9 +214,9 @@ pub fn gpu_workgroup() -> Option<Backend> {
         let a = &first.ctx.adapter;
         let g = gridmap::kernels::backend::GpuBackend::open(Some(&format!("{}:{}", a.backend, a.name)), true)
             .expect("opened once already");
-        Some(Backend::Gpu(std::sync::Arc::new(
-            g.with_nd_layout(gridmap::kernels::gpu::interior_nd::NdLayout::Workgroup),
-        )))
+        Some(Backend::Gpu(std::sync::Arc::new(g.with_nd_layout(
+            gridmap::kernels::gpu::interior_nd::NdLayout::Workgroup,
+        ))))
     })
     .clone()
 }

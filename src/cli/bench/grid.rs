@@ -3,7 +3,10 @@
 
 use super::*;
 
-pub(super) fn grid_bench(args: &BenchArgs, request: &gridmap::kernels::backend::BackendPolicy) -> Result<Vec<Entry>, AppError> {
+pub(super) fn grid_bench(
+    args: &BenchArgs,
+    request: &gridmap::kernels::backend::BackendPolicy,
+) -> Result<Vec<Entry>, AppError> {
     let h = Length::from_um(800);
     let paper = Grid::new(Length::from_um(5), h, 2).map_err(crate::cli::error::failed)?;
     let large = Grid::new(args.large_spacing, h, 2)

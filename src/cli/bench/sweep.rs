@@ -146,7 +146,9 @@ fn time_sweeps(
     let what = "wendel p=30, N=64, 10^5 sets";
     let layout = backend.nd_layout(30, 64);
     let sets = software_share(backend, layout, 100_000, name, what);
-    let (t, counts) = time(1, || run_wendel_certified(backend, 30, 64, sets, 1, &|_| {}).map(|c| c.classes));
+    let (t, counts) = time(1, || {
+        run_wendel_certified(backend, 30, 64, sets, 1, &|_| {}).map(|c| c.classes)
+    });
     let counts = counts.map_err(|e| AppError::Failed(format!("benchmark on {name} failed: {e}")))?;
     rows.push(SweepRow {
         workload: format!("{name}: {what}"),
@@ -259,9 +261,12 @@ fn run_sweep_peer(args: &BenchArgs, paper_rate: f64) -> Result<SweepPeer, AppErr
     })
 }
 
-pub(super) fn sweep_bench(args: &BenchArgs, request: &gridmap::kernels::backend::BackendPolicy) -> Result<Vec<Entry>, AppError> {
-    use gridmap::physics::sampling::Positions;
+pub(super) fn sweep_bench(
+    args: &BenchArgs,
+    request: &gridmap::kernels::backend::BackendPolicy,
+) -> Result<Vec<Entry>, AppError> {
     use gridmap::analysis::sweep::SweepSpec;
+    use gridmap::physics::sampling::Positions;
     let grid = Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(crate::cli::error::failed)?;
     let paper = SweepSpec {
         particles: (2, 10),

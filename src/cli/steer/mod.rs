@@ -5,19 +5,19 @@ use super::args::{ControlArgs, ControllerArgs, FieldArgs, MergeArgs, OnOff, Stee
 use super::error::{AppError, usage};
 use super::options::{Contrast, field_error, first_modes, grid, state};
 use super::{Progress, check_outputs, print_json, say, write_figure, write_file};
-use gridmap::analysis::map::{Visit, run_map_on};
-use gridmap::kernels::backend::Backend;
-use gridmap::physics::equilibria::to_f64;
-use gridmap::field::Field;
-use gridmap::physics::model::{ModeSet, Physics};
 use crate::cli::preflight::OutputPlan;
+use gridmap::analysis::map::{Visit, run_map_on};
+use gridmap::analysis::sweep::shard_range;
+use gridmap::field::Field;
+use gridmap::kernels::backend::Backend;
 use gridmap::output::steer_png::{RunLabels, coordinates_over_time, path_over_map, trials_figure};
+use gridmap::physics::equilibria::to_f64;
+use gridmap::physics::model::{ModeSet, Physics};
 use gridmap::physics::sampling::stream;
 use gridmap::steer::policy::{Controller, Multiplexer, Policy};
 use gridmap::steer::simulate::{Mixing, Noise, Run, Setup, run};
 use gridmap::steer::trials::{Cell, CellReport, Study, correlation, run_cell, stream_tag};
 use gridmap::steer::{Model, diffusion_um2_s};
-use gridmap::analysis::sweep::shard_range;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::{BufRead, Write};
@@ -357,7 +357,11 @@ fn write_steps_csv(r: &Run, model: &Model, w: &mut impl Write) -> std::io::Resul
 }
 
 /// `--from` and `--to` in um, with as many coordinates each.
-fn endpoints(args: &SteerArgs, from: &super::args::PositionList, to: &super::args::PositionList) -> Result<(Vec<f64>, Vec<f64>), AppError> {
+fn endpoints(
+    args: &SteerArgs,
+    from: &super::args::PositionList,
+    to: &super::args::PositionList,
+) -> Result<(Vec<f64>, Vec<f64>), AppError> {
     let height = args.control.physics.channel.height.value;
     let h_um = height.micrometers();
     let from_um: Vec<f64> = state("--from", from, height)?
@@ -386,7 +390,11 @@ fn write_run_figure(
     barriers: &[String],
     policy: Policy,
 ) -> Result<(), AppError> {
-    let (n0, p, h_um) = (args.modes.0, r.from_um.len(), args.control.physics.channel.height.value.micrometers());
+    let (n0, p, h_um) = (
+        args.modes.0,
+        r.from_um.len(),
+        args.control.physics.channel.height.value.micrometers(),
+    );
     let title = format!(
         "steer, modes 1..{n0}, policy {}: {}",
         policy.name(),

@@ -214,7 +214,6 @@ pub fn first_controllable(
     (top, Some(hi))
 }
 
-
 /// The `n_hi` vectors of `sample`, row-major: gathered from the axis table into `set` for grid
 /// input (coordinate i of vector j is the axis value of point k_i, mode j), or the sample's
 /// own rows of `vectors` otherwise (the kernels' load of one sample).
@@ -320,7 +319,6 @@ impl Workspace {
         }
     }
 }
-
 
 /// Classifies the first `n` vectors of `vectors` (rows of `dims`).
 pub fn classify(vectors: &[f64], dims: usize, n: usize, ws: &mut Workspace) -> Verdict {

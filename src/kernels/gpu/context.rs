@@ -2,11 +2,11 @@
 //! buffer pool every kernel draws from, and the two steps every kernel shares: building a
 //! pipeline and reading results back.
 
-use crate::wording::ADAPTER_FILTER;
 use super::adapters::{AdapterSummary, all_adapters, backend_name, names_adapter, summary};
 use super::pool::BufferPool;
 use super::source::Shader;
 use super::{DeviceCaps, GpuError};
+use crate::wording::ADAPTER_FILTER;
 use std::sync::{Arc, Mutex, MutexGuard};
 
 /// A multi-line driver or validation message on one line.
@@ -177,7 +177,12 @@ impl GpuContext {
     }
 
     /// The bind group of `pipeline`'s group 0 with `buffers` at bindings 0, 1, ... in order.
-    pub fn bind_group(&self, label: &str, pipeline: &wgpu::ComputePipeline, buffers: &[&wgpu::Buffer]) -> wgpu::BindGroup {
+    pub fn bind_group(
+        &self,
+        label: &str,
+        pipeline: &wgpu::ComputePipeline,
+        buffers: &[&wgpu::Buffer],
+    ) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
             .enumerate()

@@ -50,13 +50,13 @@ use super::certificate::{
 };
 use super::dual_simplex::{DualWorkspace, Outcome, Problem};
 use super::lu::{lu_factor, lu_solve};
-use crate::kernels::grow;
-use crate::kernels::cpu::interior_nd::{
-    FEASIBILITY_TOL, MARGIN_TOL, PIVOT_CAP_FACTOR, class_of_margin, normalise, rank, setup_tableau,
-};
 use super::projection::{ProjectionScratch, balanced_weights};
 use super::tableau::{drive_out_artificials, simplex};
 use crate::kernels::class::Class;
+use crate::kernels::cpu::interior_nd::{
+    FEASIBILITY_TOL, MARGIN_TOL, PIVOT_CAP_FACTOR, class_of_margin, normalise, rank, setup_tableau,
+};
+use crate::kernels::grow;
 
 /// How far a classification takes the LP.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -251,7 +251,13 @@ pub fn classify(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, check:
     v
 }
 
-pub(super) fn classify_unchecked(vectors: &[f64], dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Verdict {
+pub(super) fn classify_unchecked(
+    vectors: &[f64],
+    dims: usize,
+    n: usize,
+    mode: MarginMode,
+    ws: &mut Workspace,
+) -> Verdict {
     debug_assert!(vectors.len() >= n * dims && dims >= 1);
     ws.prepare(dims, n);
     ws.pivots = 0;

@@ -110,9 +110,6 @@ fn fill(v: &mut [f64], dims: usize, n: usize, k: u64, gaussian: bool) {
     }
 }
 
-
-
-
 #[test]
 fn the_dual_simplex_agrees_with_the_dense_tableau_wherever_both_are_certified() {
     for (dims, n, samples, gaussian) in [
