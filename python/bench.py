@@ -145,11 +145,37 @@ def interior_row(shape, subset, workload):
             agree += r.verdicts[k] == hv
             disagree += r.verdicts[k] != hv
     verdicts = {v: r.verdicts.count(v) for v in set(r.verdicts)}
+    interior_row.per_set_core_ms[workload] = 1e3 * ours_core / s
     return (f"gridmap.interior on ({s}, {n}, {p}) {workload}, per core ({cores} cores, wall {wall:.2f} s; {verdicts})",
             f"{ours_core:.2f} core-s",
             f"scipy linprog (HiGHS), {len(idx)} sets on one core scaled to {s} "
             f"({agree} verdicts equal, {disagree} differ, where both certain)",
             f"{highs_batch:.1f} core-s", f"{highs_batch / ours_core:.1f}x faster")
+
+
+interior_row.per_set_core_ms = {}
+
+
+def tuned_highs_row(shape, samples):
+    """`shared/peers/highs_tuned.py` (highspy's dual simplex on the compact LP, presolve off,
+    one thread) on the acoustic workload, against gridmap's time per set and core on it."""
+    peer = ROOT.parent / "shared/peers/highs_tuned.py"
+    if not peer.is_file():
+        peer = ROOT / "shared/peers/highs_tuned.py"
+    try:
+        import highspy  # noqa: F401
+    except ImportError:
+        return None
+    if not peer.is_file() or "acoustic" not in interior_row.per_set_core_ms:
+        return None
+    s, n, p = shape
+    out = subprocess.run([sys.executable, str(peer), "--particles", str(p), "--modes", str(n),
+                          "--samples", str(samples)], capture_output=True, text=True, check=True)
+    ms = json.loads(out.stdout)["ms_per_test"]
+    ours = interior_row.per_set_core_ms["acoustic"]
+    return (f"gridmap.interior, acoustic p = {p} / N = {n}, per set and core", f"{ours:.2f} ms",
+            f"highspy tuned (shared/peers/highs_tuned.py, {samples} sets, one thread)", f"{ms:.1f} ms",
+            f"{ms / ours:.1f}x faster")
 
 
 def main():
@@ -169,6 +195,9 @@ def main():
     rows = [controller_row(cli, args.calls), *map_row(cli, args.repeat),
             *(interior_row(tuple(int(v) for v in args.shape.split(",")), args.subset, w)
               for w in ("gaussian", "acoustic"))]
+    tuned = tuned_highs_row(tuple(int(v) for v in args.shape.split(",")), args.subset)
+    if tuned:
+        rows.append(tuned)
     print(f"gridmap {gridmap.__version__}, CLI {cli}")
     print("| gridmap from Python | time | peer (same run) | time | ratio |")
     print("|---|---|---|---|---|")
