@@ -652,6 +652,21 @@ fn bad_field_files_are_refused_with_their_place() {
         ],
         "--field-units x=parsec",
     );
+    // A key given twice is refused (issue 29, item 4: the last one used to win silently);
+    // the same keys once each are read (the control).
+    refuses(
+        &[
+            "--field",
+            &file("twice.csv", good_rows.as_bytes()),
+            "--field-units",
+            "value=um/s,x=um,x=mm",
+        ],
+        "the key 'x' is given twice",
+    );
+    assert!(
+        gridmap::field::read::parse_units("value=um/s,x=um").is_ok(),
+        "the same keys once each are read"
+    );
     refuses(
         &[
             "--field",

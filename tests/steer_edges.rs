@@ -408,3 +408,32 @@ fn a_substep_longer_than_the_fastest_modes_relaxation_is_noted() {
     let (_, _, err) = run(&[&base[..], &["--modes", "600", "--substep", "1us", "--step", "0.1ms"]].concat());
     assert!(!err.contains("relaxes"), "{err}");
 }
+
+#[test]
+fn zero_connections_are_refused_naming_the_flag() {
+    // Issue 29, item 12: `--connections 0` used to serve one client.
+    let out = Command::cargo_bin("gridmap")
+        .unwrap()
+        .args([
+            "controller",
+            "--modes",
+            "5",
+            "--listen",
+            "127.0.0.1:0",
+            "--connections",
+            "0",
+        ])
+        .timeout(Duration::from_secs(20))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--connections") && err.contains('0'), "{err}");
+    // Control: the parser takes 1 (the flag's value is not what stops this run: --help does).
+    let ok = Command::cargo_bin("gridmap")
+        .unwrap()
+        .args(["controller", "--connections", "1", "--listen", "127.0.0.1:0", "--help"])
+        .output()
+        .unwrap();
+    assert_eq!(ok.status.code(), Some(0));
+}

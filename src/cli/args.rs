@@ -400,8 +400,8 @@ pub struct ControllerArgs {
     /// error reply and the connection is closed).
     #[arg(long, value_name = "ADDRESS")]
     pub listen: Option<String>,
-    /// With --listen: stop after this many connections (default: serve until killed).
-    #[arg(long, value_name = "K", requires = "listen")]
+    /// With --listen: stop after this many connections, at least 1 (default: serve until killed).
+    #[arg(long, value_name = "K", requires = "listen", value_parser = connection_count)]
     pub connections: Option<u64>,
     /// With --listen: the most clients served at once.
     #[arg(long, value_name = "K", default_value = "8", value_parser = clap::value_parser!(u32).range(1..=1024), requires = "listen")]

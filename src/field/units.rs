@@ -85,10 +85,19 @@ pub fn value_unit(unit: &str) -> Option<ValueUnit> {
 /// Parses `--field-units x=um,value=um/s[,step=0.1s]`.
 pub fn parse_units(text: &str) -> Result<FieldUnits, String> {
     let mut units = FieldUnits::default();
+    let mut seen: Vec<&str> = Vec::new();
     for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
         let (key, unit) = part
             .split_once('=')
             .ok_or_else(|| format!("'{part}' is not KEY=UNIT (keys: x, value, step)"))?;
+        // A key given twice would leave the last one standing unseen: refused, naming it.
+        if seen.contains(&key.trim()) {
+            return Err(format!(
+                "the key '{}' is given twice: give each of x, value, step once",
+                key.trim()
+            ));
+        }
+        seen.push(key.trim());
         match key.trim() {
             "x" => units.x_um = Some(length_unit(unit).ok_or_else(|| format!("unknown length unit '{unit}' for x: use m, mm, um or nm"))?),
             "value" => units.value = Some(value_unit(unit).ok_or_else(|| format!("unknown value unit '{unit}': use a speed (um/s), a force (pN, N), a potential (J, fJ) or a displacement per step (um/step)"))?),

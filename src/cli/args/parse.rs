@@ -322,6 +322,14 @@ pub(crate) fn schedule(s: &str) -> Result<Schedule, String> {
     })
 }
 
+/// `--connections`: a count of at least one.
+pub(crate) fn connection_count(s: &str) -> Result<u64, String> {
+    match whole_number(s, "connections")? {
+        0 => Err("the controller serves at least one connection: give 1 or more".to_string()),
+        k => Ok(k),
+    }
+}
+
 pub(crate) fn robust_k(text: &str) -> Result<f64, String> {
     let k = parse_number(text).map_err(|e| e.to_string())?;
     if !(0.0..=1e6).contains(&k) {
