@@ -106,7 +106,8 @@ impl PyController {
 
     /// The decision for one step from the tracked positions toward the targets (um): the
     /// fields of the `controller` command's reply (`mode` from the duty-cycle multiplexer,
-    /// `weights`, `speed_um_s`, `margin`, `margin_is_bound`, `controllable`, `rule`).
+    /// `weights`, `speed_um_s`, `margin`, `margin_is_bound`, `class`, `controllable`,
+    /// `authority_um_s`, `rule`).
     /// `modes` uses only the first k modes, `policy` overrides the controller's for this call.
     #[pyo3(signature = (positions_um, targets_um, modes=None, policy=None))]
     fn decide<'py>(
@@ -155,7 +156,9 @@ impl PyController {
         out.set_item(intern!(py, "speed_um_s"), d.speed_um_s)?;
         out.set_item(intern!(py, "margin"), d.margin.is_finite().then_some(d.margin))?;
         out.set_item(intern!(py, "margin_is_bound"), d.margin_is_bound)?;
+        out.set_item(intern!(py, "class"), d.class.name())?;
         out.set_item(intern!(py, "controllable"), d.controllable)?;
+        out.set_item(intern!(py, "authority_um_s"), d.authority_um_s)?;
         out.set_item(intern!(py, "rule"), rule_name(py, d.rule))?;
         Ok(out)
     }
