@@ -310,13 +310,32 @@ pub enum Unwritable {
     Inspect(String),
 }
 
+/// `access(2)`: whether the process may write `path` (and, for a folder, enter it), without
+/// opening it (a FIFO's open would block until a reader comes); the system's reason if not.
+#[cfg(unix)]
+fn may_write(path: &Path, folder: bool) -> Result<(), String> {
+    use nix::unistd::{AccessFlags, access};
+    let flags = if folder {
+        AccessFlags::W_OK | AccessFlags::X_OK
+    } else {
+        AccessFlags::W_OK
+    };
+    access(path, flags).map_err(|e| e.desc().to_string())
+}
+
+/// Elsewhere there is no `access(2)`: the probe file that `check_target` creates in the folder
+/// is the check (and no path is a FIFO or a character device there).
+#[cfg(not(unix))]
+fn may_write(_: &Path, _: bool) -> Result<(), String> {
+    Ok(())
+}
+
 /// Checks, before any work, that `path` can be written as [`write_atomic`] will write it,
 /// and returns what it names. For a new or regular file: its folder exists, is a folder, and
 /// a file can be created in it (tried with the temporary's own name, then removed, which also
 /// catches read-only file systems and `/proc`, where even root cannot create files). For a
 /// FIFO or character device: it may be opened for writing (checked without opening it).
 pub fn check_target(path: &Path) -> Result<Target, Unwritable> {
-    use nix::unistd::{AccessFlags, access};
     if path.as_os_str().is_empty() {
         return Err(Unwritable::Empty);
     }
@@ -325,7 +344,7 @@ pub fn check_target(path: &Path) -> Result<Target, Unwritable> {
         TargetKind::Directory => return Err(Unwritable::Directory),
         TargetKind::Socket | TargetKind::BlockDevice => return Err(Unwritable::Special(target.kind.name())),
         TargetKind::Fifo | TargetKind::CharDevice => {
-            access(&target.resolved, AccessFlags::W_OK).map_err(|e| Unwritable::NotWritable(e.desc().into()))?;
+            may_write(&target.resolved, false).map_err(Unwritable::NotWritable)?;
             return Ok(target);
         }
         TargetKind::Missing | TargetKind::Regular => {}
@@ -342,9 +361,9 @@ pub fn check_target(path: &Path) -> Result<Target, Unwritable> {
         Err(e) if e.kind() == io::ErrorKind::NotFound => return Err(Unwritable::NoFolder(shown)),
         Err(e) => return Err(Unwritable::Inspect(e.to_string())),
     }
-    access(folder, AccessFlags::W_OK | AccessFlags::X_OK).map_err(|e| Unwritable::FolderNotWritable {
+    may_write(folder, true).map_err(|why| Unwritable::FolderNotWritable {
         folder: shown.clone(),
-        why: e.desc().into(),
+        why,
     })?;
     let probe = TempFile::register(temp_path(&target.resolved));
     OpenOptions::new()
