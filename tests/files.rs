@@ -295,3 +295,34 @@ fn parts_whose_rows_disagree_with_their_header_are_refused_by_name_and_row() {
         assert!(!target.exists(), "{what}: merged anyway");
     }
 }
+
+#[test]
+fn help_and_version_into_a_full_disk_fail() {
+    // Issue 29, item 11: `gridmap --help > /dev/full` used to exit 0.
+    if !std::path::Path::new("/dev/full").exists() {
+        eprintln!("SKIPPED: no /dev/full on this system");
+        return;
+    }
+    for flag in ["--help", "--version"] {
+        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_gridmap"))
+            .arg(flag)
+            .stdout(full)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{flag}: {err}");
+        assert!(
+            err.starts_with("error: writing to standard output failed"),
+            "{flag}: {err}"
+        );
+        // Control: the same into /dev/null succeeds.
+        let null = std::fs::OpenOptions::new().write(true).open("/dev/null").unwrap();
+        let ok = std::process::Command::new(env!("CARGO_BIN_EXE_gridmap"))
+            .arg(flag)
+            .stdout(null)
+            .output()
+            .unwrap();
+        assert_eq!(ok.status.code(), Some(0), "{flag} into /dev/null");
+    }
+}

@@ -107,8 +107,16 @@ pub fn main() -> i32 {
                     | ErrorKind::DisplayVersion
                     | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
             ) {
-                let _ = e.print();
-                return 0;
+                // The help is the output asked for: a failed write of it is a failure (a full
+                // disk, /dev/full), a closed pipe is not (`gridmap --help | head -1`).
+                return match e.print().and_then(|()| std::io::Write::flush(&mut std::io::stdout())) {
+                    Ok(()) => 0,
+                    Err(w) if w.kind() == std::io::ErrorKind::BrokenPipe => 0,
+                    Err(w) => {
+                        eprintln!("error: writing to standard output failed: {w}");
+                        1
+                    }
+                };
             }
             eprintln!("{}", clap_message(&e));
             return 2;
