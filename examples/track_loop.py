@@ -19,7 +19,9 @@ Only the standard library is used.
 import argparse
 import json
 import math
+import os
 import random
+import shutil
 import socket
 import statistics
 import subprocess
@@ -138,9 +140,28 @@ MALFORMED = [
 ]
 
 
+def find_gridmap(given):
+    """The binary to run: `given`, else gridmap on PATH, else this checkout's build; a one-line
+    error (exit 2) where there is none, instead of a traceback from subprocess."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    candidates = [given] if given else [shutil.which("gridmap"),
+                                        os.path.join(root, "target", "release", "gridmap"),
+                                        os.path.join(root, "target", "debug", "gridmap")]
+    for c in candidates:
+        if c and os.path.isfile(c) and os.access(c, os.X_OK):
+            return c
+    where = f"'{given}' is not an executable file" if given else \
+        "no gridmap on PATH and no build in target/release or target/debug"
+    print(f"error: --gridmap: {where}: build it (cargo build --release) or pass --gridmap PATH",
+          file=sys.stderr)
+    sys.exit(2)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--gridmap", default="gridmap", help="the gridmap binary")
+    ap.add_argument("--gridmap", default=None,
+                    help="the gridmap binary (default: gridmap on PATH, else this checkout's target/release "
+                         "or target/debug build)")
     ap.add_argument("--requests", type=int, default=10000, help="good requests to send")
     ap.add_argument("--malformed", type=int, default=100, help="malformed lines to interleave")
     ap.add_argument("--modes", type=int, default=10)
@@ -151,6 +172,7 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--tcp", action="store_true", help="talk over a loopback TCP socket")
     args = ap.parse_args()
+    args.gridmap = find_gridmap(args.gridmap)
 
     rng = random.Random(args.seed)
     lines = Lines(args)

@@ -568,3 +568,34 @@ fn a_plant_on_another_field_is_model_error_the_loop_absorbs() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn the_python_client_finds_the_build_or_says_what_to_pass() {
+    // Issue 29, item 14: the client looked for `gridmap` on PATH only and died with a traceback.
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/track_loop.py");
+    let bad = std::process::Command::new("python3")
+        .arg(script)
+        .args(["--gridmap", "/nonexistent/gridmap", "--requests", "5"])
+        .output()
+        .expect("python3 runs the shipped client");
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.contains("--gridmap") && !err.contains("Traceback"), "{err}");
+    // Control: with no --gridmap and no gridmap on PATH it runs this checkout's build.
+    // The interpreter itself, not a shim on PATH (pyenv's need bash from PATH).
+    let exe = std::process::Command::new("python3")
+        .args(["-c", "import sys; print(sys.executable)"])
+        .output()
+        .unwrap();
+    let python = String::from_utf8_lossy(&exe.stdout).trim().to_string();
+    let out = std::process::Command::new(python)
+        .arg(script)
+        .args(["--requests", "20", "--malformed", "2"])
+        .env("PATH", "")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    assert_eq!(v["good_request_errors"], 0, "{v}");
+}
