@@ -16,6 +16,7 @@ use gridmap::steer::Model;
 use gridmap::steer::lp::{Workspace, fastest_toward};
 use gridmap::steer::policy::{Controller, Policy};
 use gridmap::steer::simulate::{Mixing, Noise, Setup, run};
+use gridmap::steer::timing::Timing;
 use rand::RngExt;
 use serde_json::Value;
 
@@ -140,8 +141,7 @@ fn paper_model(n: u32) -> Model {
 
 fn quiet(mixing: Mixing, step: f64, substep: f64, timeout: f64) -> Setup {
     Setup {
-        step_s: step,
-        substep_s: substep,
+        timing: Timing::fixed(step, substep),
         mixing,
         tolerance_um: 5.0,
         timeout_s: timeout,
@@ -154,7 +154,7 @@ fn multiplexing_converges_to_the_continuous_mix_as_the_substep_shrinks() {
     let model = paper_model(5);
     let (from, to) = ([100.0, 300.0], [300.0, 200.0]);
     let one_step = |mixing, substep| {
-        let mut c = Controller::new(model.clone(), Policy::Lp, 0.2);
+        let mut c = Controller::new(model.clone(), Policy::Lp, Timing::fixed(0.2, 0.02));
         let mut rng = stream(1, 0, 0, 0);
         run(
             &mut c,
@@ -469,7 +469,7 @@ fn the_tracking_loop_over_loopback_tcp() {
 #[test]
 fn the_recorded_schedule_replays_to_the_same_end_state_in_the_library() {
     let model = paper_model(5);
-    let mut c = Controller::new(model.clone(), Policy::Lp, 0.2);
+    let mut c = Controller::new(model.clone(), Policy::Lp, Timing::fixed(0.2, 0.02));
     let mut rng = stream(1, 0, 0, 0);
     let r = run(
         &mut c,

@@ -16,6 +16,7 @@ use gridmap::physics::equilibria::{Fraction, frac};
 use gridmap::physics::model::{ModeSet, Physics};
 use gridmap::steer::Model;
 use gridmap::steer::policy::{Controller, Policy};
+use gridmap::steer::timing::Timing;
 use serde_json::Value;
 use std::collections::BTreeSet;
 
@@ -62,7 +63,11 @@ fn node_states() -> Vec<[Fraction; 2]> {
 fn the_controllers_verdict_is_hulls_at_every_exact_node_of_the_ideal_modes() {
     let physics = Physics::with_defaults(2, MODES as usize).unwrap();
     let h = physics.height.micrometers();
-    let mut controller = Controller::new(Model::ideal(&physics, &ModeSet::first(MODES).unwrap()), Policy::Lp, 0.2);
+    let mut controller = Controller::new(
+        Model::ideal(&physics, &ModeSet::first(MODES).unwrap()),
+        Policy::Lp,
+        Timing::fixed(0.2, 0.02),
+    );
     let mut seen = BTreeSet::new();
     for x in node_states() {
         let want = hull_class(x, &physics);
@@ -87,7 +92,11 @@ fn off_the_nodes_hull_and_the_controller_agree_on_interior() {
     // interior".
     let physics = Physics::with_defaults(2, MODES as usize).unwrap();
     let h = physics.height.micrometers();
-    let mut controller = Controller::new(Model::ideal(&physics, &ModeSet::first(MODES).unwrap()), Policy::Lp, 0.2);
+    let mut controller = Controller::new(
+        Model::ideal(&physics, &ModeSet::first(MODES).unwrap()),
+        Policy::Lp,
+        Timing::fixed(0.2, 0.02),
+    );
     let (dx, dy) = (frac(1, 1600), frac(1, 3200));
     let (mut interior, mut total) = (0, 0);
     for x in node_states() {

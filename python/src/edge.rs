@@ -88,6 +88,14 @@ pub const DURATION_UNITS: [(&str, f64); 5] = [("s", 1.0), ("ms", 1e-3), ("us", 1
 
 impl Duration {
     /// Seconds, positive.
+    /// `None` for `"auto"` (from the physics, `steer::timing`), else the duration.
+    pub fn seconds_or_auto(&self, keyword: &str) -> PyResult<Option<f64>> {
+        match self {
+            Duration::Text(t) if t.trim().eq_ignore_ascii_case("auto") => Ok(None),
+            _ => self.seconds(keyword).map(Some),
+        }
+    }
+
     pub fn seconds(&self, keyword: &str) -> PyResult<f64> {
         let v = match self {
             Duration::S(v) => *v,

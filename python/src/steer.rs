@@ -11,8 +11,9 @@ use gridmap::physics::model::{MAX_MODE, ModeSet, Physics};
 use gridmap::physics::sampling::stream;
 use gridmap::physics::units::Length;
 use gridmap::steer::Model;
-use gridmap::steer::policy::{Controller, Multiplexer, Policy};
+use gridmap::steer::policy::{Controller, Multiplexer, Objective, Policy};
 use gridmap::steer::simulate::{Mixing, Noise, Setup, run};
+use gridmap::steer::timing::Timing;
 use gridmap::steer::trials::stream_tag;
 use numpy::ndarray::Array2;
 use numpy::prelude::*;
@@ -58,7 +59,8 @@ fn positions_into(obj: &Bound<'_, PyAny>, out: &mut Vec<f64>) -> PyResult<()> {
 pub struct PyController {
     model: Model,
     policy: Policy,
-    step_s: f64,
+    objective: Objective,
+    timing: Timing,
     /// One controller (and multiplexer) per mode count asked for, as the command's server.
     per_n: BTreeMap<usize, (Controller, Multiplexer)>,
     seen: Vec<f64>,
@@ -68,7 +70,7 @@ pub struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    #[pyo3(signature = (modes=5, particles=2, field=None, policy="lp", step=Duration::S(0.2), height=Len::Um(800.0), radii=None, contrast=None, energy=None, viscosity=None))]
+    #[pyo3(signature = (modes=5, particles=2, field=None, policy="lp", step=Duration::Text("auto".into()), height=Len::Um(800.0), radii=None, contrast=None, energy=None, viscosity=None, objective="fastest"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         modes: u32,
@@ -81,11 +83,13 @@ impl PyController {
         contrast: Option<Numbers>,
         energy: Option<Numbers>,
         viscosity: Option<crate::edge::Viscosity>,
+        objective: &str,
     ) -> PyResult<PyController> {
         if particles == 0 || particles > 256 {
             return Err(bad("particles", particles, "must lie in 1..256"));
         }
         let policy = choice::<Policy>("policy", policy)?;
+        let objective = choice::<Objective>("objective", objective)?;
         let field = field_of(field.as_deref());
         let (_, model, _) = model(
             &Device::new(radii, contrast, energy, viscosity),
@@ -97,7 +101,11 @@ impl PyController {
         Ok(PyController {
             model,
             policy,
-            step_s: step.seconds("step")?,
+            objective,
+            timing: Timing {
+                step_s: step.seconds_or_auto("step")?,
+                substep_s: None,
+            },
             per_n: BTreeMap::new(),
             seen: Vec::new(),
             target: Vec::new(),
@@ -107,7 +115,7 @@ impl PyController {
     /// The decision for one step from the tracked positions toward the targets (um): the
     /// fields of the `controller` command's reply (`mode` from the duty-cycle multiplexer,
     /// `weights`, `speed_um_s`, `margin`, `margin_is_bound`, `class`, `controllable`,
-    /// `authority_um_s`, `rule`).
+    /// `authority_um_s`, `rule`, `step_s`, `substep_s`).
     /// `modes` uses only the first k modes, `policy` overrides the controller's for this call.
     #[pyo3(signature = (positions_um, targets_um, modes=None, policy=None))]
     fn decide<'py>(
@@ -142,11 +150,13 @@ impl PyController {
             Some(k) => return Err(bad("modes", k, format!("the controller holds modes 1..{all}"))),
         };
         let policy = policy.map(|s| choice::<Policy>("policy", s)).transpose()?;
-        let (model, default, step) = (&self.model, self.policy, self.step_s);
-        let (controller, mux) = self
-            .per_n
-            .entry(n)
-            .or_insert_with(|| (Controller::new(model.first(n), default, step), Multiplexer::new()));
+        let (model, default, timing, objective) = (&self.model, self.policy, self.timing, self.objective);
+        let (controller, mux) = self.per_n.entry(n).or_insert_with(|| {
+            (
+                Controller::new(model.first(n), default, timing).with_objective(objective),
+                Multiplexer::new(),
+            )
+        });
         let d = controller.decide(&self.seen, &self.target, policy);
         let mode = mux.next(&d.weights).map(|j| controller.model.modes()[j]);
         use pyo3::intern;
@@ -160,6 +170,8 @@ impl PyController {
         out.set_item(intern!(py, "controllable"), d.controllable)?;
         out.set_item(intern!(py, "authority_um_s"), d.authority_um_s)?;
         out.set_item(intern!(py, "rule"), rule_name(py, d.rule))?;
+        out.set_item(intern!(py, "step_s"), d.step_s)?;
+        out.set_item(intern!(py, "substep_s"), d.substep_s)?;
         Ok(out)
     }
 
@@ -243,7 +255,7 @@ fn matrix<'py>(py: Python<'py>, rows: &[Vec<f64>], width: usize) -> PyResult<Bou
 
 /// One closed-loop run from `start_um` to `target_um` (the command line's `gridmap steer`).
 #[pyfunction]
-#[pyo3(signature = (start_um, target_um, modes=5, policy="lp", step=Duration::S(0.2), substep=Duration::S(0.02), mixing="multiplex", tolerance=Len::Um(5.0), timeout=Duration::S(600.0), brownian=false, temperature=298.0, tracking_noise=Len::Um(0.0), seed=1, field=None, plant_field=None, height=Len::Um(800.0), radii=None, contrast=None, energy=None, viscosity=None))]
+#[pyo3(signature = (start_um, target_um, modes=5, policy="lp", step=Duration::Text("auto".into()), substep=Duration::Text("auto".into()), mixing="multiplex", tolerance=Len::Um(5.0), timeout=Duration::S(600.0), brownian=false, temperature=298.0, tracking_noise=Len::Um(0.0), seed=1, field=None, plant_field=None, height=Len::Um(800.0), radii=None, contrast=None, energy=None, viscosity=None, objective="fastest"))]
 #[allow(clippy::too_many_arguments)]
 pub fn steer(
     py: Python<'_>,
@@ -267,9 +279,11 @@ pub fn steer(
     contrast: Option<Numbers>,
     energy: Option<Numbers>,
     viscosity: Option<crate::edge::Viscosity>,
+    objective: &str,
 ) -> PyResult<SteerResult> {
     let policy = choice::<Policy>("policy", policy)?;
     let mixing = choice::<Mixing>("mixing", mixing)?;
+    let objective = choice::<Objective>("objective", objective)?;
     let p = start_um.len();
     if target_um.len() != p {
         return Err(bad(
@@ -297,30 +311,34 @@ pub fn steer(
             .map_err(|e| field_error(&f.field(), e))?,
     };
     let (step_s, substep_s, timeout_s) = (
-        step.seconds("step")?,
-        substep.seconds("substep")?,
+        step.seconds_or_auto("step")?,
+        substep.seconds_or_auto("substep")?,
         timeout.seconds("timeout")?,
     );
-    if substep_s > step_s {
+    if let (Some(step_s), Some(substep_s)) = (step_s, substep_s)
+        && substep_s > step_s
+    {
         return Err(bad(
             "substep",
             substep_s,
             format!("is longer than the control step ({step_s} s)"),
         ));
     }
-    if step_s > timeout_s {
-        return Err(bad(
-            "timeout",
-            timeout_s,
-            format!("is shorter than one control step ({step_s} s)"),
-        ));
-    }
-    if timeout_s / step_s > 1e7 {
-        return Err(bad(
-            "timeout",
-            timeout_s,
-            format!("is {:.0} control steps of {step_s} s; at most 10^7", timeout_s / step_s),
-        ));
+    if let Some(step_s) = step_s {
+        if step_s > timeout_s {
+            return Err(bad(
+                "timeout",
+                timeout_s,
+                format!("is shorter than one control step ({step_s} s)"),
+            ));
+        }
+        if timeout_s / step_s > 1e7 {
+            return Err(bad(
+                "timeout",
+                timeout_s,
+                format!("is {:.0} control steps of {step_s} s; at most 10^7", timeout_s / step_s),
+            ));
+        }
     }
     if !(temperature > 0.0 && temperature < 1e4) {
         return Err(bad(
@@ -338,9 +356,9 @@ pub fn steer(
     } else {
         Vec::new()
     };
+    let timing = Timing { step_s, substep_s };
     let setup = Setup {
-        step_s,
-        substep_s,
+        timing,
         mixing,
         tolerance_um: tolerance.um("tolerance")?,
         timeout_s,
@@ -349,7 +367,7 @@ pub fn steer(
             tracking_um: tracking_noise.um("tracking_noise")?,
         },
     };
-    let mut controller = Controller::new(model.clone(), policy, step_s);
+    let mut controller = Controller::new(model.clone(), policy, timing).with_objective(objective);
     let mut rng = stream(seed, stream_tag::NOISE, p as u64, 0);
     let r = py.detach(|| run(&mut controller, &plant, &setup, &start_um, &target_um, &mut rng, true));
     let mut t: Vec<f64> = r.steps.iter().map(|s| s.t_s).collect();
@@ -369,8 +387,8 @@ pub fn steer(
         "policy": policy,
         "modes": modes,
         "mixing": mixing,
-        "step_s": step_s,
-        "substep_s": substep_s,
+        "step": step_s.map_or(serde_json::json!("auto"), |v| serde_json::json!(v)),
+        "substep": substep_s.map_or(serde_json::json!("auto"), |v| serde_json::json!(v)),
         "tolerance_um": setup.tolerance_um,
         "brownian": brownian,
         "tracking_noise_um": setup.noise.tracking_um,

@@ -286,9 +286,17 @@ pub struct ControlArgs {
     /// target). With --trials, a comma list runs each (lp,greedy).
     #[arg(long, value_parser = choice::<gridmap::steer::policy::Policy>(), value_delimiter = ',', default_value = "lp")]
     pub policy: Vec<gridmap::steer::policy::Policy>,
-    /// Control step: the controller decides once per step (a tracked frame), s (or ms).
-    #[arg(long, value_name = "DURATION", default_value = "0.2s", value_parser = duration_arg)]
-    pub step: f64,
+    /// Control step: the controller decides once per step (a tracked frame), s (or ms), or
+    /// auto: from the physics of the modes each decision plays, so that no particle moves more
+    /// than a tenth of the smallest played mode's node spacing H/(2u) in a step, and at most
+    /// 0.2 s. A given step longer than that rule is played as given, with a warning.
+    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg)]
+    pub step: AutoDuration,
+    /// What the lp policy's mix optimises: fastest (the fastest mix toward the target) or
+    /// coarse (least time x mode number per unit distance: modes with large spatial scales,
+    /// so that automatic steps are longer and fewer).
+    #[arg(long, value_parser = choice::<gridmap::steer::policy::Objective>(), default_value_t = gridmap::steer::policy::Objective::Fastest)]
+    pub objective: gridmap::steer::policy::Objective,
     #[command(flatten)]
     pub physics: PhysicsArgs,
     #[command(flatten)]
@@ -314,10 +322,11 @@ pub struct SteerArgs {
     /// average of the modes' velocities for the whole step (the limit of fast switching).
     #[arg(long, value_parser = choice::<gridmap::steer::simulate::Mixing>(), default_value_t = gridmap::steer::simulate::Mixing::Multiplex)]
     pub mixing: gridmap::steer::simulate::Mixing,
-    /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen);
-    /// default 20ms, and no longer than --step.
-    #[arg(long, value_name = "DURATION", value_parser = duration_arg)]
-    pub substep: Option<f64>,
+    /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen),
+    /// no longer than --step; or auto: at most a tenth of the relaxation time
+    /// 1/(2 pi A u^2) of the fastest mode played, and at least one sub-step per mode in the mix.
+    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg)]
+    pub substep: AutoDuration,
     /// Reached when every particle is within this distance of its target (positive).
     #[arg(long, value_name = "LEN", default_value = "5um", value_parser = length_arg, allow_hyphen_values = true)]
     pub tolerance: LengthArg,

@@ -79,8 +79,19 @@ impl Workspace {
 /// The fastest mix of the `n` velocities `f` (`f[j * dims + i]`) along the unit vector `d`,
 /// or `None` where no mix moves the state along `d` (or every velocity is zero).
 pub fn fastest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], ws: &mut Workspace) -> Option<Mix> {
+    cheapest_toward(f, dims, n, d, &[], ws)
+}
+
+/// The mix along `d` of least cost per unit distance, where playing mode `j` for one second
+/// costs `cost[j]` (all 1 where `cost` is empty: the fastest mix). With `c = w / s` the LP is
+/// `minimise sum cost_j c_j subject to F c = d, c >= 0`, which is the fastest-mix LP on the
+/// columns `f_j / cost_j` (`y_j = cost_j c_j`); the weights are `c` normalised to sum 1, the
+/// speed `1 / sum c`. A cost growing with the mode number `u` prefers modes with large
+/// spatial scales (`policy::Objective::Coarse`).
+pub fn cheapest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], cost: &[f64], ws: &mut Workspace) -> Option<Mix> {
+    let k = |j: usize| cost.get(j).copied().unwrap_or(1.0);
     let scale = (0..n)
-        .map(|j| f[j * dims..(j + 1) * dims].iter().map(|v| v * v).sum::<f64>().sqrt())
+        .map(|j| f[j * dims..(j + 1) * dims].iter().map(|v| v * v).sum::<f64>().sqrt() / k(j))
         .fold(0.0, f64::max);
     if !(scale > 0.0) || n == 0 {
         return None;
@@ -88,7 +99,7 @@ pub fn fastest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], ws: &mut Work
     ws.matrix.resize(dims * n, 0.0);
     for i in 0..dims {
         for j in 0..n {
-            ws.matrix[i * n + j] = f[j * dims + i] / scale;
+            ws.matrix[i * n + j] = f[j * dims + i] / (scale * k(j));
         }
     }
     let lp = Problem {
@@ -120,14 +131,30 @@ pub fn fastest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], ws: &mut Work
             if ws.dual.basis.iter().all(|&b| b < n) {
                 ws.warm = Some((dims, n, ws.dual.basis.clone()));
             }
-            mix_of(c, scale, ws.dual.pivots)
+            mix_of(uncost(c, k), scale, ws.dual.pivots)
         }
         Outcome::Infeasible | Outcome::Above => None,
-        Outcome::Failed => {
+        Outcome::Failed if cost.is_empty() => {
             ws.fallbacks += 1;
             fastest_toward_dense(f, dims, n, d, scale, ws)
         }
+        Outcome::Failed => {
+            // The dense tableau solves the unit-cost form: give it the costed columns.
+            ws.fallbacks += 1;
+            let costed: Vec<f64> = (0..n * dims).map(|e| f[e] / k(e / dims)).collect();
+            fastest_toward_dense(&costed, dims, n, d, scale, ws).and_then(|m| {
+                // The dense mix is y / sum y with speed scale / sum y: y back from both.
+                let total = scale / m.speed_um_s;
+                let y = m.weights.iter().map(|w| w * total).collect();
+                mix_of(uncost(y, k), scale, m.pivots)
+            })
+        }
     }
+}
+
+/// `c_j = y_j / cost_j`: the solution on the costed columns back on the velocities.
+fn uncost(y: Vec<f64>, k: impl Fn(usize) -> f64) -> Vec<f64> {
+    y.into_iter().enumerate().map(|(j, v)| v / k(j)).collect()
 }
 
 /// The same LP on the dense two-phase tableau (the dual simplex's fallback).

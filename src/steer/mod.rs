@@ -14,6 +14,7 @@
 pub mod lp;
 pub mod policy;
 pub mod simulate;
+pub mod timing;
 pub mod trials;
 
 use crate::field::{Field, FieldError, Tabulated, particle_scale};
@@ -174,25 +175,36 @@ impl Model {
     /// bound on how fast nearby trajectories separate: it sets the integration step of the
     /// continuous mix.
     pub fn stiffness(&self, weights: &[f64]) -> f64 {
-        let mut total = 0.0;
-        for (j, &w) in weights.iter().enumerate() {
-            if w <= 0.0 {
-                continue;
+        weights
+            .iter()
+            .enumerate()
+            .filter(|(_, w)| **w > 0.0)
+            .map(|(j, w)| w * self.mode_rate(j))
+            .sum()
+    }
+
+    /// The `j`-th mode's largest rate |d v / d X| over the channel and the particles, 1/s: its
+    /// relaxation time is the inverse. Ideal: `2 pi max_i |A_i,u| u^2` (the closed form's
+    /// exponent per second, `physics::dynamics::position`); tabulated: the largest slope of
+    /// the interpolant times the largest particle scale.
+    pub fn mode_rate(&self, j: usize) -> f64 {
+        match &self.kind {
+            Kind::Ideal { a } => {
+                let u = self.modes[j] as f64;
+                let amax = a[j].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                2.0 * PI * amax * u * u
             }
-            let rate = match &self.kind {
-                Kind::Ideal { a } => {
-                    let u = self.modes[j] as f64;
-                    let amax = a[j].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                    2.0 * PI * amax * u * u
-                }
-                Kind::Tabulated { table, scales } => {
-                    let smax = scales.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                    table.profile(self.modes[j]).map_or(0.0, |p| smax * p.max_slope())
-                }
-            };
-            total += w * rate;
+            Kind::Tabulated { table, scales } => {
+                let smax = scales.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                table.profile(self.modes[j]).map_or(0.0, |p| smax * p.max_slope())
+            }
         }
-        total
+    }
+
+    /// The `j`-th mode's spatial scale, um: the distance `H / (2 u)` between its nodes (for a
+    /// tabulated field too, where mode `u` is the `u`-th resonance of the channel).
+    pub fn mode_scale_um(&self, j: usize) -> f64 {
+        self.height_um / (2.0 * self.modes[j] as f64)
     }
 
     /// A point strictly between `a_um` and `b_um` where every mode of the model is still (a

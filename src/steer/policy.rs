@@ -17,7 +17,8 @@
 //! accumulator, as hardware that plays one frequency at a time does.
 
 use super::Model;
-use super::lp::{Workspace as LpWorkspace, fastest_toward};
+use super::lp::{Workspace as LpWorkspace, cheapest_toward};
+use super::timing::{LONGEST_STEP_S, Limits, Timing, limits, shortest_piece, step_of, substep_of, within};
 use crate::analysis::authority::authority;
 use crate::kernels::class::Class;
 use crate::kernels::cpu::interior2d::classify_vectors;
@@ -32,6 +33,16 @@ crate::choice! {
     pub enum Policy ("steering policy") {
         Lp = "lp": "The fastest mix of modes exactly toward the target (a linear program).",
         Greedy = "greedy": "The single mode whose exact one-step prediction lands nearest the target.",
+    }
+}
+
+crate::choice! {
+    /// What the `lp` policy's mix optimises.
+    #[derive(Serialize, Deserialize)]
+    #[serde(rename_all = "lowercase")]
+    pub enum Objective ("LP objective") {
+        Fastest = "fastest": "The fastest mix exactly toward the target (every mode costs its time).",
+        Coarse = "coarse": "The mix of least time times mode number per unit distance: prefers modes with large spatial scales H/(2u), so that a step may move far (fewer, longer automatic steps).",
     }
 }
 
@@ -81,19 +92,31 @@ pub struct Decision {
     pub authority_um_s: Option<f64>,
     /// Which rule chose what to play (the LP, its fallback, silence).
     pub rule: Rule,
+    /// How long to play the weights, s: the given control step, or the one from the physics
+    /// (`steer::timing`) for the modes played.
+    pub step_s: f64,
+    /// How long each multiplexed sub-step lasts, s (the step cut into a whole number of them).
+    pub substep_s: f64,
+    /// Whether `step_s` and `substep_s` keep within the physics rule for the modes played
+    /// (always for automatic timing; a given step or sub-step may not).
+    pub within_rule: bool,
 }
 
-/// A controller: the model it believes, the policy, the step, and its buffers.
+/// A controller: the model it believes, the policy, the timing, and its buffers.
 #[derive(Clone, Debug)]
 pub struct Controller {
     /// What the controller believes: the physics and the modes.
     pub model: Model,
     /// How it picks what to play.
     pub policy: Policy,
-    /// The control step, s: one decision per step.
-    pub step_s: f64,
+    /// The control step and sub-step, given or from the physics (`steer::timing`).
+    pub timing: Timing,
+    /// What the `lp` policy's mix optimises.
+    pub objective: Objective,
     velocities: Vec<f64>,
+    costs: Vec<f64>,
     lp: LpWorkspace,
+    lp_pivots: usize,
     nd: NdWorkspace,
 }
 
@@ -103,16 +126,35 @@ pub fn distance(a: &[f64], b: &[f64]) -> f64 {
 }
 
 impl Controller {
-    /// A controller for `model` deciding once per `step_s` by `policy`, its accumulator empty.
-    pub fn new(model: Model, policy: Policy, step_s: f64) -> Controller {
+    /// A controller for `model` deciding by `policy` with `timing`, the fastest mix (see
+    /// [`Controller::with_objective`]), its accumulator empty.
+    pub fn new(model: Model, policy: Policy, timing: Timing) -> Controller {
         Controller {
             model,
             policy,
-            step_s,
+            timing,
+            objective: Objective::Fastest,
             velocities: Vec::new(),
+            costs: Vec::new(),
             lp: LpWorkspace::new(),
+            lp_pivots: 0,
             nd: NdWorkspace::new(),
         }
+    }
+
+    /// The same controller with the `lp` policy optimising `objective`.
+    pub fn with_objective(mut self, objective: Objective) -> Controller {
+        self.objective = objective;
+        self.costs = match objective {
+            Objective::Fastest => Vec::new(),
+            Objective::Coarse => self.model.modes().iter().map(|&u| u as f64).collect(),
+        };
+        self
+    }
+
+    /// Simplex pivots of the last LP solve, and whether it started from the last basis.
+    pub fn last_lp(&self) -> (usize, bool) {
+        (self.lp_pivots, self.lp.started_warm)
     }
 
     /// Forgets what earlier decisions leave behind (the LP's warm basis), so that a new run
@@ -148,30 +190,86 @@ impl Controller {
             controllable: class == Class::Interior,
             authority_um_s,
             rule: Rule::Arrived,
+            step_s: 0.0,
+            substep_s: 0.0,
+            within_rule: true,
         };
         let dist = distance(seen_um, target_um);
-        if dist == 0.0 {
-            return decision;
+        let limits = if dist == 0.0 {
+            None
+        } else {
+            match policy.unwrap_or(self.policy) {
+                Policy::Lp => self.lp_rule(seen_um, target_um, dist, &mut decision),
+                Policy::Greedy => self.greedy_rule(seen_um, target_um, dist, &mut decision),
+            }
+        };
+        if limits.is_none() && self.timing.step_s.is_none() {
+            // Nothing is played: silence for the shortest step the rule allows any mode, so
+            // that a noisy loop looks again soon.
+            decision.step_s = self.all_modes_limits(seen_um).map_or(LONGEST_STEP_S, |l| l.step_s);
+        } else {
+            decision.step_s = step_of(self.timing, limits);
         }
-        match policy.unwrap_or(self.policy) {
-            Policy::Lp => self.lp_rule(seen_um, target_um, dist, &mut decision),
-            Policy::Greedy => self.greedy_rule(seen_um, target_um, dist, &mut decision),
-        }
+        decision.substep_s = match self.timing.substep_s {
+            // Automatic sub-steps play the mix in pieces cut at each mode's own relaxation
+            // time (`timing::pieces`): the shortest of them.
+            None => shortest_piece(&self.model, &decision.weights, decision.step_s),
+            Some(_) => substep_of(self.timing, limits, decision.step_s),
+        };
+        decision.within_rule = match self.timing.substep_s {
+            // The pieces keep within their modes' relaxation times by construction.
+            None => within(limits, decision.step_s, 0.0),
+            Some(_) => within(limits, decision.step_s, decision.substep_s),
+        };
         decision
     }
 
-    fn lp_rule(&mut self, seen: &[f64], target: &[f64], dist: f64, out: &mut Decision) {
+    /// The rule's limits for every mode played at once (the greedy policy's step, and the
+    /// silence's): the fastest mode's, with each mode's own largest velocity at the state.
+    fn all_modes_limits(&self, seen: &[f64]) -> Option<Limits> {
+        let p = seen.len();
+        let n = self.model.modes().len();
+        let fastest: Vec<f64> = (0..p)
+            .map(|i| (0..n).fold(0.0f64, |m, j| m.max(self.velocities[j * p + i].abs())))
+            .collect();
+        limits(&self.model, &vec![1.0; n], &fastest)
+    }
+
+    /// Full-duty velocity of the mix `weights` at the seen state, per particle.
+    fn mix_velocity(&self, weights: &[f64], p: usize) -> Vec<f64> {
+        let mut v = vec![0.0; p];
+        for (j, &w) in weights.iter().enumerate() {
+            if w > 0.0 {
+                for (i, vi) in v.iter_mut().enumerate() {
+                    *vi += w * self.velocities[j * p + i];
+                }
+            }
+        }
+        v
+    }
+
+    /// The step for a mix moving at `speed` toward a target `dist` away: the given one or the
+    /// rule's; and the duty that covers the remaining distance (1 unless nearer than a step).
+    fn step_and_duty(&self, limits: Option<Limits>, speed: f64, dist: f64) -> f64 {
+        let step = step_of(self.timing, limits);
+        (dist / (speed * step)).min(1.0)
+    }
+
+    fn lp_rule(&mut self, seen: &[f64], target: &[f64], dist: f64, out: &mut Decision) -> Option<Limits> {
         let p = seen.len();
         let n = out.weights.len();
         let d: Vec<f64> = seen.iter().zip(target).map(|(x, t)| (t - x) / dist).collect();
-        if let Some(mix) = fastest_toward(&self.velocities, p, n, &d, &mut self.lp) {
+        if let Some(mix) = cheapest_toward(&self.velocities, p, n, &d, &self.costs, &mut self.lp) {
+            self.lp_pivots = mix.pivots;
+            let lim = limits(&self.model, &mix.weights, &self.mix_velocity(&mix.weights, p));
             // One full step at speed s covers s * step; nearer than that, play a fraction.
-            let duty = (dist / (mix.speed_um_s * self.step_s)).min(1.0);
+            let duty = self.step_and_duty(lim, mix.speed_um_s, dist);
             out.weights = mix.weights.iter().map(|w| w * duty).collect();
             out.speed_um_s = mix.speed_um_s;
             out.rule = Rule::Exact;
-            return;
+            return lim;
         }
+        self.lp_pivots = 0;
         // Fallback: the single mode with the largest cosine to d, if it is positive.
         let mut best = (0.0, usize::MAX, 0.0);
         for j in 0..n {
@@ -184,19 +282,26 @@ impl Controller {
         }
         if best.1 == usize::MAX {
             out.rule = Rule::Stuck;
-            return;
+            return None;
         }
-        out.weights[best.1] = (dist / (best.2 * self.step_s)).min(1.0);
+        let mut one = vec![0.0; n];
+        one[best.1] = 1.0;
+        let lim = limits(&self.model, &one, &self.velocities[best.1 * p..(best.1 + 1) * p]);
+        out.weights[best.1] = self.step_and_duty(lim, best.2, dist);
         out.speed_um_s = best.2;
         out.rule = Rule::BestAngle;
+        lim
     }
 
-    fn greedy_rule(&mut self, seen: &[f64], target: &[f64], dist: f64, out: &mut Decision) {
+    fn greedy_rule(&mut self, seen: &[f64], target: &[f64], dist: f64, out: &mut Decision) -> Option<Limits> {
+        // Every mode's prediction over one common step: the rule for all of them at once.
+        let lim = self.all_modes_limits(seen);
+        let step = step_of(self.timing, lim);
         let mut best = (dist, usize::MAX);
         let mut x = seen.to_vec();
         for j in 0..out.weights.len() {
             x.copy_from_slice(seen);
-            self.model.flow(j, &mut x, self.step_s);
+            self.model.flow(j, &mut x, step);
             let e = distance(&x, target);
             if e < best.0 {
                 best = (e, j);
@@ -204,11 +309,12 @@ impl Controller {
         }
         if best.1 == usize::MAX {
             out.rule = Rule::Stuck;
-            return;
+            return None;
         }
         out.weights[best.1] = 1.0;
-        out.speed_um_s = (dist - best.0) / self.step_s;
+        out.speed_um_s = (dist - best.0) / step;
         out.rule = Rule::Greedy;
+        lim
     }
 }
 

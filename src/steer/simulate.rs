@@ -17,6 +17,7 @@
 
 use super::Model;
 use super::policy::{Controller, Decision, Multiplexer, Rule, distance};
+use super::timing::{Timing, pieces};
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
@@ -50,10 +51,10 @@ impl Noise {
 /// How a run is set up.
 #[derive(Clone, Debug)]
 pub struct Setup {
-    /// The control step, s: the controller decides once per step.
-    pub step_s: f64,
-    /// Sub-step of the multiplexed mix, s.
-    pub substep_s: f64,
+    /// The control step and the multiplexing sub-step: given, or from the physics
+    /// (`steer::timing`) for the modes each decision plays. `run` gives it to the
+    /// controller, which decides with it.
+    pub timing: Timing,
     /// How a mix of modes is played within a step.
     pub mixing: Mixing,
     /// Reached when every particle is within this distance of its target, um.
@@ -88,7 +89,8 @@ pub enum Ending {
     Reached,
     /// The timeout passed first.
     Timeout,
-    /// Noise off and nothing moves the state closer (or the state stopped moving).
+    /// Noise off and nothing moves the state closer (or the state stopped moving, or its
+    /// distance to the target did not improve in `STALL_STEPS` steps).
     Stuck,
 }
 
@@ -117,6 +119,11 @@ pub struct Run {
     pub min_margin: f64,
     /// The share of steps at a locally controllable state.
     pub controllable_share: f64,
+    /// Control steps whose given step or sub-step was longer than the physics rule allows
+    /// for the modes played (`steer::timing`; 0 with automatic timing).
+    pub steps_outside_rule: usize,
+    /// The shortest and the longest control step played, s.
+    pub step_range_s: (f64, f64),
     /// Every control step (kept by `run` only when asked to record; not in the JSON).
     #[serde(skip)]
     pub steps: Vec<StepRecord>,
@@ -144,6 +151,15 @@ impl Run {
     }
 }
 
+/// The most control steps a run takes before it ends as a timeout (automatic steps at a
+/// thousand modes are tens of microseconds).
+pub const MAX_CONTROL_STEPS: usize = 10_000_000;
+
+/// Noise off, a run whose distance to the target has not improved by a hundredth of the
+/// tolerance in this many control steps ends stuck (a limit cycle or a crawl that a timeout
+/// would otherwise run out at automatic steps' cost).
+pub const STALL_STEPS: usize = 5_000;
+
 /// The largest per-particle distance.
 pub fn max_error(x: &[f64], target: &[f64]) -> f64 {
     x.iter().zip(target).fold(0.0, |m, (a, b)| m.max((a - b).abs()))
@@ -161,6 +177,8 @@ pub fn run(
     record: bool,
 ) -> Run {
     controller.reset();
+    // The setup's timing is what the run plays: the controller decides with it.
+    controller.timing = setup.timing;
     let p = from_um.len();
     let h = plant.height_um();
     let mut x = from_um.to_vec();
@@ -171,15 +189,16 @@ pub fn run(
     let mut min_margin = f64::INFINITY;
     let (mut steps, mut controllable) = (0usize, 0usize);
     let mut records = Vec::new();
-    let max_steps = (setup.timeout_s / setup.step_s).ceil() as usize;
-    let substeps = ((setup.step_s / setup.substep_s).round() as usize).max(1);
-    let sub = setup.step_s / substeps as f64;
+    let (mut outside, mut shortest, mut longest) = (0usize, f64::INFINITY, 0.0f64);
     let quiet = setup.noise.is_off();
+    // The stall rule (noise off): the best distance to the target must improve by a
+    // hundredth of the tolerance within `STALL_STEPS` control steps.
+    let (mut best, mut since_best) = (f64::INFINITY, 0usize);
     let ending = loop {
         if max_error(&x, to_um) <= setup.tolerance_um {
             break Ending::Reached;
         }
-        if steps >= max_steps {
+        if t >= setup.timeout_s || steps >= MAX_CONTROL_STEPS {
             break Ending::Timeout;
         }
         for i in 0..p {
@@ -188,13 +207,32 @@ pub fn run(
         let decision = controller.decide(&seen, to_um, None);
         min_margin = min_margin.min(decision.margin);
         controllable += decision.controllable as usize;
+        outside += !decision.within_rule as usize;
         steps += 1;
+        let step = decision.step_s;
+        (shortest, longest) = (shortest.min(step), longest.max(step));
+        let substeps = ((step / decision.substep_s).round() as usize).max(1);
+        let sub = step / substeps as f64;
         let before = x.clone();
         let mut played: Vec<(u32, f64)> = Vec::new();
         // Each sub-step as played, unjoined: replayed in this order with the same flows, they
         // give the same state bit for bit.
         let mut add = |u: u32, dt: f64| played.push((u, dt));
         match setup.mixing {
+            Mixing::Multiplex if setup.timing.substep_s.is_none() => {
+                for (j, dt) in pieces(&controller.model, &decision.weights, step) {
+                    let start = x.clone();
+                    match j {
+                        Some(j) => {
+                            plant.flow(j, &mut x, dt);
+                            add(plant.modes()[j], dt);
+                        }
+                        None => add(0, dt),
+                    }
+                    brownian(&mut x, &setup.noise, dt, h, rng);
+                    length += distance(&start, &x);
+                }
+            }
             Mixing::Multiplex => {
                 for _ in 0..substeps {
                     let start = x.clone();
@@ -210,17 +248,23 @@ pub fn run(
                 }
             }
             Mixing::Continuous => {
-                integrate_mix(plant, &decision.weights, &mut x, setup.step_s);
+                integrate_mix(plant, &decision.weights, &mut x, step);
                 for (j, &w) in decision.weights.iter().enumerate() {
                     if w > 0.0 {
-                        add(plant.modes()[j], w * setup.step_s);
+                        add(plant.modes()[j], w * step);
                     }
                 }
-                brownian(&mut x, &setup.noise, setup.step_s, h, rng);
+                brownian(&mut x, &setup.noise, step, h, rng);
                 length += distance(&before, &x);
             }
         }
-        let stuck = quiet && (decision.rule == Rule::Stuck || x == before);
+        let now = distance(&x, to_um);
+        if now < best - 0.01 * setup.tolerance_um {
+            (best, since_best) = (now, 0);
+        } else {
+            since_best += 1;
+        }
+        let stuck = quiet && (decision.rule == Rule::Stuck || x == before || since_best >= STALL_STEPS);
         if record {
             records.push(StepRecord {
                 t_s: t,
@@ -230,7 +274,11 @@ pub fn run(
                 played,
             });
         }
-        t = steps as f64 * setup.step_s;
+        // A given step keeps time as a multiple of it (no drift of the sum).
+        t = match setup.timing.step_s {
+            Some(given) => steps as f64 * given,
+            None => t + step,
+        };
         if stuck {
             break Ending::Stuck;
         }
@@ -247,6 +295,8 @@ pub fn run(
         end_um: x,
         min_margin,
         controllable_share: controllable as f64 / steps.max(1) as f64,
+        steps_outside_rule: outside,
+        step_range_s: if steps == 0 { (0.0, 0.0) } else { (shortest, longest) },
         steps: records,
     }
 }

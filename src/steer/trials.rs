@@ -11,7 +11,7 @@
 //! within the timeout. Parts of a study (`shard_range`) merge by adding counts.
 
 use super::Model;
-use super::policy::{Controller, Policy};
+use super::policy::{Controller, Objective, Policy};
 use super::simulate::{Ending, Setup, run};
 use crate::analysis::statistics::{Z_95, wilson_interval};
 use crate::kernels::class::Class;
@@ -114,6 +114,8 @@ pub struct Study {
     pub targets: Targets,
     /// The seed of the trials' streams: the same seed gives the same trials.
     pub seed: u64,
+    /// What the `lp` policy's mix optimises.
+    pub objective: Objective,
     /// Trials per (p, N, policy) cell.
     pub trials: u64,
 }
@@ -137,8 +139,16 @@ pub struct Cell {
     pub stuck: u64,
     /// Control steps of the successes, summed (an integer, so that parts merge exactly).
     pub success_steps: u64,
-    /// The control step, s.
-    pub step_s: f64,
+    /// Simulated time of the successes, summed in whole microseconds (an integer, so that
+    /// parts merge exactly; automatic steps differ in length).
+    #[serde(default)]
+    pub success_time_us: u64,
+    /// Control steps, over every trial, whose given step or sub-step broke the physics rule
+    /// (`steer::timing`; 0 with automatic timing).
+    #[serde(default)]
+    pub steps_outside_rule: u64,
+    /// The given control step, s; `None` for automatic steps.
+    pub step_s: Option<f64>,
 }
 
 impl Cell {
@@ -149,6 +159,8 @@ impl Cell {
         self.controllable_starts += other.controllable_starts;
         self.stuck += other.stuck;
         self.success_steps += other.success_steps;
+        self.success_time_us += other.success_time_us;
+        self.steps_outside_rule += other.steps_outside_rule;
     }
 }
 
@@ -165,12 +177,13 @@ pub fn run_cell(
 ) -> Cell {
     let p = plant.particles();
     let n = controller_model.modes().len();
-    let results: Vec<(bool, bool, Ending, u64)> = (range.0..range.1)
+    let results: Vec<(bool, bool, Ending, u64, u64, u64)> = (range.0..range.1)
         .into_par_iter()
         .map_init(
             || {
                 (
-                    Controller::new(controller_model.clone(), policy, study.setup.step_s),
+                    Controller::new(controller_model.clone(), policy, study.setup.timing)
+                        .with_objective(study.objective),
                     NdWorkspace::new(),
                     vec![0.0; n * p],
                 )
@@ -182,7 +195,15 @@ pub fn run_cell(
                 let mut rng = stream(study.seed, stream_tag::NOISE, p as u64, k);
                 let r = run(controller, plant, &study.setup, &from, &to, &mut rng, false);
                 tick(1);
-                (r.reached, start_ok, r.ending, r.control_steps as u64)
+                let time_us = (r.time_s * 1e6).round() as u64;
+                (
+                    r.reached,
+                    start_ok,
+                    r.ending,
+                    r.control_steps as u64,
+                    time_us,
+                    r.steps_outside_rule as u64,
+                )
             },
         )
         .collect();
@@ -195,14 +216,18 @@ pub fn run_cell(
         controllable_starts: 0,
         stuck: 0,
         success_steps: 0,
-        step_s: study.setup.step_s,
+        success_time_us: 0,
+        steps_outside_rule: 0,
+        step_s: study.setup.timing.step_s,
     };
-    for (reached, start_ok, ending, t) in results {
+    for (reached, start_ok, ending, steps, time_us, outside) in results {
         cell.successes += reached as u64;
         cell.controllable_starts += start_ok as u64;
         cell.stuck += (ending == Ending::Stuck) as u64;
+        cell.steps_outside_rule += outside;
         if reached {
-            cell.success_steps += t;
+            cell.success_steps += steps;
+            cell.success_time_us += time_us;
         }
     }
     cell
@@ -224,8 +249,10 @@ pub struct CellReport {
     pub controllable_ci95: (f64, f64),
     /// 1 - p/N, the follow-up's noise-free estimate of S.
     pub one_minus_p_over_n: f64,
-    /// Mean time of the successes, s.
+    /// Mean time of the successes, s (simulated).
     pub mean_success_time_s: Option<f64>,
+    /// Mean number of control steps of the successes.
+    pub mean_success_steps: Option<f64>,
 }
 
 impl CellReport {
@@ -239,7 +266,8 @@ impl CellReport {
             controllable_ci95: wilson_interval(cell.controllable_starts, cell.trials, Z_95),
             one_minus_p_over_n: 1.0 - cell.particles as f64 / cell.modes as f64,
             mean_success_time_s: (cell.successes > 0)
-                .then(|| cell.success_steps as f64 * cell.step_s / cell.successes as f64),
+                .then(|| cell.success_time_us as f64 * 1e-6 / cell.successes as f64),
+            mean_success_steps: (cell.successes > 0).then(|| cell.success_steps as f64 / cell.successes as f64),
             cell: cell.clone(),
         }
     }

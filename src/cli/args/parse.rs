@@ -92,6 +92,20 @@ pub(crate) fn duration_arg(s: &str) -> Result<f64, String> {
     Ok(v)
 }
 
+/// A duration or `auto` (`None`: from the physics, `steer::timing`).
+pub(crate) fn auto_duration_arg(s: &str) -> Result<AutoDuration, String> {
+    if s.trim().eq_ignore_ascii_case("auto") {
+        return Ok(AutoDuration(None));
+    }
+    duration_arg(s)
+        .map(|v| AutoDuration(Some(v)))
+        .map_err(|e| format!("{e} (or auto)"))
+}
+
+/// A duration, or `None` for `auto`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AutoDuration(pub Option<f64>);
+
 /// A temperature: `298K`, `25C` (a bare number is kelvin), above 0 K.
 pub(crate) fn temperature_arg(s: &str) -> Result<f64, String> {
     let t = s.trim();

@@ -9,8 +9,9 @@ use super::*;
 pub(super) fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
     use gridmap::physics::sampling::Positions;
     use gridmap::steer::Model;
-    use gridmap::steer::policy::Policy;
+    use gridmap::steer::policy::{Objective, Policy};
     use gridmap::steer::simulate::{Mixing, Noise, Setup};
+    use gridmap::steer::timing::Timing;
     use gridmap::steer::trials::{Study, Targets, run_cell};
     let failed = |e: &dyn std::fmt::Display| AppError::Failed(format!("steering benchmark failed: {e}"));
     let mut entries = Vec::new();
@@ -21,8 +22,7 @@ pub(super) fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
     let model = Model::ideal(&physics, &ModeSet::first(5).map_err(|e| failed(&e))?);
     let study = Study {
         setup: Setup {
-            step_s: 0.2,
-            substep_s: 0.02,
+            timing: Timing::fixed(0.2, 0.02),
             mixing: Mixing::Multiplex,
             tolerance_um: 5.0,
             timeout_s: 600.0,
@@ -32,6 +32,7 @@ pub(super) fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
         grid: Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(crate::cli::error::failed)?,
         targets: Targets::SameSide,
         seed: 1,
+        objective: Objective::Fastest,
         trials: 1000,
     };
     let (t, cell) = time(args.repeat, || {
@@ -63,11 +64,12 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
     use gridmap::physics::sampling::continuous_point;
     use gridmap::steer::Model;
     use gridmap::steer::policy::{Controller, Policy};
+    use gridmap::steer::timing::Timing;
     let failed = |e: &dyn std::fmt::Display| AppError::Failed(format!("steering benchmark failed: {e}"));
     let mut entries = Vec::new();
     let physics = gridmap::physics::model::Physics::with_defaults(p, n as usize).map_err(|e| failed(&e))?;
     let modes = ModeSet::first(n).map_err(|e| failed(&e))?;
-    let mut c = Controller::new(Model::ideal(&physics, &modes), Policy::Lp, 0.2);
+    let mut c = Controller::new(Model::ideal(&physics, &modes), Policy::Lp, Timing::fixed(0.2, 0.02));
     // Independent random states (every LP starts cold), then a tracked path: each state
     // 0.5 um from the last along the line to the target, as a tracking loop sees them
     // (the LP starts from the last basis).

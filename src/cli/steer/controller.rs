@@ -36,13 +36,19 @@ struct Reply<'a> {
     /// physical number to threshold on, where `margin` is on unit vectors.
     authority_um_s: Option<f64>,
     rule: gridmap::steer::policy::Rule,
+    /// How long to play the weights before asking again, s: --step, or from the physics of
+    /// the modes played (--step auto).
+    step_s: f64,
+    /// How long each mode plays before the next (the multiplexer's sub-step), s.
+    substep_s: f64,
 }
 
 /// The controller's state: one controller (and multiplexer) per mode count asked for.
 struct Server {
     model: Model,
     policy: Policy,
-    step_s: f64,
+    objective: Objective,
+    timing: Timing,
     per_n: BTreeMap<usize, (Controller, Multiplexer)>,
 }
 
@@ -78,11 +84,13 @@ impl Server {
             Some(k) if k >= 1 && k as usize <= all => k as usize,
             Some(k) => return Err(format!("modes {k}: the controller holds modes 1..{all}")),
         };
-        let (model, policy, step) = (&self.model, self.policy, self.step_s);
-        let (controller, mux) = self
-            .per_n
-            .entry(n)
-            .or_insert_with(|| (Controller::new(model.first(n), policy, step), Multiplexer::new()));
+        let (model, policy, timing, objective) = (&self.model, self.policy, self.timing, self.objective);
+        let (controller, mux) = self.per_n.entry(n).or_insert_with(|| {
+            (
+                Controller::new(model.first(n), policy, timing).with_objective(objective),
+                Multiplexer::new(),
+            )
+        });
         let d = controller.decide(&req.positions_um, &req.targets_um, req.policy);
         let mode = mux.next(&d.weights).map(|j| controller.model.modes()[j]);
         let reply = Reply {
@@ -96,6 +104,8 @@ impl Server {
             controllable: d.controllable,
             authority_um_s: d.authority_um_s,
             rule: d.rule,
+            step_s: d.step_s,
+            substep_s: d.substep_s,
         };
         serde_json::to_string(&reply).map_err(|e| e.to_string())
     }
@@ -105,7 +115,8 @@ impl Server {
         Server {
             model: self.model.clone(),
             policy: self.policy,
-            step_s: self.step_s,
+            objective: self.objective,
+            timing: self.timing,
             per_n: BTreeMap::new(),
         }
     }
@@ -239,7 +250,11 @@ pub fn controller_command(args: &ControllerArgs) -> Result<(), AppError> {
     let mut server = Server {
         model,
         policy,
-        step_s: args.control.step,
+        objective: args.control.objective,
+        timing: Timing {
+            step_s: args.control.step.0,
+            substep_s: None,
+        },
         per_n: BTreeMap::new(),
     };
     let Some(address) = &args.listen else {

@@ -1,7 +1,7 @@
 //! `gridmap steer` (one closed-loop run, or a study with --trials) and `gridmap controller`
 //! (one decision per request, for a lab's own tracking loop).
 
-use super::args::{ControlArgs, ControllerArgs, FieldArgs, MergeArgs, OnOff, SteerArgs};
+use super::args::{AutoDuration, ControlArgs, ControllerArgs, FieldArgs, MergeArgs, OnOff, SteerArgs};
 use super::error::{AppError, usage};
 use super::options::{Contrast, field_error, first_modes, grid, state};
 use super::{Progress, check_outputs, print_json, say, write_figure, write_file};
@@ -14,8 +14,10 @@ use gridmap::output::steer_png::{RunLabels, coordinates_over_time, path_over_map
 use gridmap::physics::equilibria::to_f64;
 use gridmap::physics::model::{ModeSet, Physics};
 use gridmap::physics::sampling::stream;
-use gridmap::steer::policy::{Controller, Multiplexer, Policy};
+use gridmap::steer::policy::{Controller, Multiplexer, Objective, Policy};
+use gridmap::steer::simulate::MAX_CONTROL_STEPS;
 use gridmap::steer::simulate::{Mixing, Noise, Run, Setup, run};
+use gridmap::steer::timing::{LONGEST_STEP_S, Timing};
 use gridmap::steer::trials::{Cell, CellReport, Study, correlation, run_cell, stream_tag};
 use gridmap::steer::{Model, diffusion_um2_s};
 use serde::{Deserialize, Serialize};
@@ -74,36 +76,23 @@ fn model_of(field_args: &FieldArgs, physics: &Physics, modes: &ModeSet) -> Resul
     Model::new(&field, physics, modes).map_err(|e| field_error(field_args, e))
 }
 
-/// The multiplexing sub-step where --substep is not given, s.
-const DEFAULT_SUBSTEP_S: f64 = 0.02;
-
-/// --substep as given, or its default.
-fn substep_s(args: &SteerArgs) -> f64 {
-    args.substep.unwrap_or(DEFAULT_SUBSTEP_S)
+/// The timing as given: each of --step and --substep a duration or auto.
+fn timing(args: &SteerArgs) -> Timing {
+    Timing {
+        step_s: args.control.step.0,
+        substep_s: args.substep.0,
+    }
 }
 
 fn setup(args: &SteerArgs, physics: &Physics) -> Result<Setup, AppError> {
-    let step = args.control.step;
-    let substep = substep_s(args);
-    match args.substep {
-        Some(typed) if typed > step => {
-            return Err(usage(
-                "--substep",
-                format!("{typed}s"),
-                format!("is longer than the control step --step ({step} s)"),
-            ));
-        }
-        // Not typed: the default is what does not fit, so the flag typed is named.
-        None if args.mixing == Mixing::Multiplex && substep > step => {
-            return Err(usage(
-                "--step",
-                format!("{step}s"),
-                format!(
-                    "is shorter than the default multiplexing sub-step ({substep} s): give --substep no longer than the step, or --mixing continuous"
-                ),
-            ));
-        }
-        _ => {}
+    if let (Some(step), Some(sub)) = (args.control.step.0, args.substep.0)
+        && sub > step
+    {
+        return Err(usage(
+            "--substep",
+            format!("{sub}s"),
+            format!("is longer than the control step --step ({step} s)"),
+        ));
     }
     let tolerance = &args.tolerance;
     if !(tolerance.value.micrometers() > 0.0) {
@@ -117,20 +106,22 @@ fn setup(args: &SteerArgs, physics: &Physics) -> Result<Setup, AppError> {
             "is a standard deviation: it cannot be negative",
         ));
     }
-    if step > args.timeout {
-        return Err(usage(
-            "--timeout",
-            format!("{}s", args.timeout),
-            format!("is shorter than one control step ({step} s)"),
-        ));
-    }
-    let steps = args.timeout / step;
-    if steps > 1e7 {
-        return Err(usage(
-            "--timeout",
-            format!("{}s", args.timeout),
-            format!("is {steps:.0} control steps of {step} s; at most 10^7"),
-        ));
+    if let Some(step) = args.control.step.0 {
+        if step > args.timeout {
+            return Err(usage(
+                "--timeout",
+                format!("{}s", args.timeout),
+                format!("is shorter than one control step ({step} s)"),
+            ));
+        }
+        let steps = args.timeout / step;
+        if steps > MAX_CONTROL_STEPS as f64 {
+            return Err(usage(
+                "--timeout",
+                format!("{}s", args.timeout),
+                format!("is {steps:.0} control steps of {step} s; at most 10^7"),
+            ));
+        }
     }
     let diffusion = match args.brownian {
         OnOff::Off => Vec::new(),
@@ -141,8 +132,7 @@ fn setup(args: &SteerArgs, physics: &Physics) -> Result<Setup, AppError> {
             .collect(),
     };
     Ok(Setup {
-        step_s: step,
-        substep_s: substep.min(step),
+        timing: timing(args),
         mixing: args.mixing,
         tolerance_um: args.tolerance.value.micrometers(),
         timeout_s: args.timeout,
@@ -178,10 +168,10 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     check_outputs(&plan)?;
     let (physics, model, plant) = models(args, p, n0)?;
     let setup = setup(args, &physics)?;
-    warn_time_scales(&setup, &model);
-    let mut controller = Controller::new(model.clone(), policy, setup.step_s);
+    let mut controller = Controller::new(model.clone(), policy, setup.timing).with_objective(args.control.objective);
     let mut rng = stream(args.seed, stream_tag::NOISE, p as u64, 0);
     let r = run(&mut controller, &plant, &setup, &from_um, &to_um, &mut rng, true);
+    warn_outside_rule(r.steps_outside_rule as u64, "this run");
     let barriers = plant.obstacles(&from_um, &to_um);
     if let Some(path) = &args.csv {
         write_file(path, |w| write_steps_csv(&r, &model, w))?;
@@ -193,8 +183,9 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
         policy,
         modes: n0,
         mixing: setup.mixing,
-        step_s: setup.step_s,
-        substep_s: setup.substep_s,
+        step: auto_text(args.control.step),
+        substep: auto_text(args.substep),
+        objective: args.control.objective,
         tolerance_um: setup.tolerance_um,
         brownian: args.brownian == OnOff::On,
         tracking_noise_um: setup.noise.tracking_um,
@@ -216,35 +207,21 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     not_reached(&r)
 }
 
-/// A note on stderr where the multiplexed sub-step is longer than a tenth of the relaxation
-/// time `1 / (2 pi max_i |A_i,u| u^2)` of the fastest mode the controller may play (issue 27,
-/// item 1): a sub-step of that mode then snaps the particles onto its nodes instead of
-/// moving them a little, and the duty-cycle mix is no longer the motion the LP asked for.
-/// Only a note: the LP may never play that mode. (Time steps derived from the modes each
-/// decision plays are not built yet.)
-fn warn_time_scales(setup: &Setup, model: &Model) {
-    if setup.mixing != Mixing::Multiplex {
-        return;
-    }
-    let n = model.modes().len();
-    let mut fastest = (0.0f64, 0u32);
-    for j in 0..n {
-        let mut one = vec![0.0; n];
-        one[j] = 1.0;
-        let rate = model.stiffness(&one);
-        if rate > fastest.0 {
-            fastest = (rate, model.modes()[j]);
-        }
-    }
-    let (rate, mode) = fastest;
-    if rate > 0.0 && setup.substep_s > 0.1 / rate {
+/// A note on stderr where given steps or sub-steps broke the physics rule
+/// (`steer::timing`): a sub-step longer than a tenth of the played mode's relaxation time
+/// snaps the particles onto its nodes instead of moving them a little, and a step that moves
+/// a particle across much of a node spacing plays a mix the LP did not ask for.
+fn warn_outside_rule(steps: u64, what: &str) {
+    if steps > 0 {
         eprintln!(
-            "note: mode {mode} relaxes in {:.3e} s, and the sub-step is {} s: where the controller plays it, a sub-step snaps the particles onto its nodes (a sub-step below {:.1e} s follows it)",
-            1.0 / rate,
-            setup.substep_s,
-            0.1 / rate
+            "warning: {what}: {steps} control steps had a --step or --substep longer than the physics rule allows for the modes played (--step auto and --substep auto follow it; see --help)"
         );
     }
+}
+
+/// `auto` or the duration in seconds.
+fn auto_text(d: AutoDuration) -> String {
+    d.0.map_or("auto".to_string(), |v| v.to_string())
 }
 
 /// Exit 1 where the target was not reached (as `plan` refuses an unreachable target), after
@@ -279,10 +256,19 @@ fn ending_name(r: &Run) -> &'static str {
     }
 }
 
-fn mixing_name(m: Mixing, substep: f64) -> String {
-    match m {
-        Mixing::Multiplex => format!("multiplexed every {substep} s"),
-        Mixing::Continuous => "continuous mix".to_string(),
+/// A given step, or the range the automatic steps took.
+fn step_text(given: Option<f64>, range: (f64, f64)) -> String {
+    match given {
+        Some(s) => format!("{s} s"),
+        None => format!("auto ({:.2e}-{:.2e} s)", range.0, range.1),
+    }
+}
+
+fn mixing_name(m: Mixing, substep: Option<f64>) -> String {
+    match (m, substep) {
+        (Mixing::Multiplex, Some(substep)) => format!("multiplexed every {substep} s"),
+        (Mixing::Multiplex, None) => "multiplexed, sub-steps auto".to_string(),
+        (Mixing::Continuous, _) => "continuous mix".to_string(),
     }
 }
 
@@ -304,8 +290,12 @@ struct SteerReport<'a> {
     policy: Policy,
     modes: u32,
     mixing: Mixing,
-    step_s: f64,
-    substep_s: f64,
+    /// The given control step in seconds, or "auto" (each step's length is in the CSV and
+    /// `step_range_s`).
+    step: String,
+    /// The given sub-step in seconds, or "auto".
+    substep: String,
+    objective: Objective,
     tolerance_um: f64,
     brownian: bool,
     tracking_noise_um: f64,
@@ -406,9 +396,9 @@ fn write_run_figure(
     );
     let mut notes = vec![
         format!(
-            "step {} s, {}",
-            setup.step_s,
-            mixing_name(setup.mixing, setup.substep_s)
+            "step {}, {}",
+            step_text(setup.timing.step_s, r.step_range_s),
+            mixing_name(setup.mixing, setup.timing.substep_s)
         ),
         format!("tolerance {} \u{b5}m", setup.tolerance_um),
         format!("path {:.1} \u{b5}m", r.path_length_um),

@@ -12,8 +12,9 @@ fn study_key(args: &SteerArgs, physics_text: String, fields: String) -> BTreeMap
     put("particles", format!("{:?}", args.particles));
     put("modes", format!("{:?}", args.modes));
     put("policy", format!("{:?}", args.control.policy));
-    put("step_s", args.control.step.to_string());
-    put("substep_s", substep_s(args).to_string());
+    put("step_s", auto_text(args.control.step));
+    put("substep_s", auto_text(args.substep));
+    put("objective", args.control.objective.name().to_string());
     put("mixing", format!("{:?}", args.mixing));
     put("tolerance_um", args.tolerance.value.micrometers().to_string());
     put("timeout_s", args.timeout.to_string());
@@ -57,7 +58,9 @@ pub(super) fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
     let cells_total = (p1 - p0 + 1) as u64 * (n1 - n0 + 1) as u64 * policies.len() as u64;
     let bar = Progress::new(
         cells_total * (range.1 - range.0),
-        (cells_total * (range.1 - range.0)) as f64 * (args.timeout / args.control.step) * 1e3,
+        (cells_total * (range.1 - range.0)) as f64
+            * (args.timeout / args.control.step.0.unwrap_or(LONGEST_STEP_S))
+            * 1e3,
         "steering",
     );
     let mut cells = Vec::new();
@@ -77,19 +80,19 @@ pub(super) fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
                 );
             }
             let cell_setup = setup(args, &physics)?;
-            if p == p0 && n == n1 {
-                warn_time_scales(&cell_setup, &model);
-            }
             let study = Study {
                 setup: cell_setup,
                 positions: args.positions,
                 grid: grid(&args.spacing, &args.control.physics.channel, p as usize)?,
                 targets: args.targets,
                 seed: args.seed,
+                objective: args.control.objective,
                 trials,
             };
             for &policy in &policies {
-                cells.push(run_cell(&study, &model, &plant, policy, range, &|k| bar.tick(k)));
+                let cell = run_cell(&study, &model, &plant, policy, range, &|k| bar.tick(k));
+                warn_outside_rule(cell.steps_outside_rule, &format!("p = {p}, N = {n}, {}", policy.name()));
+                cells.push(cell);
             }
         }
     }
@@ -371,17 +374,20 @@ fn check_part(part: &TrialPart) -> Result<(), String> {
         return Err(format!("its key's trial count {trials} is not a positive integer"));
     }
     let trials = trials as u64;
-    let step = number("step_s")?;
-    let timeout = number("timeout_s")?;
-    for (name, v) in [
-        ("step_s", step),
-        ("timeout_s", timeout),
-        ("substep_s", number("substep_s")?),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(format!("its key's {name} is {v}, not a positive duration"));
+    // "auto", or a positive duration in seconds.
+    let duration = |name: &str| -> Result<Option<f64>, String> {
+        if key.get(name).map(String::as_str) == Some("auto") {
+            return Ok(None);
         }
-    }
+        let v = number(name)?;
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!("its key's {name} is {v}, not a positive duration or auto"));
+        }
+        Ok(Some(v))
+    };
+    let step = duration("step_s")?;
+    duration("substep_s")?;
+    let timeout = duration("timeout_s")?.ok_or("its key's timeout_s is auto, not a duration")?;
     let (p0, p1) = key_range(key, "particles")?;
     let (n0, n1) = key_range(key, "modes")?;
     let policies_text = key.get("policy").ok_or("its key has no policy")?;
@@ -410,7 +416,7 @@ fn check_part(part: &TrialPart) -> Result<(), String> {
     }
     let (start, end) = shard_range(trials, k, m);
     let share = end - start;
-    let max_steps = (timeout / step).ceil() + 1.0;
+    let max_steps = step.map_or(MAX_CONTROL_STEPS as f64, |step| (timeout / step).ceil() + 1.0);
     for (c, (p, n, policy)) in part.cells.iter().zip(expected) {
         let row = format!("row p {} N {} {}", c.particles, c.modes, c.policy.name());
         if (c.particles, c.modes, c.policy) != (p, n, policy) {
@@ -437,8 +443,13 @@ fn check_part(part: &TrialPart) -> Result<(), String> {
                 c.successes, c.stuck, c.trials
             ));
         }
-        if c.step_s.to_bits() != step.to_bits() {
-            return Err(format!("{row}: control step {} s, its study's is {step} s", c.step_s));
+        if c.step_s.map(f64::to_bits) != step.map(f64::to_bits) {
+            let text = |v: Option<f64>| v.map_or("auto".to_string(), |v| format!("{v} s"));
+            return Err(format!(
+                "{row}: control step {}, its study's is {}",
+                text(c.step_s),
+                text(step)
+            ));
         }
         if c.success_steps as f64 > c.successes as f64 * max_steps {
             return Err(format!(
