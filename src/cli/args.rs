@@ -117,6 +117,31 @@ pub enum Command {
     /// input format (`field export`), or plot a file's profiles and equilibria (`field show`).
     #[command(subcommand)]
     Field(FieldCommand),
+    /// The explorer in the browser: a local HTTP server with a page (embedded in the binary,
+    /// no network) that draws the map as the modes change, the hull of any cell, the
+    /// percentage against N, steered paths, uploaded fields and sweeps. Its JSON endpoints
+    /// are the reports of the commands' --json (docs/serve.md). Prints one line with the
+    /// address, then serves until interrupted.
+    Serve(ServeArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    /// TCP port to listen on; 0 picks a free one (the line printed names it).
+    #[arg(long, value_name = "PORT", default_value_t = 8000)]
+    pub port: u16,
+    /// Address to listen on. The default is the loopback interface only: another address
+    /// (0.0.0.0, a LAN address) lets other machines use the server and its CPU, and the
+    /// server has no authentication.
+    #[arg(long, value_name = "IP", default_value = "127.0.0.1")]
+    pub bind: std::net::IpAddr,
+    /// Open the page in the default browser (xdg-open, or open on macOS) once listening.
+    #[arg(long)]
+    pub open: bool,
+    /// The largest field file the page may upload, in MB (1 to 512); each upload is kept in
+    /// a temporary folder removed when the server stops.
+    #[arg(long, value_name = "MB", default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=512))]
+    pub max_upload: u64,
 }
 
 #[derive(Subcommand, Debug)]

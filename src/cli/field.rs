@@ -13,6 +13,7 @@ use gridmap::physics::model::defaults;
 use gridmap::physics::units::Length;
 use serde::Serialize;
 use std::io::Write;
+use std::sync::Arc;
 
 pub fn field_command(command: &FieldCommand) -> Result<(), AppError> {
     match command {
@@ -119,9 +120,10 @@ fn report(t: &Tabulated, viscosity_pa_s: f64) -> ShowReport<'_> {
     }
 }
 
-fn show_command(args: &FieldShowArgs) -> Result<(), AppError> {
+/// The file of `gridmap field show`, read as `--field` reads it, and the viscosity of its
+/// potentials.
+fn show_table(args: &FieldShowArgs) -> Result<(Arc<Tabulated>, f64), AppError> {
     let physics = args.physics.physics(1, 1, Contrast::AnySign)?;
-    check_files(&[("--output", args.output.as_deref())])?;
     let field_args = FieldArgs {
         field: Some(args.file.clone()),
         field_units: args.field_units.clone(),
@@ -131,6 +133,19 @@ fn show_command(args: &FieldShowArgs) -> Result<(), AppError> {
     let Field::Tabulated(t) = field_args.field(Some(&physics))? else {
         unreachable!("a file was given")
     };
+    Ok((t, physics.viscosity))
+}
+
+/// What `gridmap field show --json` prints; `gridmap serve` shows uploaded fields here.
+pub(crate) fn show_json(args: &FieldShowArgs) -> Result<serde_json::Value, AppError> {
+    let (t, viscosity) = show_table(args)?;
+    serde_json::to_value(report(&t, viscosity)).map_err(|e| AppError::Failed(format!("JSON output: {e}")))
+}
+
+fn show_command(args: &FieldShowArgs) -> Result<(), AppError> {
+    args.physics.physics(1, 1, Contrast::AnySign)?;
+    check_files(&[("--output", args.output.as_deref())])?;
+    let (t, viscosity) = show_table(args)?;
     if let Some(path) = &args.output {
         let title = format!(
             "Mode profiles of {} ({} modes, {})",
@@ -140,7 +155,7 @@ fn show_command(args: &FieldShowArgs) -> Result<(), AppError> {
         );
         write_figure(path, field_png::field_figure(&t, &title))?;
     }
-    let r = report(&t, physics.viscosity);
+    let r = report(&t, viscosity);
     if args.json {
         return print_json(&r);
     }

@@ -7,7 +7,9 @@ use super::error::{AppError, failed, usage};
 use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state, two_particle_picture};
 use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
 use crate::cli::preflight::OutputPlan;
-use gridmap::analysis::authority::{HullReport, authority_report_on, hull_panels_on, robust_count, uncertainty_map};
+use gridmap::analysis::authority::{
+    HullPanel, HullReport, authority_report_on, hull_panels_on, robust_count, uncertainty_map,
+};
 use gridmap::analysis::graph_report::GraphAnalysis;
 use gridmap::analysis::region::Region;
 use gridmap::analysis::trajectory::{Run, Trajectories};
@@ -228,23 +230,8 @@ pub fn potential_command(args: &PotentialArgs) -> Result<(), AppError> {
 }
 
 pub fn hull_command(args: &HullArgs) -> Result<(), AppError> {
-    let x = state("--at", &args.at, args.physics.channel.height.value)?;
-    if x.len() != 2 {
-        return Err(usage(
-            "--at",
-            &args.at.text,
-            format!(
-                "the hull is drawn for two particles: give X1,X2 (got {} coordinates)",
-                x.len()
-            ),
-        ));
-    }
-    let max = args.modes.iter().copied().max().unwrap_or(1);
-    let physics = args.physics.physics(2, max as usize, Contrast::AnySign)?;
     check_files(&[("--output", args.output.as_deref())])?;
-    let field = args.field.field(Some(&physics))?;
-    let panels = hull_panels_on(&x, &args.modes, &physics, &field).map_err(|e| field_error(&args.field, e))?;
-    let report = HullReport::new(&x, physics.height.micrometers(), &panels);
+    let (report, panels, physics) = hull_report(args)?;
     if let Some(path) = &args.output {
         write_figure(
             path,
@@ -272,6 +259,28 @@ pub fn hull_command(args: &HullArgs) -> Result<(), AppError> {
         say!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// The panels of `gridmap hull` and their report (what `--json` prints), with the device;
+/// `gridmap serve` computes its hulls here too.
+pub(crate) fn hull_report(args: &HullArgs) -> Result<(HullReport, Vec<HullPanel>, Physics), AppError> {
+    let x = state("--at", &args.at, args.physics.channel.height.value)?;
+    if x.len() != 2 {
+        return Err(usage(
+            "--at",
+            &args.at.text,
+            format!(
+                "the hull is drawn for two particles: give X1,X2 (got {} coordinates)",
+                x.len()
+            ),
+        ));
+    }
+    let max = args.modes.iter().copied().max().unwrap_or(1);
+    let physics = args.physics.physics(2, max as usize, Contrast::AnySign)?;
+    let field = args.field.field(Some(&physics))?;
+    let panels = hull_panels_on(&x, &args.modes, &physics, &field).map_err(|e| field_error(&args.field, e))?;
+    let report = HullReport::new(&x, physics.height.micrometers(), &panels);
+    Ok((report, panels, physics))
 }
 
 /// The largest authority grid: a 2000 x 2000 grid takes a few seconds per mode.

@@ -37,6 +37,7 @@ pub fn install() {
                 loop {
                     if let Ok(signal) = set.wait() {
                         gridmap::output::atomic::remove_live_temps();
+                        remove_folders();
                         std::process::exit(interrupt_exit_code(signal));
                     }
                 }
@@ -46,6 +47,25 @@ pub fn install() {
             let _ = set.thread_unblock();
         }
     });
+}
+
+/// Folders an interrupt removes with everything in them (`gridmap serve`'s uploads).
+static FOLDERS: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Registers a temporary folder of this process: an interrupt removes it before exiting.
+pub(crate) fn remove_on_interrupt(folder: &std::path::Path) {
+    FOLDERS
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+        .push(folder.to_path_buf());
+}
+
+/// Removes the registered folders (and forgets them).
+pub(crate) fn remove_folders() {
+    let mut folders = FOLDERS.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    for f in folders.drain(..) {
+        let _ = std::fs::remove_dir_all(f);
+    }
 }
 
 /// Elsewhere the default handling stays: an interrupt ends the run, and a temporary file may

@@ -7,7 +7,9 @@ use super::options::{Contrast, first_modes, grid};
 use super::{Progress, check_outputs, human_bytes, memory_budget, ndmap, open_backend, print_json, run_job, say};
 use super::{write_figure, write_file};
 use crate::cli::preflight::OutputPlan;
-use gridmap::analysis::map::{MapSummary, ModesSummary, Visit, memory_needed, run_map_on, run_mode_counts_on};
+use gridmap::analysis::map::{
+    MapOutcome, MapSummary, ModesSummary, Visit, memory_needed, run_map_on, run_mode_counts_on,
+};
 use gridmap::field::Field;
 use gridmap::kernels::backend::{Backend, BackendChoice, BackendPolicy};
 use gridmap::kernels::class::{Class, Hull};
@@ -120,30 +122,7 @@ pub(crate) fn map_command(args: &MapArgs, policy: &BackendPolicy) -> Result<(), 
         return ndmap::nd_map_command(args, &opts, policy);
     }
     let keep = args.output.is_some() || args.csv.is_some();
-    let visit = if keep {
-        Visit::Classes
-    } else {
-        Visit::Counts {
-            fold: !args.no_fold && opts.field.is_ideal(),
-        }
-    };
-    let p = opts.grid.points;
-    let work = (p * p) as f64 * opts.modes.len() as f64 / if visit.folds(&opts.grid) { 8.0 } else { 1.0 };
-    let backend = open_backend(policy, work)?;
-    let (outcome, backend) = run_job(policy, backend, |b| {
-        let bar = Progress::new(visit.progress_rows(&opts.grid), work, "classifying");
-        run_map_on(b, &opts.grid, &opts.modes, &opts.field, visit, &|rows| bar.tick(rows))
-    })?;
-    let mut summary = MapSummary::new(
-        &opts.grid,
-        &opts.modes,
-        &opts.physics,
-        opts.hull,
-        backend.info(),
-        visit.folds(&opts.grid),
-        &outcome,
-    );
-    summary.field = opts.field.tabulated().map(|t| t.report(&opts.modes));
+    let (summary, outcome) = two_particle_map(&opts, args.no_fold, keep, policy)?;
     let classes = outcome.classes.as_deref().unwrap_or(&[]);
     if let Some(path) = &args.output {
         if args.raw {
@@ -165,6 +144,42 @@ pub(crate) fn map_command(args: &MapArgs, policy: &BackendPolicy) -> Result<(), 
         return print_json(&summary);
     }
     print_map_summary(&summary, &opts, args)
+}
+
+/// The two-particle map of `opts` and its summary (what `--json` prints): every class kept
+/// when `keep` (a picture or a table), else counts only, folded unless `no_fold` or the field
+/// is tabulated. `gridmap serve` computes its maps here too.
+pub(crate) fn two_particle_map(
+    opts: &MapOptions,
+    no_fold: bool,
+    keep: bool,
+    policy: &BackendPolicy,
+) -> Result<(MapSummary, MapOutcome), AppError> {
+    let visit = if keep {
+        Visit::Classes
+    } else {
+        Visit::Counts {
+            fold: !no_fold && opts.field.is_ideal(),
+        }
+    };
+    let p = opts.grid.points;
+    let work = (p * p) as f64 * opts.modes.len() as f64 / if visit.folds(&opts.grid) { 8.0 } else { 1.0 };
+    let backend = open_backend(policy, work)?;
+    let (outcome, backend) = run_job(policy, backend, |b| {
+        let bar = Progress::new(visit.progress_rows(&opts.grid), work, "classifying");
+        run_map_on(b, &opts.grid, &opts.modes, &opts.field, visit, &|rows| bar.tick(rows))
+    })?;
+    let mut summary = MapSummary::new(
+        &opts.grid,
+        &opts.modes,
+        &opts.physics,
+        opts.hull,
+        backend.info(),
+        visit.folds(&opts.grid),
+        &outcome,
+    );
+    summary.field = opts.field.tabulated().map(|t| t.report(&opts.modes));
+    Ok((summary, outcome))
 }
 
 /// The modes as a figure names them: `1-5`, or `1-5 of chip.csv` on a tabulated field.
@@ -234,6 +249,19 @@ pub(crate) fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArg
 }
 
 pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<(), AppError> {
+    let summary = modes_summary(args, policy)?;
+    if args.space.grid.json {
+        return print_json(&summary);
+    }
+    print_modes(&summary, &summary_grid(args)?, args)
+}
+
+fn summary_grid(args: &ModesArgs) -> Result<Grid, AppError> {
+    grid(&args.space.grid.spacing, &args.space.channel, 2)
+}
+
+/// The table of `gridmap modes` (what `--json` prints); `gridmap serve` computes it here too.
+pub(crate) fn modes_summary(args: &ModesArgs, policy: &BackendPolicy) -> Result<ModesSummary, AppError> {
     if args.from > args.to {
         return Err(usage("--from", args.from, format!("is larger than --to {}", args.to)));
     }
@@ -244,10 +272,7 @@ pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<
             "gridmap modes has no GPU kernel for the per-N counts yet: it runs on the CPU (drop --backend gpu)",
         ));
     }
-    let grid = check_cells(
-        &grid(&args.space.grid.spacing, &args.space.channel, 2)?,
-        &args.space.grid.spacing.spacing,
-    )?;
+    let grid = check_cells(&summary_grid(args)?, &args.space.grid.spacing.spacing)?;
     check_memory(&grid, args.to as usize, false, false)?;
     let all = first_modes("--to", args.to)?;
     let field = args.space.field.field_for(None, &grid, &all)?;
@@ -274,10 +299,7 @@ pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<
         start.elapsed(),
     );
     summary.field = field.tabulated().map(|t| t.report(&all));
-    if args.space.grid.json {
-        return print_json(&summary);
-    }
-    print_modes(&summary, &grid, args)
+    Ok(summary)
 }
 
 fn print_modes(summary: &ModesSummary, grid: &Grid, args: &ModesArgs) -> Result<(), AppError> {

@@ -16,6 +16,7 @@ pub mod options;
 pub mod plan;
 pub mod preflight;
 pub mod reproduce;
+pub mod serve;
 pub mod steer;
 pub mod sweep;
 
@@ -52,9 +53,15 @@ pub(crate) fn print_json(value: &impl serde::Serialize) -> Result<(), AppError> 
     Ok(())
 }
 
+/// Set by `gridmap serve`: its maps run many times a second, and each report names its
+/// backend, so the per-run backend notes are not printed.
+pub(crate) static QUIET_NOTES: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// A one-line note on stderr: which backend ran and why, fallbacks.
 pub(crate) fn note(text: &str) {
-    eprintln!("note: {}", error::flagged(text));
+    if !QUIET_NOTES.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!("note: {}", error::flagged(text));
+    }
 }
 
 /// Parses the command line. The map's options belong to the map command alone: given with a
@@ -82,7 +89,7 @@ fn parse() -> Result<Cli, clap::Error> {
 
 /// clap's message for a usage error: one line naming the flag and value (with the possible
 /// values where it lists them), or its whole text where it names missing arguments.
-fn clap_message(e: &clap::Error) -> String {
+pub(crate) fn clap_message(e: &clap::Error) -> String {
     use clap::error::ErrorKind;
     let text = e.render().to_string();
     if e.kind() == ErrorKind::MissingRequiredArgument {
@@ -164,6 +171,7 @@ pub fn run(cli: Cli) -> Result<(), AppError> {
         Some(Command::Authority(args)) => {
             cpu_only(&policy, "authority").and_then(|()| global::authority_command(&args))
         }
+        Some(Command::Serve(args)) => serve::serve_command(&args, &policy),
     }
 }
 

@@ -19,7 +19,7 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
-fn spec_of(args: &SweepArgs) -> Result<SweepSpec, AppError> {
+pub(crate) fn spec_of(args: &SweepArgs) -> Result<SweepSpec, AppError> {
     Ok(SweepSpec {
         particles: args.particles,
         modes: args.modes,
@@ -94,9 +94,19 @@ fn write_outputs(
     Ok(())
 }
 
+/// The work of `samples` samples per p of a sweep, in LP-sized units: a search costs about
+/// log2(range) + 1 tests of p x N (every N with `direct`).
+pub(crate) fn sweep_work(spec: &SweepSpec, samples: u64, direct: bool) -> f64 {
+    let ps = (spec.particles.1 - spec.particles.0 + 1) as u64;
+    let ns = (spec.modes.1 - spec.modes.0 + 1) as f64;
+    let lps = if direct { ns } else { ns.log2().ceil() + 1.0 };
+    let mean_p = (spec.particles.0 + spec.particles.1) as f64 / 2.0;
+    (samples * ps) as f64 * lps * mean_p * spec.modes.1 as f64 * 20.0
+}
+
 /// What a sweep refuses before any work: a part with a table or JSON, unwritable or clashing
 /// outputs, more parts than samples.
-fn check_sweep_options(args: &SweepArgs, spec: &SweepSpec) -> Result<(), AppError> {
+pub(crate) fn check_sweep_options(args: &SweepArgs, spec: &SweepSpec) -> Result<(), AppError> {
     if let Some((k, m)) = args.shard {
         for (flag, given) in [("--csv", args.csv.is_some()), ("--json", args.space.grid.json)] {
             if given {
@@ -130,7 +140,7 @@ fn check_sweep_options(args: &SweepArgs, spec: &SweepSpec) -> Result<(), AppErro
 }
 
 /// The field of `--field`, checked for the sweep's modes and positions before any work.
-fn sweep_field(args: &SweepArgs, spec: &SweepSpec) -> Result<Field, AppError> {
+pub(crate) fn sweep_field(args: &SweepArgs, spec: &SweepSpec) -> Result<Field, AppError> {
     let field = args.space.field.field(None)?;
     let modes = ModeSet::first(spec.modes.1).map_err(|e| usage("--modes", spec.modes.1, e))?;
     let checked = match spec.positions {
@@ -149,10 +159,7 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
     let ps = (spec.particles.1 - spec.particles.0 + 1) as u64;
     let ns = (spec.modes.1 - spec.modes.0 + 1) as f64;
     let samples_here = range.1 - range.0;
-    // Work in LP-sized units: a search costs about log2(range) + 1 tests of p x N.
-    let lps = if args.direct { ns } else { ns.log2().ceil() + 1.0 };
-    let mean_p = (spec.particles.0 + spec.particles.1) as f64 / 2.0;
-    let work = (samples_here * ps) as f64 * lps * mean_p * spec.modes.1 as f64 * 20.0;
+    let work = sweep_work(&spec, samples_here, args.direct);
     let method = if args.direct { Method::Direct } else { Method::Threshold };
     let field = sweep_field(args, &spec)?;
     let backend = open_backend(policy, work / 20.0)?;

@@ -157,6 +157,39 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     if args.trials.is_some() {
         return trials_command(args);
     }
+    let one = steer_one(args)?;
+    let (r, setup, barriers) = (&one.run, &one.setup, &one.barriers);
+    if let Some(path) = &args.csv {
+        write_file(path, |w| write_steps_csv(r, &one.model, w))?;
+    }
+    if let Some(path) = &args.output {
+        write_run_figure(args, path, r, setup, &one.physics, barriers, one.policy)?;
+    }
+    let report = one.report(args);
+    if args.json {
+        print_json(&report)?;
+        return not_reached(r);
+    }
+    print_run(&report, r, setup, barriers)?;
+    for path in [&args.output, &args.csv].into_iter().flatten() {
+        say!("wrote {}", path.display());
+    }
+    not_reached(r)
+}
+
+/// One closed-loop run of `gridmap steer` (not --trials): the run and what its report and
+/// figures need. `gridmap serve` steers here too.
+pub(crate) struct OneRun {
+    pub(crate) run: Run,
+    setup: Setup,
+    physics: Physics,
+    model: Model,
+    barriers: Vec<String>,
+    policy: Policy,
+}
+
+/// Validates the options of one run, its outputs included, and runs it.
+pub(crate) fn steer_one(args: &SteerArgs) -> Result<OneRun, AppError> {
     // clap requires --from and --to without --trials.
     let (Some(from), Some(to)) = (&args.from, &args.to) else {
         return Err(AppError::Usage("--from and --to are needed for one run".into()));
@@ -181,39 +214,39 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     warn_time_scales(&setup, &model);
     let mut controller = Controller::new(model.clone(), policy, setup.step_s);
     let mut rng = stream(args.seed, stream_tag::NOISE, p as u64, 0);
-    let r = run(&mut controller, &plant, &setup, &from_um, &to_um, &mut rng, true);
+    let run = run(&mut controller, &plant, &setup, &from_um, &to_um, &mut rng, true);
     let barriers = plant.obstacles(&from_um, &to_um);
-    if let Some(path) = &args.csv {
-        write_file(path, |w| write_steps_csv(&r, &model, w))?;
-    }
-    if let Some(path) = &args.output {
-        write_run_figure(args, path, &r, &setup, &physics, &barriers, policy)?;
-    }
-    let report = SteerReport {
+    Ok(OneRun {
+        run,
+        setup,
+        physics,
+        model,
+        barriers,
         policy,
-        modes: n0,
-        mixing: setup.mixing,
-        step_s: setup.step_s,
-        substep_s: setup.substep_s,
-        tolerance_um: setup.tolerance_um,
-        brownian: args.brownian == OnOff::On,
-        tracking_noise_um: setup.noise.tracking_um,
-        seed: args.seed,
-        steps: r.steps.len(),
-        schedule: r.schedule(),
-        replay: replay_text(&r.schedule()),
-        unreachable: barriers.clone(),
-        run: &r,
-    };
-    if args.json {
-        print_json(&report)?;
-        return not_reached(&r);
+    })
+}
+
+impl OneRun {
+    /// What `gridmap steer --json` prints.
+    pub(crate) fn report(&self, args: &SteerArgs) -> SteerReport<'_> {
+        let (r, setup) = (&self.run, &self.setup);
+        SteerReport {
+            policy: self.policy,
+            modes: args.modes.0,
+            mixing: setup.mixing,
+            step_s: setup.step_s,
+            substep_s: setup.substep_s,
+            tolerance_um: setup.tolerance_um,
+            brownian: args.brownian == OnOff::On,
+            tracking_noise_um: setup.noise.tracking_um,
+            seed: args.seed,
+            steps: r.steps.len(),
+            schedule: r.schedule(),
+            replay: replay_text(&r.schedule()),
+            unreachable: self.barriers.clone(),
+            run: r,
+        }
     }
-    print_run(&report, &r, &setup, &barriers)?;
-    for path in [&args.output, &args.csv].into_iter().flatten() {
-        say!("wrote {}", path.display());
-    }
-    not_reached(&r)
 }
 
 /// A note on stderr where the multiplexed sub-step is longer than a tenth of the relaxation
@@ -300,7 +333,7 @@ fn replay_text(schedule: &[(u32, f64)]) -> String {
 }
 
 #[derive(Serialize)]
-struct SteerReport<'a> {
+pub(crate) struct SteerReport<'a> {
     policy: Policy,
     modes: u32,
     mixing: Mixing,
