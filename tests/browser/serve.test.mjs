@@ -20,7 +20,7 @@ const started = Date.now();
 
 /// The binary's --json report (the expected values).
 function cli(args, cwd) {
-  return JSON.parse(execFileSync(bin, args, { encoding: "utf8", cwd }));
+  return JSON.parse(execFileSync(bin, args, { encoding: "utf8", cwd, stdio: ["ignore", "pipe", "ignore"] }));
 }
 
 /// The binary's error line for `args` (it must fail), without "error: ".
@@ -137,10 +137,18 @@ try {
   assertEqual(got, want, "the field reader's error");
   console.log(`ok: malformed field file: '${got}'`);
 
+  // 5. A small sweep (p = 3..6) through the job endpoints: progress, then R against N.
+  await page.click("#sweep-run");
+  await page.waitForFunction(() => window.gridmap.view.sweep !== null, null, { timeout: 60000 });
+  const records = await page.evaluate(() => window.gridmap.view.sweep.length);
+  const sweepStatus = await page.textContent("#sweep-status");
+  if (!sweepStatus.startsWith("done") || records !== 4 * 19) {
+    throw new Error(`the sweep: '${sweepStatus}', ${records} records (expected 4 p x 19 N)`);
+  }
+  console.log(`ok: sweep job: ${sweepStatus}, ${records} records drawn`);
+
   if (errors.length) throw new Error(`the page threw: ${errors.join("; ")}`);
   if (screenshot) {
-    await page.evaluate(() => document.querySelector("#field-error").scrollIntoView());
-    await page.evaluate(() => window.scrollTo(0, 0));
     await page.waitForTimeout(1700); // the steering animation
     await page.screenshot({ path: screenshot, fullPage: true });
     console.log(`ok: screenshot ${screenshot}`);

@@ -289,7 +289,7 @@ fn map_options(
     let cells = opts.grid.cells().unwrap_or(u64::MAX);
     if cells > max_cells {
         return Err(ApiError::bad(format!(
-            "spacing={}: a {} x {} grid has {cells} cells, more than the {max_cells} this endpoint takes (the command line takes more)",
+            "spacing={}: a {} x {} grid has {cells} cells, more than the {max_cells} cells this endpoint takes (the command line takes more)",
             args.grid.spacing.spacing, opts.grid.points, opts.grid.points
         )));
     }

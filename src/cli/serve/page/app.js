@@ -468,9 +468,11 @@ function showHull(r) {
     d.dataset.authority = String(p.authority_um_per_s);
     const b = document.createElement("b");
     b.textContent = `modes 1..${p.modes}: ${p.class}`;
-    d.append(b, ` (${p.locally_controllable ? "locally controllable" : "not locally controllable"}), ` +
-      `margin: 0 lies ${p.authority_um_per_s.toFixed(4)} µm/s inside the hull's border ` +
-      `(authority ${p.authority_um_per_s.toFixed(4)} µm/s)`);
+    const margin = p.class === "interior"
+      ? `margin: 0 lies ${p.authority_um_per_s.toFixed(4)} µm/s inside the hull's border`
+      : "margin: 0 is not inside the hull";
+    d.append(b, ` (${p.locally_controllable ? "locally controllable" : "not locally controllable"}); ${margin}; ` +
+      `authority ${p.authority_um_per_s.toFixed(4)} µm/s`);
     box.append(d);
   }
   drawHull(r);
