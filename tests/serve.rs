@@ -84,10 +84,39 @@ impl Server {
     }
 }
 
-impl Drop for Server {
-    fn drop(&mut self) {
+impl Server {
+    /// The server's temporary folder for uploads (`gridmap-serve-PID-...` in the temp dir).
+    fn upload_folder(&self) -> Option<std::path::PathBuf> {
+        let prefix = format!("gridmap-serve-{}-", self.child.id());
+        std::fs::read_dir(std::env::temp_dir())
+            .unwrap()
+            .filter_map(Result::ok)
+            .find(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+            .map(|e| e.path())
+    }
+
+    /// SIGTERM, as Ctrl-C or a service manager stops it: the server removes its uploads.
+    fn terminate(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(10) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            self.terminate();
+        }
     }
 }
 
@@ -260,6 +289,18 @@ fn an_uploaded_field_reads_and_maps_as_the_field_flag() {
     assert_eq!(code, 413);
     let (code, err) = s.json("GET", "/api/map?field=f999", b"");
     assert_eq!(code, 404, "{err}");
+    // On disk only in the server's temporary folder, which goes when the server stops: the
+    // good upload is there, the refused one is not.
+    let folder = s.upload_folder().expect("no upload folder");
+    let kept: Vec<String> = std::fs::read_dir(&folder)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(kept, vec![id.to_string()]);
+    assert!(folder.join(id).join("chip.csv").is_file());
+    let mut s = s;
+    s.terminate();
+    assert!(!folder.exists(), "{} is left after SIGTERM", folder.display());
 }
 
 #[test]
@@ -361,4 +402,63 @@ fn sweeps_answer_as_the_command_line_and_run_as_cancellable_jobs() {
     };
     assert_eq!(end["state"], "cancelled", "{end}");
     assert!(end["done"].as_u64().unwrap() < end["total"].as_u64().unwrap());
+}
+
+#[test]
+fn usage_errors_exit_2_naming_the_flag() {
+    let s = Server::start(&[]);
+    let port = s.addr.rsplit(':').next().unwrap().to_string();
+    for (args, flag) in [
+        (vec!["serve", "--port", "70000"], "--port"),
+        (vec!["serve", "--bind", "localhost"], "--bind"),
+        (vec!["serve", "--max-upload", "0"], "--max-upload"),
+        // The port the server above holds.
+        (vec!["serve", "--port", port.as_str()], "--port"),
+    ] {
+        let out = Command::new(BIN).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.starts_with("error:") && err.contains(flag), "{args:?}: {err}");
+        assert!(out.stdout.is_empty(), "{args:?}");
+    }
+    // Control: the server holding that port answers.
+    assert_eq!(s.get("/api/info")["version"], env!("CARGO_PKG_VERSION"));
+    let help = Command::new(BIN).args(["serve", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(
+        help.contains("--port") && help.contains("loopback") && help.contains("MB"),
+        "{help}"
+    );
+}
+
+#[test]
+fn open_without_a_browser_says_so_and_serves() {
+    let mut child = Command::new(BIN)
+        .args(["serve", "--port", "0", "--open"])
+        .env("PATH", "/nonexistent")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let mut note = String::new();
+    BufReader::new(child.stderr.take().unwrap())
+        .read_line(&mut note)
+        .unwrap();
+    let _ = Command::new("kill").args(["-TERM", &child.id().to_string()]).status();
+    let _ = child.wait();
+    assert!(
+        line.starts_with("gridmap serve: listening on http://127.0.0.1:"),
+        "{line}"
+    );
+    assert!(
+        note.contains("--open: no ")
+            && note.contains(" on PATH")
+            && note.contains(line.trim().rsplit(' ').next().unwrap()),
+        "{note}"
+    );
 }

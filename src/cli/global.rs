@@ -230,8 +230,9 @@ pub fn potential_command(args: &PotentialArgs) -> Result<(), AppError> {
 }
 
 pub fn hull_command(args: &HullArgs) -> Result<(), AppError> {
+    let (x, physics) = hull_state(args)?;
     check_files(&[("--output", args.output.as_deref())])?;
-    let (report, panels, physics) = hull_report(args)?;
+    let (report, panels) = hull_at(args, &x, &physics)?;
     if let Some(path) = &args.output {
         write_figure(
             path,
@@ -261,9 +262,15 @@ pub fn hull_command(args: &HullArgs) -> Result<(), AppError> {
     Ok(())
 }
 
-/// The panels of `gridmap hull` and their report (what `--json` prints), with the device;
-/// `gridmap serve` computes its hulls here too.
-pub(crate) fn hull_report(args: &HullArgs) -> Result<(HullReport, Vec<HullPanel>, Physics), AppError> {
+/// The report of `gridmap hull` (what `--json` prints); `gridmap serve` computes its hulls
+/// here too.
+pub(crate) fn hull_report(args: &HullArgs) -> Result<HullReport, AppError> {
+    let (x, physics) = hull_state(args)?;
+    Ok(hull_at(args, &x, &physics)?.0)
+}
+
+/// The state of `--at` (two coordinates) and the device.
+fn hull_state(args: &HullArgs) -> Result<(Vec<gridmap::physics::equilibria::Fraction>, Physics), AppError> {
     let x = state("--at", &args.at, args.physics.channel.height.value)?;
     if x.len() != 2 {
         return Err(usage(
@@ -277,10 +284,19 @@ pub(crate) fn hull_report(args: &HullArgs) -> Result<(HullReport, Vec<HullPanel>
     }
     let max = args.modes.iter().copied().max().unwrap_or(1);
     let physics = args.physics.physics(2, max as usize, Contrast::AnySign)?;
-    let field = args.field.field(Some(&physics))?;
-    let panels = hull_panels_on(&x, &args.modes, &physics, &field).map_err(|e| field_error(&args.field, e))?;
-    let report = HullReport::new(&x, physics.height.micrometers(), &panels);
-    Ok((report, panels, physics))
+    Ok((x, physics))
+}
+
+/// The panels at `x` on the field of `--field` (or the ideal one) and their report.
+fn hull_at(
+    args: &HullArgs,
+    x: &[gridmap::physics::equilibria::Fraction],
+    physics: &Physics,
+) -> Result<(HullReport, Vec<HullPanel>), AppError> {
+    let field = args.field.field(Some(physics))?;
+    let panels = hull_panels_on(x, &args.modes, physics, &field).map_err(|e| field_error(&args.field, e))?;
+    let report = HullReport::new(x, physics.height.micrometers(), &panels);
+    Ok((report, panels))
 }
 
 /// The largest authority grid: a 2000 x 2000 grid takes a few seconds per mode.

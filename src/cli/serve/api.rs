@@ -360,7 +360,7 @@ pub(crate) async fn hull(State(server): State<Arc<Server>>, Query(params): Param
         let Some(Command::Hull(args)) = cli.command else {
             unreachable!("the hull command was given")
         };
-        let (report, _, _) = global::hull_report(&args).map_err(|e| ApiError::of(&server, e))?;
+        let report = global::hull_report(&args).map_err(|e| ApiError::of(&server, e))?;
         to_json(&report)
     })
     .await
