@@ -67,13 +67,17 @@ try {
   // Settled: no request in flight and the latest map drawn.
   const settled = () => page.waitForFunction(() => {
     const v = window.gridmap && window.gridmap.view;
-    return v && v.busy === 0 && v.mapSeq > 0 && v.mapDone === v.mapSeq;
+    return v && !v.pending && v.busy === 0 && v.mapSeq > 0 && v.mapDone === v.mapSeq;
   }, null, { timeout: 30000 });
   await settled();
 
   // 1. N = 10: the strict percentage of the paper grid, as `gridmap --modes 10 --json` gives it.
+  const t0 = Date.now();
   await page.fill("#n", "10");
   await settled();
+  const redraw = Date.now() - t0;
+  const trip = await page.evaluate(() => window.gridmap.view.mapMs);
+  console.log(`info: N = 10 redrawn ${redraw} ms after the input (the map request's round trip ${trip.toFixed(0)} ms)`);
   const percent = await page.textContent("#percent");
   const expected = cli(["--modes", "10", "--hull", "strict", "--json"]).percent_strict;
   assertPercent(percent, expected);
@@ -146,6 +150,20 @@ try {
     throw new Error(`the sweep: '${sweepStatus}', ${records} records (expected 4 p x 19 N)`);
   }
   console.log(`ok: sweep job: ${sweepStatus}, ${records} records drawn`);
+
+  // 6. The state is in the URL: the same address in a new tab shows the same view.
+  const again = await browser.newPage({ viewport: { width: 1280, height: 1000 } });
+  await again.goto(page.url());
+  await again.waitForFunction(() => {
+    const v = window.gridmap && window.gridmap.view;
+    return v && !v.pending && v.busy === 0 && v.mapDone > 0 && v.mapDone === v.mapSeq && v.hull && v.steer;
+  }, null, { timeout: 60000 });
+  assertPercent(await again.textContent("#percent"), expected);
+  const restored = await again.$$eval("#hull-verdicts .verdict", (els) => els.map((e) => e.dataset.class));
+  assertEqual(restored.join(","), hull.panels.map((p) => p.class).join(","), "the hull restored from the URL");
+  if (!(await again.textContent("#steer-status")).startsWith("reached")) throw new Error("the steered run restored from the URL");
+  console.log(`ok: ${page.url().replace(url, "/")} restores N = 10, the hull at (305, 120) um and the steered run`);
+  await again.close();
 
   if (errors.length) throw new Error(`the page threw: ${errors.join("; ")}`);
   if (screenshot) {

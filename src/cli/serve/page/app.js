@@ -27,7 +27,7 @@ const state = {
 
 // What the page has drawn, for tests and for a notebook poking at it.
 const view = { cells: null, summary: null, hull: null, steer: null, modes: null, sweep: null,
-  mapSeq: 0, mapDone: 0, busy: 0 };
+  mapSeq: 0, mapDone: 0, busy: 0, pending: false, mapMs: null };
 
 /// "1-3,5" for [1,2,3,5].
 function describe(modes) {
@@ -208,11 +208,13 @@ function colourOf(name) {
 let mapTimer = null;
 function refreshSoon(delay) {
   clearTimeout(mapTimer);
+  view.pending = true;
   mapTimer = setTimeout(refresh, delay ?? 120);
 }
 
 /// Redraws everything that depends on the modes and the device.
 function refresh() {
+  view.pending = false;
   writeUrl();
   refreshMap();
   refreshModes();
@@ -233,7 +235,8 @@ async function refreshMap() {
     $("map-error").textContent = "";
     buildImage();
     drawMap();
-    showSummary(cells.summary, performance.now() - t0);
+    view.mapMs = performance.now() - t0;
+    showSummary(cells.summary, view.mapMs);
   } catch (e) {
     if (seq !== view.mapSeq) return;
     $("map-error").textContent = e.message;
@@ -606,16 +609,22 @@ function animate() {
 // ---------------------------------------------------------------------------------------
 // The percentage against N (gridmap modes).
 
+let modesKey = null;
 async function refreshModes() {
   const params = { to: String(state.field && view.fieldModes ? Math.min(MAX_MODE, view.fieldModes) : MAX_MODE),
     hull: state.hull, spacing: state.spacing };
   if (state.field) { params.field = state.field; if (state.fieldUnits) params["field-units"] = state.fieldUnits; }
+  // The table does not depend on the mode set: a new set only moves the marker.
+  const key = JSON.stringify(params);
+  if (key === modesKey && view.modes) { drawModes(view.modes); return; }
+  modesKey = key;
   try {
     const r = await api("/api/modes", params);
     view.modes = r;
     $("modes-error").textContent = "";
     drawModes(r);
   } catch (e) {
+    modesKey = null;
     $("modes-error").textContent = e.message;
   }
 }
