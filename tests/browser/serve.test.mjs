@@ -131,7 +131,20 @@ try {
   if (rows < 1) throw new Error("same side: no schedule of modes is shown");
   console.log(`ok: same side: ${same.status}; ${rows} schedule rows`);
 
-  // 4. A malformed field file: the page shows the reader's message, as `gridmap field show` gives it.
+  // 4. A field file replaces the ideal modes: the map is `gridmap --field FILE`'s.
+  const good = join(work, "chip.csv");
+  execFileSync(bin, ["field", "export", "--modes", "12", "--samples", "401", "-o", good], { stdio: "ignore" });
+  const seq = await page.evaluate(() => window.gridmap.view.mapSeq);
+  await page.setInputFiles("#field-file", good);
+  await page.waitForFunction((s) => window.gridmap.view.mapSeq > s, seq, { timeout: 30000 });
+  await settled();
+  const withField = cli(["--modes", "10", "--field", good, "--json"]);
+  assertPercent(await page.textContent("#percent"), withField.percent);
+  const source = await page.evaluate(() => window.gridmap.view.summary.field && window.gridmap.view.summary.field.source);
+  assertEqual(source, withField.field.source, "the field the map ran on");
+  console.log(`ok: field chip.csv: ${await page.textContent("#percent")} as gridmap --modes 10 --field chip.csv --json; field ${source}`);
+
+  // A malformed field file: the page shows the reader's message, as `gridmap field show` gives it.
   const bad = join(work, "bad.csv");
   writeFileSync(bad, "x (um),mode 1 (um/s)\n0,1\nabc,2\n");
   const want = cliError(["field", "show", "bad.csv"], work);
@@ -141,13 +154,14 @@ try {
   assertEqual(got, want, "the field reader's error");
   console.log(`ok: malformed field file: '${got}'`);
 
-  // 5. A small sweep (p = 3..6) through the job endpoints: progress, then R against N.
+  // 5. A small sweep (p = 3..6, N = 2..12, on the field) through the job endpoints: progress, then R against N.
+  await page.fill("#sweep-n", "2-12"); // the field has 12 modes
   await page.click("#sweep-run");
   await page.waitForFunction(() => window.gridmap.view.sweep !== null, null, { timeout: 60000 });
   const records = await page.evaluate(() => window.gridmap.view.sweep.length);
   const sweepStatus = await page.textContent("#sweep-status");
-  if (!sweepStatus.startsWith("done") || records !== 4 * 19) {
-    throw new Error(`the sweep: '${sweepStatus}', ${records} records (expected 4 p x 19 N)`);
+  if (!sweepStatus.startsWith("done") || records !== 4 * 11) {
+    throw new Error(`the sweep: '${sweepStatus}', ${records} records (expected 4 p x 11 N)`);
   }
   console.log(`ok: sweep job: ${sweepStatus}, ${records} records drawn`);
 
@@ -158,11 +172,12 @@ try {
     const v = window.gridmap && window.gridmap.view;
     return v && !v.pending && v.busy === 0 && v.mapDone > 0 && v.mapDone === v.mapSeq && v.hull && v.steer;
   }, null, { timeout: 60000 });
-  assertPercent(await again.textContent("#percent"), expected);
+  assertEqual(await again.textContent("#percent"), await page.textContent("#percent"), "the percentage restored from the URL");
   const restored = await again.$$eval("#hull-verdicts .verdict", (els) => els.map((e) => e.dataset.class));
-  assertEqual(restored.join(","), hull.panels.map((p) => p.class).join(","), "the hull restored from the URL");
+  const before = await page.$$eval("#hull-verdicts .verdict", (els) => els.map((e) => e.dataset.class));
+  assertEqual(restored.join(","), before.join(","), "the hull restored from the URL");
   if (!(await again.textContent("#steer-status")).startsWith("reached")) throw new Error("the steered run restored from the URL");
-  console.log(`ok: ${page.url().replace(url, "/")} restores N = 10, the hull at (305, 120) um and the steered run`);
+  console.log(`ok: ${page.url().replace(url, "/")} restores N = 10, the field, the hull at (305, 120) um and the steered run`);
   await again.close();
 
   if (errors.length) throw new Error(`the page threw: ${errors.join("; ")}`);

@@ -739,6 +739,7 @@ let sweepJob = null;
 
 async function runSweep() {
   const params = { particles: $("sweep-p").value, modes: $("sweep-n").value, samples: $("sweep-samples").value, hull: state.hull };
+  if (state.field) { params.field = state.field; if (state.fieldUnits) params["field-units"] = state.fieldUnits; }
   $("sweep-status").className = "muted";
   $("sweep-status").textContent = "starting…";
   try {
