@@ -462,3 +462,39 @@ fn open_without_a_browser_says_so_and_serves() {
         "{note}"
     );
 }
+
+/// The server computes where the command line does: on a GPU adapter when the global
+/// `--backend gpu --adapter F` names one (lavapipe in CI), with the command line's numbers.
+/// The adapters: `GRIDMAP_GPU_ADAPTERS` (default `vulkan`); a missing one is SKIPPED, or a
+/// failure under `GRIDMAP_REQUIRE_GPU=1`.
+#[test]
+fn the_map_runs_on_a_gpu_adapter_as_the_command_line_does() {
+    let filters = std::env::var("GRIDMAP_GPU_ADAPTERS").unwrap_or_else(|_| "vulkan".into());
+    let require = std::env::var("GRIDMAP_REQUIRE_GPU").is_ok_and(|v| v == "1");
+    for filter in filters.split(',').map(str::trim).filter(|f| !f.is_empty()) {
+        let gpu = ["--backend", "gpu", "--adapter", filter];
+        let probe = Command::new(BIN)
+            .args(gpu)
+            .args(["--modes", "3", "--json"])
+            .output()
+            .unwrap();
+        if !probe.status.success() {
+            let why = String::from_utf8_lossy(&probe.stderr);
+            assert!(
+                !require,
+                "GRIDMAP_REQUIRE_GPU=1 but --adapter {filter} does not open: {why}"
+            );
+            println!("SKIPPED: serve on the GPU adapter {filter}: {}", why.trim());
+            continue;
+        }
+        let s = Server::start(&gpu);
+        let got = s.get("/api/map?modes=10");
+        let expected = cli(&[&gpu[..], &["--modes", "10", "--json"]].concat());
+        same(&expected, &got, &["elapsed_ms"]);
+        assert_eq!(got["backend"]["kind"], "gpu", "{filter}: {}", got["backend"]);
+        // Control: the CPU's report names another backend, with the same counts.
+        let cpu = cli(&["--backend", "cpu", "--modes", "10", "--json"]);
+        assert!(!differences(&cpu, &got, &["elapsed_ms"]).is_empty());
+        assert_eq!(cpu["interior"], got["interior"], "{filter}");
+    }
+}

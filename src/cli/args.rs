@@ -120,8 +120,11 @@ pub enum Command {
     /// The explorer in the browser: a local HTTP server with a page (embedded in the binary,
     /// no network) that draws the map as the modes change, the hull of any cell, the
     /// percentage against N, steered paths, uploaded fields and sweeps. Its JSON endpoints
-    /// are the reports of the commands' --json (docs/serve.md). Prints one line with the
-    /// address, then serves until interrupted.
+    /// (/api/map, /api/map/cells, /api/modes, /api/hull, /api/steer, /api/field, /api/sweep)
+    /// take the commands' flags as parameters, with the same units (spacing=5um,
+    /// at=305um,120um, step=0.2s), and answer the commands' --json reports (docs/serve.md).
+    /// Prints one line, `gridmap serve: listening on http://ADDRESS/`, then serves until
+    /// interrupted (the uploads' temporary folder is removed then).
     Serve(ServeArgs),
 }
 
