@@ -833,3 +833,100 @@ fn the_graph_on_an_exported_field_is_the_ideal_graph() {
     let edges = other["step_one_edges"].as_u64().unwrap() + other["switching_edges"].as_u64().unwrap();
     assert!(other["vertex_count"] != ideal["vertex_count"] || edges != ideal["edge_count"].as_u64().unwrap());
 }
+
+/// Issue 29, item 1: a square-wave profile per mode (0 at the walls, `+-v` elsewhere, the sign
+/// of `sin(2 pi u X / H)`, 10 um bins), as a wide file in um/s.
+fn square_wave_file(n: u32, v: f64, flip: Option<u32>) -> String {
+    let mut text = String::from("x (um)");
+    for u in 1..=n {
+        text += &format!(",{u} (um/s)");
+    }
+    text.push('\n');
+    for k in 0..=80u32 {
+        text += &(10 * k).to_string();
+        for u in 1..=n {
+            // sin(2 pi u k / 80) >= 0 exactly where floor(2 u k / 80) is even.
+            let sign = if (2 * u * k / 80) % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if flip == Some(u) { -sign } else { sign };
+            let value = if k == 0 || k == 80 { 0.0 } else { sign * v };
+            text += &format!(",{value:e}");
+        }
+        text.push('\n');
+    }
+    text
+}
+
+#[test]
+fn a_fields_scale_changes_no_verdict_and_subnormal_values_are_refused() {
+    // Issue 29, item 1: at v = 9e307 an intermediate of the interpolation overflowed (two
+    // samples +-v differ by more than f64::MAX) and the count moved (312 -> 156 interior cells
+    // at N = 3 on this profile); the modes are now normalised when read.
+    let g = grid("5um");
+    let counts = |f: &Field| -> Vec<u8> { classes_on(&Backend::Cpu, &g, 3, f) };
+    let interior = |c: &[u8]| c.iter().filter(|&&c| Class::from_code(c) == Class::Interior).count();
+    let base = counts(&load(&square_wave_file(5, 1.0, None)));
+    for v in [1e300, 1e307, 9e307] {
+        let c = counts(&load(&square_wave_file(5, v, None)));
+        eprintln!(
+            "square wave, v = {v:e}: {} interior cells (v = 1: {})",
+            interior(&c),
+            interior(&base)
+        );
+        assert_eq!(c, base, "v = {v:e}: the classes moved");
+    }
+    assert!(interior(&base) > 0);
+    // Negative control: the same profile with mode 2 reversed is another map.
+    let flipped = counts(&load(&square_wave_file(5, 9e307, Some(2))));
+    assert_ne!(flipped, base);
+
+    // The graph and its switching windows at v = 9e307: the same graph, every time divided by v.
+    let physics = Physics::with_defaults(2, 3).unwrap();
+    let graph = |v: f64| {
+        let field = load(&square_wave_file(5, v, None));
+        let t = field.tabulated().unwrap().clone();
+        let scales: Vec<f64> = (0..2)
+            .map(|i| gridmap::field::particle_scale(&physics, i, t.reference_radius_um))
+            .collect();
+        gridmap::field::graph::FieldGraph::build(&t, &scales, 3, true).unwrap()
+    };
+    let (one, huge) = (graph(1.0), graph(9e307));
+    assert_eq!(one.vertices, huge.vertices);
+    assert_eq!(one.edges.len(), huge.edges.len());
+    let mut windows = 0;
+    for (a, b) in one.edges.iter().zip(&huge.edges) {
+        assert_eq!((a.from, a.to, a.mode, a.switch_to), (b.from, b.to, b.mode, b.switch_to));
+        if let (Some(x), Some(y)) = (a.enter_s, b.enter_s) {
+            assert!(x > 0.0 && (y * 9e307 / x - 1.0).abs() < 1e-12, "enter {x} s vs {y} s");
+            windows += 1;
+        }
+    }
+    assert!(windows > 0, "no switching window was compared");
+
+    // Subnormal values (the ideal profiles times 1e-320) keep a few bits only: refused, saying
+    // so (they gave 8,456 interior cells at N = 3 against the ideal 8,448).
+    let physics = Physics::with_defaults(1, 3).unwrap();
+    let ideal = Export::ideal(
+        &physics,
+        &ModeSet::first(3).unwrap(),
+        Sampling::Spacing(Length::from_um(5)),
+    )
+    .unwrap();
+    let scaled = |factor: f64| {
+        let mut t = Export {
+            x_um: ideal.x_um.clone(),
+            velocity: ideal.velocity.clone(),
+            modes: ideal.modes.clone(),
+        };
+        t.velocity.iter_mut().flatten().for_each(|v| *v *= factor);
+        t.text(Layout::Wide, "scaled")
+    };
+    let e = parse_field(scaled(1e-320).as_bytes(), "tiny.csv", &options()).unwrap_err();
+    assert!(
+        e.message.contains("subnormal") && e.message.contains("lose precision"),
+        "{e}"
+    );
+    assert!(e.line > 0, "{e}");
+    // Negative control: scaled by 1e-300 (normal numbers) the same classes as unscaled.
+    let n3 = |text: String| classes_on(&Backend::Cpu, &g, 3, &load(&text));
+    assert_eq!(n3(scaled(1e-300)), n3(scaled(1.0)));
+}

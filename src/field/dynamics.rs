@@ -37,15 +37,17 @@ impl Profile {
     /// its middle; a zero sample between samples of the same sign is a touch, not a crossing,
     /// and is left out.
     pub fn zeros(&self) -> Vec<Zero> {
-        let (x, v) = (&self.x_um, &self.velocity_um_s);
+        // On the shape (velocity / peak, the zero rule applied): the signs are the velocity's,
+        // and no difference of two samples can overflow.
+        let (x, v) = (&self.x_um, &self.shape);
         let n = x.len();
         let mut out = Vec::new();
         let mut i = 0;
         while i + 1 < n {
             if v[i] != 0.0 && v[i + 1] != 0.0 {
                 if (v[i] > 0.0) != (v[i + 1] > 0.0) {
-                    let m = (v[i + 1] - v[i]) / (x[i + 1] - x[i]);
-                    out.push(self.zero_at(x[i] - v[i] / m, m, i, i + 1));
+                    let at = x[i] + (x[i + 1] - x[i]) * (v[i] / (v[i] - v[i + 1]));
+                    out.push(self.zero_at(at, self.slope(i), i, i + 1));
                 }
                 i += 1;
                 continue;
@@ -66,7 +68,7 @@ impl Profile {
                 if crosses {
                     let lo = a.saturating_sub(1);
                     let hi = (b + 1).min(n - 1);
-                    let m = (v[hi] - v[lo]) / (x[hi] - x[lo]);
+                    let m = self.peak * ((v[hi] - v[lo]) / (x[hi] - x[lo]));
                     out.push(self.zero_at(0.5 * (x[a] + x[b]), m, lo, hi));
                 }
                 i = b + 1;
@@ -120,9 +122,12 @@ impl Profile {
     /// The position at time `t >= 0` from `x0` under velocity `scale * v(X)`, exact for the
     /// interpolant. A particle that reaches an end of the measured range stops there.
     pub fn flow(&self, x0: f64, scale: f64, t: f64) -> f64 {
-        let (mut x, mut left) = (x0, t);
+        // On the shape (velocity / peak) with the time in units of 1 / peak: the same motion,
+        // and no velocity past f64::MAX however large the field (a particle scale of 4 on a
+        // peak of 1e308 um/s would overflow).
+        let (mut x, mut left) = (x0, t * self.peak);
         loop {
-            let Some(w) = self.velocity_at(x).map(|v| scale * v) else {
+            let Some(w) = self.shape_at(x).map(|v| scale * v) else {
                 return x;
             };
             if w == 0.0 || left <= 0.0 {
@@ -133,9 +138,9 @@ impl Profile {
                 return x;
             };
             let (a, b) = (self.x_um[i], self.x_um[i + 1]);
-            let m = scale * (self.velocity_um_s[i + 1] - self.velocity_um_s[i]) / (b - a);
+            let m = scale * self.shape_slope(i);
             let end = if dir > 0.0 { b } else { a };
-            let w_end = self.velocity_towards(i, x, end, w, m, scale);
+            let w_end = self.shape_towards(i, end, scale);
             let tau = if w_end * dir > 0.0 {
                 segment_time(x, end, w, w_end, m)
             } else {
@@ -161,25 +166,26 @@ impl Profile {
         if x0 == x1 {
             return Some(0.0);
         }
+        // On the shape, in units of 1 / peak (see `flow`), divided by the peak at the end.
         let mut x = x0;
         let mut total = 0.0;
         let dir = (x1 - x0).signum();
         loop {
-            let w = scale * self.velocity_at(x)?;
+            let w = scale * self.shape_at(x)?;
             if w * dir <= 0.0 {
                 return None;
             }
             let i = self.segment_ahead(x, dir)?;
             let (a, b) = (self.x_um[i], self.x_um[i + 1]);
-            let m = scale * (self.velocity_um_s[i + 1] - self.velocity_um_s[i]) / (b - a);
+            let m = scale * self.shape_slope(i);
             let end = if dir > 0.0 { b.min(x1) } else { a.max(x1) };
-            let w_end = self.velocity_towards(i, x, end, w, m, scale);
+            let w_end = self.shape_towards(i, end, scale);
             if w_end * dir <= 0.0 {
                 return None;
             }
             total += segment_time(x, end, w, w_end, m);
             if end == x1 {
-                return Some(total);
+                return Some(total / self.peak);
             }
             x = end;
         }
@@ -198,7 +204,8 @@ impl Profile {
         out.push(0.0);
         for i in 1..self.x_um.len() {
             let dx_m = (self.x_um[i] - self.x_um[i - 1]) * 1e-6;
-            let f = 0.5 * (self.velocity_um_s[i] + self.velocity_um_s[i - 1]) * 1e-6 * drag;
+            // Half of each, not half the sum: the sum of two samples near f64::MAX overflows.
+            let f = (0.5 * self.velocity_um_s[i] + 0.5 * self.velocity_um_s[i - 1]) * 1e-6 * drag;
             u -= f * dx_m;
             out.push(u);
         }
@@ -351,16 +358,16 @@ pub fn simulate(
 }
 
 impl Profile {
-    /// The velocity at `end` on segment `i`, coming from `x` at velocity `w` with slope `m`:
-    /// the sample's own value where `end` is a sample, so that an exact zero stays exactly 0
-    /// (an equilibrium is never reached in finite time, whatever the rounding on the way).
-    fn velocity_towards(&self, i: usize, x: f64, end: f64, w: f64, m: f64, scale: f64) -> f64 {
+    /// `scale` times the shape at `end` on segment `i`: the sample's own value where `end` is
+    /// a sample, so that an exact zero stays exactly 0 (an equilibrium is never reached in
+    /// finite time, whatever the rounding on the way); elsewhere the interpolant.
+    fn shape_towards(&self, i: usize, end: f64, scale: f64) -> f64 {
         if end == self.x_um[i] {
-            scale * self.velocity_um_s[i]
+            scale * self.shape[i]
         } else if end == self.x_um[i + 1] {
-            scale * self.velocity_um_s[i + 1]
+            scale * self.shape[i + 1]
         } else {
-            w + m * (end - x)
+            scale * self.shape_on(i, end)
         }
     }
 }
@@ -370,7 +377,8 @@ impl Profile {
 fn segment_time(x: f64, end: f64, w: f64, w_end: f64, m: f64) -> f64 {
     if m == 0.0 || (m * (end - x) / w).abs() < 1e-12 {
         // Constant velocity, or so nearly that the logarithm would lose its digits.
-        2.0 * (end - x) / (w + w_end)
+        // Half of each, not half the sum, which overflows near f64::MAX.
+        (end - x) / (0.5 * w + 0.5 * w_end)
     } else {
         (w_end / w).ln() / m
     }

@@ -64,14 +64,23 @@ crate::choice! {
 }
 
 /// One mode's profile: the reference particle's velocity at increasing positions.
+///
+/// It is held as a **shape** and a **peak**: `shape = v / peak` with `peak = max |v|` over the
+/// samples, so `|shape| <= 1`. Everything that interpolates, differences or locates zeros works
+/// on the shape and multiplies by the peak last, so that no intermediate overflows (two samples
+/// of +-9e307 have a difference past `f64::MAX`) and the map, which reads the shape itself, is
+/// the same whatever the field's scale. The **zero rule** is applied here, once: a sample or an
+/// interpolated value whose shape is within `ZERO_REL` of 0 is exactly 0, for every analysis.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Profile {
     /// The file's name for the mode (a number or a frequency such as `1.93MHz`).
     pub label: String,
     /// Sample positions, um, increasing.
     pub x_um: Vec<f64>,
-    /// Private, with the peak computed from it once: see `velocity_um_s()`.
+    /// Private, with the shape and the peak computed from it once: see `velocity_um_s()`.
     velocity_um_s: Vec<f64>,
+    /// `velocity / peak` at the samples, with the zero rule applied.
+    shape: Vec<f64>,
     /// One standard deviation of the velocity per sample, where the file gives it.
     pub std_um_s: Option<Vec<f64>>,
     /// The largest |velocity| of the samples: the mode's normalisation.
@@ -112,24 +121,56 @@ pub enum FieldError {
 
 impl Profile {
     /// A profile from increasing positions and the velocities there (the caller checks the
-    /// order; `read` does).
+    /// order and that the values are finite; `read` does). Samples within `ZERO_REL` times the
+    /// peak |velocity| of 0 become exactly 0 (the zero rule).
     pub fn new(label: String, x_um: Vec<f64>, velocity_um_s: Vec<f64>, std_um_s: Option<Vec<f64>>) -> Profile {
         let peak = velocity_um_s.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        let shape = if peak > 0.0 {
+            velocity_um_s.iter().map(|v| v / peak).collect()
+        } else {
+            vec![0.0; velocity_um_s.len()]
+        };
+        Profile::from_shape(label, x_um, velocity_um_s, shape, peak, std_um_s)
+    }
+
+    /// A profile from its samples and their shape (`velocity / peak`, computed by the caller
+    /// without overflow); the zero rule applied to both.
+    pub(crate) fn from_shape(
+        label: String,
+        x_um: Vec<f64>,
+        mut velocity_um_s: Vec<f64>,
+        mut shape: Vec<f64>,
+        peak: f64,
+        std_um_s: Option<Vec<f64>>,
+    ) -> Profile {
+        for (v, s) in velocity_um_s.iter_mut().zip(shape.iter_mut()) {
+            if s.abs() <= ZERO_REL {
+                (*v, *s) = (0.0, 0.0);
+            }
+        }
         Profile {
             label,
             x_um,
             velocity_um_s,
+            shape,
             std_um_s,
             peak,
         }
     }
 
-    /// The reference particle's velocity at the samples, um/s.
+    /// The reference particle's velocity at the samples, um/s (the zero rule applied).
     pub fn velocity_um_s(&self) -> &[f64] {
         &self.velocity_um_s
     }
 
-    /// The same profile with every velocity (and std) times `factor`.
+    /// The velocity at the samples over the peak, each in `[-1, 1]` (the zero rule applied):
+    /// what the maps read.
+    pub fn shape(&self) -> &[f64] {
+        &self.shape
+    }
+
+    /// The same profile with every velocity (and std) times `factor` (the caller keeps the
+    /// products finite).
     pub fn scaled(&self, factor: f64) -> Profile {
         let v = self.velocity_um_s.iter().map(|v| v * factor).collect();
         let s = self
@@ -161,24 +202,45 @@ impl Profile {
         (xs[i] < x && x < xs[i + 1]).then_some((i, None))
     }
 
-    fn interpolate(&self, values: &[f64], x: f64) -> Option<f64> {
-        let (i, snapped) = self.locate(x)?;
-        if let Some(j) = snapped {
-            return Some(values[j]);
-        }
+    /// The shape on segment `i` at `x` (linear, with the zero rule).
+    fn shape_on(&self, i: usize, x: f64) -> f64 {
         let (x0, x1) = (self.x_um[i], self.x_um[i + 1]);
         let t = (x - x0) / (x1 - x0);
-        Some(values[i] + (values[i + 1] - values[i]) * t)
+        let (s0, s1) = (self.shape[i], self.shape[i + 1]);
+        let s = s0 + (s1 - s0) * t;
+        if s.abs() <= ZERO_REL { 0.0 } else { s }
     }
 
-    /// The reference particle's velocity at `x_um` (linear interpolation; exact at samples).
+    /// The normalised velocity (`velocity / peak`) at `x_um`: linear between samples, exact at
+    /// them, with the zero rule; `None` outside the measured range.
+    pub fn shape_at(&self, x_um: f64) -> Option<f64> {
+        let (i, snapped) = self.locate(x_um)?;
+        Some(match snapped {
+            Some(j) => self.shape[j],
+            None => self.shape_on(i, x_um),
+        })
+    }
+
+    /// The reference particle's velocity at `x_um` (linear interpolation; exact at samples;
+    /// the zero rule applied).
     pub fn velocity_at(&self, x_um: f64) -> Option<f64> {
-        self.interpolate(&self.velocity_um_s, x_um)
+        let (i, snapped) = self.locate(x_um)?;
+        Some(match snapped {
+            Some(j) => self.velocity_um_s[j],
+            None => self.peak * self.shape_on(i, x_um),
+        })
     }
 
     /// The standard deviation at `x_um`, where the file gives one.
     pub fn std_at(&self, x_um: f64) -> Option<f64> {
-        self.interpolate(self.std_um_s.as_ref()?, x_um)
+        let s = self.std_um_s.as_ref()?;
+        let (i, snapped) = self.locate(x_um)?;
+        if let Some(j) = snapped {
+            return Some(s[j]);
+        }
+        let t = (x_um - self.x_um[i]) / (self.x_um[i + 1] - self.x_um[i]);
+        // Both are >= 0: a convex combination that cannot overflow.
+        Some(s[i] * (1.0 - t) + s[i + 1] * t)
     }
 
     /// The largest |velocity| of the samples: the mode's normalisation.
@@ -186,10 +248,19 @@ impl Profile {
         self.peak
     }
 
+    /// The slope of the shape on segment `i`, 1/um.
+    fn shape_slope(&self, i: usize) -> f64 {
+        (self.shape[i + 1] - self.shape[i]) / (self.x_um[i + 1] - self.x_um[i])
+    }
+
+    /// The slope dv/dX of the interpolant on segment `i`, 1/s (from the shape, times the peak).
+    pub(crate) fn slope(&self, i: usize) -> f64 {
+        self.peak * self.shape_slope(i)
+    }
+
     /// The largest slope |dv/dX| of the interpolant, 1/s.
     pub fn max_slope(&self) -> f64 {
-        let (x, v) = (&self.x_um, &self.velocity_um_s);
-        (1..x.len()).fold(0.0, |m: f64, k| m.max(((v[k] - v[k - 1]) / (x[k] - x[k - 1])).abs()))
+        (0..self.x_um.len() - 1).fold(0.0, |m: f64, i| m.max(self.slope(i).abs()))
     }
 }
 
@@ -219,14 +290,11 @@ impl Tabulated {
             })
     }
 
-    /// The velocity of mode `mode` (1-based column) at `x_um`, with the `outside` rule.
-    /// Within `ZERO_REL` times the mode's peak |velocity| of 0 it is 0 (the zero floor of
-    /// tabulated fields, the same as `normalised`'s): a node written as 1e-17, or as -1e-17 in
-    /// a file with flipped signs, is still, not a vector of arbitrary direction.
-    pub fn velocity(&self, mode: u32, x_um: f64) -> Result<f64, FieldError> {
+    /// The value `at` gives inside the measured range of `mode`, or the `outside` rule's.
+    fn inside(&self, mode: u32, x_um: f64, at: impl Fn(&Profile) -> Option<f64>) -> Result<f64, FieldError> {
         let p = self.profile(mode)?;
-        match (p.velocity_at(x_um), self.outside) {
-            (Some(v), _) => Ok(if v.abs() <= ZERO_REL * p.peak() { 0.0 } else { v }),
+        match (at(p), self.outside) {
+            (Some(v), _) => Ok(v),
             (None, Outside::Zero) => Ok(0.0),
             (None, Outside::Refuse) => {
                 let (lo, hi) = p.range();
@@ -240,16 +308,23 @@ impl Tabulated {
         }
     }
 
-    /// Normalised value of a mode (`max |v| = 1` over its samples) at `x_um`; within
+    /// The velocity of mode `mode` (1-based column) at `x_um`, with the `outside` rule and the
+    /// zero rule of `Profile` (within `ZERO_REL` times the mode's peak |velocity| of 0 it is
+    /// 0): a node written as 1e-17, or as -1e-17 in a file with flipped signs, is still, not a
+    /// vector of arbitrary direction.
+    pub fn velocity(&self, mode: u32, x_um: f64) -> Result<f64, FieldError> {
+        self.inside(mode, x_um, |p| p.velocity_at(x_um))
+    }
+
+    /// Normalised value of a mode (`max |v| = 1` over its samples) at `x_um`, read from the
+    /// profile's shape (no division here, so the same at any scale of the field); within
     /// `ZERO_REL` of 0 it is 0.
     pub fn normalised(&self, mode: u32, x_um: f64) -> Result<f64, FieldError> {
         let p = self.profile(mode)?;
-        let peak = p.peak();
-        if peak == 0.0 {
+        if p.peak() == 0.0 {
             return Err(FieldError::AllZero(p.label.clone()));
         }
-        let v = self.velocity(mode, x_um)? / peak;
-        Ok(if v.abs() <= ZERO_REL { 0.0 } else { v })
+        self.inside(mode, x_um, |p| p.shape_at(x_um))
     }
 
     /// The file's name with a fingerprint of the data (FNV-1a over every number's bits), so

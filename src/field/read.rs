@@ -14,7 +14,7 @@
 
 pub use super::columns::from_columns;
 pub use super::units::{FieldUnits, ValueUnit, length_unit, parse_units, value_unit};
-use super::{FieldQuantity, Outside, Profile, Tabulated};
+use super::{FieldQuantity, Outside, Profile, Tabulated, ZERO_REL};
 use crate::wording::FIELD_UNITS;
 use std::path::Path;
 
@@ -484,25 +484,44 @@ pub(super) fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Locat
             }
         }
         let x: Vec<f64> = column.iter().map(|c| c.0 * x_um).collect();
-        let raw_values: Vec<f64> = column.iter().map(|c| c.1 * unit.factor).collect();
-        let std = column[0].2.is_some().then(|| {
-            column
-                .iter()
-                .map(|c| c.2.unwrap_or(0.0) * unit.factor)
-                .collect::<Vec<_>>()
-        });
-        let (velocity, scale) = to_velocity(unit.quantity, &x, raw_values, options).map_err(|m| (line, 0, m))?;
-        let std_um_s = match (std, unit.quantity) {
-            (Some(_), FieldQuantity::Potential) => {
+        if let Some(k) = (0..x.len()).find(|&k| !x[k].is_finite() || (k > 0 && x[k] <= x[k - 1])) {
+            return Err((
+                column[k].3,
+                0,
+                format!(
+                    "x = {} in the file's unit is {} um, not a distinct finite position",
+                    column[k].0, x[k]
+                ),
+            ));
+        }
+        let (velocity, shape, peak) = normalised_velocity(&label, &column, unit, &x, options)?;
+        let std_um_s = match (column[0].2.is_some(), unit.quantity) {
+            (true, FieldQuantity::Potential) => {
                 return Err((
                     line,
                     0,
                     "a std column is not supported for a potential (its derivative's spread is unknown)".into(),
                 ));
             }
-            (s, _) => s.map(|s| s.iter().map(|v| v * scale.abs()).collect()),
+            (true, _) => {
+                let per = unit.factor * velocity_factor(unit.quantity, options).map_err(|m| (line, 0, m))?;
+                let mut out = Vec::with_capacity(column.len());
+                for c in &column {
+                    let s = c.2.unwrap_or(0.0) * per;
+                    if !s.is_finite() {
+                        return Err((
+                            c.3,
+                            0,
+                            format!("std {} is {s} um/s: past the largest number", c.2.unwrap_or(0.0)),
+                        ));
+                    }
+                    out.push(s);
+                }
+                Some(out)
+            }
+            (false, _) => None,
         };
-        profiles.push(Profile::new(label, x, velocity, std_um_s));
+        profiles.push(Profile::from_shape(label, x, velocity, shape, peak, std_um_s));
     }
     Ok(Tabulated {
         source: name.to_string(),
@@ -513,32 +532,101 @@ pub(super) fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Locat
     })
 }
 
-/// The reference particle's velocity (um/s) from values in base units (um/s, N, J, um), and
-/// the factor applied to a force or a velocity.
-fn to_velocity(
-    quantity: FieldQuantity,
+/// One mode's velocity samples (um/s), their shape (`velocity / peak`, in `[-1, 1]`) and the
+/// peak, from the file's values, **normalised first**: the values are divided by their largest
+/// |value| in the file's own unit before any arithmetic that could overflow (a unit factor, the
+/// Stokes mobility, a derivative, a difference of samples), so that the shape, and the map read
+/// from it, is the same at any scale. Refused, saying so: a value the normalisation would read
+/// with lost precision (a subnormal one, below `f64::MIN_POSITIVE`, that is not negligible
+/// next to the mode's peak), and a peak velocity past the range of a float.
+fn normalised_velocity(
+    label: &str,
+    column: &[Sample],
+    unit: ValueUnit,
     x_um: &[f64],
-    values: Vec<f64>,
     options: &ReadOptions,
-) -> Result<(Vec<f64>, f64), String> {
+) -> Located<(Vec<f64>, Vec<f64>, f64)> {
+    let line = column.first().map_or(0, |c| c.3);
+    let peak_raw = column.iter().fold(0.0, |m: f64, c| m.max(c.1.abs()));
+    if let Some(c) = column
+        .iter()
+        .find(|c| c.1 != 0.0 && c.1.abs() < f64::MIN_POSITIVE && c.1.abs() > ZERO_REL * peak_raw)
+    {
+        return Err((
+            c.3,
+            0,
+            format!(
+                "mode '{label}': the value {:e} is subnormal (below {:e}: it keeps fewer than a float's 53 bits), \
+                 so normalising the mode (largest |value| {peak_raw:e}) would lose precision: give the column \
+                 in a smaller unit (a mode's scale changes no verdict)",
+                c.1,
+                f64::MIN_POSITIVE
+            ),
+        ));
+    }
+    if peak_raw == 0.0 {
+        // Zero everywhere: `Tabulated::normalised` refuses it when an analysis plays it.
+        return Ok((vec![0.0; column.len()], vec![0.0; column.len()], 0.0));
+    }
+    let shape: Vec<f64> = column.iter().map(|c| c.1 / peak_raw).collect();
+    let per = unit.factor * velocity_factor(unit.quantity, options).map_err(|m| (line, 0, m))?;
+    let too_large = |peak: f64| {
+        (
+            line,
+            0,
+            format!(
+                "mode '{label}': its largest |value| {peak_raw:e} is {peak:e} um/s as a velocity, \
+                 outside the range of a float ({:e} to {:e}): give the column in another unit",
+                f64::MIN_POSITIVE,
+                f64::MAX
+            ),
+        )
+    };
+    if unit.quantity != FieldQuantity::Potential {
+        let peak = peak_raw * per;
+        if !(peak.is_finite() && peak >= f64::MIN_POSITIVE) {
+            return Err(too_large(peak));
+        }
+        // The samples times the factor, each no larger than the peak: finite.
+        let velocity = column.iter().map(|c| c.1 * per).collect();
+        return Ok((velocity, shape, peak));
+    }
+    // A potential: the force is -dU/dX, differentiated on the shape (values of at most 1, so
+    // the difference quotients stay finite), then scaled.
+    let x_m: Vec<f64> = x_um.iter().map(|x| x * 1e-6).collect();
+    let slope: Vec<f64> = derivative(&x_m, &shape).iter().map(|d| -d).collect();
+    let steepest = slope.iter().fold(0.0, |m: f64, d| m.max(d.abs()));
+    if !steepest.is_finite() {
+        return Err(too_large(f64::INFINITY));
+    }
+    if steepest == 0.0 {
+        return Ok((vec![0.0; column.len()], vec![0.0; column.len()], 0.0));
+    }
+    let scale = peak_raw * per;
+    let peak = steepest * scale;
+    if !(peak.is_finite() && peak >= f64::MIN_POSITIVE) {
+        return Err(too_large(peak));
+    }
+    let velocity = slope.iter().map(|d| d * scale).collect();
+    let shape = slope.iter().map(|d| d / steepest).collect();
+    Ok((velocity, shape, peak))
+}
+
+/// The factor from a value in base units (um/s, N, J, um) to the reference particle's velocity
+/// in um/s: 1 for a speed, the Stokes mobility `1 / (6 pi eta a)` for a force (and for a
+/// potential's force), `1 / step` for a displacement per step.
+fn velocity_factor(quantity: FieldQuantity, options: &ReadOptions) -> Result<f64, String> {
     // Stokes drag 6 pi eta a: m/s per N, then to um/s.
     let mobility = 1e6 / (6.0 * std::f64::consts::PI * options.viscosity_pa_s * options.reference_radius_um * 1e-6);
     match quantity {
-        FieldQuantity::Velocity => Ok((values, 1.0)),
-        FieldQuantity::Force => Ok((values.iter().map(|f| f * mobility).collect(), mobility)),
-        FieldQuantity::Potential => {
-            let x_m: Vec<f64> = x_um.iter().map(|x| x * 1e-6).collect();
-            Ok((
-                derivative(&x_m, &values).iter().map(|d| -d * mobility).collect(),
-                mobility,
-            ))
-        }
+        FieldQuantity::Velocity => Ok(1.0),
+        FieldQuantity::Force | FieldQuantity::Potential => Ok(mobility),
         FieldQuantity::Displacement => {
             let step = options
                 .units
                 .step_s
                 .ok_or_else(|| format!("displacements need the step's duration: {FIELD_UNITS} step=0.2s"))?;
-            Ok((values.iter().map(|d| d / step).collect(), 1.0 / step))
+            Ok(1.0 / step)
         }
     }
 }
