@@ -11,6 +11,8 @@ pub const GPU_BACKEND: &str = "the GPU backend";
 pub const ADAPTER_FILTER: &str = "the adapter filter";
 /// The units given with a field file, `key=unit` pairs (`x=um,value=um/s,step=0.2s`).
 pub const FIELD_UNITS: &str = "the field's units";
+/// The channel height H, as the caller sets it.
+pub const CHANNEL_HEIGHT: &str = "the channel-height setting";
 /// What a field gives outside its measured range.
 pub const FIELD_OUTSIDE: &str = "the field's outside rule";
 /// Switching edges in the controllability graph.
@@ -21,12 +23,13 @@ pub const QUICK: &str = "the quick run";
 pub const SWEEP_PART: &str = "a sweep shard's part";
 
 /// Every word with its name, for a front end's mapping and its test.
-pub const ALL: [(&str, &str); 8] = [
+pub const ALL: [(&str, &str); 9] = [
     ("cpu_backend", CPU_BACKEND),
     ("gpu_backend", GPU_BACKEND),
     ("adapter_filter", ADAPTER_FILTER),
     ("field_units", FIELD_UNITS),
     ("field_outside", FIELD_OUTSIDE),
+    ("channel_height", CHANNEL_HEIGHT),
     ("switching", SWITCHING),
     ("quick", QUICK),
     ("sweep_part", SWEEP_PART),

@@ -930,3 +930,263 @@ fn a_fields_scale_changes_no_verdict_and_subnormal_values_are_refused() {
     let n3 = |text: String| classes_on(&Backend::Cpu, &g, 3, &load(&text));
     assert_eq!(n3(scaled(1e-300)), n3(scaled(1.0)));
 }
+
+/// `-sin(2 pi u X / H)` for modes 1..=3 every 5 um, as a simulation writes it in floating
+/// point: the node at X = H is round-off (about +2.4e-16 u), not 0, and the walls are stable
+/// (the velocity points into them). `nodes` overrides every mode's sample at X = 400 and 800.
+fn node_rows(nodes: Option<f64>) -> Vec<(f64, [f64; 3])> {
+    (0..=160)
+        .map(|k| {
+            let x = 5.0 * k as f64;
+            let mut v = [1, 2, 3].map(|u| -(std::f64::consts::TAU * u as f64 * x / H_UM).sin());
+            if let (Some(node), true) = (nodes, k == 80 || k == 160) {
+                v = [node; 3];
+            }
+            (x, v)
+        })
+        .collect()
+}
+
+fn rows_file(rows: &[(f64, [f64; 3])]) -> String {
+    let mut text = String::from("x (um),1 (um/s),2 (um/s),3 (um/s)\n");
+    for (x, v) in rows {
+        text += &format!("{x},{},{},{}\n", v[0], v[1], v[2]);
+    }
+    text
+}
+
+#[test]
+fn zero_is_one_rule_in_the_map_the_graph_and_the_equilibria() {
+    // Issue 29, item 2: a node sample written as 1.3e-16 instead of 0 changed the graph (12
+    // vertices against 21) and dropped the stable equilibrium at the far wall, though the map
+    // already counted it as 0. Now every path reads the profile's zero rule.
+    let g = grid("5um");
+    let physics = Physics::with_defaults(2, 3).unwrap();
+    let view = |nodes: Option<f64>| {
+        let field = load(&rows_file(&node_rows(nodes)));
+        let t = field.tabulated().unwrap().clone();
+        let scales: Vec<f64> = (0..2)
+            .map(|i| gridmap::field::particle_scale(&physics, i, t.reference_radius_um))
+            .collect();
+        let graph = gridmap::field::graph::FieldGraph::build(&t, &scales, 3, true).unwrap();
+        let zeros: Vec<Vec<(f64, bool)>> = t
+            .profiles
+            .iter()
+            .map(|p| p.zeros().iter().map(|z| (z.x_um, z.stable)).collect())
+            .collect();
+        let edges: Vec<(usize, usize)> = graph.edges.iter().map(|e| (e.from, e.to)).collect();
+        (zeros, graph.vertices, edges, classes_on(&Backend::Cpu, &g, 3, &field))
+    };
+    let exact = view(Some(0.0));
+    // The far wall is a stable equilibrium of every mode, listed like the one at X = 0.
+    for z in &exact.0 {
+        assert_eq!(z.first(), Some(&(0.0, true)));
+        assert_eq!(z.last(), Some(&(H_UM, true)), "{z:?}");
+    }
+    eprintln!("nodes exact 0: {} vertices, {} edges", exact.1.len(), exact.2.len());
+    for node in [1e-16, -1e-16, 1.3e-16] {
+        let moved = view(Some(node));
+        assert_eq!(moved.0, exact.0, "equilibria with the nodes at {node:e}");
+        assert_eq!(moved.1, exact.1, "graph vertices with the nodes at {node:e}");
+        assert_eq!(moved.2, exact.2, "graph edges with the nodes at {node:e}");
+        assert!(moved.3 == exact.3, "map with the nodes at {node:e}");
+    }
+    // As computed (the round-off of sin at the nodes): the same.
+    let computed = view(None);
+    assert_eq!((computed.0, computed.1), (exact.0.clone(), exact.1.clone()));
+    // Negative control: a node sample that is not round-off (1e-3 of the peak, against the
+    // neighbour's sign) moves the far wall's equilibrium off the wall, and the graph with it.
+    let real = view(Some(-1e-3));
+    assert_ne!(real.0, exact.0);
+    assert_ne!(real.1, exact.1);
+}
+
+#[test]
+fn field_show_lists_both_walls_alike() {
+    // Issue 29, item 16: `field show` listed the equilibrium at the X = 0 wall (an exact 0)
+    // but not the one at the far wall (the round-off of sin(2 pi u)). The file and its mirror
+    // image (X -> H - X, v -> -v: the same physics seen from the other wall) list mirrored
+    // equilibria.
+    let dir = tempfile::tempdir().unwrap();
+    let rows = node_rows(None);
+    let mirror: Vec<(f64, [f64; 3])> = rows.iter().rev().map(|(x, v)| (H_UM - x, v.map(|v| -v))).collect();
+    let show = |name: &str, rows: &[(f64, [f64; 3])]| -> Vec<Vec<(f64, bool)>> {
+        let f = dir.path().join(name);
+        std::fs::write(&f, rows_file(rows)).unwrap();
+        let v = gridmap_json(&["field", "show", f.to_str().unwrap()]);
+        v["modes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| {
+                m["equilibria"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|z| (z["x_um"].as_f64().unwrap(), z["stable"].as_bool().unwrap()))
+                    .collect()
+            })
+            .collect()
+    };
+    let (a, b) = (show("a.csv", &rows), show("mirror.csv", &mirror));
+    for (za, zb) in a.iter().zip(&b) {
+        let back: Vec<(f64, bool)> = zb.iter().rev().map(|&(x, s)| (H_UM - x, s)).collect();
+        assert_eq!(za.len(), back.len(), "{za:?} vs mirrored {back:?}");
+        for ((xa, sa), (xb, sb)) in za.iter().zip(&back) {
+            assert!((xa - xb).abs() < 1e-9 && sa == sb, "{za:?} vs mirrored {back:?}");
+        }
+        assert_eq!((za[0], *za.last().unwrap()), ((0.0, true), (H_UM, true)));
+    }
+    // Negative control: a far-wall sample that is a real velocity (1 % of the peak, into the
+    // wall) is no equilibrium there.
+    let mut pushed = rows.clone();
+    pushed.last_mut().unwrap().1 = [0.01; 3];
+    let c = show("pushed.csv", &pushed);
+    assert!(c.iter().all(|z| z.last().unwrap().0 < H_UM), "{c:?}");
+}
+
+#[test]
+fn an_x_unit_that_disagrees_with_the_height_is_refused() {
+    // Issue 29, item 3: um numbers under `x (mm)` or COMSOL's `% Length unit: mm` were read as
+    // a 0..800,000 um field and the map came out all degenerate, without a word.
+    let dir = tempfile::tempdir().unwrap();
+    let file = |name: &str, text: String| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let table = |sep: &str| -> String {
+        (0..=16)
+            .map(|k| format!("{}{sep}{}\n", 50 * k, analytic(1, 50.0 * k as f64)))
+            .collect()
+    };
+    let rows = table(",");
+    let header = file("mm.csv", format!("x (mm),v (um/s)\n{rows}"));
+    let comsol = file(
+        "comsol.txt",
+        format!(
+            "% Model: chip.mph\n% Length unit: mm\n% x   v (um/s) @ f=1e6\n{}",
+            table("   ")
+        ),
+    );
+    for f in [&header, &comsol] {
+        for command in [
+            vec!["--modes", "1"],
+            vec!["graph", "--modes", "1"],
+            vec!["trajectory", "--from", "1/3,1/4", "--schedule", "1:1s"],
+        ] {
+            let mut args = command.clone();
+            args.extend(["--field", f.as_str()]);
+            refuses(
+                &args,
+                "the field's x runs over 0 um..800000 um (x read in mm, from the file), the channel over 0 um..800 um (--height 800 um)",
+            );
+        }
+    }
+    // Given by --field-units, the message names it.
+    let bare = file("bare.csv", rows.clone());
+    refuses(
+        &["--field", &bare, "--field-units", "x=m,value=um/s", "--modes", "1"],
+        "x read in m, from --field-units",
+    );
+    // Controls: the same numbers in um are read; in mm with a channel of 800 mm too.
+    let um = file("um.csv", format!("x (um),v (um/s)\n{rows}"));
+    gridmap_json(&["--field", &um, "--modes", "1"]);
+    gridmap_json(&["graph", "--field", &header, "--modes", "1", "--height", "800mm"]);
+    // A field within the tolerance (1 % of H) past the walls is read; 2 % is not.
+    let shifted = |dx: f64| {
+        let rows: String = (0..=16)
+            .map(|k| format!("{},{}\n", 50.0 * k as f64 * (1.0 + dx), analytic(1, 50.0 * k as f64)))
+            .collect();
+        format!("x (um),v (um/s)\n{rows}")
+    };
+    gridmap_json(&["--field", &file("in.csv", shifted(0.005)), "--modes", "1"]);
+    refuses(
+        &["--field", &file("out.csv", shifted(0.02)), "--modes", "1"],
+        "disagree by more than 1 % of the height",
+    );
+}
+
+#[test]
+fn spreadsheet_variants_are_read_or_named() {
+    // Issue 29, item 6: a byte-order mark in front of COMSOL's lines, semicolon-separated CSV,
+    // quoted header cells and CR-only line endings are the same field as the plain file.
+    let plain = analytic_file(3, 20.0);
+    let want = parse_field(plain.as_bytes(), "f.csv", &options()).unwrap();
+    let quote = |l: &str| l.split(',').map(|c| format!("\"{c}\"")).collect::<Vec<_>>().join(",");
+    let variants = [
+        ("bom", format!("\u{feff}{plain}")),
+        ("semicolons", plain.replace(',', ";")),
+        (
+            "quoted header",
+            plain
+                .lines()
+                .map(|l| if l.starts_with('x') { quote(l) } else { l.to_string() })
+                .collect::<Vec<_>>()
+                .join("\n"),
+        ),
+        (
+            "quoted cells",
+            plain
+                .lines()
+                .map(|l| if l.starts_with('#') { l.to_string() } else { quote(l) })
+                .collect::<Vec<_>>()
+                .join("\n"),
+        ),
+        ("CR only", plain.replace('\n', "\r")),
+        ("CRLF", plain.replace('\n', "\r\n")),
+    ];
+    for (what, text) in &variants {
+        let got = parse_field(text.as_bytes(), "f.csv", &options()).unwrap_or_else(|e| panic!("{what}: {e}"));
+        assert_eq!(got, want, "{what}");
+    }
+    // COMSOL's export with a BOM: its % lines are comments, its units read.
+    let comsol = "% Model: chip.mph\n% Length unit: um\n% x   v (um/s) @ f=1e6   v (um/s) @ f=2e6\n0 0 0\n10 1 2\n20 0 0\n30 -1 -2\n";
+    let a = parse_field(comsol.as_bytes(), "c.txt", &options()).unwrap();
+    let b = parse_field(format!("\u{feff}{comsol}").as_bytes(), "c.txt", &options()).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(b.profiles[1].label, "f=2e6");
+    // Negative control: a changed value is another field.
+    let changed = plain.replacen("\n20,", "\n20.5,", 1);
+    assert_ne!(changed, plain);
+    assert_ne!(parse_field(changed.as_bytes(), "f.csv", &options()).unwrap(), want);
+    // Decimal commas are named, at their line and column.
+    let e = parse_field(b"x (um);v (um/s)\n0;0\n10;0,5\n20;0\n30;-1\n", "d.csv", &options()).unwrap_err();
+    assert_eq!((e.line, e.column), (3, 2), "{e}");
+    assert!(e.message.contains("decimal comma"), "{e}");
+}
+
+#[test]
+fn header_errors_are_in_words() {
+    // Issue 29, item 7: Rust's debug text (`Some("pN")`, `None`) in the messages.
+    let rows = "0,0,1\n200,1,1\n400,0,1\n600,-1,1\n800,0,1\n";
+    let read = |header: &str| parse_field(format!("{header}\n{rows}").as_bytes(), "h.csv", &options());
+    let e = read("x (um),1 (um/s),particle").unwrap_err();
+    assert_eq!((e.line, e.column), (1, 3), "{e}");
+    assert!(e.message.contains("read only in the long layout"), "{e}");
+    let e = read("x (um),1 (um/s),2 (pN)").unwrap_err();
+    assert!(
+        e.message
+            .contains("column '2' is in 'pN', the first value column is in 'um/s'"),
+        "{e}"
+    );
+    let e = read("x (um),1 (um/s),2").unwrap_err();
+    assert!(e.message.contains("column '2' has no unit"), "{e}");
+    let long = "mode,x (um),value (um/s),std (pN)\n1,0,1,0\n";
+    let e = parse_field(long.as_bytes(), "l.csv", &options()).unwrap_err();
+    assert!(
+        e.message
+            .contains("column 'std' is in 'pN', the value column is in 'um/s'"),
+        "{e}"
+    );
+    for e in [
+        read("x (um),1 (um/s),2 (pN)"),
+        read("x (um),1 (um/s),particle"),
+        read("x (um),1 (um/s),2"),
+    ] {
+        let m = e.unwrap_err().message;
+        assert!(!m.contains("Some(") && !m.contains("None"), "{m}");
+    }
+    // Control: the same rows with one unit for every column are read.
+    read("x (um),1 (um/s),2 (um/s)").unwrap();
+}

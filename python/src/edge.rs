@@ -17,12 +17,13 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// `cli::error::flagged` does the same with its flags). Applied once, where errors are raised.
 pub fn keyworded(text: &str) -> String {
     use gridmap::wording::*;
-    let words: [(&str, &str); 8] = [
+    let words: [(&str, &str); 9] = [
         (CPU_BACKEND, "backend=\"cpu\""),
         (GPU_BACKEND, "backend=\"gpu\""),
         (ADAPTER_FILTER, "adapter="),
         (FIELD_UNITS, "units="),
         (FIELD_OUTSIDE, "outside="),
+        (CHANNEL_HEIGHT, "height="),
         (SWITCHING, "switching edges (switching=True)"),
         (QUICK, "quick=True"),
         (SWEEP_PART, "a part of a sharded sweep (shard=)"),

@@ -40,12 +40,13 @@ pub fn failed(why: impl std::fmt::Display) -> AppError {
 /// are printed.
 pub fn flagged(text: &str) -> String {
     use gridmap::wording::*;
-    let flags: [(&str, &str); 8] = [
+    let flags: [(&str, &str); 9] = [
         (CPU_BACKEND, "--backend cpu"),
         (GPU_BACKEND, "--backend gpu"),
         (ADAPTER_FILTER, "--adapter"),
         (FIELD_UNITS, "--field-units"),
         (FIELD_OUTSIDE, "--field-outside"),
+        (CHANNEL_HEIGHT, "--height"),
         (SWITCHING, "switching edges (--switching)"),
         (QUICK, "--quick"),
         (SWEEP_PART, "a part written by `gridmap sweep --shard`"),

@@ -215,6 +215,13 @@ impl FieldArgs {
             outside: self.field_outside,
         };
         let table = read_field(path, &options).map_err(|e| AppError::Usage(format!("--field {e}")))?;
+        // The x range against the channel, wherever the height is known here (the grid's
+        // checks do it again where it comes with the grid).
+        if let Some(p) = physics {
+            table
+                .check_height(p.height.micrometers())
+                .map_err(|e| field_error(self, e))?;
+        }
         Ok(Field::Tabulated(Arc::new(table)))
     }
 

@@ -41,6 +41,11 @@ pub const SNAP_REL: f64 = 1e-9;
 /// Measured data are never this close to 0 by chance.
 pub const ZERO_REL: f64 = 1e-12;
 
+/// How far a field's x range may run past the channel's walls, as a fraction of the height
+/// `H`: a few um of a cut line into the wall or a bin's offset. A wrong x unit moves the range
+/// by a factor of 10 or more (mm read as um: 1000), far past this.
+pub const RANGE_REL_TOL: f64 = 0.01;
+
 crate::choice! {
     /// What the file's values are; each is turned into the reference particle's velocity.
     #[derive(Serialize)]
@@ -101,7 +106,7 @@ pub enum FieldError {
     /// A grid point outside a profile's measured range (no extrapolation).
     #[error(
         "grid point {x_um} um lies outside the measured range {lo} um..{hi} um of mode '{label}' \
-         (no extrapolation: give a field that covers the grid, or {outside} zero)",
+         (x read in {x_unit}; no extrapolation: give a field that covers the grid, or {outside} zero)",
         outside = crate::wording::FIELD_OUTSIDE
     )]
     OutsideRange {
@@ -113,6 +118,28 @@ pub enum FieldError {
         hi: f64,
         /// The mode's label.
         label: String,
+        /// The x unit read, and where from (`Tabulated::x_unit`).
+        x_unit: String,
+    },
+    /// The field's x range runs past the channel's walls by more than `RANGE_REL_TOL` of the
+    /// height: most likely a wrong x unit (or a wrong height).
+    #[error(
+        "the field's x runs over {lo} um..{hi} um (x read in {x_unit}), the channel over 0 um..{height_um} um \
+         ({height} {height_um} um): they disagree by more than {pct} % of the height; check the x unit \
+         (a header `x (um)`, COMSOL's `% Length unit`, or {units} x=um) or {height}",
+        pct = RANGE_REL_TOL * 100.0,
+        height = crate::wording::CHANNEL_HEIGHT,
+        units = crate::wording::FIELD_UNITS
+    )]
+    PastTheWalls {
+        /// The smallest x of the field's modes, um.
+        lo: f64,
+        /// The largest, um.
+        hi: f64,
+        /// The channel height, um.
+        height_um: f64,
+        /// The x unit read, and where from.
+        x_unit: String,
     },
     /// A mode (its label) whose velocity is zero at every sample.
     #[error("mode '{0}' is zero everywhere: it moves nothing")]
@@ -265,7 +292,7 @@ impl Profile {
 }
 
 /// A field read from data.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Tabulated {
     /// Where it came from (the file name), for reports.
     pub source: String,
@@ -277,6 +304,27 @@ pub struct Tabulated {
     pub reference_radius_um: f64,
     /// What the velocity is outside a profile's range.
     pub outside: Outside,
+    /// The x unit read and where it came from (`mm, from the file`), for messages; not part of
+    /// the data (two fields with equal data are equal whatever it says).
+    pub x_unit: String,
+}
+
+impl PartialEq for Tabulated {
+    fn eq(&self, other: &Tabulated) -> bool {
+        (
+            &self.source,
+            self.quantity,
+            &self.profiles,
+            self.reference_radius_um,
+            self.outside,
+        ) == (
+            &other.source,
+            other.quantity,
+            &other.profiles,
+            other.reference_radius_um,
+            other.outside,
+        )
+    }
 }
 
 impl Tabulated {
@@ -303,6 +351,7 @@ impl Tabulated {
                     lo,
                     hi,
                     label: p.label.clone(),
+                    x_unit: self.x_unit.clone(),
                 })
             }
         }
@@ -344,6 +393,31 @@ impl Tabulated {
             .file_name()
             .map_or(self.source.clone(), |n| n.to_string_lossy().into_owned());
         format!("{name} ({} modes, {h:016x})", self.profiles.len())
+    }
+
+    /// Checks the field's x range against the channel `[0, H]` (`H = height_um`): every
+    /// mode's samples must lie inside it to within `RANGE_REL_TOL` of `H`. A range past the
+    /// walls is refused, naming both ranges and the x unit read: an x unit read wrong (mm
+    /// numbers under a `% Length unit: um` line, um numbers under `x (m)`) moves it by a
+    /// factor of 10 or more. A range that covers less of the channel is left to the outside
+    /// rule (refused where a grid point or sample falls outside it, unless it is zero).
+    pub fn check_height(&self, height_um: f64) -> Result<(), FieldError> {
+        let lo = self.profiles.iter().map(|p| p.range().0).fold(f64::INFINITY, f64::min);
+        let hi = self
+            .profiles
+            .iter()
+            .map(|p| p.range().1)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let tol = RANGE_REL_TOL * height_um;
+        if lo < -tol || hi > height_um + tol {
+            return Err(FieldError::PastTheWalls {
+                lo,
+                hi,
+                height_um,
+                x_unit: self.x_unit.clone(),
+            });
+        }
+        Ok(())
     }
 
     /// Mode labels of a set (the file's names).
@@ -453,6 +527,7 @@ impl Field {
         let Some(t) = self.tabulated() else {
             return Ok(());
         };
+        t.check_height(grid.height.micrometers())?;
         for &u in modes.modes() {
             for k in [1, grid.points] {
                 t.normalised(u, grid.position_um(k))?;
@@ -466,13 +541,20 @@ impl Field {
         let Some(t) = self.tabulated() else {
             return Ok(());
         };
+        t.check_height(height_um)?;
         for u in 1..=n {
             let p = t.profile(u)?;
             let (lo, hi) = p.range();
             if t.outside == Outside::Refuse && (lo > 0.0 || hi < height_um) {
                 let x_um = if lo > 0.0 { 0.0 } else { height_um };
-                let label = p.label.clone();
-                return Err(FieldError::OutsideRange { x_um, lo, hi, label });
+                let (label, x_unit) = (p.label.clone(), t.x_unit.clone());
+                return Err(FieldError::OutsideRange {
+                    x_um,
+                    lo,
+                    hi,
+                    label,
+                    x_unit,
+                });
             }
             t.normalised(u, lo)?;
         }
@@ -516,6 +598,7 @@ mod tests {
             profiles: vec![profile(&[10.0, 20.0, 30.0, 40.0], &[1.0, 2.0, -1.0, 0.5])],
             reference_radius_um: 1.0,
             outside: Outside::Refuse,
+            x_unit: "um".into(),
         };
         assert!(matches!(t.velocity(1, 5.0), Err(FieldError::OutsideRange { .. })));
         assert!(matches!(

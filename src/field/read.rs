@@ -13,7 +13,7 @@
 //! (`J`) or a displacement per step (`um/step`, with `step=DUR`).
 
 pub use super::columns::from_columns;
-pub use super::units::{FieldUnits, ValueUnit, length_unit, parse_units, value_unit};
+pub use super::units::{FieldUnits, ValueUnit, length_name, length_unit, parse_units, value_unit};
 use super::{FieldQuantity, Outside, Profile, Tabulated, ZERO_REL};
 use crate::wording::FIELD_UNITS;
 use std::path::Path;
@@ -113,6 +113,8 @@ pub fn parse_field(bytes: &[u8], name: &str, options: &ReadOptions) -> Result<Ta
         let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
         err(line, 0, "is not UTF-8 text".into())
     })?;
+    // A UTF-8 byte-order mark (spreadsheets and Windows editors write one) is not text.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let raw = parse_table(text).map_err(|(l, c, m)| err(l, c, m))?;
     convert(raw, name, options).map_err(|(l, c, m)| err(l, c, m))
 }
@@ -121,7 +123,7 @@ type Located<T> = Result<T, (usize, usize, String)>;
 
 /// A header cell `name (unit)` or `name [unit]`: the name and the unit.
 fn name_and_unit(cell: &str) -> (String, Option<String>) {
-    let cell = cell.trim();
+    let cell = unquote(cell);
     for (open, close) in [('(', ')'), ('[', ']')] {
         if let (Some(a), true) = (cell.rfind(open), cell.ends_with(close)) {
             let unit = cell[a + 1..cell.len() - 1].trim().to_string();
@@ -133,27 +135,90 @@ fn name_and_unit(cell: &str) -> (String, Option<String>) {
 
 #[derive(Clone, Copy)]
 enum Sep {
+    Semicolon,
     Comma,
     Tab,
     Space,
 }
 
+/// A cell without the double quotes a spreadsheet puts around it (`"x (um)"`), trimmed.
+fn unquote(cell: &str) -> &str {
+    let cell = cell.trim();
+    cell.strip_prefix('"')
+        .and_then(|c| c.strip_suffix('"'))
+        .map_or(cell, str::trim)
+}
+
+/// The cells of a line: split at the separator outside double quotes, each trimmed and
+/// unquoted (a quoted cell may hold the separator).
 fn split(line: &str, sep: Sep) -> Vec<&str> {
+    let is_sep = |c: char| match sep {
+        Sep::Semicolon => c == ';',
+        Sep::Comma => c == ',',
+        Sep::Tab => c == '\t',
+        Sep::Space => c.is_whitespace(),
+    };
+    let mut cells = Vec::new();
+    let (mut start, mut quoted) = (0, false);
+    for (i, c) in line.char_indices() {
+        if c == '"' {
+            quoted = !quoted;
+        } else if !quoted && is_sep(c) {
+            cells.push(&line[start..i]);
+            start = i + c.len_utf8();
+        }
+    }
+    cells.push(&line[start..]);
+    let cells = cells.into_iter().map(unquote);
     match sep {
-        Sep::Comma => line.split(',').map(str::trim).collect(),
-        Sep::Tab => line.split('\t').map(str::trim).collect(),
-        Sep::Space => line.split_whitespace().collect(),
+        // Runs of spaces are one separator.
+        Sep::Space => cells.filter(|c| !c.is_empty()).collect(),
+        _ => cells.collect(),
     }
 }
 
+/// The separator of a line: a semicolon (the CSV of locales with a decimal comma), a comma, a
+/// tab, else spaces; outside double quotes.
 fn separator(line: &str) -> Sep {
-    if line.contains(',') {
-        Sep::Comma
-    } else if line.contains('\t') {
-        Sep::Tab
-    } else {
-        Sep::Space
+    let mut quoted = false;
+    let (mut semicolon, mut comma, mut tab) = (false, false, false);
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ';' if !quoted => semicolon = true,
+            ',' if !quoted => comma = true,
+            '\t' if !quoted => tab = true,
+            _ => {}
+        }
     }
+    match (semicolon, comma, tab) {
+        (true, _, _) => Sep::Semicolon,
+        (_, true, _) => Sep::Comma,
+        (_, _, true) => Sep::Tab,
+        _ => Sep::Space,
+    }
+}
+
+/// The lines of a text with their numbers (from 1), ending at `\r\n`, `\n` or a lone `\r`
+/// (old Mac files, and some instrument exports, end lines with CR only).
+fn numbered_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    let mut rest = Some(text);
+    let mut no = 0;
+    std::iter::from_fn(move || {
+        let t = rest?;
+        no += 1;
+        match t.find(['\r', '\n']) {
+            Some(i) => {
+                let skip = if t[i..].starts_with("\r\n") { 2 } else { 1 };
+                rest = Some(&t[i + skip..]).filter(|r| !r.is_empty());
+                Some((no, &t[..i]))
+            }
+            None => {
+                rest = None;
+                Some((no, t))
+            }
+        }
+    })
 }
 
 /// What the comment lines say: COMSOL's length unit, and its column line (the last comment).
@@ -165,7 +230,7 @@ struct Comments {
 
 fn parse_table(text: &str) -> Located<RawTable> {
     let mut comments = Comments::default();
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
+    let mut lines = numbered_lines(text);
     let mut first = None;
     for (no, line) in lines.by_ref() {
         let t = line.trim();
@@ -189,7 +254,10 @@ fn parse_table(text: &str) -> Located<RawTable> {
     };
     let sep = separator(first);
     let cells = split(first, sep);
-    let is_header = cells.iter().any(|c| c.parse::<f64>().is_err());
+    // A row of numbers written with decimal commas (`0,5;1,2`) is data, refused where it is
+    // read with the reason, not taken for a header.
+    let decimal_comma = |c: &&str| c.contains(',') && c.replace(',', ".").parse::<f64>().is_ok();
+    let is_header = cells.iter().any(|c| c.parse::<f64>().is_err()) && !cells.iter().all(decimal_comma);
     let rest = lines.filter(|(_, l)| {
         let t = l.trim();
         !t.is_empty() && !t.starts_with('%') && !t.starts_with('#')
@@ -207,9 +275,14 @@ fn parse_table(text: &str) -> Located<RawTable> {
 }
 
 fn number(cell: &str, line: usize, column: usize) -> Located<f64> {
-    let v: f64 = cell
-        .parse()
-        .map_err(|_| (line, column, format!("'{cell}' is not a number")))?;
+    let v: f64 = cell.parse().map_err(|_| {
+        let hint = if cell.contains(',') && cell.replace(',', ".").parse::<f64>().is_ok() {
+            " (a decimal comma: write the number with a decimal point)"
+        } else {
+            ""
+        };
+        (line, column, format!("'{cell}' is not a number{hint}"))
+    })?;
     if !v.is_finite() {
         return Err((
             line,
@@ -319,16 +392,26 @@ fn header_units(
     no: usize,
     names: &[(String, Option<String>)],
 ) -> Located<(Vec<String>, Option<String>, Option<String>)> {
+    if let Some(j) = names.iter().position(|(n, _)| n.eq_ignore_ascii_case("particle")) {
+        return Err((
+            no,
+            j + 1,
+            "a 'particle' column is read only in the long layout (mode,x,value[,std]), which \
+             refuses it too for now: give one reference particle's table (the others are scaled from it)"
+                .into(),
+        ));
+    }
     let x_unit = names[0].1.clone();
     let values = &names[1..];
     let value_unit = values.first().and_then(|(_, u)| u.clone());
-    if let Some((n, u)) = values.iter().find(|(_, u)| *u != value_unit) {
+    if let Some((j, (n, u))) = values.iter().enumerate().find(|(_, (_, u))| *u != value_unit) {
         return Err((
             no,
-            0,
+            j + 2,
             format!(
-                "column '{n}' has unit {:?}, the first value column {:?}: one unit for all",
-                u, value_unit
+                "column '{n}' {}, the first value column {}: give every value column one unit",
+                unit_words(u.as_deref()),
+                unit_words(value_unit.as_deref())
             ),
         ));
     }
@@ -368,7 +451,11 @@ fn parse_long<'a>(
         return Err((
             no,
             0,
-            format!("column '{n}' has unit {u:?}, value has {:?}", names[value].1),
+            format!(
+                "column '{n}' {}, the value column {}: give the std in the value's unit",
+                unit_words(u.as_deref()),
+                unit_words(names[value].1.as_deref())
+            ),
         ));
     }
     let mut labels: Vec<String> = Vec::new();
@@ -424,6 +511,14 @@ fn parse_long<'a>(
     })
 }
 
+/// A column's unit in words: `is in 'pN'`, or `has no unit`.
+fn unit_words(unit: Option<&str>) -> String {
+    match unit {
+        Some(u) => format!("is in '{u}'"),
+        None => "has no unit".into(),
+    }
+}
+
 /// Resolves one unit from the file and the command line: either may give it; both must agree.
 fn resolve<T: PartialEq + Copy>(
     what: &str,
@@ -449,6 +544,10 @@ fn resolve<T: PartialEq + Copy>(
 
 pub(super) fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Located<Tabulated> {
     let x_um = resolve("x", raw.x_unit.as_ref(), length_unit, options.units.x_um, "x=um")?;
+    let x_unit = match &raw.x_unit {
+        Some(u) => format!("{}, from the file", u.trim()),
+        None => format!("{}, from {FIELD_UNITS}", length_name(x_um)),
+    };
     let unit = resolve(
         "value",
         raw.value_unit.as_ref(),
@@ -529,6 +628,7 @@ pub(super) fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Locat
         profiles,
         reference_radius_um: options.reference_radius_um,
         outside: options.outside,
+        x_unit,
     })
 }
 

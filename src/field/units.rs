@@ -57,6 +57,14 @@ pub fn length_unit(unit: &str) -> Option<f64> {
     lookup(LENGTHS, unit.trim())
 }
 
+/// The name of a length unit from its size in um (`mm` for 1000), or the size itself.
+pub fn length_name(um: f64) -> String {
+    LENGTHS
+        .iter()
+        .find(|&&(_, f)| f == um)
+        .map_or_else(|| format!("units of {um} um"), |(u, _)| u.to_string())
+}
+
 /// A value unit: `um/s` (velocity), `pN` (force), `J` (potential), `um/step` (displacement).
 pub fn value_unit(unit: &str) -> Option<ValueUnit> {
     let unit = unit.trim();
