@@ -110,7 +110,12 @@ pub fn parse_field(bytes: &[u8], name: &str, options: &ReadOptions) -> Result<Ta
         return Err(err(0, 0, "is binary, not a text table".into()));
     }
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
+        // Line breaks before the bad byte: LF, CRLF (once) or a lone CR, as `numbered_lines`.
+        let before = &bytes[..e.valid_up_to()];
+        let breaks = (0..before.len())
+            .filter(|&i| before[i] == b'\n' || (before[i] == b'\r' && bytes.get(i + 1) != Some(&b'\n')))
+            .count();
+        let line = breaks + 1;
         err(line, 0, "is not UTF-8 text".into())
     })?;
     // A UTF-8 byte-order mark (spreadsheets and Windows editors write one) is not text.
@@ -863,11 +868,18 @@ mod tests {
                 .message
                 .contains("binary")
         );
-        assert!(
-            parse_field(b"0,1\n\xff\xfe,1\n", "f", &options(u))
+        let e = parse_field(b"0,1\n\xff\xfe,1\n", "f", &options(u)).unwrap_err();
+        assert!(e.message.contains("UTF-8") && e.line == 2, "{e}");
+        // Lines ended by CR only (or CRLF) are counted the same way.
+        assert_eq!(
+            parse_field(b"0,1\r1,1\r\xff,1\r", "f", &options(u)).unwrap_err().line,
+            3
+        );
+        assert_eq!(
+            parse_field(b"0,1\r\n1,1\r\n\xff,1\r\n", "f", &options(u))
                 .unwrap_err()
-                .message
-                .contains("UTF-8")
+                .line,
+            3
         );
         assert!(refused("0,1\n1,zz\n2,1\n3,1\n", u).message.contains("not a number"));
         let disagree = "x (mm),a (um/s)\n0,1\n1,1\n2,1\n3,1\n";
