@@ -1083,6 +1083,14 @@ fn an_x_unit_that_disagrees_with_the_height_is_refused() {
             );
         }
     }
+    // `field show` refuses it too, naming its file argument (it has no --field flag).
+    refuses(
+        &["field", "show", &header],
+        "mm.csv: the field's x runs over 0 um..800000 um (x read in mm, from the file)",
+    );
+    let out = gridmap_bin().args(["field", "show", &header]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("error: ") && !err.contains("--field "), "{err}");
     // Given by --field-units, the message names it.
     let bare = file("bare.csv", rows.clone());
     refuses(

@@ -128,7 +128,12 @@ fn show_command(args: &FieldShowArgs) -> Result<(), AppError> {
         field_radius: args.field_radius.clone(),
         field_outside: Outside::Refuse,
     };
-    let Field::Tabulated(t) = field_args.field(Some(&physics))? else {
+    // The file is this command's argument, not a `--field` flag: its errors name the file.
+    let read = field_args.field(Some(&physics)).map_err(|e| match e {
+        AppError::Usage(m) => AppError::Usage(m.strip_prefix("--field ").map_or(m.clone(), str::to_string)),
+        e => e,
+    });
+    let Field::Tabulated(t) = read? else {
         unreachable!("a file was given")
     };
     if let Some(path) = &args.output {
