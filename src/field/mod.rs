@@ -266,8 +266,8 @@ impl Profile {
             return Some(s[j]);
         }
         let t = (x_um - self.x_um[i]) / (self.x_um[i + 1] - self.x_um[i]);
-        // Both are >= 0: a convex combination that cannot overflow.
-        Some(s[i] * (1.0 - t) + s[i + 1] * t)
+        // Both are >= 0, so their difference cannot overflow.
+        Some(s[i] + (s[i + 1] - s[i]) * t)
     }
 
     /// The largest |velocity| of the samples: the mode's normalisation.
