@@ -13,8 +13,8 @@
 //! (`J`) or a displacement per step (`um/step`, with `step=DUR`).
 
 pub use super::columns::from_columns;
-pub use super::units::{FieldUnits, ValueUnit, length_unit, parse_units, value_unit};
-use super::{FieldQuantity, Outside, Profile, Tabulated};
+pub use super::units::{FieldUnits, ValueUnit, length_name, length_unit, parse_units, value_unit};
+use super::{FieldQuantity, Outside, Profile, Tabulated, ZERO_REL};
 use crate::wording::FIELD_UNITS;
 use std::path::Path;
 
@@ -110,9 +110,16 @@ pub fn parse_field(bytes: &[u8], name: &str, options: &ReadOptions) -> Result<Ta
         return Err(err(0, 0, "is binary, not a text table".into()));
     }
     let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
+        // Line breaks before the bad byte: LF, CRLF (once) or a lone CR, as `numbered_lines`.
+        let before = &bytes[..e.valid_up_to()];
+        let breaks = (0..before.len())
+            .filter(|&i| before[i] == b'\n' || (before[i] == b'\r' && bytes.get(i + 1) != Some(&b'\n')))
+            .count();
+        let line = breaks + 1;
         err(line, 0, "is not UTF-8 text".into())
     })?;
+    // A UTF-8 byte-order mark (spreadsheets and Windows editors write one) is not text.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let raw = parse_table(text).map_err(|(l, c, m)| err(l, c, m))?;
     convert(raw, name, options).map_err(|(l, c, m)| err(l, c, m))
 }
@@ -121,7 +128,7 @@ type Located<T> = Result<T, (usize, usize, String)>;
 
 /// A header cell `name (unit)` or `name [unit]`: the name and the unit.
 fn name_and_unit(cell: &str) -> (String, Option<String>) {
-    let cell = cell.trim();
+    let cell = unquote(cell);
     for (open, close) in [('(', ')'), ('[', ']')] {
         if let (Some(a), true) = (cell.rfind(open), cell.ends_with(close)) {
             let unit = cell[a + 1..cell.len() - 1].trim().to_string();
@@ -133,27 +140,90 @@ fn name_and_unit(cell: &str) -> (String, Option<String>) {
 
 #[derive(Clone, Copy)]
 enum Sep {
+    Semicolon,
     Comma,
     Tab,
     Space,
 }
 
+/// A cell without the double quotes a spreadsheet puts around it (`"x (um)"`), trimmed.
+fn unquote(cell: &str) -> &str {
+    let cell = cell.trim();
+    cell.strip_prefix('"')
+        .and_then(|c| c.strip_suffix('"'))
+        .map_or(cell, str::trim)
+}
+
+/// The cells of a line: split at the separator outside double quotes, each trimmed and
+/// unquoted (a quoted cell may hold the separator).
 fn split(line: &str, sep: Sep) -> Vec<&str> {
+    let is_sep = |c: char| match sep {
+        Sep::Semicolon => c == ';',
+        Sep::Comma => c == ',',
+        Sep::Tab => c == '\t',
+        Sep::Space => c.is_whitespace(),
+    };
+    let mut cells = Vec::new();
+    let (mut start, mut quoted) = (0, false);
+    for (i, c) in line.char_indices() {
+        if c == '"' {
+            quoted = !quoted;
+        } else if !quoted && is_sep(c) {
+            cells.push(&line[start..i]);
+            start = i + c.len_utf8();
+        }
+    }
+    cells.push(&line[start..]);
+    let cells = cells.into_iter().map(unquote);
     match sep {
-        Sep::Comma => line.split(',').map(str::trim).collect(),
-        Sep::Tab => line.split('\t').map(str::trim).collect(),
-        Sep::Space => line.split_whitespace().collect(),
+        // Runs of spaces are one separator.
+        Sep::Space => cells.filter(|c| !c.is_empty()).collect(),
+        _ => cells.collect(),
     }
 }
 
+/// The separator of a line: a semicolon (the CSV of locales with a decimal comma), a comma, a
+/// tab, else spaces; outside double quotes.
 fn separator(line: &str) -> Sep {
-    if line.contains(',') {
-        Sep::Comma
-    } else if line.contains('\t') {
-        Sep::Tab
-    } else {
-        Sep::Space
+    let mut quoted = false;
+    let (mut semicolon, mut comma, mut tab) = (false, false, false);
+    for c in line.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            ';' if !quoted => semicolon = true,
+            ',' if !quoted => comma = true,
+            '\t' if !quoted => tab = true,
+            _ => {}
+        }
     }
+    match (semicolon, comma, tab) {
+        (true, _, _) => Sep::Semicolon,
+        (_, true, _) => Sep::Comma,
+        (_, _, true) => Sep::Tab,
+        _ => Sep::Space,
+    }
+}
+
+/// The lines of a text with their numbers (from 1), ending at `\r\n`, `\n` or a lone `\r`
+/// (old Mac files, and some instrument exports, end lines with CR only).
+fn numbered_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    let mut rest = Some(text);
+    let mut no = 0;
+    std::iter::from_fn(move || {
+        let t = rest?;
+        no += 1;
+        match t.find(['\r', '\n']) {
+            Some(i) => {
+                let skip = if t[i..].starts_with("\r\n") { 2 } else { 1 };
+                rest = Some(&t[i + skip..]).filter(|r| !r.is_empty());
+                Some((no, &t[..i]))
+            }
+            None => {
+                rest = None;
+                Some((no, t))
+            }
+        }
+    })
 }
 
 /// What the comment lines say: COMSOL's length unit, and its column line (the last comment).
@@ -165,7 +235,7 @@ struct Comments {
 
 fn parse_table(text: &str) -> Located<RawTable> {
     let mut comments = Comments::default();
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
+    let mut lines = numbered_lines(text);
     let mut first = None;
     for (no, line) in lines.by_ref() {
         let t = line.trim();
@@ -189,7 +259,10 @@ fn parse_table(text: &str) -> Located<RawTable> {
     };
     let sep = separator(first);
     let cells = split(first, sep);
-    let is_header = cells.iter().any(|c| c.parse::<f64>().is_err());
+    // A row of numbers written with decimal commas (`0,5;1,2`) is data, refused where it is
+    // read with the reason, not taken for a header.
+    let decimal_comma = |c: &&str| c.contains(',') && c.replace(',', ".").parse::<f64>().is_ok();
+    let is_header = cells.iter().any(|c| c.parse::<f64>().is_err()) && !cells.iter().all(decimal_comma);
     let rest = lines.filter(|(_, l)| {
         let t = l.trim();
         !t.is_empty() && !t.starts_with('%') && !t.starts_with('#')
@@ -207,9 +280,14 @@ fn parse_table(text: &str) -> Located<RawTable> {
 }
 
 fn number(cell: &str, line: usize, column: usize) -> Located<f64> {
-    let v: f64 = cell
-        .parse()
-        .map_err(|_| (line, column, format!("'{cell}' is not a number")))?;
+    let v: f64 = cell.parse().map_err(|_| {
+        let hint = if cell.contains(',') && cell.replace(',', ".").parse::<f64>().is_ok() {
+            " (a decimal comma: write the number with a decimal point)"
+        } else {
+            ""
+        };
+        (line, column, format!("'{cell}' is not a number{hint}"))
+    })?;
     if !v.is_finite() {
         return Err((
             line,
@@ -319,16 +397,26 @@ fn header_units(
     no: usize,
     names: &[(String, Option<String>)],
 ) -> Located<(Vec<String>, Option<String>, Option<String>)> {
+    if let Some(j) = names.iter().position(|(n, _)| n.eq_ignore_ascii_case("particle")) {
+        return Err((
+            no,
+            j + 1,
+            "a 'particle' column is read only in the long layout (mode,x,value[,std]), which \
+             refuses it too for now: give one reference particle's table (the others are scaled from it)"
+                .into(),
+        ));
+    }
     let x_unit = names[0].1.clone();
     let values = &names[1..];
     let value_unit = values.first().and_then(|(_, u)| u.clone());
-    if let Some((n, u)) = values.iter().find(|(_, u)| *u != value_unit) {
+    if let Some((j, (n, u))) = values.iter().enumerate().find(|(_, (_, u))| *u != value_unit) {
         return Err((
             no,
-            0,
+            j + 2,
             format!(
-                "column '{n}' has unit {:?}, the first value column {:?}: one unit for all",
-                u, value_unit
+                "column '{n}' {}, the first value column {}: give every value column one unit",
+                unit_words(u.as_deref()),
+                unit_words(value_unit.as_deref())
             ),
         ));
     }
@@ -368,7 +456,11 @@ fn parse_long<'a>(
         return Err((
             no,
             0,
-            format!("column '{n}' has unit {u:?}, value has {:?}", names[value].1),
+            format!(
+                "column '{n}' {}, the value column {}: give the std in the value's unit",
+                unit_words(u.as_deref()),
+                unit_words(names[value].1.as_deref())
+            ),
         ));
     }
     let mut labels: Vec<String> = Vec::new();
@@ -424,6 +516,14 @@ fn parse_long<'a>(
     })
 }
 
+/// A column's unit in words: `is in 'pN'`, or `has no unit`.
+fn unit_words(unit: Option<&str>) -> String {
+    match unit {
+        Some(u) => format!("is in '{u}'"),
+        None => "has no unit".into(),
+    }
+}
+
 /// Resolves one unit from the file and the command line: either may give it; both must agree.
 fn resolve<T: PartialEq + Copy>(
     what: &str,
@@ -449,6 +549,10 @@ fn resolve<T: PartialEq + Copy>(
 
 pub(super) fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Located<Tabulated> {
     let x_um = resolve("x", raw.x_unit.as_ref(), length_unit, options.units.x_um, "x=um")?;
+    let x_unit = match &raw.x_unit {
+        Some(u) => format!("{}, from the file", u.trim()),
+        None => format!("{}, from {FIELD_UNITS}", length_name(x_um)),
+    };
     let unit = resolve(
         "value",
         raw.value_unit.as_ref(),
@@ -484,25 +588,44 @@ pub(super) fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Locat
             }
         }
         let x: Vec<f64> = column.iter().map(|c| c.0 * x_um).collect();
-        let raw_values: Vec<f64> = column.iter().map(|c| c.1 * unit.factor).collect();
-        let std = column[0].2.is_some().then(|| {
-            column
-                .iter()
-                .map(|c| c.2.unwrap_or(0.0) * unit.factor)
-                .collect::<Vec<_>>()
-        });
-        let (velocity, scale) = to_velocity(unit.quantity, &x, raw_values, options).map_err(|m| (line, 0, m))?;
-        let std_um_s = match (std, unit.quantity) {
-            (Some(_), FieldQuantity::Potential) => {
+        if let Some(k) = (0..x.len()).find(|&k| !x[k].is_finite() || (k > 0 && x[k] <= x[k - 1])) {
+            return Err((
+                column[k].3,
+                0,
+                format!(
+                    "x = {} in the file's unit is {} um, not a distinct finite position",
+                    column[k].0, x[k]
+                ),
+            ));
+        }
+        let (velocity, shape, peak) = normalised_velocity(&label, &column, unit, &x, options)?;
+        let std_um_s = match (column[0].2.is_some(), unit.quantity) {
+            (true, FieldQuantity::Potential) => {
                 return Err((
                     line,
                     0,
                     "a std column is not supported for a potential (its derivative's spread is unknown)".into(),
                 ));
             }
-            (s, _) => s.map(|s| s.iter().map(|v| v * scale.abs()).collect()),
+            (true, _) => {
+                let per = unit.factor * velocity_factor(unit.quantity, options).map_err(|m| (line, 0, m))?;
+                let mut out = Vec::with_capacity(column.len());
+                for c in &column {
+                    let s = c.2.unwrap_or(0.0) * per;
+                    if !s.is_finite() {
+                        return Err((
+                            c.3,
+                            0,
+                            format!("std {} is {s} um/s: past the largest number", c.2.unwrap_or(0.0)),
+                        ));
+                    }
+                    out.push(s);
+                }
+                Some(out)
+            }
+            (false, _) => None,
         };
-        profiles.push(Profile::new(label, x, velocity, std_um_s));
+        profiles.push(Profile::from_shape(label, x, velocity, shape, peak, std_um_s));
     }
     Ok(Tabulated {
         source: name.to_string(),
@@ -510,35 +633,105 @@ pub(super) fn convert(raw: RawTable, name: &str, options: &ReadOptions) -> Locat
         profiles,
         reference_radius_um: options.reference_radius_um,
         outside: options.outside,
+        x_unit,
     })
 }
 
-/// The reference particle's velocity (um/s) from values in base units (um/s, N, J, um), and
-/// the factor applied to a force or a velocity.
-fn to_velocity(
-    quantity: FieldQuantity,
+/// One mode's velocity samples (um/s), their shape (`velocity / peak`, in `[-1, 1]`) and the
+/// peak, from the file's values, **normalised first**: the values are divided by their largest
+/// |value| in the file's own unit before any arithmetic that could overflow (a unit factor, the
+/// Stokes mobility, a derivative, a difference of samples), so that the shape, and the map read
+/// from it, is the same at any scale. Refused, saying so: a value the normalisation would read
+/// with lost precision (a subnormal one, below `f64::MIN_POSITIVE`, that is not negligible
+/// next to the mode's peak), and a peak velocity past the range of a float.
+fn normalised_velocity(
+    label: &str,
+    column: &[Sample],
+    unit: ValueUnit,
     x_um: &[f64],
-    values: Vec<f64>,
     options: &ReadOptions,
-) -> Result<(Vec<f64>, f64), String> {
+) -> Located<(Vec<f64>, Vec<f64>, f64)> {
+    let line = column.first().map_or(0, |c| c.3);
+    let peak_raw = column.iter().fold(0.0, |m: f64, c| m.max(c.1.abs()));
+    if let Some(c) = column
+        .iter()
+        .find(|c| c.1 != 0.0 && c.1.abs() < f64::MIN_POSITIVE && c.1.abs() > ZERO_REL * peak_raw)
+    {
+        return Err((
+            c.3,
+            0,
+            format!(
+                "mode '{label}': the value {:e} is subnormal (below {:e}: it keeps fewer than a float's 53 bits), \
+                 so normalising the mode (largest |value| {peak_raw:e}) would lose precision: give the column \
+                 in a smaller unit (a mode's scale changes no verdict)",
+                c.1,
+                f64::MIN_POSITIVE
+            ),
+        ));
+    }
+    if peak_raw == 0.0 {
+        // Zero everywhere: `Tabulated::normalised` refuses it when an analysis plays it.
+        return Ok((vec![0.0; column.len()], vec![0.0; column.len()], 0.0));
+    }
+    let shape: Vec<f64> = column.iter().map(|c| c.1 / peak_raw).collect();
+    let per = unit.factor * velocity_factor(unit.quantity, options).map_err(|m| (line, 0, m))?;
+    let too_large = |peak: f64| {
+        (
+            line,
+            0,
+            format!(
+                "mode '{label}': its largest |value| {peak_raw:e} is {peak:e} um/s as a velocity, \
+                 outside the range of a float ({:e} to {:e}): give the column in another unit",
+                f64::MIN_POSITIVE,
+                f64::MAX
+            ),
+        )
+    };
+    if unit.quantity != FieldQuantity::Potential {
+        let peak = peak_raw * per;
+        if !(peak.is_finite() && peak >= f64::MIN_POSITIVE) {
+            return Err(too_large(peak));
+        }
+        // The samples times the factor, each no larger than the peak: finite.
+        let velocity = column.iter().map(|c| c.1 * per).collect();
+        return Ok((velocity, shape, peak));
+    }
+    // A potential: the force is -dU/dX, differentiated on the shape (values of at most 1, so
+    // the difference quotients stay finite), then scaled.
+    let x_m: Vec<f64> = x_um.iter().map(|x| x * 1e-6).collect();
+    let slope: Vec<f64> = derivative(&x_m, &shape).iter().map(|d| -d).collect();
+    let steepest = slope.iter().fold(0.0, |m: f64, d| m.max(d.abs()));
+    if !steepest.is_finite() {
+        return Err(too_large(f64::INFINITY));
+    }
+    if steepest == 0.0 {
+        return Ok((vec![0.0; column.len()], vec![0.0; column.len()], 0.0));
+    }
+    let scale = peak_raw * per;
+    let peak = steepest * scale;
+    if !(peak.is_finite() && peak >= f64::MIN_POSITIVE) {
+        return Err(too_large(peak));
+    }
+    let velocity = slope.iter().map(|d| d * scale).collect();
+    let shape = slope.iter().map(|d| d / steepest).collect();
+    Ok((velocity, shape, peak))
+}
+
+/// The factor from a value in base units (um/s, N, J, um) to the reference particle's velocity
+/// in um/s: 1 for a speed, the Stokes mobility `1 / (6 pi eta a)` for a force (and for a
+/// potential's force), `1 / step` for a displacement per step.
+fn velocity_factor(quantity: FieldQuantity, options: &ReadOptions) -> Result<f64, String> {
     // Stokes drag 6 pi eta a: m/s per N, then to um/s.
     let mobility = 1e6 / (6.0 * std::f64::consts::PI * options.viscosity_pa_s * options.reference_radius_um * 1e-6);
     match quantity {
-        FieldQuantity::Velocity => Ok((values, 1.0)),
-        FieldQuantity::Force => Ok((values.iter().map(|f| f * mobility).collect(), mobility)),
-        FieldQuantity::Potential => {
-            let x_m: Vec<f64> = x_um.iter().map(|x| x * 1e-6).collect();
-            Ok((
-                derivative(&x_m, &values).iter().map(|d| -d * mobility).collect(),
-                mobility,
-            ))
-        }
+        FieldQuantity::Velocity => Ok(1.0),
+        FieldQuantity::Force | FieldQuantity::Potential => Ok(mobility),
         FieldQuantity::Displacement => {
             let step = options
                 .units
                 .step_s
                 .ok_or_else(|| format!("displacements need the step's duration: {FIELD_UNITS} step=0.2s"))?;
-            Ok((values.iter().map(|d| d / step).collect(), 1.0 / step))
+            Ok(1.0 / step)
         }
     }
 }
@@ -675,11 +868,18 @@ mod tests {
                 .message
                 .contains("binary")
         );
-        assert!(
-            parse_field(b"0,1\n\xff\xfe,1\n", "f", &options(u))
+        let e = parse_field(b"0,1\n\xff\xfe,1\n", "f", &options(u)).unwrap_err();
+        assert!(e.message.contains("UTF-8") && e.line == 2, "{e}");
+        // Lines ended by CR only (or CRLF) are counted the same way.
+        assert_eq!(
+            parse_field(b"0,1\r1,1\r\xff,1\r", "f", &options(u)).unwrap_err().line,
+            3
+        );
+        assert_eq!(
+            parse_field(b"0,1\r\n1,1\r\n\xff,1\r\n", "f", &options(u))
                 .unwrap_err()
-                .message
-                .contains("UTF-8")
+                .line,
+            3
         );
         assert!(refused("0,1\n1,zz\n2,1\n3,1\n", u).message.contains("not a number"));
         let disagree = "x (mm),a (um/s)\n0,1\n1,1\n2,1\n3,1\n";
