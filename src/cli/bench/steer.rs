@@ -35,20 +35,31 @@ pub(super) fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
         objective: Objective::Fastest,
         trials: 1000,
     };
-    let (t, cell) = time(args.repeat, || {
-        run_cell(&study, &model, &model, Policy::Lp, (0, 1000), &|_| {})
-    });
-    entries.push(Entry {
-        engine: "cpu".into(),
-        what: format!(
-            "steering study, p=2, N=5, 1,000 trials, lp, {} threads (S = {:.3})",
-            rayon::current_num_threads(),
-            cell.successes as f64 / 1000.0
-        ),
-        seconds: t.as_secs_f64(),
-        rate: 1000.0 / t.as_secs_f64(),
-        unit: "trials",
-    });
+    let auto = Study {
+        setup: Setup {
+            timing: Timing::AUTO,
+            ..study.setup.clone()
+        },
+        ..study.clone()
+    };
+    for (what, study) in [("0.2 s steps, 20 ms sub-steps", &study), ("auto steps", &auto)] {
+        let (t, cell) = time(args.repeat, || {
+            run_cell(study, &model, &model, Policy::Lp, (0, 1000), &|_| {})
+        });
+        entries.push(Entry {
+            engine: "cpu".into(),
+            what: format!(
+                "steering study, p=2, N=5, 1,000 trials, lp, {what}, {} threads (S = {:.3}, mean {:.0} steps, {} stuck)",
+                rayon::current_num_threads(),
+                cell.successes as f64 / 1000.0,
+                cell.success_steps as f64 / cell.successes.max(1) as f64,
+                cell.stuck
+            ),
+            seconds: t.as_secs_f64(),
+            rate: 1000.0 / t.as_secs_f64(),
+            unit: "trials",
+        });
+    }
     if !args.json {
         for e in &entries {
             say!("{}: {} ({:.3e} {}/s)", e.what, short_time(e.seconds), e.rate, e.unit);
@@ -63,7 +74,7 @@ pub(super) fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
 fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, AppError> {
     use gridmap::physics::sampling::continuous_point;
     use gridmap::steer::Model;
-    use gridmap::steer::policy::{Controller, Policy};
+    use gridmap::steer::policy::{Controller, Objective, Policy};
     use gridmap::steer::timing::Timing;
     let failed = |e: &dyn std::fmt::Display| AppError::Failed(format!("steering benchmark failed: {e}"));
     let mut entries = Vec::new();
@@ -76,7 +87,7 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
     let (mut x, mut t) = (vec![0.0; p], vec![0.0; p]);
     let mut velocities = vec![0.0; p * n as usize];
     let mut ws = gridmap::kernels::lp::interior_nd_certified::Workspace::new();
-    let (mut cold, mut warm, mut margin) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut cold, mut margin) = (Vec::new(), Vec::new());
     for k in 0..decisions as u64 {
         continuous_point(11, p, k, &mut x);
         continuous_point(12, p, k, &mut t);
@@ -100,25 +111,42 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
         ));
         margin.push(start.elapsed());
     }
-    continuous_point(11, p, 0, &mut x);
-    continuous_point(12, p, 0, &mut t);
-    let (mut xu, tu): (Vec<f64>, Vec<f64>) = (
-        x.iter().map(|v| v * 800.0).collect(),
-        t.iter().map(|v| v * 800.0).collect(),
-    );
-    c.reset();
-    for _ in 0..decisions {
-        let start = Instant::now();
-        std::hint::black_box(c.decide(&xu, &tu, None));
-        warm.push(start.elapsed());
-        let dist = xu.iter().zip(&tu).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
-        for (a, b) in xu.iter_mut().zip(&tu) {
-            *a += 0.5 * (b - *a) / dist.max(0.5);
+    // The tracked path: the closed loop itself (automatic steps, noise off) from the first
+    // start toward its target, each decision timed where the loop makes it.
+    let mut path = |objective: Objective| {
+        let mut c = Controller::new(c.model.clone(), Policy::Lp, Timing::AUTO).with_objective(objective);
+        continuous_point(11, p, 0, &mut x);
+        continuous_point(12, p, 0, &mut t);
+        let (mut xu, tu): (Vec<f64>, Vec<f64>) = (
+            x.iter().map(|v| v * 800.0).collect(),
+            t.iter().map(|v| v * 800.0).collect(),
+        );
+        let (mut times, mut pivots, mut warm_starts) = (Vec::new(), 0usize, 0usize);
+        for _ in 0..decisions {
+            let start = Instant::now();
+            let d = std::hint::black_box(c.decide(&xu, &tu, None));
+            times.push(start.elapsed());
+            let (k, warm) = c.last_lp();
+            pivots += k;
+            warm_starts += warm as usize;
+            for (j, dt) in gridmap::steer::timing::pieces(&c.model, &d.weights, d.step_s) {
+                if let Some(j) = j {
+                    c.model.flow(j, &mut xu, dt);
+                }
+            }
         }
-    }
+        (times, pivots as f64 / decisions as f64, warm_starts)
+    };
+    let (warm, warm_pivots, warm_hits) = path(Objective::Fastest);
+    let (coarse, coarse_pivots, coarse_hits) = path(Objective::Coarse);
+    let along = format!("along its own closed-loop path (auto steps; {warm_pivots:.1} pivots per decision, {warm_hits} warm starts)");
+    let along_coarse = format!(
+        "along its own closed-loop path, --objective coarse (auto steps; {coarse_pivots:.1} pivots per decision, {coarse_hits} warm starts)"
+    );
     for (what, v) in [
         ("controller decision, independent states", cold),
-        ("controller decision, along a tracked path", warm),
+        (&format!("controller decision, {along}"), warm),
+        (&format!("controller decision, {along_coarse}"), coarse),
         ("of which the margin (independent states)", margin),
     ] {
         let m = median(v).as_secs_f64();
