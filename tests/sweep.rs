@@ -580,3 +580,102 @@ fn bad_p_particle_input_is_refused() {
     refuses(&["wendel", "--particles", "0"], "--particles");
     refuses(&["wendel", "--samples", "0"], "--samples");
 }
+
+/// Issue 29 item 5: a merge keeps every field of every part or refuses. Parts without
+/// `uncertain` (what a GPU writes) beside parts with it, an `uncertain` list of the wrong
+/// length, more uncertain samples than samples and a field the format does not know are all
+/// refused, naming the part, with nothing written; the parts as written merge, and the merged
+/// `uncertain` of each row is the sum of the parts'.
+#[test]
+fn merge_keeps_every_field_of_every_part_or_refuses() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = [
+        "sweep",
+        "--particles",
+        "2-3",
+        "--modes",
+        "3-6",
+        "--samples",
+        "300",
+        "--seed",
+        "4",
+    ];
+    let mut parts = Vec::new();
+    let mut texts = Vec::new();
+    for k in 1..=3 {
+        let path = dir.path().join(format!("part{k}.json"));
+        let out = gridmap()
+            .args(base)
+            .args(["--backend", "cpu", "--shard", &format!("{k}/3"), "-o"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        texts.push(serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&path).unwrap()).unwrap());
+        parts.push(path);
+    }
+    let merge = |set: &[&std::path::Path], target: &std::path::Path| {
+        gridmap().arg("merge").args(set).arg("-o").arg(target).output().unwrap()
+    };
+    // Control: the parts as written merge, and every row keeps its uncertain count, the sum
+    // of the parts' counts for that row.
+    let merged = dir.path().join("merged.json");
+    let out = merge(&[&parts[0], &parts[1], &parts[2]], &merged);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&std::fs::read_to_string(&merged).unwrap()).unwrap();
+    assert_eq!(rows.len(), 8);
+    for (i, row) in rows.iter().enumerate() {
+        let sum: u64 = texts.iter().map(|t| t["uncertain"][i].as_u64().unwrap()).sum();
+        assert_eq!(row["uncertain"].as_u64(), Some(sum), "row {i}: {row}");
+    }
+    let edit = |k: usize, name: &str, change: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = texts[k].clone();
+        change(&mut v);
+        let path = dir.path().join(name);
+        std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+        path
+    };
+    let gpu_like = edit(1, "gpu-like.json", &|v| {
+        v.as_object_mut().unwrap().remove("uncertain");
+    });
+    let short = edit(1, "short.json", &|v| {
+        v["uncertain"].as_array_mut().unwrap().pop();
+    });
+    let too_many = edit(1, "too-many.json", &|v| v["uncertain"][0] = serde_json::json!(500));
+    let unknown = edit(1, "unknown.json", &|v| v["certified"] = serde_json::json!([1, 2]));
+    let unknown_key = edit(1, "unknown-key.json", &|v| {
+        v["sweep"]["backend"] = serde_json::json!("gl")
+    });
+    for (bad, needle) in [
+        (&gpu_like, "has no uncertain counts"),
+        (&short, "uncertain list has 7 counts, but it has 8 rows"),
+        (&too_many, "counts 500 uncertain of only 100 samples"),
+        (&unknown, "unknown field `certified`"),
+        (&unknown_key, "unknown field `backend`"),
+    ] {
+        let target = dir.path().join("bad.json");
+        let out = merge(&[&parts[0], bad, &parts[2]], &target);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(needle), "{err} lacks {needle}");
+        assert!(
+            err.contains(bad.file_name().unwrap().to_str().unwrap()),
+            "{err} names no part"
+        );
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(!target.exists());
+    }
+    // Control: parts that all lack uncertain counts (all from a GPU) merge, without them.
+    let all_gpu: Vec<_> = (0..3)
+        .map(|k| {
+            edit(k, &format!("gpu{k}.json"), &|v| {
+                v.as_object_mut().unwrap().remove("uncertain");
+            })
+        })
+        .collect();
+    let target = dir.path().join("gpu-merged.json");
+    let out = merge(&[&all_gpu[0], &all_gpu[1], &all_gpu[2]], &target);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&std::fs::read_to_string(&target).unwrap()).unwrap();
+    assert!(rows.iter().all(|r| r.get("uncertain").is_none()));
+}

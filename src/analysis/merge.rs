@@ -10,8 +10,10 @@ use crate::physics::grid::Grid;
 use crate::physics::sampling::Positions;
 
 /// The parameters of a sweep as written into a shard's file, to refuse merging parts of
-/// different sweeps. Lengths are kept as their exact decimal text.
+/// different sweeps. Lengths are kept as their exact decimal text. A key with a field this
+/// version does not know is refused (a merge keeps every field or none).
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SweepKey {
     /// The particle counts p, `lo..=hi`.
     pub particles: (u32, u32),
@@ -74,8 +76,10 @@ impl SweepKey {
     }
 }
 
-/// Part `shard.0` of `shard.1` of a sweep: the file `--shard K/M -o` writes.
+/// Part `shard.0` of `shard.1` of a sweep: the file `--shard K/M -o` writes. A part with a
+/// field this version does not know is refused: the merge would drop it.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SweepPart {
     /// Marks the file as a gridmap sweep part.
     pub gridmap_sweep_part: u32,
@@ -85,7 +89,8 @@ pub struct SweepPart {
     pub shard: (u64, u64),
     /// (particles, modes, samples, controllable) of this part.
     pub counts: Vec<(u32, u32, u64, u64)>,
-    /// The uncertain samples of each row, where the part's backend checked certificates.
+    /// The uncertain samples of each row, where the part's backend checked certificates (the
+    /// CPU path); absent where it did not (a GPU). Parts with and without it do not merge.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uncertain: Option<Vec<u64>>,
 }
@@ -223,6 +228,41 @@ pub enum MergeError {
         /// Its samples.
         samples: u64,
     },
+    /// A part's `uncertain` list has not one count per row.
+    #[error("{part}: its uncertain list has {found} counts, but it has {rows} rows (one count per row)")]
+    UncertainLength {
+        /// The part (its file).
+        part: String,
+        /// The length of its `uncertain` list.
+        found: usize,
+        /// Its rows.
+        rows: usize,
+    },
+    /// A row counts more uncertain samples than samples.
+    #[error("{part}: row (p = {p}, N = {n}) counts {uncertain} uncertain of only {samples} samples")]
+    TooManyUncertain {
+        /// The part (its file).
+        part: String,
+        /// The row's particle count.
+        p: u32,
+        /// The row's mode count.
+        n: u32,
+        /// Its uncertain samples.
+        uncertain: u64,
+        /// Its samples.
+        samples: u64,
+    },
+    /// One part counts uncertain verdicts and another does not: the merged rows would lose them.
+    #[error(
+        "{without} has no uncertain counts (its backend checked no certificates: a GPU), but {with} has them; \
+         the merged rows would lose them: merge parts that all ran on the CPU (--backend cpu) or all on a GPU"
+    )]
+    UncertainMixed {
+        /// A part with uncertain counts.
+        with: String,
+        /// A part without them.
+        without: String,
+    },
     /// A row's samples are not this part's share of the sweep ([`shard_range`]).
     #[error(
         "{part}: row (p = {p}, N = {n}) has {samples} samples, but part {k}/{m} of a {total}-sample sweep has {expected}"
@@ -314,6 +354,15 @@ impl SweepPart {
                 n: format!("{}..{}", key.modes.0, key.modes.1),
             });
         }
+        if let Some(u) = &self.uncertain
+            && u.len() != self.counts.len()
+        {
+            return Err(MergeError::UncertainLength {
+                part: part(),
+                found: u.len(),
+                rows: self.counts.len(),
+            });
+        }
         let (start, end) = shard_range(key.samples, k, m);
         let cells = (key.particles.0..=key.particles.1).flat_map(|p| (key.modes.0..=key.modes.1).map(move |n| (p, n)));
         for (index, (&(p, n, samples, controllable), (want_p, want_n))) in self.counts.iter().zip(cells).enumerate() {
@@ -345,6 +394,17 @@ impl SweepPart {
                     p,
                     n,
                     controllable,
+                    samples,
+                });
+            }
+            if let Some(&uncertain) = self.uncertain.as_ref().and_then(|u| u.get(index))
+                && uncertain > samples
+            {
+                return Err(MergeError::TooManyUncertain {
+                    part: part(),
+                    p,
+                    n,
+                    uncertain,
                     samples,
                 });
             }
@@ -393,6 +453,17 @@ pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<Sweep
             });
         }
         part.validate(name)?;
+        if part.uncertain.is_some() != first.uncertain.is_some() {
+            let (with, without) = if first.uncertain.is_some() {
+                (first_name, name)
+            } else {
+                (name, first_name)
+            };
+            return Err(MergeError::UncertainMixed {
+                with: with.clone(),
+                without: without.clone(),
+            });
+        }
         // Every part has the same (p, N) rows: validate checked them against the common key.
         if total.is_empty() {
             total = part
@@ -413,6 +484,7 @@ pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<Sweep
                 // sample count, and controllable <= samples in each.
                 a.samples += samples;
                 a.controllable += controllable;
+                // Every part has uncertain counts or none (checked above), one per row.
                 a.uncertain = a.uncertain.zip(part_uncertain(part, i)).map(|(x, y)| x + y);
             }
         }
@@ -424,10 +496,8 @@ pub fn merge_parts(parts: &[(String, SweepPart)]) -> Result<(SweepKey, Vec<Sweep
     Ok((first.sweep.clone(), total))
 }
 
-/// The uncertain count of row `i` of a part, where it has one for every row.
+/// The uncertain count of row `i` of a part, where it has them ([`SweepPart::validate`]
+/// checked one per row).
 fn part_uncertain(part: &SweepPart, i: usize) -> Option<u64> {
-    part.uncertain
-        .as_ref()
-        .filter(|u| u.len() == part.counts.len())
-        .map(|u| u[i])
+    part.uncertain.as_ref().and_then(|u| u.get(i).copied())
 }

@@ -118,8 +118,10 @@ pub struct Study {
     pub trials: u64,
 }
 
-/// The counts of one (p, N, policy) cell over a range of trials.
+/// The counts of one (p, N, policy) cell over a range of trials. Read back from a part file,
+/// a field this version does not know is refused (a merge would drop it).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Cell {
     /// The particle count p.
     pub particles: u32,

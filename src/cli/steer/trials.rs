@@ -32,7 +32,9 @@ fn study_key(args: &SteerArgs, physics_text: String, fields: String) -> BTreeMap
 
 const PART_FORMAT: &str = "gridmap steer trials part";
 
+/// A part file; one with a field this version does not know is refused (a merge would drop it).
 #[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct TrialPart {
     format: String,
     key: BTreeMap<String, String>,
