@@ -142,6 +142,94 @@ fn merge_refuses_steer_parts_that_cannot_come_from_the_study() {
     }
 }
 
+/// Issue 29 items 5 and 7: parts of different studies are refused with every differing
+/// value named, both sides, in plain words with units (no Rust debug text); a part with a
+/// field the format does not know is refused, not dropped.
+#[test]
+fn merge_names_both_values_of_every_difference_in_plain_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let [one, _] = parts(dir.path());
+    let other = dir.path().join("other.json");
+    let (code, _, err) = run(&[
+        "steer",
+        "--trials",
+        "6",
+        "--modes",
+        "3",
+        "--timeout",
+        "20s",
+        "--shard",
+        "2/2",
+        "--seed",
+        "2",
+        "--viscosity",
+        "1mPas",
+        "-o",
+        other.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let key: Value = serde_json::from_str::<Value>(&std::fs::read_to_string(&one).unwrap()).unwrap()["key"].clone();
+    for (name, value) in key.as_object().unwrap() {
+        let text = value.as_str().unwrap();
+        for debug in ["{", "Some(", "mantissa", "Length", "[", "(", "Lp", "Multiplex"] {
+            assert!(!text.contains(debug), "key {name} = {text} holds debug text");
+        }
+    }
+    let physics = key["physics"].as_str().unwrap();
+    assert!(physics.starts_with("height 800 um, viscosity "), "{physics}");
+    assert!(
+        physics.contains(" Pa s, radii 1, 2 um, ") && physics.ends_with(" J/m^3"),
+        "{physics}"
+    );
+    let merged = dir.path().join("merged.json");
+    let err = assert_usage(
+        &[
+            "merge",
+            one.to_str().unwrap(),
+            other.to_str().unwrap(),
+            "-o",
+            merged.to_str().unwrap(),
+        ],
+        "PARTS",
+    );
+    assert!(err.contains("its seed is 2, not 1"), "{err}");
+    assert!(err.contains("viscosity 0.001 Pa s") && err.contains(physics), "{err}");
+    assert!(!err.contains("differs in") && !err.contains("[\""), "{err}");
+    assert!(!merged.exists());
+    // A field the format does not know, in the part or in a row, is refused, naming it.
+    let [_, two] = parts(dir.path());
+    for (name, field) in [("extra.json", "certified"), ("extra-cell.json", "uncertain")] {
+        let bad = tampered(&two, name, |v| {
+            if name == "extra.json" {
+                v[field] = 1.into();
+            } else {
+                v["cells"][0][field] = 1.into();
+            }
+        });
+        let err = assert_usage(
+            &[
+                "merge",
+                one.to_str().unwrap(),
+                bad.to_str().unwrap(),
+                "-o",
+                merged.to_str().unwrap(),
+            ],
+            "PARTS",
+        );
+        assert!(err.contains(&format!("unknown field `{field}`")), "{err}");
+        assert!(!merged.exists());
+    }
+    // Control: the two parts of one study merge.
+    let (code, _, err) = run(&[
+        "merge",
+        one.to_str().unwrap(),
+        two.to_str().unwrap(),
+        "-o",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+}
+
 // (b) controller --listen.
 
 /// Starts `controller --listen 127.0.0.1:0` with `extra` flags; returns the child and its

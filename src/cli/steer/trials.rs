@@ -3,31 +3,59 @@
 
 use super::*;
 
-/// What must match for parts of a study to merge: every flag that changes a number.
+/// What must match for parts of a study to merge: every flag that changes a number, each as
+/// a plain value with its unit (these are what a refused merge prints).
 fn study_key(args: &SteerArgs, physics_text: String, fields: String) -> BTreeMap<String, String> {
     let mut k = BTreeMap::new();
     let mut put = |name: &str, v: String| {
         k.insert(name.to_string(), v);
     };
-    put("particles", format!("{:?}", args.particles));
-    put("modes", format!("{:?}", args.modes));
-    put("policy", format!("{:?}", args.control.policy));
+    let range = |(a, b): (u32, u32)| format!("{a}-{b}");
+    put("particles", range(args.particles));
+    put("modes", range(args.modes));
+    put("policy", policy_list(&args.control.policy));
     put("step_s", args.control.step.to_string());
     put("substep_s", substep_s(args).to_string());
-    put("mixing", format!("{:?}", args.mixing));
+    put("mixing", args.mixing.name().to_string());
     put("tolerance_um", args.tolerance.value.micrometers().to_string());
     put("timeout_s", args.timeout.to_string());
-    put("brownian", format!("{:?}", args.brownian));
+    put(
+        "brownian",
+        match args.brownian {
+            OnOff::On => "on",
+            OnOff::Off => "off",
+        }
+        .to_string(),
+    );
     put("temperature_k", args.temperature.to_string());
     put("tracking_noise_um", args.tracking_noise.value.micrometers().to_string());
     put("seed", args.seed.to_string());
     put("trials", args.trials.unwrap_or(0).to_string());
     put("positions", args.positions.name().to_string());
-    put("targets", format!("{:?}", args.targets));
+    put("targets", args.targets.name().to_string());
     put("spacing_um", args.spacing.spacing.value.micrometers().to_string());
     put("physics", physics_text);
     put("fields", fields);
     k
+}
+
+/// The policies as the key writes them: their names, comma-separated, in the order given.
+fn policy_list(policies: &[Policy]) -> String {
+    policies.iter().map(|p| p.name()).collect::<Vec<_>>().join(",")
+}
+
+/// The device as the key writes it: plain values with their units, e.g. `height 800 um,
+/// viscosity 0.00089 Pa s, radii 1, 2 um, contrast 0.17, 0.17, energy 10, 10, 10 J/m^3`.
+fn physics_words(physics: &Physics) -> String {
+    let list = |values: Vec<String>| values.join(", ");
+    format!(
+        "height {} um, viscosity {} Pa s, radii {} um, contrast {}, energy {} J/m^3",
+        physics.height.micrometers_exact(),
+        physics.viscosity,
+        list(physics.particles.iter().map(|p| p.radius.micrometers_exact()).collect()),
+        list(physics.particles.iter().map(|p| p.contrast.to_string()).collect()),
+        list(physics.energy.iter().map(|e| e.to_string()).collect()),
+    )
 }
 
 const PART_FORMAT: &str = "gridmap steer trials part";
@@ -69,7 +97,7 @@ pub(super) fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
         for n in n0..=n1 {
             let (physics, model, plant) = models(args, p as usize, n)?;
             if physics_text.is_empty() {
-                physics_text = format!("{:?}", physics);
+                physics_text = physics_words(&physics);
                 fields = format!(
                     "{} / {}",
                     fingerprint(&args.control.field, &physics),
@@ -294,15 +322,17 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
         .collect();
     for (name, part) in &parts {
         if part.key != first.key {
-            let differs: Vec<&String> = part
-                .key
-                .keys()
+            let keys: std::collections::BTreeSet<&String> = part.key.keys().chain(first.key.keys()).collect();
+            let value = |key: &BTreeMap<String, String>, k: &String| key.get(k).cloned().unwrap_or("(none)".into());
+            let differs: Vec<String> = keys
+                .into_iter()
                 .filter(|k| part.key.get(*k) != first.key.get(*k))
+                .map(|k| format!("its {k} is {}, not {}", value(&part.key, k), value(&first.key, k)))
                 .collect();
             return Err(usage(
                 "PARTS",
                 name,
-                format!("is a part of another study (it differs in {differs:?})"),
+                format!("is a part of another study than {}: {}", parts[0].0, differs.join("; ")),
             ));
         }
         let (k, mk) = part.shard;
@@ -339,14 +369,12 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
     Ok(())
 }
 
-/// `(a, b)` as `study_key` writes a range.
+/// `a-b` as `study_key` writes a range.
 fn key_range(key: &BTreeMap<String, String>, name: &str) -> Result<(u32, u32), String> {
     let text = key.get(name).ok_or_else(|| format!("its key has no {name}"))?;
-    let inner = text.trim().strip_prefix('(').and_then(|t| t.strip_suffix(')'));
-    let parsed = inner.and_then(|t| {
-        let (a, b) = t.split_once(',')?;
-        Some((a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?))
-    });
+    let parsed = text
+        .split_once('-')
+        .and_then(|(a, b)| Some((a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?)));
     match parsed {
         Some((a, b)) if a >= 1 && a <= b => Ok((a, b)),
         _ => Err(format!("its key's {name} '{text}' is not a range")),
@@ -387,14 +415,13 @@ fn check_part(part: &TrialPart) -> Result<(), String> {
     let (p0, p1) = key_range(key, "particles")?;
     let (n0, n1) = key_range(key, "modes")?;
     let policies_text = key.get("policy").ok_or("its key has no policy")?;
-    // `{:?}` of the policies as typed ("[Lp, Greedy]"), run in that order, repeats dropped
-    // as `trials_command` drops them.
+    // The policies' names as typed ("lp,greedy"), run in that order, repeats dropped as
+    // `trials_command` drops them.
     let mut policies = Vec::new();
-    let inner = policies_text.trim().strip_prefix('[').and_then(|t| t.strip_suffix(']'));
-    for name in inner.unwrap_or("").split(',').map(str::trim) {
+    for name in policies_text.split(',').map(str::trim) {
         let policy = [Policy::Lp, Policy::Greedy]
             .into_iter()
-            .find(|p| format!("{p:?}") == name)
+            .find(|p| p.name() == name)
             .ok_or_else(|| format!("its key's policy '{policies_text}' is not a list of policies"))?;
         policies.push(policy);
     }
