@@ -377,3 +377,139 @@ fn a_step_held_for_no_time_is_one_row() {
     assert_eq!(segment("1"), 1, "{text}");
     assert_eq!(segment("2"), 400);
 }
+
+/// The subcommands `gridmap --help` lists (without `help`), and for each nested group its own.
+fn subcommands(path: &[&str]) -> Vec<Vec<String>> {
+    let mut args: Vec<&str> = path.to_vec();
+    args.push("--help");
+    let out = gridmap().args(&args).output().unwrap();
+    let help = String::from_utf8(out.stdout).unwrap();
+    let mut found = Vec::new();
+    let mut inside = false;
+    for line in help.lines() {
+        if line.starts_with("Commands:") {
+            inside = true;
+            continue;
+        }
+        if inside {
+            let Some(name) = line.strip_prefix("  ").and_then(|l| l.split_whitespace().next()) else {
+                break;
+            };
+            if line.starts_with("   ") || name == "help" {
+                continue;
+            }
+            let mut here: Vec<String> = path.iter().map(|s| s.to_string()).collect();
+            here.push(name.to_string());
+            let borrowed: Vec<&str> = here.iter().map(String::as_str).collect();
+            let nested = subcommands(&borrowed);
+            if nested.is_empty() {
+                found.push(here);
+            } else {
+                found.extend(nested);
+            }
+        }
+    }
+    found
+}
+
+/// `--flag <VALUE>` of every option a command's help lists: (flag, value name).
+fn value_flags(command: &[String]) -> Vec<(String, String)> {
+    let out = gridmap().args(command).arg("--help").output().unwrap();
+    let help = String::from_utf8(out.stdout).unwrap();
+    help.lines()
+        .filter_map(|l| {
+            let l = l.trim_start();
+            let l = l.strip_prefix("-o, ").or_else(|| l.strip_prefix("-q, ")).unwrap_or(l);
+            let rest = l.strip_prefix("--")?;
+            let (flag, rest) = rest.split_once(' ')?;
+            let value = rest.strip_prefix('<')?.split('>').next()?;
+            Some((format!("--{flag}"), value.to_string()))
+        })
+        .collect()
+}
+
+/// Issue 29 item 9: a value that starts with '-' reaches the flag's own check, whatever the
+/// flag (clap used to take `-1` for a flag and name none): every option with a value, of
+/// every command, given `-1`, fails naming that flag, or is accepted.
+#[test]
+fn negative_values_reach_the_flags_own_check() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut checked = 0;
+    let mut commands = subcommands(&[]);
+    commands.push(Vec::new());
+    for command in &commands {
+        for (flag, value_name) in value_flags(command) {
+            // Paths and names: '-' there is another story (standard output, item 10).
+            if ["PATH", "FILE", "DIR", "NAME", "ADDRESS", "PARTS"].contains(&value_name.as_str()) {
+                continue;
+            }
+            for value in ["-1", "-1um"] {
+                let out = gridmap()
+                    .args(command)
+                    .args([&flag, value])
+                    .current_dir(dir.path())
+                    .write_stdin("")
+                    .output()
+                    .unwrap();
+                let err = String::from_utf8_lossy(&out.stderr);
+                assert!(
+                    !err.contains("unexpected argument"),
+                    "{command:?} {flag} {value}: {err}"
+                );
+                if !out.status.success() {
+                    let first = err.lines().next().unwrap_or("");
+                    assert!(
+                        first.contains(&flag) || first.contains("required"),
+                        "{command:?} {flag} {value}: the error names another flag: {err}"
+                    );
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 100, "only {checked} flags checked");
+    // The issue's cases, each with its message.
+    let err = refused(
+        &[
+            "steer",
+            "--from",
+            "100um,200um",
+            "--to",
+            "300um,400um",
+            "--tolerance",
+            "-1um",
+        ],
+        "error: --tolerance -1um:",
+    );
+    assert!(err.contains("positive"), "{err}");
+    refused(
+        &["steer", "--trials", "3", "--tracking-noise", "-1um"],
+        "error: --tracking-noise -1um:",
+    );
+    for (flag, value, range) in [
+        ("--energy", "1e308", "1e-6..1e6 J/m^3"),
+        ("--viscosity", "1e308", "1e-6..1e3 Pa s"),
+        ("--viscosity", "1e308mPas", "1e-6..1e3 Pa s"),
+        ("--contrast", "-1e400", "1e-6..1e5"),
+    ] {
+        let args = ["hull", "--at", "0.3,0.2", flag, value];
+        let out = gridmap().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(flag) && err.contains(value), "{err}");
+        assert!(
+            err.contains(&format!("physical range {range}")),
+            "{flag} {value}: {err}"
+        );
+        assert!(
+            !err.contains("not a finite number") && !err.contains("not a number"),
+            "{err}"
+        );
+    }
+    // Negative control: garbage is still garbage, not out of range.
+    let err = refused(
+        &["hull", "--at", "0.3,0.2", "--energy", "lots"],
+        "error: --energy lots:",
+    );
+    assert!(err.contains("not a finite number") && !err.contains("range"), "{err}");
+}

@@ -145,10 +145,10 @@ pub struct FieldExportArgs {
     #[arg(long, value_name = "LEN", value_parser = length_arg, allow_hyphen_values = true, conflicts_with = "samples")]
     pub spacing: Option<LengthArg>,
     /// K evenly spaced samples from wall to wall instead (K >= 4).
-    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(4..=10_000_000))]
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(4..=10_000_000), allow_hyphen_values = true)]
     pub samples: Option<u64>,
     /// The file's layout: wide (x, then a column per mode) or long (mode,x,value).
-    #[arg(long, value_parser = choice::<gridmap::field::export::Layout>(), default_value_t = gridmap::field::export::Layout::Wide)]
+    #[arg(long, value_parser = choice::<gridmap::field::export::Layout>(), default_value_t = gridmap::field::export::Layout::Wide, allow_hyphen_values = true)]
     pub layout: gridmap::field::export::Layout,
     #[command(flatten)]
     pub physics: PhysicsArgs,
@@ -163,7 +163,7 @@ pub struct FieldShowArgs {
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
     /// Units where the file's header does not name them (as --field-units).
-    #[arg(long, value_name = "x=LEN,value=UNIT")]
+    #[arg(long, value_name = "x=LEN,value=UNIT", allow_hyphen_values = true)]
     pub field_units: Option<String>,
     /// Radius of the reference particle (as --field-radius).
     #[arg(long, value_name = "LEN", value_parser = length_arg, allow_hyphen_values = true)]
@@ -203,7 +203,7 @@ pub struct GridArgs {
     /// Which points count as controllable. strict: 0 in the interior of co F(x), the paper's
     /// definition; closed: also the boundary, what a Delaunay point-in-hull test reports (the
     /// paper's 58.4 % for N = 5).
-    #[arg(long, value_parser = choice::<Hull>(), default_value_t = Hull::Strict)]
+    #[arg(long, value_parser = choice::<Hull>(), default_value_t = Hull::Strict, allow_hyphen_values = true)]
     pub hull: Hull,
     /// Print one JSON object on stdout instead of the human summary.
     #[arg(long)]
@@ -241,7 +241,12 @@ pub struct FieldArgs {
     /// displacement per actuation step (um/step, with step=DURATION such as step=0.2s). Units
     /// in the file's header (`x (um)`, `(pN)`, COMSOL's `% Length unit`) need no flag; a file
     /// with neither is refused.
-    #[arg(long, value_name = "x=LEN,value=UNIT", requires = "field")]
+    #[arg(
+        long,
+        value_name = "x=LEN,value=UNIT",
+        requires = "field",
+        allow_hyphen_values = true
+    )]
     pub field_units: Option<String>,
     /// Radius of the reference particle the field describes (its Stokes drag, and the scale
     /// of every other particle). Default: the first particle's radius (1 um).
@@ -249,7 +254,7 @@ pub struct FieldArgs {
     pub field_radius: Option<LengthArg>,
     /// Grid points or samples outside the field's measured range: refuse (no extrapolation;
     /// the error names the range) or zero (no motion there).
-    #[arg(long, value_parser = choice::<Outside>(), default_value_t = Outside::Refuse, requires = "field")]
+    #[arg(long, value_parser = choice::<Outside>(), default_value_t = Outside::Refuse, requires = "field", allow_hyphen_values = true)]
     pub field_outside: Outside,
 }
 
@@ -284,10 +289,10 @@ pub struct ControlArgs {
     /// a linear program; where none exists, the single mode with the best angle to the
     /// target) or greedy (the single mode whose exact one-step prediction lands nearest the
     /// target). With --trials, a comma list runs each (lp,greedy).
-    #[arg(long, value_parser = choice::<gridmap::steer::policy::Policy>(), value_delimiter = ',', default_value = "lp")]
+    #[arg(long, value_parser = choice::<gridmap::steer::policy::Policy>(), value_delimiter = ',', default_value = "lp", allow_hyphen_values = true)]
     pub policy: Vec<gridmap::steer::policy::Policy>,
     /// Control step: the controller decides once per step (a tracked frame), s (or ms).
-    #[arg(long, value_name = "DURATION", default_value = "0.2s", value_parser = duration_arg)]
+    #[arg(long, value_name = "DURATION", default_value = "0.2s", value_parser = duration_arg, allow_hyphen_values = true)]
     pub step: f64,
     #[command(flatten)]
     pub physics: PhysicsArgs,
@@ -305,57 +310,57 @@ pub struct SteerArgs {
     #[arg(long, value_name = "X1,X2,...", value_parser = position_list, allow_hyphen_values = true, required_unless_present = "trials", conflicts_with = "trials")]
     pub to: Option<PositionList>,
     /// Modes 1..N; with --trials a range FROM-TO (each N is a row of the study).
-    #[arg(long, value_name = "N|FROM-TO", default_value = "5", value_parser = mode_range)]
+    #[arg(long, value_name = "N|FROM-TO", default_value = "5", value_parser = mode_range, allow_hyphen_values = true)]
     pub modes: (u32, u32),
     #[command(flatten)]
     pub control: ControlArgs,
     /// How weights become motion. multiplex: one mode at a time, each --substep, chosen by a
     /// duty-cycle accumulator (what a one-frequency source does); continuous: the weighted
     /// average of the modes' velocities for the whole step (the limit of fast switching).
-    #[arg(long, value_parser = choice::<gridmap::steer::simulate::Mixing>(), default_value_t = gridmap::steer::simulate::Mixing::Multiplex)]
+    #[arg(long, value_parser = choice::<gridmap::steer::simulate::Mixing>(), default_value_t = gridmap::steer::simulate::Mixing::Multiplex, allow_hyphen_values = true)]
     pub mixing: gridmap::steer::simulate::Mixing,
     /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen);
     /// default 20ms, and no longer than --step.
-    #[arg(long, value_name = "DURATION", value_parser = duration_arg)]
+    #[arg(long, value_name = "DURATION", value_parser = duration_arg, allow_hyphen_values = true)]
     pub substep: Option<f64>,
     /// Reached when every particle is within this distance of its target (positive).
     #[arg(long, value_name = "LEN", default_value = "5um", value_parser = length_arg, allow_hyphen_values = true)]
     pub tolerance: LengthArg,
     /// Give up after this long (simulated time).
-    #[arg(long, value_name = "DURATION", default_value = "600s", value_parser = duration_arg)]
+    #[arg(long, value_name = "DURATION", default_value = "600s", value_parser = duration_arg, allow_hyphen_values = true)]
     pub timeout: f64,
     /// Brownian motion of the particles, D = k_B T / (6 pi eta a_i) (about 0.3 um per 0.2 s
     /// for a 1 um particle in water).
-    #[arg(long, value_enum, default_value_t = OnOff::Off)]
+    #[arg(long, value_enum, default_value_t = OnOff::Off, allow_hyphen_values = true)]
     pub brownian: OnOff,
     /// Temperature of the fluid for the Brownian motion, K.
-    #[arg(long, value_name = "T", default_value = "298K", value_parser = temperature_arg)]
+    #[arg(long, value_name = "T", default_value = "298K", value_parser = temperature_arg, allow_hyphen_values = true)]
     pub temperature: f64,
     /// Standard deviation of the tracked positions the controller sees, per coordinate.
-    #[arg(long, value_name = "LEN", default_value = "0um", value_parser = length_arg)]
+    #[arg(long, value_name = "LEN", default_value = "0um", value_parser = length_arg, allow_hyphen_values = true)]
     pub tracking_noise: LengthArg,
     /// The plant's field, where it differs from the controller's (--field, or the ideal
     /// modes): model error. Read like --field (units from its header, or --field-units).
     #[arg(long, value_name = "FILE")]
     pub plant_field: Option<PathBuf>,
-    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
+    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP, allow_hyphen_values = true)]
     pub seed: u64,
     /// Run K trials per (p, N) and policy between random start/target pairs (trial k starts
     /// at the sample k of `gridmap sweep`) and report the success rate S beside R. Without
     /// --radii the particles' radii are the sweep's (1 um, 2 um, then uniform in [1, 2] um from
     /// the seed): particles of equal radius keep their order under every mode.
-    #[arg(long, value_name = "K", value_parser = sample_count)]
+    #[arg(long, value_name = "K", value_parser = sample_count, allow_hyphen_values = true)]
     pub trials: Option<u64>,
     /// With --trials: particle counts p, a range FROM-TO or one count.
-    #[arg(long, value_name = "P|FROM-TO", default_value = "2", value_parser = particle_range, requires = "trials")]
+    #[arg(long, value_name = "P|FROM-TO", default_value = "2", value_parser = particle_range, requires = "trials", allow_hyphen_values = true)]
     pub particles: (u32, u32),
     /// With --trials: where the starts lie (as `gridmap sweep --positions`).
-    #[arg(long, value_parser = choice::<Positions>(), default_value_t = Positions::Continuous, requires = "trials")]
+    #[arg(long, value_parser = choice::<Positions>(), default_value_t = Positions::Continuous, requires = "trials", allow_hyphen_values = true)]
     pub positions: Positions,
     /// With --trials: where the targets lie. same-side: uniform, then moved to the start's side
     /// of every node common to all modes (for modes 1..N the channel's middle, which no
     /// noise-free trajectory crosses); anywhere: uniform over the channel.
-    #[arg(long, value_parser = choice::<gridmap::steer::trials::Targets>(), default_value_t = gridmap::steer::trials::Targets::SameSide, requires = "trials")]
+    #[arg(long, value_parser = choice::<gridmap::steer::trials::Targets>(), default_value_t = gridmap::steer::trials::Targets::SameSide, requires = "trials", allow_hyphen_values = true)]
     pub targets: gridmap::steer::trials::Targets,
     /// The grid of --positions grid and of the map under the path in the figure.
     #[command(flatten)]
@@ -370,7 +375,7 @@ pub struct SteerArgs {
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
     /// With --trials: run only the K-th of M disjoint parts of the trials and write it to -o.
-    #[arg(long, value_name = "K/M", value_parser = shard, requires_all = ["output", "trials"])]
+    #[arg(long, value_name = "K/M", value_parser = shard, requires_all = ["output", "trials"], allow_hyphen_values = true)]
     pub shard: Option<(u64, u64)>,
     /// Print one JSON object instead of the text.
     #[arg(long)]
@@ -389,7 +394,7 @@ pub struct ControllerArgs {
     #[arg(long, value_name = "N", default_value = "5", value_parser = mode_count, allow_hyphen_values = true)]
     pub modes: u32,
     /// Number of particles the field's physics describes (their radii: --radii).
-    #[arg(long, value_name = "P", default_value = "2", value_parser = particle_count)]
+    #[arg(long, value_name = "P", default_value = "2", value_parser = particle_count, allow_hyphen_values = true)]
     pub particles: u32,
     #[command(flatten)]
     pub control: ControlArgs,
@@ -401,12 +406,12 @@ pub struct ControllerArgs {
     #[arg(long, value_name = "ADDRESS")]
     pub listen: Option<String>,
     /// With --listen: stop after this many connections, at least 1 (default: serve until killed).
-    #[arg(long, value_name = "K", requires = "listen", value_parser = connection_count)]
+    #[arg(long, value_name = "K", requires = "listen", value_parser = connection_count, allow_hyphen_values = true)]
     pub connections: Option<u64>,
     /// With --listen: the most clients served at once.
-    #[arg(long, value_name = "K", default_value = "8", value_parser = clap::value_parser!(u32).range(1..=1024), requires = "listen")]
+    #[arg(long, value_name = "K", default_value = "8", value_parser = clap::value_parser!(u32).range(1..=1024), requires = "listen", allow_hyphen_values = true)]
     pub max_clients: u32,
     /// With --listen: how long a client may stay silent before it is closed.
-    #[arg(long, value_name = "DURATION", default_value = "60s", value_parser = duration_arg, requires = "listen")]
+    #[arg(long, value_name = "DURATION", default_value = "60s", value_parser = duration_arg, requires = "listen", allow_hyphen_values = true)]
     pub idle_timeout: f64,
 }

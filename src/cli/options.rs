@@ -3,7 +3,7 @@
 //! error naming the flag and the value as typed. The library's own checks (`Grid::new`,
 //! `Physics::new`, `GraphSpec::check_size`) are the only ones; this layer only names them.
 
-use super::args::{ChannelArgs, FieldArgs, PhysicsArgs, Position, PositionList, SpacingArg};
+use super::args::{ChannelArgs, FieldArgs, PhysicsArgs, Position, PositionList, SpacingArg, with_range};
 use super::error::{AppError, usage};
 use gridmap::analysis::graph::{GraphError, GraphSpec};
 use gridmap::field::read::{ReadOptions, parse_units, read_field};
@@ -48,8 +48,10 @@ impl PhysicsArgs {
 
     /// The device of `particles` particles under `modes` modes (one energy each).
     pub fn physics(&self, particles: usize, modes: usize, contrast: Contrast) -> Result<Physics, AppError> {
-        let factors = number_list(&self.contrast).map_err(|why| usage("--contrast", &self.contrast, why))?;
-        let energy = number_list(&self.energy).map_err(|why| usage("--energy", &self.energy, why))?;
+        let factors = number_list(&self.contrast)
+            .map_err(|e| usage("--contrast", &self.contrast, with_range(Quantity::Contrast, e)))?;
+        let energy =
+            number_list(&self.energy).map_err(|e| usage("--energy", &self.energy, with_range(Quantity::Energy, e)))?;
         let radii = self.radii(particles);
         if radii.len() != particles {
             return Err(self.physics_error(PhysicsError::RadiusCount {
@@ -107,11 +109,8 @@ impl PhysicsArgs {
 }
 
 /// Comma-separated numbers.
-fn number_list(text: &str) -> Result<Vec<f64>, String> {
-    text.split(',')
-        .map(parse_number)
-        .collect::<Result<_, _>>()
-        .map_err(|e| e.to_string())
+fn number_list(text: &str) -> Result<Vec<f64>, gridmap::physics::units::ParseError> {
+    text.split(',').map(parse_number).collect()
 }
 
 /// The graph's size and edge options, named.

@@ -53,6 +53,10 @@ pub enum ParseError {
     /// Not a finite number.
     #[error("'{0}' is not a finite number")]
     NotANumber(String),
+    /// A number in decimal syntax beyond what is read exactly: a magnitude past 10^300 (or
+    /// below 10^-300), or more than 38 digits. The command line names the quantity's range.
+    #[error("'{0}' is beyond the numbers read here (magnitudes 1e-300 to 1e300, at most 38 digits)")]
+    OutOfReach(String),
     /// Not a number, where a bare number in SI units is taken.
     #[error("'{text}' is not a number in {si}")]
     NotANumberIn {
@@ -256,12 +260,24 @@ impl Decimal {
     }
 }
 
-/// A plain finite number (contrast factors); `nan`, `inf` and garbage are refused.
+/// A plain finite number (contrast factors); `nan`, `inf` and garbage are refused, and a
+/// number beyond what [`Decimal`] holds (`1e308`) is [`ParseError::OutOfReach`].
 pub fn parse_number(text: &str) -> Result<f64, ParseError> {
-    Decimal::parse(text.trim())
-        .map(|d| d.value())
-        .filter(|v| v.is_finite())
-        .ok_or_else(|| ParseError::NotANumber(text.to_string()))
+    let t = text.trim();
+    match Decimal::parse(t).map(|d| d.value()) {
+        Some(v) if v.is_finite() => Ok(v),
+        Some(_) => Err(ParseError::OutOfReach(text.to_string())),
+        None if is_decimal_syntax(t) => Err(ParseError::OutOfReach(text.to_string())),
+        None => Err(ParseError::NotANumber(text.to_string())),
+    }
+}
+
+/// Whether `t` is a number in plain decimal syntax (digits, a point, an exponent), which
+/// `inf` and `nan` are not.
+fn is_decimal_syntax(t: &str) -> bool {
+    t.parse::<f64>().is_ok()
+        && t.chars()
+            .all(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '+' | '-'))
 }
 
 /// `text` split into its number and its unit (both trimmed): the unit starts at the first
@@ -280,9 +296,12 @@ fn split_unit(text: &str) -> (&str, &str) {
 /// number is taken in the SI unit `si`.
 pub fn parse_with_units(text: &str, si: &str, units: &[(&str, f64)]) -> Result<f64, ParseError> {
     let (number, unit) = split_unit(text);
-    let value = parse_number(number).map_err(|_| ParseError::NotANumberIn {
-        text: text.to_string(),
-        si: si.to_string(),
+    let value = parse_number(number).map_err(|e| match e {
+        ParseError::OutOfReach(_) => ParseError::OutOfReach(text.to_string()),
+        _ => ParseError::NotANumberIn {
+            text: text.to_string(),
+            si: si.to_string(),
+        },
     })?;
     if unit.is_empty() {
         return Ok(value);
@@ -328,6 +347,23 @@ mod tests {
         assert_eq!(five.ratio(&h), Some((1, 160)));
         assert_eq!(Length::parse("2.5um").unwrap().ratio(&h), Some((1, 320)));
         assert_eq!(Length::parse("7um").unwrap().ratio(&h), Some((7, 800)));
+    }
+
+    #[test]
+    fn numbers_past_the_exponent_limit_are_out_of_reach_not_garbage() {
+        for t in [
+            "1e308",
+            "-1e308",
+            "1e-308",
+            "123456789012345678901234567890123456789012",
+        ] {
+            assert_eq!(parse_number(t), Err(ParseError::OutOfReach(t.to_string())), "{t}");
+        }
+        // Control: in reach, and garbage stays garbage.
+        assert_eq!(parse_number("1e300"), Ok(1e300));
+        for t in ["inf", "nan", "-inf", "1e", "x"] {
+            assert_eq!(parse_number(t), Err(ParseError::NotANumber(t.to_string())), "{t}");
+        }
     }
 
     #[test]

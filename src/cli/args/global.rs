@@ -21,14 +21,14 @@ pub struct TrajectoryArgs {
     pub through: Option<u32>,
     /// Also draw the equilibria and region borders of these modes in the figure (e.g. 6)
     /// [default: only the modes played].
-    #[arg(long, value_name = "LIST", value_parser = mode_list)]
+    #[arg(long, value_name = "LIST", value_parser = mode_list, allow_hyphen_values = true)]
     pub draw_modes: Option<ModeSet>,
     #[command(flatten)]
     pub physics: PhysicsArgs,
     #[command(flatten)]
     pub field: FieldArgs,
     /// Samples per step in the CSV and the figure.
-    #[arg(long, value_name = "N", default_value = "400", value_parser = clap::value_parser!(u32).range(2..=100_000))]
+    #[arg(long, value_name = "N", default_value = "400", value_parser = clap::value_parser!(u32).range(2..=100_000), allow_hyphen_values = true)]
     pub samples: u32,
     /// Write the path in the (x1, x2) plane as PNG (two particles).
     #[arg(short, long, value_name = "PATH")]
@@ -47,7 +47,7 @@ pub struct GraphArgs {
     #[arg(long, value_name = "N", default_value = "9", value_parser = mode_count, allow_hyphen_values = true)]
     pub modes: u32,
     /// Number of particles (the dimension of the state).
-    #[arg(long, value_name = "2|3", default_value = "2", value_parser = clap::value_parser!(u32).range(2..=3))]
+    #[arg(long, value_name = "2|3", default_value = "2", value_parser = clap::value_parser!(u32).range(2..=3), allow_hyphen_values = true)]
     pub particles: u32,
     /// Add every one-switch edge: from p play mode u, and wherever the trajectory passes
     /// through an open cube R_k(q), switching to k reaches q. Depends on the particles' A_i.
@@ -81,7 +81,7 @@ pub struct PotentialArgs {
     #[command(flatten)]
     pub physics: PhysicsArgs,
     /// Pixels per side of the map.
-    #[arg(long, value_name = "PX", default_value = "600", value_parser = clap::value_parser!(u32).range(16..=4000))]
+    #[arg(long, value_name = "PX", default_value = "600", value_parser = clap::value_parser!(u32).range(16..=4000), allow_hyphen_values = true)]
     pub pixels: u32,
     /// The PNG to write.
     #[arg(short, long, value_name = "PATH", required = true)]
@@ -122,7 +122,7 @@ pub struct AuthorityArgs {
     /// With a field that has a std column: also count the cells where the hull keeps a ball
     /// around 0 larger than K times the uncertainty of the mode vectors (the largest
     /// |(s_1 std_u(X_1), s_2 std_u(X_2))| over the modes), i.e. authority > K sigma.
-    #[arg(long, value_name = "K", value_parser = robust_k, requires = "field")]
+    #[arg(long, value_name = "K", value_parser = robust_k, requires = "field", allow_hyphen_values = true)]
     pub robust: Option<f64>,
     /// Write the authority map with a colour bar (um/s) as PNG.
     #[arg(short, long, value_name = "PATH")]
@@ -147,7 +147,7 @@ pub struct PlanArgs {
     #[arg(long, value_name = "N", default_value = "9", value_parser = mode_count, allow_hyphen_values = true)]
     pub modes: u32,
     /// Number of particles (the dimension of the state).
-    #[arg(long, value_name = "2|3", default_value = "2", value_parser = clap::value_parser!(u32).range(2..=3))]
+    #[arg(long, value_name = "2|3", default_value = "2", value_parser = clap::value_parser!(u32).range(2..=3), allow_hyphen_values = true)]
     pub particles: u32,
     /// Also use the one-switch edges: play u, switch to k while the trajectory is inside
     /// R_k(q). The switch time is the fastest of 65 times in the middle 80 % of the window.

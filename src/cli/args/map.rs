@@ -77,7 +77,7 @@ pub enum BenchSuite {
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// Workloads to time.
-    #[arg(long, value_enum, default_value_t = BenchSuite::Grid)]
+    #[arg(long, value_enum, default_value_t = BenchSuite::Grid, allow_hyphen_values = true)]
     pub suite: BenchSuite,
     /// Also run ../shared/peers/paper_method.py on the same work (needs python3 with numpy
     /// and scipy): `grid` beside the grid suite, `sweep` on a subset beside the sweep suite.
@@ -85,7 +85,7 @@ pub struct BenchArgs {
     pub peer: bool,
     /// Samples per (p, N) the peer's sweep runs (its time is scaled to the full sweep's
     /// tests by its measured tests per second).
-    #[arg(long, value_name = "S", default_value = "20", value_parser = sample_count)]
+    #[arg(long, value_name = "S", default_value = "20", value_parser = sample_count, allow_hyphen_values = true)]
     pub peer_samples: u64,
     /// Path of the Python peer.
     #[arg(long, value_name = "PATH", default_value = "../shared/peers/paper_method.py")]
@@ -95,10 +95,10 @@ pub struct BenchArgs {
     #[arg(long, value_name = "PATH", default_value = "../shared/peers/highs_tuned.py")]
     pub lp_peer_path: PathBuf,
     /// Repetitions of each workload; the median is reported.
-    #[arg(long, value_name = "R", default_value = "5", value_parser = clap::value_parser!(u32).range(1..=100))]
+    #[arg(long, value_name = "R", default_value = "5", value_parser = clap::value_parser!(u32).range(1..=100), allow_hyphen_values = true)]
     pub repeat: u32,
     /// Spacing of the large grid (counts only).
-    #[arg(long, value_name = "LEN", default_value = "0.1um", value_parser = length)]
+    #[arg(long, value_name = "LEN", default_value = "0.1um", value_parser = length, allow_hyphen_values = true)]
     pub large_spacing: Length,
     /// Print one JSON object instead of the table.
     #[arg(long)]
@@ -119,21 +119,21 @@ thread count or the shard split.";
 #[derive(Args, Debug)]
 pub struct SweepArgs {
     /// Particle counts p: a range FROM-TO or one count.
-    #[arg(long, value_name = "P|FROM-TO", default_value = "2-10", value_parser = particle_range)]
+    #[arg(long, value_name = "P|FROM-TO", default_value = "2-10", value_parser = particle_range, allow_hyphen_values = true)]
     pub particles: (u32, u32),
     /// Mode counts N (modes 1..N played): a range FROM-TO or one count.
-    #[arg(long, value_name = "N|FROM-TO", default_value = "2-20", value_parser = mode_range)]
+    #[arg(long, value_name = "N|FROM-TO", default_value = "2-20", value_parser = mode_range, allow_hyphen_values = true)]
     pub modes: (u32, u32),
     /// Sample points per particle count (the same points for every N, as in the paper).
     #[arg(long, value_name = "S", default_value = "3000", value_parser = sample_count, allow_hyphen_values = true)]
     pub samples: u64,
-    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
+    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP, allow_hyphen_values = true)]
     pub seed: u64,
     /// Where the samples lie. grid: uniform over the points of the p-dimensional grid (the
     /// paper's figure; many fall on the grid's degenerate hyperplanes at large p, see DESIGN.md
     /// section 3); continuous: positions X_i uniform in ]0, H[ (x_i = X_i/H in ]0, 1[) per
     /// coordinate.
-    #[arg(long, value_parser = choice::<Positions>(), default_value_t = Positions::Grid)]
+    #[arg(long, value_parser = choice::<Positions>(), default_value_t = Positions::Grid, allow_hyphen_values = true)]
     pub positions: Positions,
     #[command(flatten)]
     pub space: SpaceArgs,
@@ -145,7 +145,7 @@ pub struct SweepArgs {
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
     /// Run only the K-th of M disjoint parts of the samples (1 <= K <= M) and write it to -o.
-    #[arg(long, value_name = "K/M", value_parser = shard, requires = "output")]
+    #[arg(long, value_name = "K/M", value_parser = shard, requires = "output", allow_hyphen_values = true)]
     pub shard: Option<(u64, u64)>,
     /// Solve one LP per (sample, N) instead of searching each sample's smallest controllable N
     /// (same numbers: the verdict is monotone in N; slower, for checking and timing).
@@ -180,7 +180,7 @@ pub struct WendelArgs {
     /// Random sets drawn.
     #[arg(long, value_name = "S", default_value = "10000", value_parser = sample_count, allow_hyphen_values = true)]
     pub samples: u64,
-    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
+    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP, allow_hyphen_values = true)]
     pub seed: u64,
     /// Print one JSON object instead of the summary.
     #[arg(long)]
@@ -195,6 +195,6 @@ pub struct ReproduceArgs {
     /// Fewer samples (300 per (p, N) instead of the paper's 3,000): seconds instead of a minute.
     #[arg(long)]
     pub quick: bool,
-    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
+    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP, allow_hyphen_values = true)]
     pub seed: u64,
 }

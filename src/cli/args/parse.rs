@@ -3,8 +3,25 @@
 
 use gridmap::physics::dynamics::{Hold, Step};
 use gridmap::physics::equilibria::{Fraction, parse_fraction};
+use gridmap::physics::model::Quantity;
 use gridmap::physics::model::{MAX_MODE, ModeSet};
-use gridmap::physics::units::{Length, parse_number, parse_with_units};
+use gridmap::physics::units::{Length, ParseError, parse_number, parse_with_units};
+
+/// A parse error of a constant of eq. (4); a number beyond what is read names the
+/// quantity's range instead (`1e308` is no more an energy density than `1e7` is).
+pub(crate) fn with_range(quantity: Quantity, e: ParseError) -> String {
+    match e {
+        ParseError::OutOfReach(text) => {
+            let (lo, hi) = quantity.range();
+            format!(
+                "{} {text} is outside the physical range {lo:e}..{hi:e} {} this tool computes in",
+                quantity.name(),
+                quantity.unit()
+            )
+        }
+        other => other.to_string(),
+    }
+}
 
 /// The most particles a sampled command takes (the tableau of one test grows as p N).
 pub const MAX_PARTICLES: u32 = 256;
@@ -232,7 +249,7 @@ pub(crate) fn percent(s: &str) -> Result<f64, String> {
 
 pub(crate) fn viscosity(s: &str) -> Result<f64, String> {
     let v = parse_with_units(s, "Pa s", &[("Pas", 1.0), ("mPas", 1e-3), ("cP", 1e-3), ("P", 0.1)])
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| with_range(Quantity::Viscosity, e))?;
     if v > 0.0 {
         Ok(v)
     } else {
