@@ -335,13 +335,14 @@ fn gpu_available() -> bool {
 }
 
 #[test]
-fn backend_options_are_global_and_reported() {
+fn backend_options_go_before_or_after_a_gpu_command_and_are_reported() {
     let cpu = json(&["--backend", "cpu", "--modes", "5"]);
     assert_eq!(cpu["backend"]["kind"], "cpu");
-    // Global options go before or after a subcommand.
+    // The backend options go before or after a subcommand with a GPU kernel (`modes` has
+    // none and takes none: tests/cli_contract.rs).
     for args in [
-        vec!["--backend", "cpu", "modes", "--to", "3"],
-        vec!["modes", "--to", "3", "--backend", "cpu"],
+        vec!["--backend", "cpu", "wendel", "--samples", "10"],
+        vec!["wendel", "--samples", "10", "--backend", "cpu"],
     ] {
         gridmap().args(&args).assert().success();
     }

@@ -158,8 +158,9 @@ fn options_a_command_cannot_honour_are_refused() {
         "error: --adapter nvidia:",
     );
     assert!(err.contains("no GPU kernel"), "{err}");
-    // Negative control: the same commands run on the CPU when asked to.
-    let v = json(&["--backend", "cpu", "graph", "--modes", "3"]);
+    // Negative control: the same command runs (on the CPU) without the backend flags, which
+    // it does not take at all (issue 29 item 8: `--backend cpu graph` is refused too).
+    let v = json(&["graph", "--modes", "3"]);
     assert!(v["vertex_count"].as_u64().unwrap() > 0);
 }
 
@@ -426,6 +427,66 @@ fn value_flags(command: &[String]) -> Vec<(String, String)> {
             Some((format!("--{flag}"), value.to_string()))
         })
         .collect()
+}
+
+/// Issue 29 item 8: the commands without a GPU kernel do not offer --backend, --adapter or
+/// --nd-layout in their help, and refuse them, before or after their name, with one line
+/// naming the flag and the value; the GPU commands offer and take them.
+#[test]
+fn cpu_only_commands_neither_offer_nor_take_the_backend_flags() {
+    let gpu_commands = ["sweep", "wendel", "bench", "reproduce"];
+    let all = subcommands(&[]);
+    assert!(all.len() >= 15, "{all:?}");
+    let backend_flags = ["--backend", "--adapter", "--nd-layout"];
+    for command in &all {
+        let flags: Vec<String> = value_flags(command).into_iter().map(|(f, _)| f).collect();
+        let gpu = gpu_commands.contains(&command[0].as_str());
+        for flag in backend_flags {
+            assert_eq!(flags.iter().any(|f| f == flag), gpu, "{command:?} --help and {flag}");
+        }
+        if gpu {
+            continue;
+        }
+        let name = command.join(" ");
+        let top = command[0].as_str();
+        for (flag, value) in [
+            ("--adapter", "nvidia"),
+            ("--backend", "cpu"),
+            ("--nd-layout", "workgroup"),
+        ] {
+            let mut after: Vec<&str> = command.iter().map(String::as_str).collect();
+            after.extend([flag, value]);
+            let mut before = vec![flag, value];
+            before.extend(command.iter().map(String::as_str));
+            for args in [after, before] {
+                let err = refused(&args, &format!("error: {flag} {value}: gridmap {top} "));
+                assert!(err.contains(&format!("takes no {flag}")), "{name}: {err}");
+            }
+        }
+    }
+    // The issue's case, with its negative control: `modes` runs without the flag.
+    let err = refused(
+        &["modes", "--adapter", "nvidia", "--to", "3"],
+        "error: --adapter nvidia:",
+    );
+    assert!(err.contains("no GPU kernel"), "{err}");
+    let v = json(&["modes", "--to", "3"]);
+    assert_eq!(v["backend"]["kind"], "cpu");
+    // The map's own help offers them, and a GPU command takes them before or after its name,
+    // but not both at once.
+    let top: Vec<String> = value_flags(&[]).into_iter().map(|(f, _)| f).collect();
+    for flag in backend_flags {
+        assert!(top.iter().any(|f| f == flag), "gridmap --help lacks {flag}");
+    }
+    let wendel = ["wendel", "--samples", "20", "--particles", "3", "--modes", "5"];
+    let a = json(&[&["--backend", "cpu"][..], &wendel[..]].concat());
+    let b = json(&[&wendel[..], &["--backend", "cpu"][..]].concat());
+    assert_eq!(a["interior"], b["interior"]);
+    assert_eq!(a["backend"]["kind"], "cpu");
+    refused(
+        &[&["--backend", "cpu"][..], &wendel[..], &["--backend", "gpu"][..]].concat(),
+        "error: --backend gpu: given before the command's name too (--backend cpu)",
+    );
 }
 
 /// Issue 29 item 9: a value that starts with '-' reaches the flag's own check, whatever the

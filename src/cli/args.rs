@@ -32,20 +32,36 @@ pub struct Cli {
     pub command: Option<Command>,
     #[command(flatten)]
     pub map: MapArgs,
-    /// Where the kernels run. auto: a GPU adapter when one works and the grid is large enough
-    /// to gain from it (software adapters only when named with --adapter), else the CPU path,
-    /// with a one-line note saying which and why; gpu: a GPU adapter or an error; cpu: the CPU path.
-    #[arg(long, value_parser = choice::<BackendChoice>(), default_value_t = BackendChoice::Auto, global = true)]
-    pub backend: BackendChoice,
+    /// Where the map's kernels run. Also given before a subcommand that has a GPU kernel
+    /// (`gridmap --backend cpu sweep ...`), which takes them after its name too.
+    #[command(flatten)]
+    pub gpu: BackendArgs,
+    /// No progress on stderr: neither the bar on a terminal nor the plain lines printed every
+    /// few seconds where stderr is a file or a pipe (a SLURM log).
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+}
+
+/// Where the kernels run: the flags of the commands with a GPU kernel (the map, `bench`,
+/// `sweep`, `wendel`, `reproduce`). The CPU-only commands do not take them.
+#[derive(Args, Debug, Clone, Default)]
+pub struct BackendArgs {
+    /// Where the kernels run [default: auto]. auto: a GPU adapter when one works and the job
+    /// is large enough to gain from it (software adapters only when named with --adapter),
+    /// else the CPU path, with a one-line note saying which and why; gpu: a GPU adapter or an
+    /// error; cpu: the CPU path.
+    #[arg(long, value_parser = choice::<BackendChoice>(), allow_hyphen_values = true)]
+    pub backend: Option<BackendChoice>,
     /// Use the adapter NAME names (any case): a backend (vulkan, metal, dx12, gl), BACKEND:TEXT
     /// (gl:llvmpipe), or part of the adapter's name; see `gridmap adapters`.
-    #[arg(long, value_name = "NAME", global = true)]
+    #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
-    /// Layout of the n-dimensional GPU kernel (p-particle grids, sweep, wendel). auto: one
-    /// invocation per sample for small tests (tableau up to 1024 entries), one workgroup of
-    /// 64 lanes per sample for larger ones or where one invocation cannot run them.
-    #[arg(long, value_parser = choice::<NdLayout>(), default_value_t = NdLayout::Auto, global = true)]
-    pub nd_layout: NdLayout,
+    /// Layout of the n-dimensional GPU kernel (p-particle grids, sweep, wendel) [default:
+    /// auto]. auto: one invocation per sample for small tests (tableau up to 1024 entries),
+    /// one workgroup of 64 lanes per sample for larger ones or where one invocation cannot
+    /// run them.
+    #[arg(long, value_parser = choice::<NdLayout>(), allow_hyphen_values = true)]
+    pub nd_layout: Option<NdLayout>,
 }
 
 #[derive(Subcommand, Debug)]

@@ -9,7 +9,7 @@ use super::{write_figure, write_file};
 use crate::cli::preflight::OutputPlan;
 use gridmap::analysis::map::{MapSummary, ModesSummary, Visit, memory_needed, run_map_on, run_mode_counts_on};
 use gridmap::field::Field;
-use gridmap::kernels::backend::{Backend, BackendChoice, BackendPolicy};
+use gridmap::kernels::backend::{Backend, BackendPolicy};
 use gridmap::kernels::class::{Class, Hull};
 use gridmap::output::csv::cells_csv_bytes;
 use gridmap::output::figure::thousands;
@@ -233,16 +233,11 @@ pub(crate) fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArg
     Ok(())
 }
 
-pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<(), AppError> {
+/// `gridmap modes`: the CPU path always (no GPU kernel for the per-N counts yet; the
+/// backend flags are refused before this).
+pub(crate) fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
     if args.from > args.to {
         return Err(usage("--from", args.from, format!("is larger than --to {}", args.to)));
-    }
-    if policy.choice == BackendChoice::Gpu {
-        return Err(usage(
-            "--backend",
-            "gpu",
-            "gridmap modes has no GPU kernel for the per-N counts yet: it runs on the CPU (drop --backend gpu)",
-        ));
     }
     let grid = check_cells(
         &grid(&args.space.grid.spacing, &args.space.channel, 2)?,

@@ -20,9 +20,11 @@ pub mod steer;
 pub mod sweep;
 
 use crate::cli::preflight::OutputPlan;
-use args::{AdaptersArgs, Cli, Command};
+use args::{AdaptersArgs, BackendArgs, Cli, Command};
 use error::{AppError, usage};
+use gridmap::kernels::backend::BackendChoice;
 use gridmap::kernels::backend::{Backend, BackendPolicy};
+use gridmap::kernels::gpu::interior_nd::NdLayout;
 use gridmap::output::atomic::write_atomic;
 use gridmap::output::figure::write_png;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -58,7 +60,8 @@ pub(crate) fn note(text: &str) {
 }
 
 /// Parses the command line. The map's options belong to the map command alone: given with a
-/// subcommand they are refused (the global --backend, --adapter and --nd-layout go anywhere).
+/// subcommand they are refused (--backend, --adapter and --nd-layout before a subcommand go
+/// to it, which refuses them if it has no GPU kernel; --quiet goes anywhere).
 fn parse() -> Result<Cli, clap::Error> {
     use clap::{CommandFactory, FromArgMatches};
     let mut cmd = Cli::command();
@@ -66,7 +69,10 @@ fn parse() -> Result<Cli, clap::Error> {
     if let Some((sub, _)) = matches.subcommand() {
         for id in matches.ids() {
             let id = id.as_str();
-            if !matches!(id, "backend" | "adapter" | "nd_layout")
+            // Flattened groups (`BackendArgs`) are ids too; only arguments are flags.
+            let is_arg = cmd.get_arguments().any(|a| a.get_id() == id);
+            if is_arg
+                && !matches!(id, "backend" | "adapter" | "nd_layout" | "quiet")
                 && matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
             {
                 let flag = id.replace('_', "-");
@@ -118,7 +124,10 @@ pub fn main() -> i32 {
                     }
                 };
             }
-            eprintln!("{}", clap_message(&e));
+            match cpu_only_flag(&e).or_else(backend_before_cpu_command) {
+                Some(line) => eprintln!("error: {line}"),
+                None => eprintln!("{}", clap_message(&e)),
+            }
             return 2;
         }
     };
@@ -133,58 +142,149 @@ pub fn main() -> i32 {
 }
 
 pub fn run(cli: Cli) -> Result<(), AppError> {
-    let policy = BackendPolicy {
-        choice: cli.backend,
-        adapter: cli.adapter.clone(),
-        nd_layout: cli.nd_layout,
-    };
+    QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
+    let top = &cli.gpu;
+    let cpu = |command: &str| cpu_only(top, command);
     match cli.command {
-        None => map::map_command(&cli.map, &policy),
-        Some(Command::Modes(args)) => map::modes_command(&args, &policy),
-        Some(Command::Bench(args)) => bench::bench_command(&args, &policy),
-        Some(Command::Adapters(args)) => adapters_command(&args),
-        Some(Command::Sweep(args)) => sweep::sweep_command(&args, &policy),
-        Some(Command::Merge(args)) => sweep::merge_command(&args),
-        Some(Command::Wendel(args)) => sweep::wendel_command(&args, &policy),
-        Some(Command::Reproduce(args)) => reproduce::reproduce_command(&args, &policy),
-        Some(Command::Trajectory(args)) => {
-            cpu_only(&policy, "trajectory").and_then(|()| global::trajectory_command(&args))
-        }
-        Some(Command::Graph(args)) => cpu_only(&policy, "graph").and_then(|()| global::graph_command(&args)),
-        Some(Command::Steer(args)) => cpu_only(&policy, "steer").and_then(|()| steer::steer_command(&args)),
-        Some(Command::Controller(args)) => {
-            cpu_only(&policy, "controller").and_then(|()| steer::controller_command(&args))
-        }
-        Some(Command::Plan(args)) => cpu_only(&policy, "plan").and_then(|()| plan::plan_command(&args)),
-        Some(Command::Potential(args)) => {
-            cpu_only(&policy, "potential").and_then(|()| global::potential_command(&args))
-        }
-        Some(Command::Hull(args)) => cpu_only(&policy, "hull").and_then(|()| global::hull_command(&args)),
-        Some(Command::Field(action)) => cpu_only(&policy, "field").and_then(|()| field::field_command(&action)),
-        Some(Command::Authority(args)) => {
-            cpu_only(&policy, "authority").and_then(|()| global::authority_command(&args))
-        }
+        None => map::map_command(&cli.map, &policy(top, &BackendArgs::default())?),
+        Some(Command::Modes(args)) => cpu("modes").and_then(|()| map::modes_command(&args)),
+        Some(Command::Bench(args)) => bench::bench_command(&args, &policy(top, &args.gpu)?),
+        Some(Command::Adapters(args)) => cpu("adapters").and_then(|()| adapters_command(&args)),
+        Some(Command::Sweep(args)) => sweep::sweep_command(&args, &policy(top, &args.gpu)?),
+        Some(Command::Merge(args)) => cpu("merge").and_then(|()| sweep::merge_command(&args)),
+        Some(Command::Wendel(args)) => sweep::wendel_command(&args, &policy(top, &args.gpu)?),
+        Some(Command::Reproduce(args)) => reproduce::reproduce_command(&args, &policy(top, &args.gpu)?),
+        Some(Command::Trajectory(args)) => cpu("trajectory").and_then(|()| global::trajectory_command(&args)),
+        Some(Command::Graph(args)) => cpu("graph").and_then(|()| global::graph_command(&args)),
+        Some(Command::Steer(args)) => cpu("steer").and_then(|()| steer::steer_command(&args)),
+        Some(Command::Controller(args)) => cpu("controller").and_then(|()| steer::controller_command(&args)),
+        Some(Command::Plan(args)) => cpu("plan").and_then(|()| plan::plan_command(&args)),
+        Some(Command::Potential(args)) => cpu("potential").and_then(|()| global::potential_command(&args)),
+        Some(Command::Hull(args)) => cpu("hull").and_then(|()| global::hull_command(&args)),
+        Some(Command::Field(action)) => cpu("field").and_then(|()| field::field_command(&action)),
+        Some(Command::Authority(args)) => cpu("authority").and_then(|()| global::authority_command(&args)),
     }
 }
 
-/// Commands without a GPU kernel refuse `--backend gpu` and `--adapter`, which promise one.
-fn cpu_only(policy: &BackendPolicy, command: &str) -> Result<(), AppError> {
-    use gridmap::kernels::backend::BackendChoice;
-    if policy.choice == BackendChoice::Gpu {
-        return Err(usage(
-            "--backend",
-            "gpu",
-            format!("gridmap {command} has no GPU kernel: it runs on the CPU (drop --backend gpu)"),
-        ));
+/// Whether `--quiet` was given: no progress on stderr.
+pub(crate) static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// The backend flags given, each with its value as typed: (flag, value).
+fn given(gpu: &BackendArgs) -> Vec<(&'static str, String)> {
+    let mut given = Vec::new();
+    if let Some(b) = gpu.backend {
+        given.push(("--backend", b.name().to_string()));
     }
-    if let Some(a) = &policy.adapter {
-        return Err(usage(
-            "--adapter",
-            a,
-            format!("gridmap {command} has no GPU kernel: it runs on the CPU (drop --adapter)"),
-        ));
+    if let Some(a) = &gpu.adapter {
+        given.push(("--adapter", a.clone()));
     }
-    Ok(())
+    if let Some(l) = gpu.nd_layout {
+        given.push(("--nd-layout", l.name().to_string()));
+    }
+    given
+}
+
+/// The policy of a command with a GPU kernel from its backend flags, given before its name
+/// (`before`) or after it (`after`); one flag given in both places is refused.
+fn policy(before: &BackendArgs, after: &BackendArgs) -> Result<BackendPolicy, AppError> {
+    let first = given(before);
+    for (flag, value) in given(after) {
+        if let Some((_, earlier)) = first.iter().find(|(f, _)| *f == flag) {
+            return Err(usage(
+                flag,
+                value,
+                format!("given before the command's name too ({flag} {earlier}): give it once"),
+            ));
+        }
+    }
+    Ok(BackendPolicy {
+        choice: after.backend.or(before.backend).unwrap_or(BackendChoice::Auto),
+        adapter: after.adapter.clone().or_else(|| before.adapter.clone()),
+        nd_layout: after.nd_layout.or(before.nd_layout).unwrap_or(NdLayout::Auto),
+    })
+}
+
+/// Why a command without a GPU kernel takes no backend flag, after `error: FLAG VALUE: `.
+fn no_backend_words(command: &str, flag: &str) -> String {
+    if command == "adapters" {
+        format!("gridmap adapters lists every GPU adapter; it takes no {flag}")
+    } else {
+        format!("gridmap {command} has no GPU kernel: it runs on the CPU and takes no {flag} (drop it)")
+    }
+}
+
+/// Commands without a GPU kernel take no --backend, --adapter or --nd-layout: given before
+/// the command's name, they are refused here (after it, clap refuses them: `cpu_only_flag`).
+fn cpu_only(before: &BackendArgs, command: &str) -> Result<(), AppError> {
+    match given(before).into_iter().next() {
+        Some((flag, value)) => Err(usage(flag, value, no_backend_words(command, flag))),
+        None => Ok(()),
+    }
+}
+
+/// The commands with a GPU kernel beside the map: the ones that take the backend flags.
+const GPU_COMMANDS: [&str; 4] = ["bench", "sweep", "wendel", "reproduce"];
+
+/// A backend flag before the name of a command without a GPU kernel, said as `cpu_only` says
+/// it, for a command line clap refused for another reason (a missing required argument): the
+/// flag the command does not take is the first thing to fix.
+fn backend_before_cpu_command() -> Option<String> {
+    let argv: Vec<String> = std::env::args().collect();
+    let commands: Vec<String> = {
+        use clap::CommandFactory;
+        Cli::command()
+            .get_subcommands()
+            .map(|c| c.get_name().to_string())
+            .collect()
+    };
+    let at = argv.iter().skip(1).position(|a| commands.contains(a))? + 1;
+    let command = &argv[at];
+    if GPU_COMMANDS.contains(&command.as_str()) {
+        return None;
+    }
+    let i = (1..at).find(|&i| {
+        ["--backend", "--adapter", "--nd-layout"]
+            .iter()
+            .any(|f| argv[i] == *f || argv[i].starts_with(&format!("{f}=")))
+    })?;
+    let (flag, value) = match argv[i].split_once('=') {
+        Some((f, v)) => (f.to_string(), v.to_string()),
+        None => (argv[i].clone(), argv.get(i + 1).cloned().unwrap_or_default()),
+    };
+    Some(format!("{flag} {value}: {}", no_backend_words(command, &flag)))
+}
+
+/// clap's "unexpected argument" for a backend flag after the name of a command without a GPU
+/// kernel, said as `cpu_only` says it: `--adapter nvidia: gridmap modes has no GPU kernel ...`.
+fn cpu_only_flag(e: &clap::Error) -> Option<String> {
+    use clap::error::{ContextKind, ContextValue};
+    if e.kind() != clap::error::ErrorKind::UnknownArgument {
+        return None;
+    }
+    let Some(ContextValue::String(arg)) = e.get(ContextKind::InvalidArg) else {
+        return None;
+    };
+    let flag = arg.split('=').next().unwrap_or(arg);
+    if !matches!(flag, "--backend" | "--adapter" | "--nd-layout") {
+        return None;
+    }
+    let argv: Vec<String> = std::env::args().collect();
+    let commands: Vec<String> = {
+        use clap::CommandFactory;
+        Cli::command()
+            .get_subcommands()
+            .map(|c| c.get_name().to_string())
+            .collect()
+    };
+    let command = argv.iter().skip(1).find(|a| commands.contains(a))?;
+    let at = argv
+        .iter()
+        .position(|a| a == flag || a.starts_with(&format!("{flag}=")))?;
+    let value = match argv[at].split_once('=') {
+        Some((_, v)) => v.to_string(),
+        None => argv.get(at + 1).cloned().unwrap_or_default(),
+    };
+    Some(format!("{flag} {value}: {}", no_backend_words(command, flag)))
 }
 
 /// The backend for a job of `work` cell-modes under the policy, its note shown.

@@ -103,6 +103,8 @@ pub struct BenchArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub gpu: BackendArgs,
 }
 
 #[derive(Args, Debug)]
@@ -151,6 +153,8 @@ pub struct SweepArgs {
     /// (same numbers: the verdict is monotone in N; slower, for checking and timing).
     #[arg(long)]
     pub direct: bool,
+    #[command(flatten)]
+    pub gpu: BackendArgs,
 }
 
 #[derive(Args, Debug)]
@@ -185,6 +189,8 @@ pub struct WendelArgs {
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub gpu: BackendArgs,
 }
 
 #[derive(Args, Debug)]
@@ -197,4 +203,6 @@ pub struct ReproduceArgs {
     pub quick: bool,
     #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP, allow_hyphen_values = true)]
     pub seed: u64,
+    #[command(flatten)]
+    pub gpu: BackendArgs,
 }
