@@ -574,3 +574,152 @@ fn negative_values_reach_the_flags_own_check() {
     );
     assert!(err.contains("not a finite number") && !err.contains("range"), "{err}");
 }
+
+/// Issue 29 item 10: `-` is standard output where the output streams (CSV, JSON, a field
+/// file): the bytes are those of the same output written to a file, no file named `-`
+/// appears, and the text the command prints goes to stderr. A PNG to `-`, `-` twice, `-`
+/// beside --json and `reproduce -o -` are refused before any work.
+#[test]
+fn dash_is_standard_output_where_the_output_streams() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run_in = |args: &[&str]| gridmap().args(args).current_dir(d).output().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--modes", "3", "--spacing", "100um"], "--csv"),
+        (
+            vec![
+                "trajectory",
+                "--from",
+                "0.2,0.3",
+                "--schedule",
+                "1:1s",
+                "--samples",
+                "5",
+            ],
+            "--csv",
+        ),
+        (
+            vec![
+                "sweep",
+                "--particles",
+                "2",
+                "--modes",
+                "3-4",
+                "--samples",
+                "40",
+                "--shard",
+                "1/2",
+            ],
+            "-o",
+        ),
+        (
+            vec!["sweep", "--particles", "2", "--modes", "3-4", "--samples", "40"],
+            "--csv",
+        ),
+        (vec!["field", "export", "--modes", "2", "--samples", "9"], "-o"),
+    ];
+    for (args, flag) in &cases {
+        let file = d.join("file.out");
+        let mut to_file = args.clone();
+        to_file.extend([*flag, file.to_str().unwrap()]);
+        let out = run_in(&to_file);
+        assert!(
+            out.status.success(),
+            "{to_file:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let summary = out.stdout;
+        let mut to_dash = args.clone();
+        to_dash.extend([*flag, "-"]);
+        let out = run_in(&to_dash);
+        assert!(
+            out.status.success(),
+            "{to_dash:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(
+            String::from_utf8_lossy(&out.stdout),
+            fs::read_to_string(&file).unwrap(),
+            "{to_dash:?}"
+        );
+        assert!(!d.join("-").exists(), "{to_dash:?} wrote a file named -");
+        // The text printed with a file goes to stderr with `-` (where there is any).
+        let err = String::from_utf8_lossy(&out.stderr);
+        // (Lines with the path or a wall time differ between the runs.)
+        let same = |l: &&str| !l.contains("file.out") && !l.contains(" ms") && !l.contains(" s (");
+        for line in String::from_utf8_lossy(&summary).lines().filter(same) {
+            assert!(err.contains(line), "{to_dash:?}: '{line}' not on stderr: {err}");
+        }
+        fs::remove_file(&file).unwrap();
+    }
+    // Negative control: the comparison sees another output.
+    let a = run_in(&["--modes", "3", "--spacing", "100um", "--csv", "-"]);
+    let b = run_in(&["--modes", "4", "--spacing", "100um", "--csv", "-"]);
+    assert_ne!(a.stdout, b.stdout);
+    // Refused before any work, nothing written.
+    for (args, prefix) in [
+        (vec!["--modes", "3", "-o", "-"], "error: --output -: a PNG figure"),
+        (
+            vec![
+                "sweep",
+                "--particles",
+                "2",
+                "--modes",
+                "3",
+                "--samples",
+                "40",
+                "-o",
+                "-",
+            ],
+            "error: --output -: a PNG figure",
+        ),
+        (
+            vec!["--modes", "3", "--csv", "-", "--json"],
+            "error: --csv -: --json prints to standard output too",
+        ),
+        (
+            vec!["reproduce", "--quick", "-o", "-"],
+            "error: -o -: reproduce writes a folder",
+        ),
+    ] {
+        let out = run_in(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.starts_with(prefix), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(out.stdout.is_empty(), "{args:?}");
+        assert!(!d.join("-").exists(), "{args:?}");
+    }
+    let parts: Vec<String> = (1..=2)
+        .map(|k| {
+            let path = d.join(format!("p{k}.json"));
+            let shard = format!("{k}/2");
+            let out = run_in(&[
+                "sweep",
+                "--particles",
+                "2",
+                "--modes",
+                "3",
+                "--samples",
+                "40",
+                "--shard",
+                &shard,
+                "-o",
+                path.to_str().unwrap(),
+            ]);
+            assert!(out.status.success());
+            path.to_str().unwrap().to_string()
+        })
+        .collect();
+    let out = run_in(&["merge", &parts[0], &parts[1], "-o", "-", "--csv", "-"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("error: --csv -: standard output (-) is already the output of --output"),
+        "{err}"
+    );
+    let out = run_in(&["merge", &parts[0], &parts[1], "-o", "-"]);
+    assert!(out.status.success());
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(rows.len(), 1);
+}

@@ -5,6 +5,7 @@ use super::args::{FieldArgs, FieldCommand, FieldExportArgs, FieldShowArgs};
 use super::error::{AppError, usage};
 use super::options::{Contrast, first_modes};
 use super::{check_files, print_json, say, write_figure, write_file};
+use crate::cli::preflight::Format;
 use gridmap::field::dynamics::Zero;
 use gridmap::field::export::{Export, Sampling};
 use gridmap::field::{Field, FieldQuantity, Outside, Tabulated};
@@ -45,7 +46,7 @@ fn export_command(args: &FieldExportArgs) -> Result<(), AppError> {
             format!("must be a positive length up to the channel height {}", physics.height),
         ));
     }
-    check_files(&[("--output", Some(args.output.as_path()))])?;
+    check_files(&[("--output", Some(args.output.as_path()), Format::Stream)])?;
     let table = Export::ideal(&physics, &modes, sampling).ok_or_else(|| {
         usage(
             flag,
@@ -121,7 +122,7 @@ fn report(t: &Tabulated, viscosity_pa_s: f64) -> ShowReport<'_> {
 
 fn show_command(args: &FieldShowArgs) -> Result<(), AppError> {
     let physics = args.physics.physics(1, 1, Contrast::AnySign)?;
-    check_files(&[("--output", args.output.as_deref())])?;
+    check_files(&[("--output", args.output.as_deref(), Format::Figure)])?;
     let field_args = FieldArgs {
         field: Some(args.file.clone()),
         field_units: args.field_units.clone(),

@@ -6,7 +6,7 @@ use super::args::{AuthorityArgs, GraphArgs, HullArgs, PotentialArgs, TrajectoryA
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, field_error, first_modes, graph_spec, grid, state, two_particle_picture};
 use super::{check_files, check_outputs, print_json, say, write_figure, write_file};
-use crate::cli::preflight::OutputPlan;
+use crate::cli::preflight::{Format, OutputPlan};
 use gridmap::analysis::authority::{HullReport, authority_report_on, hull_panels_on, robust_count, uncertainty_map};
 use gridmap::analysis::graph_report::GraphAnalysis;
 use gridmap::analysis::region::Region;
@@ -67,7 +67,7 @@ pub fn trajectory_command(args: &TrajectoryArgs) -> Result<(), AppError> {
     // A CSV row holds at most about 40 bytes of indices and time and 34 per coordinate.
     let rows = starts.len() as u64 * schedules.iter().map(|s| s.len() as u64).max().unwrap_or(1) * args.samples as u64;
     let mut plan = OutputPlan::new();
-    plan.output_opt("--output", args.output.as_deref(), None).output_opt(
+    plan.figure_opt("--output", args.output.as_deref()).output_opt(
         "--csv",
         args.csv.as_deref(),
         Some(rows * (40 + 34 * n as u64)),
@@ -147,7 +147,7 @@ pub fn graph_command(args: &GraphArgs) -> Result<(), AppError> {
         .collect::<Result<Vec<_>, _>>()?;
     let physics = args.physics.physics(n, args.modes as usize, Contrast::Positive)?;
     two_particle_picture(args.output.as_deref(), n, "unit square", true)?;
-    check_files(&[("--output", args.output.as_deref())])?;
+    check_files(&[("--output", args.output.as_deref(), Format::Figure)])?;
     let field = args.field.field(Some(&physics))?;
     if let Some(table) = field.tabulated() {
         return field_graph(args, table, &physics);
@@ -218,7 +218,7 @@ fn print_graph(g: &GraphAnalysis) -> Result<(), AppError> {
 
 pub fn potential_command(args: &PotentialArgs) -> Result<(), AppError> {
     let physics = args.physics.physics(2, args.mode as usize, Contrast::AnySign)?;
-    check_files(&[("--output", Some(&args.output))])?;
+    check_files(&[("--output", Some(&args.output), Format::Figure)])?;
     write_figure(
         &args.output,
         heatmap::potential_figure(&physics, args.mode, args.pixels),
@@ -241,7 +241,7 @@ pub fn hull_command(args: &HullArgs) -> Result<(), AppError> {
     }
     let max = args.modes.iter().copied().max().unwrap_or(1);
     let physics = args.physics.physics(2, max as usize, Contrast::AnySign)?;
-    check_files(&[("--output", args.output.as_deref())])?;
+    check_files(&[("--output", args.output.as_deref(), Format::Figure)])?;
     let field = args.field.field(Some(&physics))?;
     let panels = hull_panels_on(&x, &args.modes, &physics, &field).map_err(|e| field_error(&args.field, e))?;
     let report = HullReport::new(&x, physics.height.micrometers(), &panels);
@@ -291,7 +291,7 @@ pub fn authority_command(args: &AuthorityArgs) -> Result<(), AppError> {
             ),
         ));
     }
-    check_files(&[("--output", args.output.as_deref())])?;
+    check_files(&[("--output", args.output.as_deref(), Format::Figure)])?;
     let field = args.field.field_for(Some(&physics), &grid, &modes)?;
     let uncertainty = robust_uncertainty(args, &field, &grid, &modes, &physics)?;
     let (values, mut report) =

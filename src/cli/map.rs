@@ -48,7 +48,7 @@ impl TryFrom<&MapArgs> for MapOptions {
         let physics = args.physics.physics(dims, modes.len(), Contrast::AnySign)?;
         let field = args.field.field_for(Some(&physics), &grid, &modes)?;
         let mut plan = OutputPlan::new();
-        plan.output_opt("--output", args.output.as_deref(), None).output_opt(
+        plan.figure_opt("--output", args.output.as_deref()).output_opt(
             "--csv",
             args.csv.as_deref(),
             Some(cells_csv_bytes(&grid)),

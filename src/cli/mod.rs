@@ -41,11 +41,22 @@ macro_rules! say {
 pub(crate) use say;
 
 pub(crate) fn print_line(args: std::fmt::Arguments<'_>) -> Result<(), AppError> {
+    if STDOUT_TAKEN.load(std::sync::atomic::Ordering::Relaxed) {
+        // Standard output carries an output given as `-`: the text goes to stderr.
+        let mut err = std::io::stderr().lock();
+        return err
+            .write_fmt(args)
+            .and_then(|()| err.write_all(b"\n"))
+            .map_err(|e| AppError::Failed(format!("writing to standard error failed: {e}")));
+    }
     let mut out = std::io::stdout().lock();
     out.write_fmt(args)
         .and_then(|()| out.write_all(b"\n"))
         .map_err(AppError::Stdout)
 }
+
+/// Whether an output goes to standard output (`-`): the text the command prints goes to stderr.
+static STDOUT_TAKEN: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// One JSON object on one line of stdout.
 pub(crate) fn print_json(value: &impl serde::Serialize) -> Result<(), AppError> {
@@ -79,6 +90,23 @@ fn parse() -> Result<Cli, clap::Error> {
                 return Err(cmd.error(
                     clap::error::ErrorKind::ArgumentConflict,
                     format!("--{flag} belongs to the map command; put the options of '{sub}' after it"),
+                ));
+            }
+        }
+    }
+    // `-` for an output is standard output, which --json prints to as well: refused.
+    let mut leaf = &matches;
+    while let Some((_, sub)) = leaf.subcommand() {
+        leaf = sub;
+    }
+    if leaf.try_get_one::<bool>("json").ok().flatten() == Some(&true) {
+        for id in ["output", "csv", "plot"] {
+            if let Ok(Some(path)) = leaf.try_get_one::<std::path::PathBuf>(id)
+                && preflight::is_stdout(path)
+            {
+                return Err(cmd.error(
+                    clap::error::ErrorKind::ArgumentConflict,
+                    format!("--{id} -: --json prints to standard output too: give --{id} a file or drop --json"),
                 ));
             }
         }
@@ -352,15 +380,19 @@ pub(crate) fn human_bytes(b: u128) -> String {
 /// Checks every output of a command before any work: each can be written, no two are one
 /// file, none is an input, they fit the free space. A refusal is a usage error naming the flag.
 pub(crate) fn check_outputs(plan: &OutputPlan) -> Result<(), AppError> {
-    plan.check().map_err(|e| AppError::Usage(e.to_string()))
+    plan.check().map_err(|e| AppError::Usage(e.to_string()))?;
+    if plan.stdout_output().is_some() {
+        STDOUT_TAKEN.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+    Ok(())
 }
 
-/// `check_outputs` for commands whose outputs are only optional PNG files and tables of
-/// unknown, small size.
-pub(crate) fn check_files(outputs: &[(&'static str, Option<&Path>)]) -> Result<(), AppError> {
+/// `check_outputs` for commands whose outputs are only optional files (PNG figures, or tables
+/// of unknown, small size), each of its format.
+pub(crate) fn check_files(outputs: &[(&'static str, Option<&Path>, preflight::Format)]) -> Result<(), AppError> {
     let mut plan = OutputPlan::new();
-    for &(flag, path) in outputs {
-        plan.output_opt(flag, path, None);
+    for &(flag, path, format) in outputs {
+        plan.output_as(flag, path, format);
     }
     check_outputs(&plan)
 }
@@ -417,11 +449,22 @@ pub(crate) fn write_file(
     path: &Path,
     fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
 ) -> Result<(), AppError> {
+    if preflight::is_stdout(path) {
+        // `-`: standard output, streamed; a closed pipe ends the run quietly, as for text.
+        return gridmap::output::atomic::write_stdout(fill).map_err(AppError::Stdout);
+    }
     write_atomic(path, fill).map_err(|e| AppError::Failed(format!("writing '{}' failed: {e}", path.display())))
 }
 
 /// Writes a rendered figure as PNG.
 pub(crate) fn write_figure(path: &Path, img: std::io::Result<image::RgbImage>) -> Result<(), AppError> {
+    if preflight::is_stdout(path) {
+        // Refused before any work (`OutputPlan::figure_opt`); never a PNG on a terminal.
+        return Err(AppError::Usage(format!(
+            "{}: a PNG figure cannot go to standard output (-): name a file",
+            path.display()
+        )));
+    }
     let img = img.map_err(|e| AppError::Failed(format!("drawing '{}' failed: {e}", path.display())))?;
     write_file(path, |w| write_png(&img, w))
 }

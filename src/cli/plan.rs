@@ -6,6 +6,7 @@ use super::args::{LengthArg, PhysicsArgs, PlanArgs, PlanPoint};
 use super::error::{AppError, failed, usage};
 use super::options::{Contrast, graph_spec, state, two_particle_picture};
 use super::{check_files, print_json, say, write_figure, write_file};
+use crate::cli::preflight::Format;
 use gridmap::analysis::graph_report::GraphAnalysis;
 use gridmap::analysis::plan::{Plan, PlanError, Planner, scc};
 use gridmap::output::plan_png;
@@ -59,7 +60,10 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), AppError> {
     check_target(args, &to)?;
     let physics = args.physics.physics(n, args.modes as usize, Contrast::Positive)?;
     two_particle_picture(args.output.as_deref(), n, "(X1, X2) plane", true)?;
-    check_files(&[("--output", args.output.as_deref()), ("--csv", args.csv.as_deref())])?;
+    check_files(&[
+        ("--output", args.output.as_deref(), Format::Figure),
+        ("--csv", args.csv.as_deref(), Format::Stream),
+    ])?;
 
     let g = GraphAnalysis::run(spec, &physics, &[]).map_err(failed)?;
     let planner = Planner::new(

@@ -26,6 +26,21 @@ struct PlannedOutput {
     flag: &'static str,
     path: PathBuf,
     estimated_bytes: Option<u64>,
+    format: Format,
+}
+
+/// What an output holds, as far as `-` (standard output) goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Text that can stream (CSV, JSON, a field file): `-` is standard output.
+    Stream,
+    /// A PNG figure: `-` is refused (an image is no stream for a terminal or a pipe of text).
+    Figure,
+}
+
+/// Whether an output path is `-`, standard output.
+pub fn is_stdout(path: &std::path::Path) -> bool {
+    path.as_os_str() == "-"
 }
 
 /// One input of a command (a file the command reads and must not overwrite).
@@ -46,6 +61,10 @@ pub struct OutputPlan {
 /// print after `error: ` (a usage error: exit 2).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum PreflightError {
+    #[error("{flag} -: a PNG figure cannot go to standard output (-): name a file")]
+    FigureToStdout { flag: &'static str },
+    #[error("{flag} -: standard output (-) is already the output of {other}: give one of them a file")]
+    StdoutTwice { flag: &'static str, other: &'static str },
     #[error("{flag} {}: {why}", .path.display())]
     Unwritable {
         flag: &'static str,
@@ -88,6 +107,8 @@ impl PreflightError {
     pub fn flag(&self) -> &'static str {
         match self {
             PreflightError::Unwritable { flag, .. }
+            | PreflightError::FigureToStdout { flag }
+            | PreflightError::StdoutTwice { flag, .. }
             | PreflightError::SameOutput { flag, .. }
             | PreflightError::OutputIsInput { flag, .. }
             | PreflightError::NoSpace { flag, .. } => flag,
@@ -163,13 +184,38 @@ impl OutputPlan {
 
     /// An output `path` given with `flag`, and the bytes it will take if known (an upper
     /// estimate: it is compared with the free space).
+    /// A streamable output (CSV, JSON): `-` is standard output.
     pub fn output(&mut self, flag: &'static str, path: impl Into<PathBuf>, estimated_bytes: Option<u64>) -> &mut Self {
         self.outputs.push(PlannedOutput {
             flag,
             path: path.into(),
             estimated_bytes,
+            format: Format::Stream,
         });
         self
+    }
+
+    /// An output of `format`, where given.
+    pub fn output_as(&mut self, flag: &'static str, path: Option<&Path>, format: Format) -> &mut Self {
+        if let Some(p) = path {
+            self.outputs.push(PlannedOutput {
+                flag,
+                path: p.to_path_buf(),
+                estimated_bytes: None,
+                format,
+            });
+        }
+        self
+    }
+
+    /// A PNG figure, where given: `-` is refused.
+    pub fn figure_opt(&mut self, flag: &'static str, path: Option<&Path>) -> &mut Self {
+        self.output_as(flag, path, Format::Figure)
+    }
+
+    /// The flag of the output that goes to standard output (`-`), if one does.
+    pub fn stdout_output(&self) -> Option<&'static str> {
+        self.outputs.iter().find(|o| is_stdout(&o.path)).map(|o| o.flag)
     }
 
     /// [`OutputPlan::output`] for an optional flag: nothing when `path` is `None`.
@@ -194,7 +240,18 @@ impl OutputPlan {
     /// folder is removed at once, see [`check_target`]).
     pub fn check(&self) -> Result<(), PreflightError> {
         let mut checked: Vec<(&PlannedOutput, Target, Identity)> = Vec::new();
+        let mut stdout: Option<&'static str> = None;
         for out in &self.outputs {
+            if is_stdout(&out.path) {
+                if out.format == Format::Figure {
+                    return Err(PreflightError::FigureToStdout { flag: out.flag });
+                }
+                if let Some(other) = stdout {
+                    return Err(PreflightError::StdoutTwice { flag: out.flag, other });
+                }
+                stdout = Some(out.flag);
+                continue;
+            }
             let target = check_target(&out.path).map_err(|why| PreflightError::Unwritable {
                 flag: out.flag,
                 path: out.path.clone(),

@@ -168,6 +168,12 @@ fn backend_args(request: &BackendPolicy) -> Vec<String> {
 pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Result<(), AppError> {
     let start = Instant::now();
     let dir = &args.output;
+    if crate::cli::preflight::is_stdout(dir) {
+        return Err(AppError::Usage(
+            "-o -: reproduce writes a folder of figures and reports, which standard output (-) cannot hold: name a folder"
+                .into(),
+        ));
+    }
     std::fs::create_dir_all(dir)
         .map_err(|e| AppError::Usage(format!("-o {}: cannot create the folder: {e}", dir.display())))?;
     let exe = std::env::current_exe().map_err(|e| AppError::Failed(format!("cannot find the gridmap binary: {e}")))?;

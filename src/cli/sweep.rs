@@ -4,7 +4,7 @@ use super::args::{MergeArgs, SweepArgs, WendelArgs};
 use super::error::{AppError, usage};
 use super::options::{field_error, grid};
 use super::{Progress, check_outputs, open_backend, print_json, run_job, say, write_figure, write_file};
-use crate::cli::preflight::OutputPlan;
+use crate::cli::preflight::{Format, OutputPlan};
 use gridmap::analysis::sweep::{
     Method, SweepKey, SweepPart, SweepRecord, SweepSpec, WendelReport, merge_parts, run_sweep_on, shard_range,
 };
@@ -112,7 +112,13 @@ fn check_sweep_options(args: &SweepArgs, spec: &SweepSpec) -> Result<(), AppErro
     let ns = (spec.modes.1 - spec.modes.0 + 1) as u64;
     // A CSV row is at most about 120 bytes.
     let mut plan = OutputPlan::new();
-    plan.output_opt("--output", args.output.as_deref(), None).output_opt(
+    // -o is the plot, or with --shard the part's JSON.
+    let format = if args.shard.is_some() {
+        Format::Stream
+    } else {
+        Format::Figure
+    };
+    plan.output_as("--output", args.output.as_deref(), format).output_opt(
         "--csv",
         args.csv.as_deref(),
         Some(120 * (ps * ns + 1)),
@@ -224,7 +230,7 @@ pub fn merge_command(args: &MergeArgs) -> Result<(), AppError> {
     let mut plan = OutputPlan::new();
     plan.output("--output", &args.output, None)
         .output_opt("--csv", args.csv.as_deref(), None)
-        .output_opt("--plot", args.plot.as_deref(), None);
+        .figure_opt("--plot", args.plot.as_deref());
     for part in &args.parts {
         plan.input("PARTS", part);
     }

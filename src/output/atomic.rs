@@ -266,6 +266,35 @@ fn replace(target: &Target, fill: impl FnOnce(&mut BufWriter<File>) -> io::Resul
     temp.rename_to(&target.resolved)
 }
 
+/// Writes to this process's standard output, streamed as to a FIFO (no temporary file: what a
+/// front end offers for `-`). The descriptor is duplicated, so `fill` gets a `File` as for
+/// any other output; the bytes go out in order after anything already flushed.
+pub fn write_stdout(fill: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>) -> io::Result<()> {
+    io::stdout().flush()?;
+    let mut w = BufWriter::new(stdout_file()?);
+    fill(&mut w)?;
+    w.flush()
+}
+
+#[cfg(unix)]
+fn stdout_file() -> io::Result<File> {
+    use std::os::fd::AsFd;
+    Ok(File::from(io::stdout().as_fd().try_clone_to_owned()?))
+}
+
+#[cfg(windows)]
+fn stdout_file() -> io::Result<File> {
+    use std::os::windows::io::AsHandle;
+    Ok(File::from(io::stdout().as_handle().try_clone_to_owned()?))
+}
+
+#[cfg(not(any(unix, windows)))]
+fn stdout_file() -> io::Result<File> {
+    Err(io::Error::other(
+        "standard output as a file is not supported on this platform",
+    ))
+}
+
 fn stream(path: &Path, fill: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>) -> io::Result<()> {
     // No truncate, no create: the file exists and is not a regular file.
     let mut w = BufWriter::new(OpenOptions::new().write(true).open(path)?);

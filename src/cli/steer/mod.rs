@@ -5,7 +5,7 @@ use super::args::{ControlArgs, ControllerArgs, FieldArgs, MergeArgs, OnOff, Stee
 use super::error::{AppError, usage};
 use super::options::{Contrast, field_error, first_modes, grid, state};
 use super::{Progress, check_outputs, print_json, say, write_figure, write_file};
-use crate::cli::preflight::OutputPlan;
+use crate::cli::preflight::{Format, OutputPlan};
 use gridmap::analysis::map::{Visit, run_map_on};
 use gridmap::analysis::sweep::shard_range;
 use gridmap::field::Field;
@@ -173,7 +173,7 @@ pub fn steer_command(args: &SteerArgs) -> Result<(), AppError> {
     let (from_um, to_um) = endpoints(args, from, to)?;
     let p = from_um.len();
     let mut plan = OutputPlan::new();
-    plan.output_opt("--output", args.output.as_deref(), None)
+    plan.figure_opt("--output", args.output.as_deref())
         .output_opt("--csv", args.csv.as_deref(), None);
     check_outputs(&plan)?;
     let (physics, model, plant) = models(args, p, n0)?;

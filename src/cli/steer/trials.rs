@@ -77,7 +77,13 @@ pub(super) fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
     let mut policies = args.control.policy.clone();
     policies.dedup();
     let mut plan = OutputPlan::new();
-    plan.output_opt("--output", args.output.as_deref(), None)
+    // -o is the figure, or with --shard the part's JSON.
+    let format = if args.shard.is_some() {
+        Format::Stream
+    } else {
+        Format::Figure
+    };
+    plan.output_as("--output", args.output.as_deref(), format)
         .output_opt("--csv", args.csv.as_deref(), None);
     check_outputs(&plan)?;
     let range = match args.shard {
