@@ -723,3 +723,54 @@ fn dash_is_standard_output_where_the_output_streams() {
     let rows: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(rows.len(), 1);
 }
+
+/// Issue 29 item 13: where stderr is not a terminal (here a pipe; a SLURM log is a file), a
+/// long run prints plain progress lines (every 5 s; GRIDMAP_PROGRESS_SECONDS=0 here, so at
+/// every step), and none with --quiet; stdout is the same either way.
+#[test]
+fn progress_lines_go_to_a_log_and_quiet_silences_them() {
+    let args = [
+        "sweep",
+        "--backend",
+        "cpu",
+        "--particles",
+        "2-3",
+        "--modes",
+        "2-20",
+        "--samples",
+        "17000",
+        "--json",
+    ];
+    let run = |quiet: bool| {
+        let mut cmd = gridmap();
+        cmd.args(args).env("GRIDMAP_PROGRESS_SECONDS", "0");
+        if quiet {
+            cmd.arg("--quiet");
+        }
+        cmd.output().unwrap()
+    };
+    let loud = run(false);
+    assert!(loud.status.success());
+    let err = String::from_utf8_lossy(&loud.stderr);
+    let total = 2 * 17000;
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("gridmap sweep: ")).collect();
+    assert!(lines.len() >= 2, "{err}");
+    for l in &lines {
+        assert!(
+            l.contains(&format!("/{total} samples (")) && l.contains(" s elapsed"),
+            "{l}"
+        );
+    }
+    assert!(
+        lines
+            .last()
+            .unwrap()
+            .starts_with(&format!("gridmap sweep: {total}/{total} samples (100 %)")),
+        "{err}"
+    );
+    let quiet = run(true);
+    assert!(quiet.status.success());
+    let quiet_err = String::from_utf8_lossy(&quiet.stderr);
+    assert!(!quiet_err.contains("gridmap sweep: "), "{quiet_err}");
+    assert_eq!(loud.stdout, quiet.stdout);
+}

@@ -131,7 +131,7 @@ pub(crate) fn map_command(args: &MapArgs, policy: &BackendPolicy) -> Result<(), 
     let work = (p * p) as f64 * opts.modes.len() as f64 / if visit.folds(&opts.grid) { 8.0 } else { 1.0 };
     let backend = open_backend(policy, work)?;
     let (outcome, backend) = run_job(policy, backend, |b| {
-        let bar = Progress::new(visit.progress_rows(&opts.grid), work, "classifying");
+        let bar = Progress::new(visit.progress_rows(&opts.grid), work, "gridmap", "grid rows");
         run_map_on(b, &opts.grid, &opts.modes, &opts.field, visit, &|rows| bar.tick(rows))
     })?;
     let mut summary = MapSummary::new(
@@ -254,7 +254,7 @@ pub(crate) fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
     };
     let work = (p * p) as f64 * args.to as f64 / if visit.folds(&grid) { 8.0 } else { 1.0 };
     let counts = {
-        let bar = Progress::new(visit.progress_rows(&grid), work, "classifying");
+        let bar = Progress::new(visit.progress_rows(&grid), work, "gridmap modes", "grid rows");
         let fold = !args.no_fold && field.is_ideal();
         run_mode_counts_on(&backend, &grid, &field, args.to, fold, &|rows| bar.tick(rows)).map_err(failed)?
     };

@@ -397,50 +397,165 @@ pub(crate) fn check_files(outputs: &[(&'static str, Option<&Path>, preflight::Fo
     check_outputs(&plan)
 }
 
-/// A progress bar on stderr for work of `steps` steps (hidden when stderr is not a terminal,
-/// and for work under about a second: `work` is in cell-modes).
-pub(crate) struct Progress(Option<ProgressBar>);
+/// How often the plain progress lines come where stderr is not a terminal, s.
+const PROGRESS_SECONDS: f64 = 5.0;
+
+/// Progress on stderr for work of `steps` steps. Where stderr is a terminal, a bar
+/// (indicatif); where it is not (a file, a pipe, a SLURM log), a plain line every 5 s
+/// (`GRIDMAP_PROGRESS_SECONDS` sets another interval), such as `gridmap sweep: 1200/5000
+/// samples (24 %), 12 s elapsed`, and a last one at the end if any was printed. Nothing with
+/// --quiet, and nothing for work under about a second (`work` is in cell-modes).
+pub(crate) struct Progress(Option<Shown>);
+
+enum Shown {
+    Bar(ProgressBar),
+    Lines(Lines),
+}
+
+/// The plain progress lines: what is counted, how far, and when the next line is due.
+struct Lines {
+    what: String,
+    unit: String,
+    total: u64,
+    done: std::sync::atomic::AtomicU64,
+    start: std::time::Instant,
+    every_ms: u64,
+    next_ms: std::sync::atomic::AtomicU64,
+    printed: std::sync::atomic::AtomicBool,
+    /// The count the last line showed.
+    shown: std::sync::atomic::AtomicU64,
+    message: std::sync::Mutex<String>,
+}
+
+impl Lines {
+    fn new(total: u64, what: &str, unit: &str) -> Lines {
+        let seconds = std::env::var("GRIDMAP_PROGRESS_SECONDS")
+            .ok()
+            .and_then(|t| t.trim().parse::<f64>().ok())
+            .filter(|s| s.is_finite() && *s >= 0.0)
+            .unwrap_or(PROGRESS_SECONDS);
+        let every_ms = (seconds * 1e3).min(u64::MAX as f64) as u64;
+        Lines {
+            what: what.to_string(),
+            unit: unit.to_string(),
+            total,
+            done: Default::default(),
+            start: std::time::Instant::now(),
+            every_ms,
+            next_ms: std::sync::atomic::AtomicU64::new(every_ms),
+            printed: Default::default(),
+            shown: Default::default(),
+            message: Default::default(),
+        }
+    }
+
+    fn tick(&self, steps: u64) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let done = self.done.fetch_add(steps, Relaxed) + steps;
+        let now = u64::try_from(self.start.elapsed().as_millis()).unwrap_or(u64::MAX);
+        let due = self.next_ms.load(Relaxed);
+        // One thread of those that find the line due prints it.
+        if now >= due
+            && self
+                .next_ms
+                .compare_exchange(due, now.saturating_add(self.every_ms), Relaxed, Relaxed)
+                .is_ok()
+        {
+            self.print(done);
+        }
+    }
+
+    fn print(&self, done: u64) {
+        use std::io::Write;
+        self.printed.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.shown.store(done, std::sync::atomic::Ordering::Relaxed);
+        let percent = if self.total == 0 {
+            100
+        } else {
+            (done as u128 * 100 / self.total as u128) as u64
+        };
+        let message = self.message.lock().map(|m| m.clone()).unwrap_or_default();
+        let message = if message.is_empty() {
+            String::new()
+        } else {
+            format!(", {message}")
+        };
+        // A failed write of a progress line is no reason to stop the work.
+        let _ = writeln!(
+            std::io::stderr().lock(),
+            "{}: {done}/{} {} ({percent} %), {} s elapsed{message}",
+            self.what,
+            self.total,
+            self.unit,
+            self.start.elapsed().as_secs()
+        );
+    }
+}
 
 impl Progress {
-    pub(crate) fn new(steps: u64, work: f64, what: &str) -> Progress {
+    /// Progress over `steps` steps of `unit` (`samples`), named `what` (`gridmap sweep`).
+    pub(crate) fn new(steps: u64, work: f64, what: &str, unit: &str) -> Progress {
         if work < 2e8 {
             return Progress(None);
         }
-        let bar = ProgressBar::with_draw_target(Some(steps), ProgressDrawTarget::stderr());
-        bar.set_style(
-            ProgressStyle::with_template("{msg} [{bar:40}] {percent:>3}% {elapsed} eta {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        bar.set_message(what.to_string());
-        Progress(Some(bar))
+        Progress::shown(steps, what, unit, "{msg} [{bar:40}] {percent:>3}% {elapsed} eta {eta}")
     }
 
-    /// A bar over `steps` named steps, shown whatever their size: `what [bar] 3/10 msg`.
+    /// Progress over `steps` named steps, shown whatever their size: `what [bar] 3/10 msg`.
     pub(crate) fn steps(steps: u64, what: &str) -> Progress {
-        let bar = ProgressBar::with_draw_target(Some(steps), ProgressDrawTarget::stderr());
         let template = format!("{what} [{{bar:30}}] {{pos}}/{{len}} {{msg}}");
-        bar.set_style(ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar()));
-        Progress(Some(bar))
+        Progress::shown(steps, what, "steps", &template)
+    }
+
+    fn shown(steps: u64, what: &str, unit: &str, template: &str) -> Progress {
+        use std::io::IsTerminal;
+        if QUIET.load(std::sync::atomic::Ordering::Relaxed) {
+            return Progress(None);
+        }
+        if !std::io::stderr().is_terminal() {
+            return Progress(Some(Shown::Lines(Lines::new(steps, what, unit))));
+        }
+        let bar = ProgressBar::with_draw_target(Some(steps), ProgressDrawTarget::stderr());
+        bar.set_style(ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()));
+        bar.set_message(what.to_string());
+        Progress(Some(Shown::Bar(bar)))
     }
 
     /// Names the step under way.
     pub(crate) fn message(&self, text: &str) {
-        if let Some(b) = &self.0 {
-            b.set_message(text.to_string())
+        match &self.0 {
+            Some(Shown::Bar(b)) => b.set_message(text.to_string()),
+            Some(Shown::Lines(l)) => {
+                if let Ok(mut m) = l.message.lock() {
+                    *m = text.to_string();
+                }
+            }
+            None => {}
         }
     }
 
     pub(crate) fn tick(&self, steps: u64) {
-        if let Some(b) = &self.0 {
-            b.inc(steps)
+        match &self.0 {
+            Some(Shown::Bar(b)) => b.inc(steps),
+            Some(Shown::Lines(l)) => l.tick(steps),
+            None => {}
         }
     }
 }
 
 impl Drop for Progress {
     fn drop(&mut self) {
-        if let Some(b) = &self.0 {
-            b.finish_and_clear();
+        match &self.0 {
+            Some(Shown::Bar(b)) => b.finish_and_clear(),
+            // The end, where the log shows progress at all and its last line is not it.
+            Some(Shown::Lines(l)) => {
+                use std::sync::atomic::Ordering::Relaxed;
+                let done = l.done.load(Relaxed);
+                if l.printed.load(Relaxed) && l.shown.load(Relaxed) != done {
+                    l.print(done);
+                }
+            }
+            None => {}
         }
     }
 }

@@ -96,7 +96,7 @@ pub(crate) fn nd_map_command(args: &MapArgs, opts: &MapOptions, policy: &Backend
     let work = cells_visited(grid, visit).unwrap_or(u64::MAX) as f64 * opts.modes.len() as f64 * 20.0;
     let backend = open_backend(policy, work)?;
     let (out, backend) = run_job(policy, backend, |b| {
-        let bar = Progress::new(progress_steps(grid, visit), work, "classifying");
+        let bar = Progress::new(progress_steps(grid, visit), work, "gridmap", "planes");
         run_full_grid_on(b, grid, &opts.modes, &opts.field, visit, &|n| bar.tick(n))
     })?;
     let outcome = MapOutcome {

@@ -190,7 +190,7 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Resul
     }
     check_outputs(&plan)?;
 
-    let bar = Progress::steps(steps.len() as u64, "reproduce");
+    let bar = Progress::steps(steps.len() as u64, "gridmap reproduce");
     let mut outputs = HashMap::new();
     let mut figures = Vec::new();
     for step in &steps {

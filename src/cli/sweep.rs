@@ -164,7 +164,7 @@ pub fn sweep_command(args: &SweepArgs, policy: &BackendPolicy) -> Result<(), App
     let backend = open_backend(policy, work / 20.0)?;
     let start = Instant::now();
     let (counts, backend) = run_job(policy, backend, |b| {
-        let bar = Progress::new(samples_here * ps, work, "sampling");
+        let bar = Progress::new(samples_here * ps, work, "gridmap sweep", "samples");
         run_sweep_on(b, &spec, &field, range, method, &|n| bar.tick(n))
     })?;
     let elapsed = start.elapsed();
@@ -277,7 +277,7 @@ pub fn wendel_command(args: &WendelArgs, policy: &BackendPolicy) -> Result<(), A
     let backend = open_backend(policy, work / 20.0)?;
     let start = Instant::now();
     let (counts, backend) = run_job(policy, backend, |b| {
-        let bar = Progress::new(args.samples, work, "testing");
+        let bar = Progress::new(args.samples, work, "gridmap wendel", "sets");
         gridmap::analysis::sweep::run_wendel_certified(b, p, n, args.samples, args.seed, &|k| bar.tick(k))
     })?;
     let s = WendelReport::new(

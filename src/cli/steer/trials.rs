@@ -94,7 +94,8 @@ pub(super) fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
     let bar = Progress::new(
         cells_total * (range.1 - range.0),
         (cells_total * (range.1 - range.0)) as f64 * (args.timeout / args.control.step) * 1e3,
-        "steering",
+        "gridmap steer",
+        "trials",
     );
     let mut cells = Vec::new();
     let mut physics_text = String::new();
