@@ -41,11 +41,18 @@ fn quick_reproduce_writes_every_figure_and_exact_numbers() {
             img.height()
         );
         assert!(md.contains(&format!("]({file})")), "REPORT.md does not embed {file}");
-        assert!(f["seconds"].as_f64().unwrap() >= 0.0);
+        assert!(f.get("seconds").is_none(), "a timing in report.json: {f}");
     }
-    for key in ["version", "backend", "seed", "elapsed_s", "rows"] {
+    for key in ["version", "backend", "seed", "rows"] {
         assert!(report.get(key).is_some(), "report.json lacks {key}");
     }
+    // The timings are in timings.json, one per step.
+    let timings: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("timings.json")).unwrap()).unwrap();
+    assert!(timings["elapsed_s"].as_f64().unwrap() > 0.0);
+    let steps = timings["steps"].as_array().unwrap();
+    assert!(steps.len() > figures.len());
+    assert!(steps.iter().all(|s| s["seconds"].as_f64().unwrap() >= 0.0));
     let rows = report["rows"].as_array().unwrap();
     let row = |figure: &str, claim_part: &str| -> &serde_json::Value {
         rows.iter()
@@ -122,4 +129,53 @@ fn reproduce_refuses_an_unwritable_folder() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: -o"));
+}
+
+/// Issue 29 item 15: a rerun on the same commit writes the same report: REPORT.md,
+/// report.json and every figure are byte for byte those of the first run (the timings, which
+/// change, are in timings.json, which git ignores in out/). Negative control: another seed
+/// changes report.json, so the comparison sees a change.
+#[test]
+fn a_rerun_rewrites_the_report_byte_for_byte() {
+    // Into the same folder each time, as `reproduce -o out/` on a checkout (the figures'
+    // commands in the report name the folder).
+    let dir = tempfile::tempdir().unwrap();
+    let run = |seed: &str| {
+        let out = gridmap_bin()
+            .args(["reproduce", "--quick", "--quiet", "--seed", seed, "-o"])
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let timings = std::fs::read(dir.path().join("timings.json")).unwrap();
+        let mut names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n != "timings.json")
+            .collect();
+        names.sort();
+        let files: Vec<(String, Vec<u8>)> = names
+            .into_iter()
+            .map(|n| {
+                let bytes = std::fs::read(dir.path().join(&n)).unwrap();
+                (n, bytes)
+            })
+            .collect();
+        (files, timings)
+    };
+    let ((fa, ta), (fb, tb)) = (run("1"), run("1"));
+    assert!(fa.iter().any(|(n, _)| n == "REPORT.md") && fa.iter().any(|(n, _)| n == "report.json"));
+    assert!(fa.len() >= 10, "{:?}", fa.iter().map(|(n, _)| n).collect::<Vec<_>>());
+    assert_eq!(fa.len(), fb.len());
+    for ((na, ba), (nb, bb)) in fa.iter().zip(&fb) {
+        assert_eq!(na, nb);
+        assert!(ba == bb, "{na} differs between two runs of the same commit");
+    }
+    assert!(!ta.is_empty() && !tb.is_empty());
+    // The committed out/ ignores its timings.
+    let ignore = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/.gitignore")).unwrap();
+    assert!(ignore.lines().any(|l| l.trim() == "/out/timings.json"), "{ignore}");
+    let (fc, _) = run("2");
+    let report = |files: &[(String, Vec<u8>)]| files.iter().find(|(n, _)| n == "report.json").unwrap().1.clone();
+    assert_ne!(report(&fa), report(&fc), "the comparison cannot see another seed");
 }

@@ -14,6 +14,26 @@ pub struct FigureRecord {
     pub file: String,
     /// The command that made it.
     pub command: String,
+}
+
+/// `timings.json` of `gridmap reproduce`: how long each step took. Kept out of `report.json`
+/// and `REPORT.md` so that a rerun on the same commit leaves those files as they were (the
+/// committed `out/` stays clean); `out/timings.json` is not committed.
+#[derive(Clone, Debug, Serialize)]
+pub struct Timings {
+    /// Each step: the figure it is for (or the table), its command, its wall time.
+    pub steps: Vec<StepTiming>,
+    /// Wall time of the whole run, s.
+    pub elapsed_s: f64,
+}
+
+/// The wall time of one step of `gridmap reproduce`.
+#[derive(Clone, Debug, Serialize)]
+pub struct StepTiming {
+    /// The figure the step is for, in the paper's label (`fig:grid`).
+    pub figure: String,
+    /// The command it ran.
+    pub command: String,
     /// How long it took, s.
     pub seconds: f64,
 }
@@ -58,8 +78,6 @@ pub struct Report {
     pub figures: Vec<FigureRecord>,
     /// The claims checked.
     pub rows: Vec<ClaimRow>,
-    /// Wall time of every step, s.
-    pub elapsed_s: f64,
 }
 
 /// "About X %" agrees with a value within this many percentage points.

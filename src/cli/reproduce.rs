@@ -7,7 +7,7 @@ use super::args::ReproduceArgs;
 use super::error::AppError;
 use super::{Progress, check_outputs, say, write_file};
 use crate::cli::preflight::OutputPlan;
-use gridmap::analysis::reproduce::{ABOUT, FigureRecord, Report, Results};
+use gridmap::analysis::reproduce::{ABOUT, FigureRecord, Report, Results, StepTiming, Timings};
 use gridmap::kernels::backend::BackendPolicy;
 use serde_json::Value;
 use std::collections::HashMap;
@@ -182,7 +182,7 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Resul
     let steps = steps(dir, samples, args.seed);
     // Every file the run writes, checked before the first step.
     let mut plan = OutputPlan::new();
-    for name in ["report.json", "REPORT.md"] {
+    for name in ["report.json", "REPORT.md", "timings.json"] {
         plan.output("--output", dir.join(name), None);
     }
     for step in steps.iter().filter(|s| !s.file.is_empty()) {
@@ -193,18 +193,23 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Resul
     let bar = Progress::steps(steps.len() as u64, "gridmap reproduce");
     let mut outputs = HashMap::new();
     let mut figures = Vec::new();
+    let mut timings = Vec::new();
     for step in &steps {
         bar.message(step.figure);
         let t = Instant::now();
         let global: &[String] = if step.gpu { &global } else { &[] };
         let text = run_self(&exe, global, &step.args)?;
+        let command = global.iter().chain(&step.args).cloned().collect::<Vec<_>>().join(" ");
+        timings.push(StepTiming {
+            figure: step.figure.to_string(),
+            command: format!("gridmap {command}"),
+            seconds: t.elapsed().as_secs_f64(),
+        });
         if !step.file.is_empty() {
-            let command = global.iter().chain(&step.args).cloned().collect::<Vec<_>>().join(" ");
             figures.push(FigureRecord {
                 figure: step.figure.to_string(),
                 file: step.file.to_string(),
                 command: format!("gridmap {command}"),
-                seconds: t.elapsed().as_secs_f64(),
             });
         }
         outputs.insert(step.name, text);
@@ -223,7 +228,6 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Resul
         samples_per_cell: samples,
         figures,
         rows: results.claims(),
-        elapsed_s: start.elapsed().as_secs_f64(),
     };
     write_file(&dir.join("report.json"), |w| {
         serde_json::to_writer_pretty(&mut *w, &report).map_err(std::io::Error::other)?;
@@ -231,13 +235,22 @@ pub fn reproduce_command(args: &ReproduceArgs, request: &BackendPolicy) -> Resul
     })?;
     let md = report_markdown(&report);
     write_file(&dir.join("REPORT.md"), |w| std::io::Write::write_all(w, md.as_bytes()))?;
+    // The timings apart: they change from run to run, the report does not.
+    let timings = Timings {
+        steps: timings,
+        elapsed_s: start.elapsed().as_secs_f64(),
+    };
+    write_file(&dir.join("timings.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, &timings).map_err(std::io::Error::other)?;
+        std::io::Write::write_all(w, b"\n")
+    })?;
     let agree = report.rows.iter().filter(|r| r.agrees).count();
     say!(
-        "gridmap reproduce: {} figures and REPORT.md in {} ({agree} of {} claims agree) in {:.1} s",
+        "gridmap reproduce: {} figures and REPORT.md in {} ({agree} of {} claims agree) in {:.1} s (each step's time: timings.json)",
         report.figures.len(),
         dir.display(),
         report.rows.len(),
-        report.elapsed_s
+        timings.elapsed_s
     );
     Ok(())
 }
@@ -266,15 +279,15 @@ fn report_markdown(r: &Report) -> String {
     let mut s = String::new();
     s.push_str("# gridmap reproduce: the paper's numbers beside gridmap's\n\n");
     s.push_str(&format!(
-        "gridmap {} on backend {}{}, seed {}, {} samples per (p, N){}; {:.1} s in all. Regenerate with \
-         `gridmap reproduce -o <folder>{}`. \"About X %\" counts as agreeing within {ABOUT} points.\n\n",
+        "gridmap {} on backend {}{}, seed {}, {} samples per (p, N){}. Regenerate with \
+         `gridmap reproduce -o <folder>{}` (each step's time goes to timings.json beside this file, \
+         not into it). \"About X %\" counts as agreeing within {ABOUT} points.\n\n",
         r.version,
         r.backend,
         r.adapter.as_ref().map(|a| format!(" ({a})")).unwrap_or_default(),
         r.seed,
         r.samples_per_cell,
         if r.quick { " (--quick)" } else { "" },
-        r.elapsed_s,
         if r.quick { " --quick" } else { "" }
     ));
     s.push_str("| figure | claim | paper | gridmap strict | gridmap closed | gridmap | agrees |\n|---|---|---|---|---|---|---|\n");
@@ -298,8 +311,8 @@ fn report_markdown(r: &Report) -> String {
     s.push_str("\n## Figures\n\n");
     for fig in &r.figures {
         s.push_str(&format!(
-            "### {}\n\n![{}]({})\n\n`{}` ({:.2} s)\n\n",
-            fig.figure, fig.figure, fig.file, fig.command, fig.seconds
+            "### {}\n\n![{}]({})\n\n`{}`\n\n",
+            fig.figure, fig.figure, fig.file, fig.command
         ));
     }
     s
