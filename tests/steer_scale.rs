@@ -39,7 +39,10 @@ fn pair() -> (Vec<f64>, Vec<f64>) {
     let mut x = vec![0.0; P];
     continuous_point(1, P, 0, &mut x);
     let from: Vec<f64> = x.iter().map(|v| (v * 800.0).clamp(20.0, 780.0)).collect();
-    let from: Vec<f64> = from.iter().map(|&v| if (v - 400.0).abs() < 20.0 { v - 40.0 } else { v }).collect();
+    let from: Vec<f64> = from
+        .iter()
+        .map(|&v| if (v - 400.0).abs() < 20.0 { v - 40.0 } else { v })
+        .collect();
     let to = from
         .iter()
         .map(|&v| {
@@ -68,7 +71,11 @@ fn steer(timing: Timing) -> gridmap::steer::simulate::Run {
 #[test]
 fn sixty_particles_under_six_hundred_modes_reach_their_target_with_automatic_steps() {
     let r = steer(Timing::AUTO);
-    assert!(r.reached, "{:?} after {} steps, error {} um", r.ending, r.control_steps, r.end_error_um);
+    assert!(
+        r.reached,
+        "{:?} after {} steps, error {} um",
+        r.ending, r.control_steps, r.end_error_um
+    );
     assert!(r.end_error_um <= 0.5);
     assert_eq!(r.steps_outside_rule, 0);
     // Automatic steps are far below the old 0.2 s where modes near 600 play.

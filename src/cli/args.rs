@@ -32,20 +32,36 @@ pub struct Cli {
     pub command: Option<Command>,
     #[command(flatten)]
     pub map: MapArgs,
-    /// Where the kernels run. auto: a GPU adapter when one works and the grid is large enough
-    /// to gain from it (software adapters only when named with --adapter), else the CPU path,
-    /// with a one-line note saying which and why; gpu: a GPU adapter or an error; cpu: the CPU path.
-    #[arg(long, value_parser = choice::<BackendChoice>(), default_value_t = BackendChoice::Auto, global = true)]
-    pub backend: BackendChoice,
+    /// Where the map's kernels run. Also given before a subcommand that has a GPU kernel
+    /// (`gridmap --backend cpu sweep ...`), which takes them after its name too.
+    #[command(flatten)]
+    pub gpu: BackendArgs,
+    /// No progress on stderr: neither the bar on a terminal nor the plain lines printed every
+    /// few seconds where stderr is a file or a pipe (a SLURM log).
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+}
+
+/// Where the kernels run: the flags of the commands with a GPU kernel (the map, `bench`,
+/// `sweep`, `wendel`, `reproduce`). The CPU-only commands do not take them.
+#[derive(Args, Debug, Clone, Default)]
+pub struct BackendArgs {
+    /// Where the kernels run [default: auto]. auto: a GPU adapter when one works and the job
+    /// is large enough to gain from it (software adapters only when named with --adapter),
+    /// else the CPU path, with a one-line note saying which and why; gpu: a GPU adapter or an
+    /// error; cpu: the CPU path.
+    #[arg(long, value_parser = choice::<BackendChoice>(), allow_hyphen_values = true)]
+    pub backend: Option<BackendChoice>,
     /// Use the adapter NAME names (any case): a backend (vulkan, metal, dx12, gl), BACKEND:TEXT
     /// (gl:llvmpipe), or part of the adapter's name; see `gridmap adapters`.
-    #[arg(long, value_name = "NAME", global = true)]
+    #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
-    /// Layout of the n-dimensional GPU kernel (p-particle grids, sweep, wendel). auto: one
-    /// invocation per sample for small tests (tableau up to 1024 entries), one workgroup of
-    /// 64 lanes per sample for larger ones or where one invocation cannot run them.
-    #[arg(long, value_parser = choice::<NdLayout>(), default_value_t = NdLayout::Auto, global = true)]
-    pub nd_layout: NdLayout,
+    /// Layout of the n-dimensional GPU kernel (p-particle grids, sweep, wendel) [default:
+    /// auto]. auto: one invocation per sample for small tests (tableau up to 1024 entries),
+    /// one workgroup of 64 lanes per sample for larger ones or where one invocation cannot
+    /// run them.
+    #[arg(long, value_parser = choice::<NdLayout>(), allow_hyphen_values = true)]
+    pub nd_layout: Option<NdLayout>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -145,6 +161,8 @@ pub struct ServeArgs {
     /// a temporary folder removed when the server stops.
     #[arg(long, value_name = "MB", default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=512))]
     pub max_upload: u64,
+    #[command(flatten)]
+    pub gpu: BackendArgs,
 }
 
 #[derive(Subcommand, Debug)]
@@ -173,10 +191,10 @@ pub struct FieldExportArgs {
     #[arg(long, value_name = "LEN", value_parser = length_arg, allow_hyphen_values = true, conflicts_with = "samples")]
     pub spacing: Option<LengthArg>,
     /// K evenly spaced samples from wall to wall instead (K >= 4).
-    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(4..=10_000_000))]
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(4..=10_000_000), allow_hyphen_values = true)]
     pub samples: Option<u64>,
     /// The file's layout: wide (x, then a column per mode) or long (mode,x,value).
-    #[arg(long, value_parser = choice::<gridmap::field::export::Layout>(), default_value_t = gridmap::field::export::Layout::Wide)]
+    #[arg(long, value_parser = choice::<gridmap::field::export::Layout>(), default_value_t = gridmap::field::export::Layout::Wide, allow_hyphen_values = true)]
     pub layout: gridmap::field::export::Layout,
     #[command(flatten)]
     pub physics: PhysicsArgs,
@@ -191,7 +209,7 @@ pub struct FieldShowArgs {
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
     /// Units where the file's header does not name them (as --field-units).
-    #[arg(long, value_name = "x=LEN,value=UNIT")]
+    #[arg(long, value_name = "x=LEN,value=UNIT", allow_hyphen_values = true)]
     pub field_units: Option<String>,
     /// Radius of the reference particle (as --field-radius).
     #[arg(long, value_name = "LEN", value_parser = length_arg, allow_hyphen_values = true)]
@@ -231,7 +249,7 @@ pub struct GridArgs {
     /// Which points count as controllable. strict: 0 in the interior of co F(x), the paper's
     /// definition; closed: also the boundary, what a Delaunay point-in-hull test reports (the
     /// paper's 58.4 % for N = 5).
-    #[arg(long, value_parser = choice::<Hull>(), default_value_t = Hull::Strict)]
+    #[arg(long, value_parser = choice::<Hull>(), default_value_t = Hull::Strict, allow_hyphen_values = true)]
     pub hull: Hull,
     /// Print one JSON object on stdout instead of the human summary.
     #[arg(long)]
@@ -269,7 +287,12 @@ pub struct FieldArgs {
     /// displacement per actuation step (um/step, with step=DURATION such as step=0.2s). Units
     /// in the file's header (`x (um)`, `(pN)`, COMSOL's `% Length unit`) need no flag; a file
     /// with neither is refused.
-    #[arg(long, value_name = "x=LEN,value=UNIT", requires = "field")]
+    #[arg(
+        long,
+        value_name = "x=LEN,value=UNIT",
+        requires = "field",
+        allow_hyphen_values = true
+    )]
     pub field_units: Option<String>,
     /// Radius of the reference particle the field describes (its Stokes drag, and the scale
     /// of every other particle). Default: the first particle's radius (1 um).
@@ -277,7 +300,7 @@ pub struct FieldArgs {
     pub field_radius: Option<LengthArg>,
     /// Grid points or samples outside the field's measured range: refuse (no extrapolation;
     /// the error names the range) or zero (no motion there).
-    #[arg(long, value_parser = choice::<Outside>(), default_value_t = Outside::Refuse, requires = "field")]
+    #[arg(long, value_parser = choice::<Outside>(), default_value_t = Outside::Refuse, requires = "field", allow_hyphen_values = true)]
     pub field_outside: Outside,
 }
 
@@ -312,13 +335,13 @@ pub struct ControlArgs {
     /// a linear program; where none exists, the single mode with the best angle to the
     /// target) or greedy (the single mode whose exact one-step prediction lands nearest the
     /// target). With --trials, a comma list runs each (lp,greedy).
-    #[arg(long, value_parser = choice::<gridmap::steer::policy::Policy>(), value_delimiter = ',', default_value = "lp")]
+    #[arg(long, value_parser = choice::<gridmap::steer::policy::Policy>(), value_delimiter = ',', default_value = "lp", allow_hyphen_values = true)]
     pub policy: Vec<gridmap::steer::policy::Policy>,
     /// Control step: the controller decides once per step (a tracked frame), s (or ms), or
     /// auto: from the physics of the modes each decision plays, so that no particle moves more
     /// than a tenth of the smallest played mode's node spacing H/(2u) in a step, and at most
     /// 0.2 s. A given step longer than that rule is played as given, with a warning.
-    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg)]
+    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg, allow_hyphen_values = true)]
     pub step: AutoDuration,
     /// What the lp policy's mix optimises: fastest (the fastest mix toward the target) or
     /// coarse (least time x mode number per unit distance: modes with large spatial scales,
@@ -341,58 +364,58 @@ pub struct SteerArgs {
     #[arg(long, value_name = "X1,X2,...", value_parser = position_list, allow_hyphen_values = true, required_unless_present = "trials", conflicts_with = "trials")]
     pub to: Option<PositionList>,
     /// Modes 1..N; with --trials a range FROM-TO (each N is a row of the study).
-    #[arg(long, value_name = "N|FROM-TO", default_value = "5", value_parser = mode_range)]
+    #[arg(long, value_name = "N|FROM-TO", default_value = "5", value_parser = mode_range, allow_hyphen_values = true)]
     pub modes: (u32, u32),
     #[command(flatten)]
     pub control: ControlArgs,
     /// How weights become motion. multiplex: one mode at a time, each --substep, chosen by a
     /// duty-cycle accumulator (what a one-frequency source does); continuous: the weighted
     /// average of the modes' velocities for the whole step (the limit of fast switching).
-    #[arg(long, value_parser = choice::<gridmap::steer::simulate::Mixing>(), default_value_t = gridmap::steer::simulate::Mixing::Multiplex)]
+    #[arg(long, value_parser = choice::<gridmap::steer::simulate::Mixing>(), default_value_t = gridmap::steer::simulate::Mixing::Multiplex, allow_hyphen_values = true)]
     pub mixing: gridmap::steer::simulate::Mixing,
     /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen),
     /// no longer than --step; or auto: at most a tenth of the relaxation time
     /// 1/(2 pi A u^2) of the fastest mode played, and at least one sub-step per mode in the mix.
-    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg)]
+    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg, allow_hyphen_values = true)]
     pub substep: AutoDuration,
     /// Reached when every particle is within this distance of its target (positive).
     #[arg(long, value_name = "LEN", default_value = "5um", value_parser = length_arg, allow_hyphen_values = true)]
     pub tolerance: LengthArg,
     /// Give up after this long (simulated time).
-    #[arg(long, value_name = "DURATION", default_value = "600s", value_parser = duration_arg)]
+    #[arg(long, value_name = "DURATION", default_value = "600s", value_parser = duration_arg, allow_hyphen_values = true)]
     pub timeout: f64,
     /// Brownian motion of the particles, D = k_B T / (6 pi eta a_i) (about 0.3 um per 0.2 s
     /// for a 1 um particle in water).
-    #[arg(long, value_enum, default_value_t = OnOff::Off)]
+    #[arg(long, value_enum, default_value_t = OnOff::Off, allow_hyphen_values = true)]
     pub brownian: OnOff,
     /// Temperature of the fluid for the Brownian motion, K.
-    #[arg(long, value_name = "T", default_value = "298K", value_parser = temperature_arg)]
+    #[arg(long, value_name = "T", default_value = "298K", value_parser = temperature_arg, allow_hyphen_values = true)]
     pub temperature: f64,
     /// Standard deviation of the tracked positions the controller sees, per coordinate.
-    #[arg(long, value_name = "LEN", default_value = "0um", value_parser = length_arg)]
+    #[arg(long, value_name = "LEN", default_value = "0um", value_parser = length_arg, allow_hyphen_values = true)]
     pub tracking_noise: LengthArg,
     /// The plant's field, where it differs from the controller's (--field, or the ideal
     /// modes): model error. Read like --field (units from its header, or --field-units).
     #[arg(long, value_name = "FILE")]
     pub plant_field: Option<PathBuf>,
-    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP)]
+    #[arg(long, value_name = "SEED", default_value = "1", help = SEED_HELP, allow_hyphen_values = true)]
     pub seed: u64,
     /// Run K trials per (p, N) and policy between random start/target pairs (trial k starts
     /// at the sample k of `gridmap sweep`) and report the success rate S beside R. Without
     /// --radii the particles' radii are the sweep's (1 um, 2 um, then uniform in [1, 2] um from
     /// the seed): particles of equal radius keep their order under every mode.
-    #[arg(long, value_name = "K", value_parser = sample_count)]
+    #[arg(long, value_name = "K", value_parser = sample_count, allow_hyphen_values = true)]
     pub trials: Option<u64>,
     /// With --trials: particle counts p, a range FROM-TO or one count.
-    #[arg(long, value_name = "P|FROM-TO", default_value = "2", value_parser = particle_range, requires = "trials")]
+    #[arg(long, value_name = "P|FROM-TO", default_value = "2", value_parser = particle_range, requires = "trials", allow_hyphen_values = true)]
     pub particles: (u32, u32),
     /// With --trials: where the starts lie (as `gridmap sweep --positions`).
-    #[arg(long, value_parser = choice::<Positions>(), default_value_t = Positions::Continuous, requires = "trials")]
+    #[arg(long, value_parser = choice::<Positions>(), default_value_t = Positions::Continuous, requires = "trials", allow_hyphen_values = true)]
     pub positions: Positions,
     /// With --trials: where the targets lie. same-side: uniform, then moved to the start's side
     /// of every node common to all modes (for modes 1..N the channel's middle, which no
     /// noise-free trajectory crosses); anywhere: uniform over the channel.
-    #[arg(long, value_parser = choice::<gridmap::steer::trials::Targets>(), default_value_t = gridmap::steer::trials::Targets::SameSide, requires = "trials")]
+    #[arg(long, value_parser = choice::<gridmap::steer::trials::Targets>(), default_value_t = gridmap::steer::trials::Targets::SameSide, requires = "trials", allow_hyphen_values = true)]
     pub targets: gridmap::steer::trials::Targets,
     /// The grid of --positions grid and of the map under the path in the figure.
     #[command(flatten)]
@@ -407,7 +430,7 @@ pub struct SteerArgs {
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
     /// With --trials: run only the K-th of M disjoint parts of the trials and write it to -o.
-    #[arg(long, value_name = "K/M", value_parser = shard, requires_all = ["output", "trials"])]
+    #[arg(long, value_name = "K/M", value_parser = shard, requires_all = ["output", "trials"], allow_hyphen_values = true)]
     pub shard: Option<(u64, u64)>,
     /// Print one JSON object instead of the text.
     #[arg(long)]
@@ -426,7 +449,7 @@ pub struct ControllerArgs {
     #[arg(long, value_name = "N", default_value = "5", value_parser = mode_count, allow_hyphen_values = true)]
     pub modes: u32,
     /// Number of particles the field's physics describes (their radii: --radii).
-    #[arg(long, value_name = "P", default_value = "2", value_parser = particle_count)]
+    #[arg(long, value_name = "P", default_value = "2", value_parser = particle_count, allow_hyphen_values = true)]
     pub particles: u32,
     #[command(flatten)]
     pub control: ControlArgs,
@@ -438,12 +461,12 @@ pub struct ControllerArgs {
     #[arg(long, value_name = "ADDRESS")]
     pub listen: Option<String>,
     /// With --listen: stop after this many connections, at least 1 (default: serve until killed).
-    #[arg(long, value_name = "K", requires = "listen", value_parser = connection_count)]
+    #[arg(long, value_name = "K", requires = "listen", value_parser = connection_count, allow_hyphen_values = true)]
     pub connections: Option<u64>,
     /// With --listen: the most clients served at once.
-    #[arg(long, value_name = "K", default_value = "8", value_parser = clap::value_parser!(u32).range(1..=1024), requires = "listen")]
+    #[arg(long, value_name = "K", default_value = "8", value_parser = clap::value_parser!(u32).range(1..=1024), requires = "listen", allow_hyphen_values = true)]
     pub max_clients: u32,
     /// With --listen: how long a client may stay silent before it is closed.
-    #[arg(long, value_name = "DURATION", default_value = "60s", value_parser = duration_arg, requires = "listen")]
+    #[arg(long, value_name = "DURATION", default_value = "60s", value_parser = duration_arg, requires = "listen", allow_hyphen_values = true)]
     pub idle_timeout: f64,
 }

@@ -5,6 +5,7 @@ use super::args::{FieldArgs, FieldCommand, FieldExportArgs, FieldShowArgs};
 use super::error::{AppError, usage};
 use super::options::{Contrast, first_modes};
 use super::{check_files, print_json, say, write_figure, write_file};
+use crate::cli::preflight::Format;
 use gridmap::field::dynamics::Zero;
 use gridmap::field::export::{Export, Sampling};
 use gridmap::field::{Field, FieldQuantity, Outside, Tabulated};
@@ -46,7 +47,7 @@ fn export_command(args: &FieldExportArgs) -> Result<(), AppError> {
             format!("must be a positive length up to the channel height {}", physics.height),
         ));
     }
-    check_files(&[("--output", Some(args.output.as_path()))])?;
+    check_files(&[("--output", Some(args.output.as_path()), Format::Stream)])?;
     let table = Export::ideal(&physics, &modes, sampling).ok_or_else(|| {
         usage(
             flag,
@@ -149,7 +150,7 @@ pub(crate) fn show_json(args: &FieldShowArgs) -> Result<serde_json::Value, AppEr
 
 fn show_command(args: &FieldShowArgs) -> Result<(), AppError> {
     args.physics.physics(1, 1, Contrast::AnySign)?;
-    check_files(&[("--output", args.output.as_deref())])?;
+    check_files(&[("--output", args.output.as_deref(), Format::Figure)])?;
     let (t, viscosity) = show_table(args)?;
     if let Some(path) = &args.output {
         let title = format!(

@@ -11,7 +11,7 @@ use gridmap::analysis::map::{
     MapOutcome, MapSummary, ModesSummary, Visit, memory_needed, run_map_on, run_mode_counts_on,
 };
 use gridmap::field::Field;
-use gridmap::kernels::backend::{Backend, BackendChoice, BackendPolicy};
+use gridmap::kernels::backend::{Backend, BackendPolicy};
 use gridmap::kernels::class::{Class, Hull};
 use gridmap::output::csv::cells_csv_bytes;
 use gridmap::output::figure::thousands;
@@ -50,7 +50,7 @@ impl TryFrom<&MapArgs> for MapOptions {
         let physics = args.physics.physics(dims, modes.len(), Contrast::AnySign)?;
         let field = args.field.field_for(Some(&physics), &grid, &modes)?;
         let mut plan = OutputPlan::new();
-        plan.output_opt("--output", args.output.as_deref(), None).output_opt(
+        plan.figure_opt("--output", args.output.as_deref()).output_opt(
             "--csv",
             args.csv.as_deref(),
             Some(cells_csv_bytes(&grid)),
@@ -166,7 +166,7 @@ pub(crate) fn two_particle_map(
     let work = (p * p) as f64 * opts.modes.len() as f64 / if visit.folds(&opts.grid) { 8.0 } else { 1.0 };
     let backend = open_backend(policy, work)?;
     let (outcome, backend) = run_job(policy, backend, |b| {
-        let bar = Progress::new(visit.progress_rows(&opts.grid), work, "classifying");
+        let bar = Progress::new(visit.progress_rows(&opts.grid), work, "gridmap", "grid rows");
         run_map_on(b, &opts.grid, &opts.modes, &opts.field, visit, &|rows| bar.tick(rows))
     })?;
     let mut summary = MapSummary::new(
@@ -248,8 +248,8 @@ pub(crate) fn print_map_summary(s: &MapSummary, opts: &MapOptions, args: &MapArg
     Ok(())
 }
 
-pub(crate) fn modes_command(args: &ModesArgs, policy: &BackendPolicy) -> Result<(), AppError> {
-    let summary = modes_summary(args, policy)?;
+pub(crate) fn modes_command(args: &ModesArgs) -> Result<(), AppError> {
+    let summary = modes_summary(args)?;
     if args.space.grid.json {
         return print_json(&summary);
     }
@@ -261,17 +261,12 @@ fn summary_grid(args: &ModesArgs) -> Result<Grid, AppError> {
 }
 
 /// The table of `gridmap modes` (what `--json` prints); `gridmap serve` computes it here too.
-pub(crate) fn modes_summary(args: &ModesArgs, policy: &BackendPolicy) -> Result<ModesSummary, AppError> {
+pub(crate) fn modes_summary(args: &ModesArgs) -> Result<ModesSummary, AppError> {
     if args.from > args.to {
         return Err(usage("--from", args.from, format!("is larger than --to {}", args.to)));
     }
-    if policy.choice == BackendChoice::Gpu {
-        return Err(usage(
-            "--backend",
-            "gpu",
-            "gridmap modes has no GPU kernel for the per-N counts yet: it runs on the CPU (drop --backend gpu)",
-        ));
-    }
+    // The per-N counts have no GPU kernel: they run on the CPU (the command line refuses the
+    // backend flags before this).
     let grid = check_cells(&summary_grid(args)?, &args.space.grid.spacing.spacing)?;
     check_memory(&grid, args.to as usize, false, false)?;
     let all = first_modes("--to", args.to)?;
@@ -284,7 +279,7 @@ pub(crate) fn modes_summary(args: &ModesArgs, policy: &BackendPolicy) -> Result<
     };
     let work = (p * p) as f64 * args.to as f64 / if visit.folds(&grid) { 8.0 } else { 1.0 };
     let counts = {
-        let bar = Progress::new(visit.progress_rows(&grid), work, "classifying");
+        let bar = Progress::new(visit.progress_rows(&grid), work, "gridmap modes", "grid rows");
         let fold = !args.no_fold && field.is_ideal();
         run_mode_counts_on(&backend, &grid, &field, args.to, fold, &|rows| bar.tick(rows)).map_err(failed)?
     };

@@ -139,7 +139,9 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
     };
     let (warm, warm_pivots, warm_hits) = path(Objective::Fastest);
     let (coarse, coarse_pivots, coarse_hits) = path(Objective::Coarse);
-    let along = format!("along its own closed-loop path (auto steps; {warm_pivots:.1} pivots per decision, {warm_hits} warm starts)");
+    let along = format!(
+        "along its own closed-loop path (auto steps; {warm_pivots:.1} pivots per decision, {warm_hits} warm starts)"
+    );
     let along_coarse = format!(
         "along its own closed-loop path, --objective coarse (auto steps; {coarse_pivots:.1} pivots per decision, {coarse_hits} warm starts)"
     );

@@ -347,7 +347,7 @@ pub(crate) async fn modes(State(server): State<Arc<Server>>, Query(params): Para
                 args.space.grid.spacing.spacing, g.points, g.points
             )));
         }
-        let summary = map::modes_summary(&args, &server.policy).map_err(|e| ApiError::of(&server, e))?;
+        let summary = map::modes_summary(&args).map_err(|e| ApiError::of(&server, e))?;
         to_json(&summary)
     })
     .await

@@ -3,37 +3,67 @@
 
 use super::*;
 
-/// What must match for parts of a study to merge: every flag that changes a number.
+/// What must match for parts of a study to merge: every flag that changes a number, each as
+/// a plain value with its unit (these are what a refused merge prints).
 fn study_key(args: &SteerArgs, physics_text: String, fields: String) -> BTreeMap<String, String> {
     let mut k = BTreeMap::new();
     let mut put = |name: &str, v: String| {
         k.insert(name.to_string(), v);
     };
-    put("particles", format!("{:?}", args.particles));
-    put("modes", format!("{:?}", args.modes));
-    put("policy", format!("{:?}", args.control.policy));
+    let range = |(a, b): (u32, u32)| format!("{a}-{b}");
+    put("particles", range(args.particles));
+    put("modes", range(args.modes));
+    put("policy", policy_list(&args.control.policy));
     put("step_s", auto_text(args.control.step));
     put("substep_s", auto_text(args.substep));
     put("objective", args.control.objective.name().to_string());
-    put("mixing", format!("{:?}", args.mixing));
+    put("mixing", args.mixing.name().to_string());
     put("tolerance_um", args.tolerance.value.micrometers().to_string());
     put("timeout_s", args.timeout.to_string());
-    put("brownian", format!("{:?}", args.brownian));
+    put(
+        "brownian",
+        match args.brownian {
+            OnOff::On => "on",
+            OnOff::Off => "off",
+        }
+        .to_string(),
+    );
     put("temperature_k", args.temperature.to_string());
     put("tracking_noise_um", args.tracking_noise.value.micrometers().to_string());
     put("seed", args.seed.to_string());
     put("trials", args.trials.unwrap_or(0).to_string());
     put("positions", args.positions.name().to_string());
-    put("targets", format!("{:?}", args.targets));
+    put("targets", args.targets.name().to_string());
     put("spacing_um", args.spacing.spacing.value.micrometers().to_string());
     put("physics", physics_text);
     put("fields", fields);
     k
 }
 
+/// The policies as the key writes them: their names, comma-separated, in the order given.
+fn policy_list(policies: &[Policy]) -> String {
+    policies.iter().map(|p| p.name()).collect::<Vec<_>>().join(",")
+}
+
+/// The device as the key writes it: plain values with their units, e.g. `height 800 um,
+/// viscosity 0.00089 Pa s, radii 1, 2 um, contrast 0.17, 0.17, energy 10, 10, 10 J/m^3`.
+fn physics_words(physics: &Physics) -> String {
+    let list = |values: Vec<String>| values.join(", ");
+    format!(
+        "height {} um, viscosity {} Pa s, radii {} um, contrast {}, energy {} J/m^3",
+        physics.height.micrometers_exact(),
+        physics.viscosity,
+        list(physics.particles.iter().map(|p| p.radius.micrometers_exact()).collect()),
+        list(physics.particles.iter().map(|p| p.contrast.to_string()).collect()),
+        list(physics.energy.iter().map(|e| e.to_string()).collect()),
+    )
+}
+
 const PART_FORMAT: &str = "gridmap steer trials part";
 
+/// A part file; one with a field this version does not know is refused (a merge would drop it).
 #[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct TrialPart {
     format: String,
     key: BTreeMap<String, String>,
@@ -48,7 +78,13 @@ pub(super) fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
     let mut policies = args.control.policy.clone();
     policies.dedup();
     let mut plan = OutputPlan::new();
-    plan.output_opt("--output", args.output.as_deref(), None)
+    // -o is the figure, or with --shard the part's JSON.
+    let format = if args.shard.is_some() {
+        Format::Stream
+    } else {
+        Format::Figure
+    };
+    plan.output_as("--output", args.output.as_deref(), format)
         .output_opt("--csv", args.csv.as_deref(), None);
     check_outputs(&plan)?;
     let range = match args.shard {
@@ -61,7 +97,8 @@ pub(super) fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
         (cells_total * (range.1 - range.0)) as f64
             * (args.timeout / args.control.step.0.unwrap_or(LONGEST_STEP_S))
             * 1e3,
-        "steering",
+        "gridmap steer",
+        "trials",
     );
     let mut cells = Vec::new();
     let mut physics_text = String::new();
@@ -70,7 +107,7 @@ pub(super) fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
         for n in n0..=n1 {
             let (physics, model, plant) = models(args, p as usize, n)?;
             if physics_text.is_empty() {
-                physics_text = format!("{:?}", physics);
+                physics_text = physics_words(&physics);
                 fields = format!(
                     "{} / {}",
                     fingerprint(&args.control.field, &physics),
@@ -295,15 +332,17 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
         .collect();
     for (name, part) in &parts {
         if part.key != first.key {
-            let differs: Vec<&String> = part
-                .key
-                .keys()
+            let keys: std::collections::BTreeSet<&String> = part.key.keys().chain(first.key.keys()).collect();
+            let value = |key: &BTreeMap<String, String>, k: &String| key.get(k).cloned().unwrap_or("(none)".into());
+            let differs: Vec<String> = keys
+                .into_iter()
                 .filter(|k| part.key.get(*k) != first.key.get(*k))
+                .map(|k| format!("its {k} is {}, not {}", value(&part.key, k), value(&first.key, k)))
                 .collect();
             return Err(usage(
                 "PARTS",
                 name,
-                format!("is a part of another study (it differs in {differs:?})"),
+                format!("is a part of another study than {}: {}", parts[0].0, differs.join("; ")),
             ));
         }
         let (k, mk) = part.shard;
@@ -340,14 +379,12 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
     Ok(())
 }
 
-/// `(a, b)` as `study_key` writes a range.
+/// `a-b` as `study_key` writes a range.
 fn key_range(key: &BTreeMap<String, String>, name: &str) -> Result<(u32, u32), String> {
     let text = key.get(name).ok_or_else(|| format!("its key has no {name}"))?;
-    let inner = text.trim().strip_prefix('(').and_then(|t| t.strip_suffix(')'));
-    let parsed = inner.and_then(|t| {
-        let (a, b) = t.split_once(',')?;
-        Some((a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?))
-    });
+    let parsed = text
+        .split_once('-')
+        .and_then(|(a, b)| Some((a.trim().parse::<u32>().ok()?, b.trim().parse::<u32>().ok()?)));
     match parsed {
         Some((a, b)) if a >= 1 && a <= b => Ok((a, b)),
         _ => Err(format!("its key's {name} '{text}' is not a range")),
@@ -391,14 +428,13 @@ fn check_part(part: &TrialPart) -> Result<(), String> {
     let (p0, p1) = key_range(key, "particles")?;
     let (n0, n1) = key_range(key, "modes")?;
     let policies_text = key.get("policy").ok_or("its key has no policy")?;
-    // `{:?}` of the policies as typed ("[Lp, Greedy]"), run in that order, repeats dropped
-    // as `trials_command` drops them.
+    // The policies' names as typed ("lp,greedy"), run in that order, repeats dropped as
+    // `trials_command` drops them.
     let mut policies = Vec::new();
-    let inner = policies_text.trim().strip_prefix('[').and_then(|t| t.strip_suffix(']'));
-    for name in inner.unwrap_or("").split(',').map(str::trim) {
+    for name in policies_text.split(',').map(str::trim) {
         let policy = [Policy::Lp, Policy::Greedy]
             .into_iter()
-            .find(|p| format!("{p:?}") == name)
+            .find(|p| p.name() == name)
             .ok_or_else(|| format!("its key's policy '{policies_text}' is not a list of policies"))?;
         policies.push(policy);
     }
