@@ -387,8 +387,10 @@ pub fn steer(
         "policy": policy,
         "modes": modes,
         "mixing": mixing,
-        "step": step_s.map_or(serde_json::json!("auto"), |v| serde_json::json!(v)),
-        "substep": substep_s.map_or(serde_json::json!("auto"), |v| serde_json::json!(v)),
+        // As the command line's report: the given duration in seconds as text, or "auto".
+        "step": step_s.map_or("auto".to_string(), |v| v.to_string()),
+        "substep": substep_s.map_or("auto".to_string(), |v| v.to_string()),
+        "objective": objective,
         "tolerance_um": setup.tolerance_um,
         "brownian": brownian,
         "tracking_noise_um": setup.noise.tracking_um,

@@ -37,6 +37,11 @@ pub const SUBSTEP_OF_RELAXATION: f64 = 0.1;
 /// The longest displacement of any particle in one step, as a fraction of the smallest played
 /// mode's node spacing `H / (2 u)`.
 pub const MOVE_OF_SCALE: f64 = 0.1;
+/// With automatic sub-steps no piece is longer than the step over this: a mix is played
+/// interleaved, not as one mode after another (which would follow the modes' brackets, not
+/// their average: at p = 2, N = 5 one piece per mode drove (100, 300) um into the degenerate
+/// line x1 = x2).
+pub const PIECES_PER_STEP: f64 = 10.0;
 /// The longest automatic step, s (the old fixed default: a 5 Hz tracking frame).
 pub const LONGEST_STEP_S: f64 = 0.2;
 
@@ -127,11 +132,12 @@ pub fn substep_of(timing: Timing, limits: Option<Limits>, step_s: f64) -> f64 {
 
 /// How a step of `step_s` plays the mix `weights` with automatic sub-steps: each played mode
 /// `j` its share `w_j step` in pieces of at most [`SUBSTEP_OF_RELAXATION`] of its own
-/// relaxation time (a slow mode is not cut as finely as the fastest one), the pieces of all
+/// relaxation time (a slow mode is not cut as finely as the fastest one) and at most the
+/// step over [`PIECES_PER_STEP`], the pieces of all
 /// modes interleaved evenly (in the order of their midpoints), the silence `1 - sum w` at
 /// the end. Returns (mode index, seconds) in playing order, `None` for silence. Every mode
 /// plays exactly its share of the step (no rounding to a common sub-step), and the pieces
-/// number `sum_j ceil(w_j step r_j / 0.1)`, so the cost of a step follows the mix, not the
+/// number `sum_j ceil(w_j step max(r_j / 0.1, 10 / step))`, so the cost of a step follows the mix, not the
 /// fastest mode of the set.
 pub fn pieces(model: &Model, weights: &[f64], step_s: f64) -> Vec<(Option<usize>, f64)> {
     let mut keyed: Vec<(f64, usize, f64)> = Vec::new();
@@ -142,7 +148,7 @@ pub fn pieces(model: &Model, weights: &[f64], step_s: f64) -> Vec<(Option<usize>
         }
         played += w;
         let share = w * step_s;
-        let longest = SUBSTEP_OF_RELAXATION / model.mode_rate(j);
+        let longest = piece_limit(model, j, step_s);
         let count = if longest > 0.0 && longest.is_finite() {
             (share / longest).ceil().clamp(1.0, 1e7) as usize
         } else {
@@ -160,6 +166,12 @@ pub fn pieces(model: &Model, weights: &[f64], step_s: f64) -> Vec<(Option<usize>
     out
 }
 
+/// The longest piece of mode `j` in a step of `step_s`: a tenth of its relaxation time, and
+/// at most the step over [`PIECES_PER_STEP`].
+fn piece_limit(model: &Model, j: usize, step_s: f64) -> f64 {
+    (SUBSTEP_OF_RELAXATION / model.mode_rate(j)).min(step_s / PIECES_PER_STEP)
+}
+
 /// The shortest piece of [`pieces`] for the mix (what a reply reports as the sub-step), or
 /// the step where nothing is played.
 pub fn shortest_piece(model: &Model, weights: &[f64], step_s: f64) -> f64 {
@@ -169,7 +181,7 @@ pub fn shortest_piece(model: &Model, weights: &[f64], step_s: f64) -> f64 {
         .filter(|(_, w)| **w > 0.0)
         .map(|(j, &w)| {
             let share = w * step_s;
-            let longest = SUBSTEP_OF_RELAXATION / model.mode_rate(j);
+            let longest = piece_limit(model, j, step_s);
             if longest > 0.0 && longest.is_finite() {
                 share / (share / longest).ceil().max(1.0)
             } else {
@@ -241,10 +253,11 @@ mod tests {
         // Mode 600 is cut at a tenth of its relaxation time, mode 2 (90000 times slower) not.
         let fast = p.iter().filter(|q| q.0 == Some(599)).count();
         let slow = p.iter().filter(|q| q.0 == Some(1)).count();
-        let expected = (0.3 * step * model.mode_rate(599) / SUBSTEP_OF_RELAXATION).ceil() as usize;
+        let expected = (0.3 * step / piece_limit(&model, 599, step)).ceil() as usize;
         assert_eq!(fast, expected);
         assert!(fast > 1);
-        assert_eq!(slow, 1);
+        // Mode 2 is cut at a tenth of the step only (0.6 of it: 6 pieces).
+        assert_eq!(slow, 6);
         assert!(
             p.iter()
                 .all(|q| q.0 != Some(599) || q.1 <= SUBSTEP_OF_RELAXATION / model.mode_rate(599))
