@@ -346,7 +346,7 @@ pub struct ControlArgs {
     /// What the lp policy's mix optimises: fastest (the fastest mix toward the target) or
     /// coarse (least time x mode number per unit distance: modes with large spatial scales,
     /// so that automatic steps are longer and fewer).
-    #[arg(long, value_parser = choice::<gridmap::steer::policy::Objective>(), default_value_t = gridmap::steer::policy::Objective::Fastest)]
+    #[arg(long, value_parser = choice::<gridmap::steer::policy::Objective>(), default_value_t = gridmap::steer::policy::Objective::Fastest, allow_hyphen_values = true)]
     pub objective: gridmap::steer::policy::Objective,
     #[command(flatten)]
     pub physics: PhysicsArgs,
