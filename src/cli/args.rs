@@ -147,7 +147,7 @@ pub enum Command {
 #[derive(Args, Debug)]
 pub struct ServeArgs {
     /// TCP port to listen on; 0 picks a free one (the line printed names it).
-    #[arg(long, value_name = "PORT", default_value_t = 8000)]
+    #[arg(long, value_name = "PORT", default_value_t = 8000, allow_hyphen_values = true)]
     pub port: u16,
     /// Address to listen on. The default is the loopback interface only: another address
     /// (0.0.0.0, a LAN address) lets other machines use the server and its CPU, and the
@@ -341,7 +341,7 @@ pub struct ControlArgs {
     /// auto: from the physics of the modes each decision plays, so that no particle moves more
     /// than a tenth of the smallest played mode's node spacing H/(2u) in a step, and at most
     /// 0.2 s. A given step longer than that rule is played as given, with a warning.
-    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg, allow_hyphen_values = true)]
+    #[arg(long, value_name = "DURATION|auto", default_value = "0.2s", value_parser = auto_duration_arg, allow_hyphen_values = true)]
     pub step: AutoDuration,
     /// What the lp policy's mix optimises: fastest (the fastest mix toward the target) or
     /// coarse (least time x mode number per unit distance: modes with large spatial scales,
@@ -376,7 +376,7 @@ pub struct SteerArgs {
     /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen),
     /// no longer than --step; or auto: at most a tenth of the relaxation time
     /// 1/(2 pi A u^2) of the fastest mode played, and at least one sub-step per mode in the mix.
-    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg, allow_hyphen_values = true)]
+    #[arg(long, value_name = "DURATION|auto", default_value = "20ms", value_parser = auto_duration_arg, allow_hyphen_values = true)]
     pub substep: AutoDuration,
     /// Reached when every particle is within this distance of its target (positive).
     #[arg(long, value_name = "LEN", default_value = "5um", value_parser = length_arg, allow_hyphen_values = true)]
