@@ -152,14 +152,14 @@ pub struct ServeArgs {
     /// Address to listen on. The default is the loopback interface only: another address
     /// (0.0.0.0, a LAN address) lets other machines use the server and its CPU, and the
     /// server has no authentication.
-    #[arg(long, value_name = "IP", default_value = "127.0.0.1")]
+    #[arg(long, value_name = "IP", default_value = "127.0.0.1", allow_hyphen_values = true)]
     pub bind: std::net::IpAddr,
     /// Open the page in the default browser (xdg-open, or open on macOS) once listening.
     #[arg(long)]
     pub open: bool,
     /// The largest field file the page may upload, in MB (1 to 512); each upload is kept in
     /// a temporary folder removed when the server stops.
-    #[arg(long, value_name = "MB", default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=512))]
+    #[arg(long, value_name = "MB", default_value_t = 16, value_parser = clap::value_parser!(u64).range(1..=512), allow_hyphen_values = true)]
     pub max_upload: u64,
     #[command(flatten)]
     pub gpu: BackendArgs,
