@@ -211,10 +211,12 @@ fn the_paper_defaults_reach_a_reachable_target_and_the_path_replays() {
         let theirs = end[i].as_f64().unwrap() * 800.0;
         assert!((ours - theirs).abs() < 1e-3, "particle {i}: {ours} vs {theirs}");
     }
-    // Negative control: the schedule without its first run ends farther off than the
-    // tolerance above.
-    let (_, rest) = replay.split_once(',').unwrap();
-    let t = json_of(&["trajectory", "--from", "100um,300um", "--schedule", rest, "--json"]);
+    // Negative control: the schedule without its last five runs ends farther off than the
+    // tolerance above. (Not its first: the flows contract, so that a start 20 ms early is
+    // forgotten to 2e-5 um by the end.)
+    let runs: Vec<&str> = replay.split(',').collect();
+    let rest = runs[..runs.len() - 5].join(",");
+    let t = json_of(&["trajectory", "--from", "100um,300um", "--schedule", &rest, "--json"]);
     let moved = (0..2)
         .map(|i| {
             (v["end_um"][i].as_f64().unwrap() - t["trajectories"][0]["final"]["x"][i].as_f64().unwrap() * 800.0).abs()
@@ -548,10 +550,19 @@ fn a_plant_on_another_field_is_model_error_the_loop_absorbs() {
         time(&matched),
         time(&ideal)
     );
-    // A plant 40 % weaker than the controller believes: still reached in closed loop, later.
+    // A plant 40 % weaker than the controller believes: still reached in closed loop, later,
+    // and slower along its path (the loop's paths differ, so the time alone is a weak
+    // measure: with automatic steps 101 s against 94 s, mean speeds 16.8 and 22.9 um/s).
     let slow = json_of(&[&base[..], &["--plant-field", weak.to_str().unwrap()]].concat());
     assert_eq!(slow["reached"], true, "{slow}");
-    assert!(time(&slow) > 1.2 * time(&ideal), "{} vs {}", time(&slow), time(&ideal));
+    assert!(time(&slow) > time(&ideal), "{} vs {}", time(&slow), time(&ideal));
+    let speed = |v: &Value| v["path_length_um"].as_f64().unwrap() / time(v);
+    assert!(
+        speed(&slow) < 0.85 * speed(&ideal),
+        "{} vs {}",
+        speed(&slow),
+        speed(&ideal)
+    );
     // The controller on the field too (both tabulated).
     let both = json_of(&[&base[..], &["--field", same.to_str().unwrap()]].concat());
     assert_eq!(both["reached"], true);

@@ -426,20 +426,21 @@ fn a_negative_tolerance_is_refused_naming_the_flag() {
 
 #[test]
 fn a_step_shorter_than_the_default_substep_names_the_step_not_an_untyped_substep() {
-    let err = assert_usage(
-        &[
-            "steer",
-            "--from",
-            "100um,300um",
-            "--to",
-            "300um,200um",
-            "--step",
-            "10ms",
-        ],
+    // The default sub-step is automatic (cut to fit the step): a short step alone runs, and
+    // no error names a --substep that was not typed.
+    let (code, _, err) = run(&[
+        "steer",
+        "--from",
+        "100um,300um",
+        "--to",
+        "300um,200um",
         "--step",
-    );
-    assert!(err.contains("default"), "{err}");
-    assert!(!err.contains("--substep 0.02"), "{err}");
+        "10ms",
+        "--timeout",
+        "20s",
+    ]);
+    assert!(code == 0 || code == 1, "{err}");
+    assert!(!err.contains("--substep"), "{err}");
     // Typed, the sub-step is named.
     assert_usage(
         &[
@@ -483,18 +484,39 @@ fn a_substep_longer_than_the_fastest_modes_relaxation_is_noted() {
         "100um,300um",
         "--to",
         "300um,200um",
+        "--modes",
+        "600",
         "--timeout",
         "0.4s",
     ];
-    // Mode 600 relaxes in about 2e-5 s: the default 20 ms sub-step snaps onto its nodes.
-    let (_, _, err) = run(&[&base[..], &["--modes", "600"]].concat());
-    assert!(err.contains("note: mode 600 relaxes in"), "{err}");
-    // Negative controls: modes 1..5 (mode 5 relaxes in about 0.3 s), and a sub-step that
-    // follows mode 600.
-    let (_, _, err) = run(&[&base[..], &["--modes", "5"]].concat());
-    assert!(!err.contains("relaxes"), "{err}");
-    let (_, _, err) = run(&[&base[..], &["--modes", "600", "--substep", "1us", "--step", "0.1ms"]].concat());
-    assert!(!err.contains("relaxes"), "{err}");
+    // Mode 600 relaxes in about 2e-5 s: the old fixed 0.2 s step with 20 ms sub-steps snaps
+    // onto its nodes, and the run says how many of its steps broke the rule.
+    let (_, _, err) = run(&[&base[..], &["--step", "0.2s", "--substep", "20ms"]].concat());
+    assert!(
+        err.contains("warning: this run:") && err.contains("longer than the physics rule"),
+        "{err}"
+    );
+    // Negative controls: the automatic defaults follow the rule, and so do modes 1..5 at the
+    // old fixed values (mode 5 relaxes in about 0.3 s).
+    // (10 ms of simulated time: automatic steps at mode 600 are some 1e-5 s.)
+    let (_, _, err) = run(&[&base[..7], &["--timeout", "10ms"]].concat());
+    assert!(!err.contains("physics rule"), "{err}");
+    let five = [
+        &base[..5],
+        &[
+            "--modes",
+            "5",
+            "--timeout",
+            "0.4s",
+            "--step",
+            "0.2s",
+            "--substep",
+            "20ms",
+        ],
+    ]
+    .concat();
+    let (_, _, err) = run(&five);
+    assert!(!err.contains("physics rule"), "{err}");
 }
 
 #[test]

@@ -338,10 +338,11 @@ pub struct ControlArgs {
     #[arg(long, value_parser = choice::<gridmap::steer::policy::Policy>(), value_delimiter = ',', default_value = "lp", allow_hyphen_values = true)]
     pub policy: Vec<gridmap::steer::policy::Policy>,
     /// Control step: the controller decides once per step (a tracked frame), s (or ms), or
-    /// auto: from the physics of the modes each decision plays, so that no particle moves more
-    /// than a tenth of the smallest played mode's node spacing H/(2u) in a step, and at most
-    /// 0.2 s. A given step longer than that rule is played as given, with a warning.
-    #[arg(long, value_name = "DURATION|auto", default_value = "0.2s", value_parser = auto_duration_arg, allow_hyphen_values = true)]
+    /// auto: from the physics of the modes each decision plays, so that no mode's share of the
+    /// step moves any particle more than a tenth of the smallest played mode's node spacing
+    /// H/(2u) (with w_u |f_u| summed over the mix, not the net velocity), and at most 0.2 s. A
+    /// given step longer than that rule is played as given, with a warning.
+    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg, allow_hyphen_values = true)]
     pub step: AutoDuration,
     /// What the lp policy's mix optimises: fastest (the fastest mix toward the target) or
     /// coarse (least time x mode number per unit distance: modes with large spatial scales,
@@ -375,8 +376,10 @@ pub struct SteerArgs {
     pub mixing: gridmap::steer::simulate::Mixing,
     /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen),
     /// no longer than --step; or auto: at most a tenth of the relaxation time
-    /// 1/(2 pi A u^2) of the fastest mode played, and at least one sub-step per mode in the mix.
-    #[arg(long, value_name = "DURATION|auto", default_value = "20ms", value_parser = auto_duration_arg, allow_hyphen_values = true)]
+    /// 1/(2 pi A u^2) of the fastest mode played and at most 20 ms, and at least one sub-step
+    /// per mode in the mix (with a few low modes, p = 2 / N = 5, auto plays 0.2 s steps of 20 ms
+    /// sub-steps, as the fixed values did).
+    #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg, allow_hyphen_values = true)]
     pub substep: AutoDuration,
     /// Reached when every particle is within this distance of its target (positive).
     #[arg(long, value_name = "LEN", default_value = "5um", value_parser = length_arg, allow_hyphen_values = true)]

@@ -18,7 +18,7 @@
 
 use super::Model;
 use super::lp::{Workspace as LpWorkspace, cheapest_toward};
-use super::timing::{LONGEST_STEP_S, Limits, Timing, limits, shortest_piece, step_of, substep_of, within};
+use super::timing::{LONGEST_STEP_S, Limits, Timing, limits, step_of, substep_of, within};
 use crate::analysis::authority::authority;
 use crate::kernels::class::Class;
 use crate::kernels::cpu::interior2d::classify_vectors;
@@ -210,17 +210,8 @@ impl Controller {
         } else {
             decision.step_s = step_of(self.timing, limits);
         }
-        decision.substep_s = match self.timing.substep_s {
-            // Automatic sub-steps play the mix in pieces cut at each mode's own relaxation
-            // time (`timing::pieces`): the shortest of them.
-            None => shortest_piece(&self.model, &decision.weights, decision.step_s),
-            Some(_) => substep_of(self.timing, limits, decision.step_s),
-        };
-        decision.within_rule = match self.timing.substep_s {
-            // The pieces keep within their modes' relaxation times by construction.
-            None => within(limits, decision.step_s, 0.0),
-            Some(_) => within(limits, decision.step_s, decision.substep_s),
-        };
+        decision.substep_s = substep_of(self.timing, limits, decision.step_s);
+        decision.within_rule = within(limits, decision.step_s, decision.substep_s);
         decision
     }
 
@@ -235,13 +226,17 @@ impl Controller {
         limits(&self.model, &vec![1.0; n], &fastest)
     }
 
-    /// Full-duty velocity of the mix `weights` at the seen state, per particle.
+    /// The gross speed of the mix `weights` at the seen state, per particle: sum_u w_u |f_iu|,
+    /// each mode's own share of the motion, not their net sum. The net velocity of a mix at
+    /// many modes is a cancellation (at p = 60 / N = 600 it is a small fraction of the
+    /// modes' own speeds); a step long enough for each mode's share to cross a tenth of its
+    /// node spacing breaks that cancellation however slowly the net mix moves.
     fn mix_velocity(&self, weights: &[f64], p: usize) -> Vec<f64> {
         let mut v = vec![0.0; p];
         for (j, &w) in weights.iter().enumerate() {
             if w > 0.0 {
                 for (i, vi) in v.iter_mut().enumerate() {
-                    *vi += w * self.velocities[j * p + i];
+                    *vi += w * self.velocities[j * p + i].abs();
                 }
             }
         }

@@ -17,7 +17,7 @@
 
 use super::Model;
 use super::policy::{Controller, Decision, Multiplexer, Rule, distance};
-use super::timing::{Timing, pieces};
+use super::timing::Timing;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
@@ -219,20 +219,6 @@ pub fn run(
         // give the same state bit for bit.
         let mut add = |u: u32, dt: f64| played.push((u, dt));
         match setup.mixing {
-            Mixing::Multiplex if setup.timing.substep_s.is_none() => {
-                for (j, dt) in pieces(&controller.model, &decision.weights, step) {
-                    let start = x.clone();
-                    match j {
-                        Some(j) => {
-                            plant.flow(j, &mut x, dt);
-                            add(plant.modes()[j], dt);
-                        }
-                        None => add(0, dt),
-                    }
-                    brownian(&mut x, &setup.noise, dt, h, rng);
-                    length += distance(&start, &x);
-                }
-            }
             Mixing::Multiplex => {
                 for _ in 0..substeps {
                     let start = x.clone();

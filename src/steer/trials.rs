@@ -154,6 +154,20 @@ pub struct Cell {
 }
 
 impl Cell {
+    /// The same cell (p, N, policy, step) with every count zero: what parts are added to.
+    pub fn emptied(&self) -> Cell {
+        Cell {
+            trials: 0,
+            successes: 0,
+            controllable_starts: 0,
+            stuck: 0,
+            success_steps: 0,
+            success_time_us: 0,
+            steps_outside_rule: 0,
+            ..self.clone()
+        }
+    }
+
     /// Adds another part's counts of the same cell (a shard of the trials).
     pub fn add(&mut self, other: &Cell) {
         self.trials += other.trials;

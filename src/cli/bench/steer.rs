@@ -122,6 +122,7 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
             t.iter().map(|v| v * 800.0).collect(),
         );
         let (mut times, mut pivots, mut warm_starts) = (Vec::new(), 0usize, 0usize);
+        let mut mux = gridmap::steer::policy::Multiplexer::new();
         for _ in 0..decisions {
             let start = Instant::now();
             let d = std::hint::black_box(c.decide(&xu, &tu, None));
@@ -129,9 +130,10 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
             let (k, warm) = c.last_lp();
             pivots += k;
             warm_starts += warm as usize;
-            for (j, dt) in gridmap::steer::timing::pieces(&c.model, &d.weights, d.step_s) {
-                if let Some(j) = j {
-                    c.model.flow(j, &mut xu, dt);
+            let substeps = ((d.step_s / d.substep_s).round() as usize).max(1);
+            for _ in 0..substeps {
+                if let Some(j) = mux.next(&d.weights) {
+                    c.model.flow(j, &mut xu, d.step_s / substeps as f64);
                 }
             }
         }

@@ -318,18 +318,7 @@ fn merge_parts(args: &MergeArgs, texts: &[(String, String)]) -> Result<(), AppEr
     let (_, first) = &parts[0];
     let m = first.shard.1;
     let mut seen = vec![false; m as usize];
-    let mut cells: Vec<Cell> = first
-        .cells
-        .iter()
-        .map(|c| Cell {
-            trials: 0,
-            successes: 0,
-            controllable_starts: 0,
-            stuck: 0,
-            success_steps: 0,
-            ..c.clone()
-        })
-        .collect();
+    let mut cells: Vec<Cell> = first.cells.iter().map(Cell::emptied).collect();
     for (name, part) in &parts {
         if part.key != first.key {
             let keys: std::collections::BTreeSet<&String> = part.key.keys().chain(first.key.keys()).collect();
