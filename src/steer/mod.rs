@@ -142,8 +142,36 @@ impl Model {
 
     /// Every mode's velocity at the state `x_um`: `out[j * p + i]` for particle `i` under the
     /// `j`-th mode (the layout of `kernels::cpu::interior_nd`).
+    ///
+    /// For the ideal field on consecutive modes (1..N, the usual set) each particle's sines
+    /// come from one `sin_cos` and a rotation by its phase per mode, two products a mode
+    /// instead of a sine of a phase up to 2 pi N (at p = 60 / N = 600 the 36,000 sines took
+    /// 1.8 ms of a 7.7 ms decision). The rotation's error grows by a few eps a mode (below
+    /// 1e-12 at N = 600); where its sine is under [`ROTATION_EXACT_BELOW`] the entry is
+    /// [`Model::velocity`]'s own (the sine of the phase, with its node rule), so that a node
+    /// is a zero as there.
     pub fn velocities(&self, x_um: &[f64], out: &mut [f64]) {
         let p = x_um.len();
+        if let Kind::Ideal { a } = &self.kind
+            && !self.modes.is_empty()
+            && self.modes.windows(2).all(|w| w[1] == w[0] + 1)
+        {
+            let h = self.height_um;
+            let first = self.modes[0] as f64;
+            for (i, &x) in x_um.iter().enumerate() {
+                let (s1, c1) = (2.0 * PI * x / h).sin_cos();
+                let (mut s, mut c) = (2.0 * PI * first * x / h).sin_cos();
+                for j in 0..self.modes.len() {
+                    out[j * p + i] = if s.abs() < ROTATION_EXACT_BELOW {
+                        self.velocity(j, i, x)
+                    } else {
+                        h * a[j][i] * self.modes[j] as f64 * s
+                    };
+                    (s, c) = (s * c1 + c * s1, c * c1 - s * s1);
+                }
+            }
+            return;
+        }
         for j in 0..self.modes.len() {
             for (i, &x) in x_um.iter().enumerate() {
                 out[j * p + i] = self.velocity(j, i, x);
@@ -301,12 +329,17 @@ impl Model {
     }
 }
 
+/// Below this |sine| [`Model::velocities`] takes the sine of the phase itself, not the
+/// rotation's (near a node the rotation's absolute error, some 1e-13, would be a relative one).
+pub const ROTATION_EXACT_BELOW: f64 = 1e-3;
+
 /// A bound on `|fl(sin(fl(2 pi u X / H))) - sin(2 pi u X' / H)|` for the phase `theta`
 /// computed as `Model::velocity` does, where `X'` is any real position the float `X` rounds
 /// (a node such as `H / 3` is not a float): three roundings of the phase (`2 pi u`, `* X`,
 /// `/ H`) and `PI`'s own error are at most `2 eps theta`, the position's rounding
 /// `eps theta / 2`, the sine's at most `eps`, with `eps = f64::EPSILON`; stated with margin as
 /// `(3 theta + 1) eps`. A sine this small cannot be told from a node: it counts as 0.
+
 pub fn ideal_sine_error_bound(theta: f64) -> f64 {
     (3.0 * theta.abs() + 1.0) * f64::EPSILON
 }
@@ -319,6 +352,47 @@ pub fn diffusion_um2_s(temperature_k: f64, viscosity_pa_s: f64, radius_um: f64) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rotated_sines_are_the_phases_sines_and_nodes_stay_zero() {
+        let physics = Physics::with_defaults(3, 600).unwrap();
+        // Particle 1 at H/4 (a node of every even mode), the others off every node.
+        let x = [200.0, 123.456789, 777.7];
+        let (p, n) = (3usize, 600usize);
+        let direct = |model: &Model, out: &mut [f64]| {
+            for j in 0..model.modes().len() {
+                for i in 0..p {
+                    out[j * p + i] = model.velocity(j, i, x[i]);
+                }
+            }
+        };
+        let model = Model::ideal(&physics, &ModeSet::first(600).unwrap());
+        let (mut fast, mut slow) = (vec![0.0; p * n], vec![0.0; p * n]);
+        model.velocities(&x, &mut fast);
+        direct(&model, &mut slow);
+        let largest = slow.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut zeros = 0;
+        for (a, b) in fast.iter().zip(&slow) {
+            assert!((a - b).abs() <= 1e-11 * largest, "{a} vs {b}");
+            if *b == 0.0 {
+                assert_eq!(*a, 0.0);
+                zeros += 1;
+            }
+        }
+        assert!(zeros >= 300, "{zeros}");
+        // Not bit for bit (the rotation is not the sine): the comparison can fail.
+        assert!(fast.iter().zip(&slow).any(|(a, b)| a != b));
+        // Negative control: a set with a gap takes the direct sines, bit for bit.
+        let gapped = Model::ideal(&physics, &ModeSet::from_modes(vec![1, 2, 5]).unwrap());
+        let (mut fast, mut slow) = (vec![0.0; p * 3], vec![0.0; p * 3]);
+        gapped.velocities(&x, &mut fast);
+        for j in 0..3 {
+            for i in 0..p {
+                slow[j * p + i] = gapped.velocity(j, i, x[i]);
+            }
+        }
+        assert_eq!(fast, slow);
+    }
 
     #[test]
     fn brownian_step_of_a_micron_particle_in_water_is_a_third_of_a_micron() {
