@@ -78,7 +78,7 @@ class InteriorResult:
 class Controller:
     """The closed-loop controller of `gridmap controller`, in-process."""
     def __new__(cls, modes: int = 5, particles: int = 2, field: Optional[Field] = None,
-                policy: str = "lp", step: Duration = 0.2, height: Length = 800.0,
+                policy: str = "lp", step: Duration = "auto", height: Length = 800.0,
                 radii: Optional[Lengths] = None, contrast: Optional[Numbers] = None,
                 energy: Optional[Numbers] = None, viscosity: Optional[Viscosity] = None) -> Controller: ...
     def decide(self, positions_um: Union[Sequence[float], npt.NDArray[np.float64]],
@@ -123,7 +123,7 @@ def sweep(particles: Range = (2, 10), modes: Range = (2, 20), samples: int = 300
 def interior(vectors: npt.NDArray[np.float64], margin: str = "verdict",
              certify: bool = True) -> InteriorResult: ...
 def steer(start_um: Sequence[float], target_um: Sequence[float], modes: int = 5,
-          policy: str = "lp", step: Duration = 0.2, substep: Duration = 0.02,
+          policy: str = "lp", step: Duration = "auto", substep: Duration = "auto",
           mixing: str = "multiplex", tolerance: Length = 5.0, timeout: Duration = 600.0,
           brownian: bool = False, temperature: float = 298.0, tracking_noise: Length = 0.0,
           seed: int = 1, field: Optional[Field] = None, plant_field: Optional[Field] = None,
