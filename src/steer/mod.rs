@@ -339,7 +339,6 @@ pub const ROTATION_EXACT_BELOW: f64 = 1e-3;
 /// `/ H`) and `PI`'s own error are at most `2 eps theta`, the position's rounding
 /// `eps theta / 2`, the sine's at most `eps`, with `eps = f64::EPSILON`; stated with margin as
 /// `(3 theta + 1) eps`. A sine this small cannot be told from a node: it counts as 0.
-
 pub fn ideal_sine_error_bound(theta: f64) -> f64 {
     (3.0 * theta.abs() + 1.0) * f64::EPSILON
 }
