@@ -34,8 +34,16 @@ def test_arrays_equal_the_file(chip_file):
     assert given == read
     assert read.modes == 6 and read.quantity == "force"
     assert (given.velocity_um_s(3) == read.velocity_um_s(3)).all()
-    # In N, the base unit of a force, the same numbers 1e-12 are the same field.
-    assert gridmap.Field.from_arrays(x, values * 1e-12, quantity="force") == read
+    # In N, the base unit of a force, the same numbers 1e-12 are the same field, up to the
+    # rounding of the factor: a field's values are divided by their peak in their own unit
+    # (issue 29), so 1e-12 N and 1 pN may differ in the last bit, not in any verdict.
+    in_n = gridmap.Field.from_arrays(x, values * 1e-12, quantity="force")
+    for u in range(1, 7):
+        ours, theirs = in_n.velocity_um_s(u), read.velocity_um_s(u)
+        assert np.allclose(ours, theirs, rtol=1e-14, atol=1e-14 * np.abs(theirs).max())
+        assert not np.allclose(ours * 1.01, theirs, rtol=1e-14, atol=1e-14 * np.abs(theirs).max())
+    assert (gridmap.map(modes=6, spacing=10.0, field=in_n).classes
+            == gridmap.map(modes=6, spacing=10.0, field=read).classes).all()
     # Negative controls: other values, or the same numbers as velocities, are other fields.
     assert gridmap.Field.from_arrays(x, values * 1.01, unit="pN") != read
     assert gridmap.Field.from_arrays(x, values, quantity="velocity") != read
