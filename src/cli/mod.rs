@@ -261,18 +261,21 @@ fn cpu_only(before: &BackendArgs, command: &str) -> Result<(), AppError> {
 /// The commands with a GPU kernel beside the map: the ones that take the backend flags.
 const GPU_COMMANDS: [&str; 5] = ["bench", "sweep", "wendel", "reproduce", "serve"];
 
+/// The names of gridmap's commands, as clap knows them.
+fn command_names() -> Vec<String> {
+    use clap::CommandFactory;
+    Cli::command()
+        .get_subcommands()
+        .map(|c| c.get_name().to_string())
+        .collect()
+}
+
 /// A backend flag before the name of a command without a GPU kernel, said as `cpu_only` says
 /// it, for a command line clap refused for another reason (a missing required argument): the
 /// flag the command does not take is the first thing to fix.
 fn backend_before_cpu_command() -> Option<String> {
     let argv: Vec<String> = std::env::args().collect();
-    let commands: Vec<String> = {
-        use clap::CommandFactory;
-        Cli::command()
-            .get_subcommands()
-            .map(|c| c.get_name().to_string())
-            .collect()
-    };
+    let commands = command_names();
     let at = argv.iter().skip(1).position(|a| commands.contains(a))? + 1;
     let command = &argv[at];
     if GPU_COMMANDS.contains(&command.as_str()) {
@@ -305,13 +308,7 @@ fn cpu_only_flag(e: &clap::Error) -> Option<String> {
         return None;
     }
     let argv: Vec<String> = std::env::args().collect();
-    let commands: Vec<String> = {
-        use clap::CommandFactory;
-        Cli::command()
-            .get_subcommands()
-            .map(|c| c.get_name().to_string())
-            .collect()
-    };
+    let commands = command_names();
     let command = argv.iter().skip(1).find(|a| commands.contains(a))?;
     let at = argv
         .iter()
