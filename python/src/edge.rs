@@ -10,6 +10,7 @@ use gridmap::physics::units::{Length, parse_with_units};
 use pyo3::exceptions::{PyFileNotFoundError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A library message in this package's words: each of the library's names for an option
@@ -363,13 +364,16 @@ pub fn report(py: Python<'_>, value: &impl serde::Serialize) -> PyResult<Py<PyAn
 }
 
 /// A progress callback `f(done, total)`, called from the library's worker threads about a
-/// hundred times per run (the GIL taken for each call); its exceptions are reported as
-/// unraisable and do not stop the run.
+/// hundred times per run (the GIL taken for each call), with `done` never going back: the
+/// calls are made one at a time, and a worker whose count was overtaken while it waited
+/// skips its call. Its exceptions are reported as unraisable and do not stop the run.
 pub struct Progress {
     callback: Option<Py<PyAny>>,
     total: u64,
     done: AtomicU64,
     next: AtomicU64,
+    /// The last `done` handed to the callback; held while it is called.
+    reported: Mutex<u64>,
 }
 
 impl Progress {
@@ -379,24 +383,26 @@ impl Progress {
             total,
             done: AtomicU64::new(0),
             next: AtomicU64::new(0),
+            reported: Mutex::new(0),
         }
     }
 
     pub fn tick(&self, n: u64) {
         let Some(cb) = &self.callback else { return };
         let done = self.done.fetch_add(n, Ordering::Relaxed) + n;
-        let next = self.next.load(Ordering::Relaxed);
-        if done < next || done >= self.total {
+        if done < self.next.load(Ordering::Relaxed) || done >= self.total {
             return;
         }
-        let step = (self.total / 100).max(1);
-        if self
-            .next
-            .compare_exchange(next, done + step, Ordering::Relaxed, Ordering::Relaxed)
-            .is_ok()
-        {
-            Self::call(cb, done.min(self.total), self.total);
+        // A worker that finds another one reporting goes back to work rather than wait.
+        let Ok(mut reported) = self.reported.try_lock() else {
+            return;
+        };
+        if done <= *reported {
+            return;
         }
+        *reported = done;
+        self.next.store(done + (self.total / 100).max(1), Ordering::Relaxed);
+        Self::call(cb, done, self.total);
     }
 
     /// The last call, `f(total, total)`, once the work is done.

@@ -76,3 +76,21 @@ def test_progress_callback_hears_the_whole_run():
     gridmap.map(modes=3, spacing="10um", progress=lambda done, total: seen.append((done, total)))
     assert seen and seen[-1][0] == seen[-1][1]
     assert all(a <= b for (a, _), (b, _) in zip(seen, seen[1:]))
+
+
+def test_progress_never_goes_back_with_a_slow_callback_on_many_workers():
+    # A callback that holds the GIL for a while lets the workers queue up behind it: the
+    # counts they carry must still reach the callback in order (workers that find it busy
+    # skip their call, so a slow callback hears fewer calls), ending at the total: the
+    # 159 rows of the grid.
+    import time
+
+    seen = []
+
+    def slow(done, total):
+        time.sleep(0.002)
+        seen.append(done)
+
+    gridmap.map(modes=6, spacing="5um", progress=slow)
+    assert len(seen) >= 2 and seen[-1] == 159
+    assert all(a < b for a, b in zip(seen, seen[1:])), seen
