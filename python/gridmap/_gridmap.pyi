@@ -80,7 +80,8 @@ class Controller:
     def __new__(cls, modes: int = 5, particles: int = 2, field: Optional[Field] = None,
                 policy: str = "lp", step: Duration = "auto", height: Length = 800.0,
                 radii: Optional[Lengths] = None, contrast: Optional[Numbers] = None,
-                energy: Optional[Numbers] = None, viscosity: Optional[Viscosity] = None) -> Controller: ...
+                energy: Optional[Numbers] = None, viscosity: Optional[Viscosity] = None,
+                objective: str = "relaxed") -> Controller: ...
     def decide(self, positions_um: Union[Sequence[float], npt.NDArray[np.float64]],
                targets_um: Union[Sequence[float], npt.NDArray[np.float64]],
                modes: Optional[int] = None, policy: Optional[str] = None) -> dict[str, Any]: ...
@@ -129,7 +130,7 @@ def steer(start_um: Sequence[float], target_um: Sequence[float], modes: int = 5,
           seed: int = 1, field: Optional[Field] = None, plant_field: Optional[Field] = None,
           height: Length = 800.0, radii: Optional[Lengths] = None,
           contrast: Optional[Numbers] = None, energy: Optional[Numbers] = None,
-          viscosity: Optional[Viscosity] = None) -> SteerResult: ...
+          viscosity: Optional[Viscosity] = None, objective: str = "relaxed") -> SteerResult: ...
 def trajectory(start_um: Sequence[float], schedule: Sequence[Tuple[int, Union[float, str]]],
                samples: int = 400, field: Optional[Field] = None, height: Length = 800.0,
                radii: Optional[Lengths] = None, contrast: Optional[Numbers] = None,

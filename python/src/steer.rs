@@ -70,7 +70,7 @@ pub struct PyController {
 #[pymethods]
 impl PyController {
     #[new]
-    #[pyo3(signature = (modes=5, particles=2, field=None, policy="lp", step=Duration::Text("auto".into()), height=Len::Um(800.0), radii=None, contrast=None, energy=None, viscosity=None, objective="fastest"))]
+    #[pyo3(signature = (modes=5, particles=2, field=None, policy="lp", step=Duration::Text("auto".into()), height=Len::Um(800.0), radii=None, contrast=None, energy=None, viscosity=None, objective="relaxed"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         modes: u32,
@@ -202,6 +202,7 @@ fn rule_name(py: Python<'_>, r: gridmap::steer::policy::Rule) -> &Bound<'_, pyo3
     use pyo3::intern;
     match r {
         Rule::Exact => intern!(py, "exact"),
+        Rule::Relaxed => intern!(py, "relaxed"),
         Rule::BestAngle => intern!(py, "best-angle"),
         Rule::Greedy => intern!(py, "greedy"),
         Rule::Stuck => intern!(py, "stuck"),
@@ -255,7 +256,7 @@ fn matrix<'py>(py: Python<'py>, rows: &[Vec<f64>], width: usize) -> PyResult<Bou
 
 /// One closed-loop run from `start_um` to `target_um` (the command line's `gridmap steer`).
 #[pyfunction]
-#[pyo3(signature = (start_um, target_um, modes=5, policy="lp", step=Duration::Text("auto".into()), substep=Duration::Text("auto".into()), mixing="multiplex", tolerance=Len::Um(5.0), timeout=Duration::S(600.0), brownian=false, temperature=298.0, tracking_noise=Len::Um(0.0), seed=1, field=None, plant_field=None, height=Len::Um(800.0), radii=None, contrast=None, energy=None, viscosity=None, objective="fastest"))]
+#[pyo3(signature = (start_um, target_um, modes=5, policy="lp", step=Duration::Text("auto".into()), substep=Duration::Text("auto".into()), mixing="multiplex", tolerance=Len::Um(5.0), timeout=Duration::S(600.0), brownian=false, temperature=298.0, tracking_noise=Len::Um(0.0), seed=1, field=None, plant_field=None, height=Len::Um(800.0), radii=None, contrast=None, energy=None, viscosity=None, objective="relaxed"))]
 #[allow(clippy::too_many_arguments)]
 pub fn steer(
     py: Python<'_>,

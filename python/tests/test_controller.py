@@ -47,7 +47,7 @@ def test_decisions_are_the_cli_replies(cli, p, n, policy):
 def test_numpy_positions_and_errors():
     c = gridmap.Controller(modes=10)
     d = c.decide(np.array([100.0, 300.0]), np.array([300.0, 500.0]))
-    assert len(d["weights"]) == 10 and d["rule"] in {"exact", "best-angle", "stuck", "arrived", "greedy"}
+    assert len(d["weights"]) == 10 and d["rule"] in {"exact", "relaxed", "best-angle", "stuck", "arrived", "greedy"}
     with pytest.raises(ValueError, match="positions_um"):
         c.decide([100.0], [300.0, 500.0])
     with pytest.raises(ValueError, match="inside the channel"):

@@ -344,10 +344,12 @@ pub struct ControlArgs {
     /// given step longer than that rule is played as given, with a warning.
     #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg, allow_hyphen_values = true)]
     pub step: AutoDuration,
-    /// What the lp policy's mix optimises: fastest (the fastest mix toward the target) or
-    /// coarse (least time x mode number per unit distance: modes with large spatial scales,
-    /// so that automatic steps are longer and fewer).
-    #[arg(long, value_parser = choice::<gridmap::steer::policy::Objective>(), default_value_t = gridmap::steer::policy::Objective::Fastest, allow_hyphen_values = true)]
+    /// What the lp policy's mix optimises: relaxed (the fastest mix toward the target that may
+    /// leave the exact direction where that direction crawls, each unit of deviation costing
+    /// 1,000 times the fastest mode's time per unit distance), fastest (exactly toward the
+    /// target) or coarse (least time x mode number per unit distance: modes with large spatial
+    /// scales, so that automatic steps are longer and fewer).
+    #[arg(long, value_parser = choice::<gridmap::steer::policy::Objective>(), default_value_t = gridmap::steer::policy::Objective::Relaxed, allow_hyphen_values = true)]
     pub objective: gridmap::steer::policy::Objective,
     #[command(flatten)]
     pub physics: PhysicsArgs,

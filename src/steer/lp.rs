@@ -31,6 +31,9 @@ pub struct Mix {
     pub speed_um_s: f64,
     /// Simplex pivots taken.
     pub pivots: usize,
+    /// How far the mix's direction leaves the asked one: `|e|`, where the velocity is
+    /// `speed (d - e) / (1 - d.e)` (0 for an exact mix, `relaxed_toward`).
+    pub deviation: f64,
 }
 
 /// Buffers of the LP, grown to the largest problem seen, and the last optimal basis: the next
@@ -89,6 +92,38 @@ pub fn fastest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], ws: &mut Work
 /// speed `1 / sum c`. A cost growing with the mode number `u` prefers modes with large
 /// spatial scales (`policy::Objective::Coarse`).
 pub fn cheapest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], cost: &[f64], ws: &mut Workspace) -> Option<Mix> {
+    solve_toward(f, dims, n, d, cost, None, ws)
+}
+
+/// The mix toward `d` of least time per unit distance where the motion may leave the exact
+/// direction, each unit of deviation (on the unit vector `d`, per coordinate) costing
+/// `deviation_cost` times the time per unit distance of a mix at the speed of the fastest
+/// mode: `minimise sum c + lambda sum (e+ + e-) subject to F c / S + e+ - e- = d`, with
+/// `lambda = deviation_cost` on the columns scaled by `S`. Always feasible (all deviation is
+/// no motion, `None`). Where the exact direction is cheap its mix is the exact one; near a
+/// state where it needs a large cancellation (two particles whose vectors become parallel,
+/// as at `x_i = x_k`) the mix moves along what the modes give instead of crawling. The
+/// weights are those of `c`; `speed_um_s` is the speed along `d`, and `deviation` is `|e|`.
+pub fn relaxed_toward(
+    f: &[f64],
+    dims: usize,
+    n: usize,
+    d: &[f64],
+    deviation_cost: f64,
+    ws: &mut Workspace,
+) -> Option<Mix> {
+    solve_toward(f, dims, n, d, &[], Some(deviation_cost), ws)
+}
+
+fn solve_toward(
+    f: &[f64],
+    dims: usize,
+    n: usize,
+    d: &[f64],
+    cost: &[f64],
+    deviation_cost: Option<f64>,
+    ws: &mut Workspace,
+) -> Option<Mix> {
     let k = |j: usize| cost.get(j).copied().unwrap_or(1.0);
     let scale = (0..n)
         .map(|j| f[j * dims..(j + 1) * dims].iter().map(|v| v * v).sum::<f64>().sqrt() / k(j))
@@ -96,20 +131,30 @@ pub fn cheapest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], cost: &[f64]
     if !(scale > 0.0) || n == 0 {
         return None;
     }
-    ws.matrix.resize(dims * n, 0.0);
+    // The deviation columns +-e_i / lambda after the modes' (none for an exact direction).
+    let cols = n + deviation_cost.map_or(0, |_| 2 * dims);
+    ws.matrix.clear();
+    ws.matrix.resize(dims * cols, 0.0);
     for i in 0..dims {
         for j in 0..n {
-            ws.matrix[i * n + j] = f[j * dims + i] / (scale * k(j));
+            ws.matrix[i * cols + j] = f[j * dims + i] / (scale * k(j));
+        }
+        if let Some(lambda) = deviation_cost {
+            ws.matrix[i * cols + n + 2 * i] = 1.0 / lambda;
+            ws.matrix[i * cols + n + 2 * i + 1] = -1.0 / lambda;
         }
     }
     let lp = Problem {
         a: &ws.matrix,
         b: &d[..dims],
         m: dims,
-        n,
+        n: cols,
     };
-    let cap = PIVOT_CAP_FACTOR * (dims + n);
-    let warm = ws.warm.take().filter(|w| w.0 == dims && w.1 == n && ws.worth_trying());
+    let cap = PIVOT_CAP_FACTOR * (dims + cols);
+    let warm = ws
+        .warm
+        .take()
+        .filter(|w| w.0 == dims && w.1 == cols && ws.worth_trying());
     let (outcome, started_warm) = match &warm {
         Some((_, _, columns)) => {
             ws.tries += 1;
@@ -123,15 +168,32 @@ pub fn cheapest_toward(f: &[f64], dims: usize, n: usize, d: &[f64], cost: &[f64]
     match outcome {
         Outcome::Optimal => {
             let mut c = vec![0.0; n];
+            // The deviation e = e+ - e- on the unit direction.
+            let mut e = vec![0.0; dims];
             for (i, &b) in ws.dual.basis.iter().enumerate() {
+                let v = ws.dual.xb[i].max(0.0);
                 if b < n {
-                    c[b] = ws.dual.xb[i].max(0.0);
+                    c[b] = v;
+                } else if b < cols {
+                    let lambda = deviation_cost.unwrap_or(1.0);
+                    let sign = if (b - n).is_multiple_of(2) { 1.0 } else { -1.0 };
+                    e[(b - n) / 2] += sign * v / lambda;
                 }
             }
-            if ws.dual.basis.iter().all(|&b| b < n) {
-                ws.warm = Some((dims, n, ws.dual.basis.clone()));
+            if ws.dual.basis.iter().all(|&b| b < cols) {
+                ws.warm = Some((dims, cols, ws.dual.basis.clone()));
             }
-            mix_of(uncost(c, k), scale, ws.dual.pivots)
+            let mut mix = mix_of(uncost(c, k), scale, ws.dual.pivots)?;
+            // F c / S = d - e: the speed along d is that of the exact part times 1 - d.e.
+            let along = 1.0 - e.iter().zip(d).map(|(a, b)| a * b).sum::<f64>();
+            mix.deviation = e.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if mix.deviation > 0.0 {
+                mix.speed_um_s *= along;
+                if !(mix.speed_um_s > 0.0) {
+                    return None;
+                }
+            }
+            Some(mix)
         }
         Outcome::Infeasible | Outcome::Above => None,
         Outcome::Failed if cost.is_empty() => {
@@ -231,6 +293,7 @@ fn mix_of(c: Vec<f64>, scale: f64, pivots: usize) -> Option<Mix> {
         weights: c.iter().map(|v| v / sum).collect(),
         speed_um_s: scale / sum,
         pivots,
+        deviation: 0.0,
     })
 }
 
@@ -347,6 +410,95 @@ mod tests {
             );
             assert_eq!(ws.fallbacks, 0);
         }
+    }
+
+    /// The velocity of `mix` (its weights over the columns of `f`).
+    fn velocity(f: &[f64], dims: usize, mix: &Mix) -> Vec<f64> {
+        (0..dims)
+            .map(|i| mix.weights.iter().enumerate().map(|(j, w)| w * f[j * dims + i]).sum())
+            .collect()
+    }
+
+    #[test]
+    fn a_costly_deviation_keeps_the_exact_mix() {
+        // Random problems with an exact mix: at a deviation cost far above the exact mix's
+        // time the relaxed LP gives that mix (same speed, no deviation).
+        let mut state = 5u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+        };
+        let mut compared = 0;
+        for trial in 0..300 {
+            let dims = 2 + trial % 4;
+            let n = dims + 2 + trial % 12;
+            let f: Vec<f64> = (0..n * dims).map(|_| next()).collect();
+            let raw: Vec<f64> = (0..dims).map(|_| next()).collect();
+            let len = raw.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let d: Vec<f64> = raw.iter().map(|x| x / len).collect();
+            let Some(exact) = fastest_toward(&f, dims, n, &d, &mut Workspace::new()) else {
+                continue;
+            };
+            if exact.speed_um_s < 1e-3 {
+                continue;
+            }
+            let relaxed = relaxed_toward(&f, dims, n, &d, 1e7, &mut Workspace::new()).unwrap();
+            assert!(relaxed.deviation < 1e-9, "{trial}: {relaxed:?}");
+            assert!(
+                (relaxed.speed_um_s - exact.speed_um_s).abs() <= 1e-9 * exact.speed_um_s,
+                "{trial}: {relaxed:?} {exact:?}"
+            );
+            compared += 1;
+        }
+        assert!(compared > 100, "{compared}");
+    }
+
+    #[test]
+    fn a_relaxed_mix_crosses_where_the_exact_one_crawls() {
+        // Two nearly opposite modes, toward d = (0, 1), 5.7 degrees from the first: the exact
+        // mix cancels them (speed 0.0005, as two particles whose vectors become parallel). A
+        // deviation costing 10 plays the first mode alone, leaving d by 0.1 and moving at 1
+        // along it; a deviation costing 1e6 keeps the exact mix (the negative control).
+        let f = [0.1, 1.0, -0.1, -0.999];
+        let d = [0.0, 1.0];
+        let exact = fastest_toward(&f, 2, 2, &d, &mut Workspace::new()).unwrap();
+        assert!((exact.speed_um_s - 0.0005).abs() < 1e-12, "{exact:?}");
+        let cheap = relaxed_toward(&f, 2, 2, &d, 10.0, &mut Workspace::new()).unwrap();
+        assert!(cheap.weights[0] > 0.999, "{cheap:?}");
+        assert!((cheap.deviation - 0.1).abs() < 1e-9, "{cheap:?}");
+        assert!((cheap.speed_um_s - 1.0).abs() < 1e-9, "{cheap:?}");
+        // The reported speed is the mix's velocity along d.
+        let v = velocity(&f, 2, &cheap);
+        assert!(
+            (v[0] * d[0] + v[1] * d[1] - cheap.speed_um_s).abs() < 1e-12,
+            "{v:?} {cheap:?}"
+        );
+        let costly = relaxed_toward(&f, 2, 2, &d, 1e6, &mut Workspace::new()).unwrap();
+        assert!(costly.deviation < 1e-9, "{costly:?}");
+        assert!(
+            (costly.speed_um_s - exact.speed_um_s).abs() < 1e-12,
+            "{costly:?} {exact:?}"
+        );
+    }
+
+    #[test]
+    fn a_relaxed_mix_may_leave_the_cone_but_never_moves_backwards() {
+        // (1,0) and (0,1) toward 100 degrees: no exact mix (it would need -x). Deviating
+        // along x by cos 80 degrees, mode 2 moves at sin 80 degrees along d. When a unit of
+        // deviation costs less than what any motion saves (0.5 here), nothing is played.
+        let f = [1.0, 0.0, 0.0, 1.0];
+        let t = 100f64.to_radians();
+        let d = [t.cos(), t.sin()];
+        assert!(fastest_toward(&f, 2, 2, &d, &mut Workspace::new()).is_none());
+        let mix = relaxed_toward(&f, 2, 2, &d, 10.0, &mut Workspace::new()).unwrap();
+        assert!(mix.weights[1] > 0.999, "{mix:?}");
+        assert!((mix.speed_um_s - t.sin()).abs() < 1e-12, "{mix:?}");
+        assert!((mix.deviation - t.cos().abs()).abs() < 1e-12, "{mix:?}");
+        assert!(relaxed_toward(&f, 2, 2, &d, 0.5, &mut Workspace::new()).is_none());
+        // Straight away from both modes nothing moves the state closer: no mix at any cost.
+        assert!(relaxed_toward(&f, 2, 2, &[-0.6, -0.8], 1e6, &mut Workspace::new()).is_none());
     }
 
     #[test]

@@ -17,7 +17,7 @@
 //! accumulator, as hardware that plays one frequency at a time does.
 
 use super::Model;
-use super::lp::{Workspace as LpWorkspace, cheapest_toward};
+use super::lp::{Workspace as LpWorkspace, cheapest_toward, relaxed_toward};
 use super::timing::{LONGEST_STEP_S, Limits, Timing, limits, step_of, substep_of, within};
 use crate::analysis::authority::authority;
 use crate::kernels::class::Class;
@@ -41,6 +41,7 @@ crate::choice! {
     #[derive(Serialize, Deserialize)]
     #[serde(rename_all = "lowercase")]
     pub enum Objective ("LP objective") {
+        Relaxed = "relaxed": "The fastest mix toward the target that may leave the exact direction at a cost per unit of deviation: crosses states where the exact direction crawls (two particles' vectors nearly parallel).",
         Fastest = "fastest": "The fastest mix exactly toward the target (every mode costs its time).",
         Coarse = "coarse": "The mix of least time times mode number per unit distance: prefers modes with large spatial scales H/(2u), so that a step may move far (fewer, longer automatic steps).",
     }
@@ -52,6 +53,8 @@ crate::choice! {
 pub enum Rule {
     /// The LP's mix, exactly toward the target.
     Exact,
+    /// The relaxed LP's mix, toward the target but off its exact direction.
+    Relaxed,
     /// The LP had no mix: the single mode with the best angle to the target.
     BestAngle,
     /// The greedy policy's choice.
@@ -120,20 +123,30 @@ pub struct Controller {
     nd: NdWorkspace,
 }
 
+/// The relaxed objective's cost of a unit of deviation from the exact direction, in units of
+/// the time per unit distance at the fastest mode's speed (`lp::relaxed_toward`): the exact
+/// mix is kept unless it is more than about a thousand times slower than the fastest mode.
+/// Measured at p = 2..3, N = 3..12 (1,000 trials each, same seeds): 10 loses S at N = 3..5,
+/// 100 and 1,000 win in every row, 1,000 most (docs/steering.md).
+pub const DEVIATION_COST: f64 = 1000.0;
+
+/// A deviation below this (on the unit direction) is the LP's rounding: the mix is exact.
+const DEVIATION_FLOOR: f64 = 1e-9;
+
 /// Euclidean distance.
 pub fn distance(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
 }
 
 impl Controller {
-    /// A controller for `model` deciding by `policy` with `timing`, the fastest mix (see
+    /// A controller for `model` deciding by `policy` with `timing`, the relaxed mix (see
     /// [`Controller::with_objective`]), its accumulator empty.
     pub fn new(model: Model, policy: Policy, timing: Timing) -> Controller {
         Controller {
             model,
             policy,
             timing,
-            objective: Objective::Fastest,
+            objective: Objective::Relaxed,
             velocities: Vec::new(),
             costs: Vec::new(),
             lp: LpWorkspace::new(),
@@ -146,7 +159,7 @@ impl Controller {
     pub fn with_objective(mut self, objective: Objective) -> Controller {
         self.objective = objective;
         self.costs = match objective {
-            Objective::Fastest => Vec::new(),
+            Objective::Fastest | Objective::Relaxed => Vec::new(),
             Objective::Coarse => self.model.modes().iter().map(|&u| u as f64).collect(),
         };
         self
@@ -254,14 +267,22 @@ impl Controller {
         let p = seen.len();
         let n = out.weights.len();
         let d: Vec<f64> = seen.iter().zip(target).map(|(x, t)| (t - x) / dist).collect();
-        if let Some(mix) = cheapest_toward(&self.velocities, p, n, &d, &self.costs, &mut self.lp) {
+        let mix = match self.objective {
+            Objective::Relaxed => relaxed_toward(&self.velocities, p, n, &d, DEVIATION_COST, &mut self.lp),
+            _ => cheapest_toward(&self.velocities, p, n, &d, &self.costs, &mut self.lp),
+        };
+        if let Some(mix) = mix {
             self.lp_pivots = mix.pivots;
             let lim = limits(&self.model, &mix.weights, &self.mix_velocity(&mix.weights, p));
             // One full step at speed s covers s * step; nearer than that, play a fraction.
             let duty = self.step_and_duty(lim, mix.speed_um_s, dist);
             out.weights = mix.weights.iter().map(|w| w * duty).collect();
             out.speed_um_s = mix.speed_um_s;
-            out.rule = Rule::Exact;
+            out.rule = if mix.deviation > DEVIATION_FLOOR {
+                Rule::Relaxed
+            } else {
+                Rule::Exact
+            };
             return lim;
         }
         self.lp_pivots = 0;
