@@ -31,7 +31,7 @@ crate::choice! {
     #[derive(Serialize, Deserialize)]
     #[serde(rename_all = "lowercase")]
     pub enum Policy ("steering policy") {
-        Lp = "lp": "The fastest mix of modes exactly toward the target (a linear program).",
+        Lp = "lp": "The fastest mix of modes toward the target, a linear program (what it optimises: --objective).",
         Greedy = "greedy": "The single mode whose exact one-step prediction lands nearest the target.",
     }
 }

@@ -32,7 +32,7 @@ pub(super) fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
         grid: Grid::new(Length::from_um(5), Length::from_um(800), 2).map_err(crate::cli::error::failed)?,
         targets: Targets::SameSide,
         seed: 1,
-        objective: Objective::Fastest,
+        objective: Objective::Relaxed,
         trials: 1000,
     };
     let auto = Study {
@@ -42,7 +42,15 @@ pub(super) fn steer_bench(args: &BenchArgs) -> Result<Vec<Entry>, AppError> {
         },
         ..study.clone()
     };
-    for (what, study) in [("0.2 s steps, 20 ms sub-steps", &study), ("auto steps", &auto)] {
+    let exact = Study {
+        objective: Objective::Fastest,
+        ..auto.clone()
+    };
+    for (what, study) in [
+        ("0.2 s steps, 20 ms sub-steps", &study),
+        ("auto steps", &auto),
+        ("auto steps, --objective fastest", &exact),
+    ] {
         let (t, cell) = time(args.repeat, || {
             run_cell(study, &model, &model, Policy::Lp, (0, 1000), &|_| {})
         });
@@ -139,20 +147,19 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
         }
         (times, pivots as f64 / decisions as f64, warm_starts)
     };
-    let (warm, warm_pivots, warm_hits) = path(Objective::Fastest);
-    let (coarse, coarse_pivots, coarse_hits) = path(Objective::Coarse);
-    let along = format!(
-        "along its own closed-loop path (auto steps; {warm_pivots:.1} pivots per decision, {warm_hits} warm starts)"
-    );
-    let along_coarse = format!(
-        "along its own closed-loop path, --objective coarse (auto steps; {coarse_pivots:.1} pivots per decision, {coarse_hits} warm starts)"
-    );
-    for (what, v) in [
-        ("controller decision, independent states", cold),
-        (&format!("controller decision, {along}"), warm),
-        (&format!("controller decision, {along_coarse}"), coarse),
-        ("of which the margin (independent states)", margin),
-    ] {
+    let mut rows = vec![("controller decision, independent states (relaxed)".to_string(), cold)];
+    for objective in [Objective::Relaxed, Objective::Fastest, Objective::Coarse] {
+        let (times, pivots, hits) = path(objective);
+        rows.push((
+            format!(
+                "controller decision along its own closed-loop path, --objective {} (auto steps; {pivots:.1} pivots per decision, {hits} warm starts)",
+                objective.name()
+            ),
+            times,
+        ));
+    }
+    rows.push(("of which the margin (independent states)".to_string(), margin));
+    for (what, v) in rows {
         let m = median(v).as_secs_f64();
         entries.push(Entry {
             engine: "cpu".into(),

@@ -53,6 +53,9 @@ pub const REFACTOR_EVERY: usize = 128;
 /// A Gauss-Jordan pivot below this (relative to the basis's largest entry) means a singular
 /// basis.
 const SINGULAR_TOL: f64 = 1e-13;
+/// The most primal simplex pivots a warm start may take before it gives up and starts cold
+/// (a cold solve of the steering LP at p = 60, N = 600 takes about 250).
+const PRIMAL_PHASE_PIVOTS: usize = 120;
 /// How many times a result may fail its check on fresh factors before the solve gives up.
 const RECHECKS: usize = 4;
 
@@ -91,6 +94,10 @@ pub struct DualWorkspace {
     pub basis: Vec<usize>,
     /// Per column of A, whether it is basic.
     basic: Vec<bool>,
+    /// Per column of A, whether it is kept from entering (a warm start's dual infeasible
+    /// columns, `solve_from`), and whether any is.
+    masked: Vec<bool>,
+    any_masked: bool,
     /// Per row, an artificial within `PRIMAL_TOL` that no column can replace (left basic).
     stuck: Vec<bool>,
     /// The LU factors of the basis (`m x m`) and their row permutation, from the last rebuild.
@@ -103,8 +110,10 @@ pub struct DualWorkspace {
     pi: Vec<f64>,
     rho: Vec<f64>,
     ray: Vec<f64>,
-    /// Pivots and rebuilds of the last solve.
+    /// Pivots and rebuilds of the last solve, and how many of the pivots were a warm start's
+    /// primal ones (`solve_from`).
     pub pivots: usize,
+    pub primal_pivots: usize,
     pub refactors: usize,
 }
 
@@ -136,9 +145,13 @@ impl DualWorkspace {
         self.basis.resize(m, 0);
         self.basic.clear();
         self.basic.resize(n, false);
+        self.masked.clear();
+        self.masked.resize(n, false);
+        self.any_masked = false;
         self.stuck.clear();
         self.stuck.resize(m, false);
         self.pivots = 0;
+        self.primal_pivots = 0;
         self.refactors = 0;
     }
 
@@ -174,8 +187,11 @@ impl DualWorkspace {
         self.iterate(lp, limit, cap)
     }
 
-    /// Solves from the basis `warm` (column indices, `m` of them) where it is dual feasible;
-    /// otherwise from the artificial basis. Returns the outcome and whether it started warm.
+    /// Solves from the basis `warm` (column indices, `m` of them): at once where it is dual
+    /// feasible; otherwise first without its dual infeasible columns, then primal simplex
+    /// pivots bring them in (`primal_to_dual_feasible`); where that fails, from the
+    /// artificial basis. Returns the outcome and whether it started warm (`pivots`
+    /// counts every pivot, those of a primal phase that gave up included).
     pub fn solve_from(&mut self, lp: Problem, warm: &[usize], limit: f64, cap: usize) -> (Outcome, bool) {
         self.prepare(lp.m, lp.n);
         let mut seen = vec![false; lp.n + lp.m];
@@ -190,13 +206,147 @@ impl DualWorkspace {
                     self.basic[j] = true;
                 }
             }
-            if self.refactor(lp) && self.d[..lp.n].iter().all(|&d| d >= -DUAL_TOL) {
+            let ok = self.refactor(lp);
+            if ok && self.dual_feasible(lp.n) {
                 return (self.iterate(lp, limit, cap), true);
             }
+            if ok {
+                // A few reduced costs below zero: the dual simplex without those columns
+                // (the restricted LP's optimum, primal feasible), then primal pivots bring
+                // them in. Any other ending of the restricted solve proves nothing about the
+                // whole LP: start cold.
+                let mut any = false;
+                for j in 0..lp.n {
+                    self.masked[j] = self.d[j] < -DUAL_TOL;
+                    any |= self.masked[j];
+                }
+                self.any_masked = any;
+                let restricted = self.iterate(lp, f64::INFINITY, cap);
+                self.masked[..lp.n].fill(false);
+                self.any_masked = false;
+                if restricted == Outcome::Optimal && self.primal_to_dual_feasible(lp, cap) {
+                    return (self.iterate(lp, limit, cap), true);
+                }
+            }
             self.basic.iter_mut().for_each(|b| *b = false);
+            self.stuck.iter_mut().for_each(|b| *b = false);
         }
         self.cold(lp);
         (self.iterate(lp, limit, cap), false)
+    }
+
+    fn dual_feasible(&self, n: usize) -> bool {
+        self.d[..n].iter().all(|&d| d >= -DUAL_TOL)
+    }
+
+    fn primal_feasible(&self) -> bool {
+        (0..self.m).all(|i| {
+            if self.basis[i] >= self.n {
+                self.xb[i].abs() <= ARTIFICIAL_TOL
+            } else {
+                self.xb[i] >= -PRIMAL_TOL
+            }
+        })
+    }
+
+    /// From a warm basis that is primal but not dual feasible (the last optimum of a nearby
+    /// problem: a few reduced costs have crossed zero), primal simplex pivots (Dantzig's
+    /// entering column, the textbook ratio test with artificials fixed at zero) until every
+    /// reduced cost is nonnegative on fresh factors; the dual simplex then takes over (and
+    /// finds the optimum at once, or mends the rounding). `false` where the basis is not
+    /// primal feasible, or the phase gives up (an unbounded ray, which costs of 1 rule out
+    /// but rounding might fake, or `PRIMAL_PHASE_PIVOTS`): the caller starts cold.
+    fn primal_to_dual_feasible(&mut self, lp: Problem, cap: usize) -> bool {
+        let (m, n) = (lp.m, lp.n);
+        let cap = cap.min(PRIMAL_PHASE_PIVOTS);
+        let mut since = 0;
+        loop {
+            if !self.primal_feasible() {
+                return false;
+            }
+            let mut q = usize::MAX;
+            let mut best = -DUAL_TOL;
+            for j in 0..n {
+                if !self.basic[j] && self.d[j] < best {
+                    best = self.d[j];
+                    q = j;
+                }
+            }
+            if q == usize::MAX {
+                if since == 0 {
+                    return true;
+                }
+                // Exit only on fresh factors: refactor and price again.
+                if !self.refactor(lp) {
+                    return false;
+                }
+                since = 0;
+                continue;
+            }
+            if self.pivots >= cap {
+                return false;
+            }
+            if since >= REFACTOR_EVERY {
+                if !self.refactor(lp) {
+                    return false;
+                }
+                since = 0;
+                continue;
+            }
+            if !self.inverse {
+                self.invert();
+            }
+            for (k, g) in self.gathered[..m].iter_mut().enumerate() {
+                *g = lp.a[k * n + q];
+            }
+            for i in 0..m {
+                self.column[i] = dot(&self.binv[i * m..(i + 1) * m], &self.gathered[..m]);
+            }
+            // Ratio test: the basic variable that reaches its bound first as column q grows
+            // (an artificial at its fixed zero blocks at once; the largest pivot on ties).
+            let mut row = usize::MAX;
+            let (mut ratio, mut piv) = (f64::INFINITY, 0.0f64);
+            for i in 0..m {
+                let w = self.column[i];
+                let (blocks, t) = if self.basis[i] >= n {
+                    (w.abs() > ALPHA_TOL, 0.0)
+                } else {
+                    (w > ALPHA_TOL, self.xb[i].max(0.0) / w)
+                };
+                if blocks && (t < ratio || (t == ratio && w.abs() > piv.abs())) {
+                    ratio = t;
+                    row = i;
+                    piv = w;
+                }
+            }
+            if row == usize::MAX {
+                return false;
+            }
+            // The pivot row through the inverse, as the dual simplex's pricing makes it.
+            self.rho[..m].copy_from_slice(&self.binv[row * m..(row + 1) * m]);
+            row_times_matrix(&self.rho[..m], lp.a, n, &mut self.alpha[..n]);
+            for &j in &self.basis[..m] {
+                if j < n {
+                    self.alpha[j] = 0.0;
+                }
+            }
+            if (piv - self.alpha[q]).abs() > 1e-8 * (1.0 + piv.abs()) {
+                if !self.refactor(lp) {
+                    return false;
+                }
+                since = 0;
+                continue;
+            }
+            self.pivot(row, q, piv, n);
+            // A basic value within PRIMAL_TOL below zero enters column q at that (tiny) negative
+            // value: clamped, the next refactor recomputes it exactly.
+            if self.xb[row] < 0.0 {
+                self.xb[row] = 0.0;
+            }
+            since += 1;
+            self.pivots += 1;
+            self.primal_pivots += 1;
+        }
     }
 
     fn cold(&mut self, lp: Problem) {
@@ -293,6 +443,13 @@ impl DualWorkspace {
         for &j in &self.basis[..m] {
             if j < n {
                 self.alpha[j] = 0.0;
+            }
+        }
+        if self.any_masked {
+            for (a, &masked) in self.alpha[..n].iter_mut().zip(&self.masked[..n]) {
+                if masked {
+                    *a = 0.0;
+                }
             }
         }
         match self.ratio_test(n, sign) {
@@ -648,6 +805,54 @@ mod tests {
         let mut y = [0.0];
         ws.ray(&mut y);
         assert!(y[0] < 0.0, "{y:?}");
+    }
+
+    #[test]
+    fn a_warm_start_from_a_nearby_problems_basis_finds_the_cold_optimum() {
+        // As a tracking loop asks them: the last optimum's basis on a perturbed matrix and
+        // right-hand side is often neither primal nor dual feasible; the masked dual solve and
+        // the primal pivots must still end at the cold solve's optimum.
+        let mut s = 3u64;
+        let (mut compared, mut mended, mut moved) = (0, 0, 0);
+        for trial in 0..300 {
+            let m = 3 + trial % 12;
+            let n = 3 * m + (trial * 7) % 30;
+            let a: Vec<f64> = (0..m * n).map(|_| lcg(&mut s)).collect();
+            // b in the cone of the first m columns' positive mix: feasible.
+            let b: Vec<f64> = (0..m).map(|i| (0..m).map(|j| a[i * n + j] * 0.5).sum()).collect();
+            let mut ws = DualWorkspace::default();
+            if ws.solve(Problem { a: &a, b: &b, m, n }, f64::INFINITY, 10_000) != Outcome::Optimal {
+                continue;
+            }
+            let basis = ws.basis[..m].to_vec();
+            let before = ws.objective();
+            let eps = 0.02 * (1 + trial % 5) as f64;
+            let a2: Vec<f64> = a.iter().map(|v| v + eps * lcg(&mut s)).collect();
+            let b2: Vec<f64> = b.iter().map(|v| v + eps * lcg(&mut s)).collect();
+            let lp = Problem { a: &a2, b: &b2, m, n };
+            let mut cold = DualWorkspace::default();
+            let expected = cold.solve(lp, f64::INFINITY, 10_000);
+            let mut warm = DualWorkspace::default();
+            let (got, was_warm) = warm.solve_from(lp, &basis, f64::INFINITY, 10_000);
+            assert_eq!(got, expected, "trial {trial}");
+            if expected == Outcome::Optimal {
+                assert!(
+                    (warm.objective() - cold.objective()).abs() < 1e-9 * (1.0 + cold.objective()),
+                    "trial {trial}: warm {} cold {}",
+                    warm.objective(),
+                    cold.objective()
+                );
+                compared += 1;
+                mended += (was_warm && warm.primal_pivots > 0) as usize;
+                // The control: the perturbation changed the optimum, so agreeing is not
+                // just finding the old one again.
+                moved += ((cold.objective() - before).abs() > 1e-6) as usize;
+            }
+        }
+        assert!(
+            compared > 150 && mended > 60 && moved > 150,
+            "{compared} {mended} {moved}"
+        );
     }
 
     #[test]
