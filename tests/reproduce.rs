@@ -112,9 +112,43 @@ fn quick_reproduce_writes_every_figure_and_exact_numbers() {
         sampled += 1;
     }
     assert_eq!(sampled, 3, "the p = 2 and p = 10 grid rows and the continuous row");
-    // Four of the eight claims agree (docs/reproduce.md says so).
-    assert_eq!(rows.len(), 8);
-    assert_eq!(rows.iter().filter(|r| r["agrees"] == true).count(), 4);
+    // Four of the seed paper's eight claims agree (docs/reproduce.md says so); the ninth row is
+    // the follow-up paper's, marked as such.
+    assert_eq!(rows.len(), 9);
+    let seed_paper = &rows[..8];
+    assert!(
+        seed_paper
+            .iter()
+            .all(|r| !r["figure"].as_str().unwrap().contains("follow-up"))
+    );
+    assert_eq!(seed_paper.iter().filter(|r| r["agrees"] == true).count(), 4);
+    // The follow-up's row: 20 steered trials (--quick) at P = 10, M = 100, and whether it
+    // agrees is whether 1 - P/M = 90 % lies in S's interval, read back from its own text.
+    let follow = &rows[8];
+    assert!(
+        follow["figure"]
+            .as_str()
+            .unwrap()
+            .contains("follow-up paper (arXiv 2510.06116)"),
+        "{follow}"
+    );
+    assert!(
+        follow["claim"].as_str().unwrap().contains("P = 10, M = 100, 20 trials"),
+        "{follow}"
+    );
+    assert_eq!(follow["paper"], "about 90.00 %");
+    let text = follow["gridmap"].as_str().unwrap();
+    let (s, rest) = text.trim_start_matches("S = ").split_once(" % (95 % Wilson ").unwrap();
+    let (lo, hi) = rest.split_once(" %)").unwrap().0.split_once('-').unwrap();
+    let (s, lo, hi): (f64, f64, f64) = (s.parse().unwrap(), lo.parse().unwrap(), hi.parse().unwrap());
+    let successes = (s / 5.0).round() as u64; // percent of 20 trials
+    assert!((s - 5.0 * successes as f64).abs() < 1e-9, "{text}");
+    let (wl, wh) = gridmap::analysis::statistics::wilson_interval(successes, 20, gridmap::analysis::statistics::Z_95);
+    assert_eq!(
+        (format!("{:.1}", 100.0 * wl), format!("{:.1}", 100.0 * wh)),
+        (format!("{lo:.1}"), format!("{hi:.1}"))
+    );
+    assert_eq!(follow["agrees"], lo <= 90.0 && 90.0 <= hi, "{follow}");
 }
 
 #[test]

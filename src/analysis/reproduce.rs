@@ -107,6 +107,8 @@ pub struct Results {
     pub switching: Value,
     /// The p = 10, N = 20 sweep with continuous positions.
     pub continuous: Value,
+    /// `gridmap steer --trials K --json` at p = 10, N = 100 (the follow-up paper's claim).
+    pub steering: Value,
 }
 
 impl Results {
@@ -131,7 +133,50 @@ impl Results {
         let mut rows = self.grid_claims();
         rows.extend(self.sweep_claims());
         rows.extend(self.graph_claims());
+        rows.push(self.followup_claim());
         rows
+    }
+
+    /// The follow-up paper's claim (arXiv 2510.06116, not the seed paper's): steered success S
+    /// close to 1 - P/M. It agrees where 1 - P/M lies in S's 95 % Wilson interval.
+    fn followup_claim(&self) -> ClaimRow {
+        let cell = self.steering["cells"].get(0).cloned().unwrap_or(Value::Null);
+        let (p, n) = (f(&cell, "particles"), f(&cell, "modes"));
+        let expected = f(&cell, "one_minus_p_over_n");
+        let s = f(&cell, "success");
+        let ci = |key: &str, i: usize| cell[key][i].as_f64().unwrap_or(f64::NAN);
+        let (lo, hi) = (ci("success_ci95", 0), ci("success_ci95", 1));
+        let agrees = lo <= expected && expected <= hi;
+        ClaimRow {
+            figure: "follow-up paper (arXiv 2510.06116), not the seed paper".into(),
+            claim: format!(
+                "steered success S about 1 - P/M: P = {p}, M = {n}, {} trials, same-side targets, noise off                  (the follow-up's P = 60, M = 600: docs/steering.md)",
+                f(&cell, "trials")
+            ),
+            paper: format!("about {}", pct(100.0 * expected)),
+            strict: None,
+            closed: None,
+            gridmap: Some(format!(
+                "S = {} (95 % Wilson {:.1}-{:.1} %), R = {}",
+                pct(100.0 * s),
+                100.0 * lo,
+                100.0 * hi,
+                pct(100.0 * f(&cell, "controllable"))
+            )),
+            agrees,
+            note: if agrees {
+                String::new()
+            } else if s > expected {
+                "S lies above 1 - P/M beyond its interval: with M = 10 P nearly every start reaches its target, \
+                 including starts that are not locally controllable (R), through the fallback's single modes \
+                 (docs/steering.md, \"Trials\")."
+                    .into()
+            } else {
+                "S lies below 1 - P/M beyond its interval: the policy, not the modes, falls short \
+                 (docs/steering.md, \"Trials\")."
+                    .into()
+            },
+        }
     }
 
     fn grid_claims(&self) -> Vec<ClaimRow> {

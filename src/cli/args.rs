@@ -338,10 +338,10 @@ pub struct ControlArgs {
     #[arg(long, value_parser = choice::<gridmap::steer::policy::Policy>(), value_delimiter = ',', default_value = "lp", allow_hyphen_values = true)]
     pub policy: Vec<gridmap::steer::policy::Policy>,
     /// Control step: the controller decides once per step (a tracked frame), s (or ms), or
-    /// auto: from the physics of the modes each decision plays, so that no mode's share of the
-    /// step moves any particle more than a tenth of the smallest played mode's node spacing
-    /// H/(2u) (with w_u |f_u| summed over the mix, not the net velocity), and at most 0.2 s. A
-    /// given step longer than that rule is played as given, with a warning.
+    /// auto: from the physics of the modes each decision plays, so that the mix's net motion
+    /// moves no particle more than a tenth of the smallest played mode's node spacing H/(2u),
+    /// and at most 0.2 s (and at most 4,096 sub-steps). A given step longer than that rule is
+    /// played as given, with a warning.
     #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg, allow_hyphen_values = true)]
     pub step: AutoDuration,
     /// What the lp policy's mix optimises: relaxed (the fastest mix toward the target that may
@@ -378,9 +378,10 @@ pub struct SteerArgs {
     pub mixing: gridmap::steer::simulate::Mixing,
     /// Sub-step of the multiplexed mix (how long one mode plays before the next is chosen),
     /// no longer than --step; or auto: at most a tenth of the relaxation time
-    /// 1/(2 pi A u^2) of the fastest mode played and at most 20 ms, and at least one sub-step
-    /// per mode in the mix (with a few low modes, p = 2 / N = 5, auto plays 0.2 s steps of 20 ms
-    /// sub-steps, as the fixed values did).
+    /// 1/(2 pi A u^2) of the fastest mode played, short enough that one sub-step of each
+    /// played mode (their speeds added as independent errors, sqrt(sum f_u^2)) moves no
+    /// particle more than a tenth of the smallest node spacing H/(2u), at most 20 ms, and at
+    /// least one sub-step per mode in the mix.
     #[arg(long, value_name = "DURATION|auto", default_value = "auto", value_parser = auto_duration_arg, allow_hyphen_values = true)]
     pub substep: AutoDuration,
     /// Reached when every particle is within this distance of its target (positive).

@@ -51,6 +51,7 @@ enum StepName {
     WithDiag,
     Switching,
     Continuous,
+    Steering,
 }
 
 /// One step: the figure it makes (none for a table), and its arguments.
@@ -69,7 +70,13 @@ fn steps(dir: &Path, samples: u64, seed: u64) -> Vec<Step> {
     // (name, figure, file, has a GPU path, arguments)
     let continuous =
         format!("sweep --particles 10 --modes 20 --samples {samples} --seed {seed} --positions continuous --json");
-    let table: [(StepName, &str, &str, bool, &str); 11] = [
+    // The follow-up paper's claim S = 1 - P/M, at P = 10, M = 100 (its own size, P = 60, M = 600,
+    // takes about half an hour: docs/steering.md).
+    let steering = format!(
+        "steer --trials {} --particles 10 --modes 100-100 --positions continuous --seed {seed} --json",
+        samples / 15
+    );
+    let table: [(StepName, &str, &str, bool, &str); 12] = [
         (Map, "fig:grid", "fig_grid.png", true, "--modes 5 --spacing 5um --json"),
         (
             Modes,
@@ -136,6 +143,7 @@ fn steps(dir: &Path, samples: u64, seed: u64) -> Vec<Step> {
             true,
             &continuous,
         ),
+        (Steering, "follow-up (arXiv 2510.06116)", "", false, &steering),
     ];
     table
         .into_iter()
@@ -271,6 +279,7 @@ fn read_results(outputs: &HashMap<StepName, String>) -> Result<Results, AppError
         with_diag: get(StepName::WithDiag)?,
         switching: get(StepName::Switching)?,
         continuous: get(StepName::Continuous)?,
+        steering: get(StepName::Steering)?,
     })
 }
 

@@ -18,7 +18,7 @@
 
 use super::Model;
 use super::lp::{Workspace as LpWorkspace, cheapest_toward, relaxed_toward};
-use super::timing::{LONGEST_STEP_S, Limits, Timing, limits, step_of, substep_of, within};
+use super::timing::{LONGEST_STEP_S, Limits, Timing, any_mode_limits, limits, step_of, substep_of, within};
 use crate::analysis::authority::authority;
 use crate::kernels::class::Class;
 use crate::kernels::cpu::interior2d::classify_vectors;
@@ -120,6 +120,7 @@ pub struct Controller {
     costs: Vec<f64>,
     lp: LpWorkspace,
     lp_pivots: usize,
+    lp_totals: (usize, usize, usize),
     nd: NdWorkspace,
 }
 
@@ -151,6 +152,7 @@ impl Controller {
             costs: Vec::new(),
             lp: LpWorkspace::new(),
             lp_pivots: 0,
+            lp_totals: (0, 0, 0),
             nd: NdWorkspace::new(),
         }
     }
@@ -168,6 +170,12 @@ impl Controller {
     /// Simplex pivots of the last LP solve, and whether it started from the last basis.
     pub fn last_lp(&self) -> (usize, bool) {
         (self.lp_pivots, self.lp.started_warm)
+    }
+
+    /// Over every LP decision since the controller was made: the decisions, their simplex
+    /// pivots, and how many started from the last basis.
+    pub fn lp_totals(&self) -> (usize, usize, usize) {
+        self.lp_totals
     }
 
     /// Forgets what earlier decisions leave behind (the LP's warm basis), so that a new run
@@ -228,32 +236,10 @@ impl Controller {
         decision
     }
 
-    /// The rule's limits for every mode played at once (the greedy policy's step, and the
-    /// silence's): the fastest mode's, with each mode's own largest velocity at the state.
+    /// The rule's limits where any one mode may play the step (the greedy policy's step, and
+    /// the silence's), at the seen state.
     fn all_modes_limits(&self, seen: &[f64]) -> Option<Limits> {
-        let p = seen.len();
-        let n = self.model.modes().len();
-        let fastest: Vec<f64> = (0..p)
-            .map(|i| (0..n).fold(0.0f64, |m, j| m.max(self.velocities[j * p + i].abs())))
-            .collect();
-        limits(&self.model, &vec![1.0; n], &fastest)
-    }
-
-    /// The gross speed of the mix `weights` at the seen state, per particle: sum_u w_u |f_iu|,
-    /// each mode's own share of the motion, not their net sum. The net velocity of a mix at
-    /// many modes is a cancellation (at p = 60 / N = 600 it is a small fraction of the
-    /// modes' own speeds); a step long enough for each mode's share to cross a tenth of its
-    /// node spacing breaks that cancellation however slowly the net mix moves.
-    fn mix_velocity(&self, weights: &[f64], p: usize) -> Vec<f64> {
-        let mut v = vec![0.0; p];
-        for (j, &w) in weights.iter().enumerate() {
-            if w > 0.0 {
-                for (i, vi) in v.iter_mut().enumerate() {
-                    *vi += w * self.velocities[j * p + i].abs();
-                }
-            }
-        }
-        v
+        any_mode_limits(&self.model, &self.velocities, seen.len())
     }
 
     /// The step for a mix moving at `speed` toward a target `dist` away: the given one or the
@@ -273,7 +259,10 @@ impl Controller {
         };
         if let Some(mix) = mix {
             self.lp_pivots = mix.pivots;
-            let lim = limits(&self.model, &mix.weights, &self.mix_velocity(&mix.weights, p));
+            self.lp_totals.0 += 1;
+            self.lp_totals.1 += mix.pivots;
+            self.lp_totals.2 += self.lp.started_warm as usize;
+            let lim = limits(&self.model, &mix.weights, &self.velocities, p);
             // One full step at speed s covers s * step; nearer than that, play a fraction.
             let duty = self.step_and_duty(lim, mix.speed_um_s, dist);
             out.weights = mix.weights.iter().map(|w| w * duty).collect();
@@ -302,7 +291,7 @@ impl Controller {
         }
         let mut one = vec![0.0; n];
         one[best.1] = 1.0;
-        let lim = limits(&self.model, &one, &self.velocities[best.1 * p..(best.1 + 1) * p]);
+        let lim = limits(&self.model, &one, &self.velocities, p);
         out.weights[best.1] = self.step_and_duty(lim, best.2, dist);
         out.speed_um_s = best.2;
         out.rule = Rule::BestAngle;
@@ -368,6 +357,34 @@ impl Multiplexer {
         (best < n).then_some(best)
     }
 
+    /// Plays `count` sub-steps of `weights`, calling `play` with each one's mode index (or
+    /// `None` for silence): the same choices as `count` calls of [`Multiplexer::next`], found
+    /// among the modes that can win. Credits sum to zero, so after a sub-step's gains the
+    /// largest is above zero and a mode of weight 0 whose credit is at most 0 never plays;
+    /// the others are listed once per step, in mode order (ties still go to the lowest).
+    pub fn play(&mut self, weights: &[f64], count: usize, mut play: impl FnMut(Option<usize>)) {
+        let n = weights.len();
+        self.credit.resize(n + 1, 0.0);
+        let silence = (1.0 - weights.iter().sum::<f64>()).max(0.0);
+        let mut live: Vec<(usize, f64)> = (0..n)
+            .filter(|&j| weights[j] > 0.0 || self.credit[j] > 0.0)
+            .map(|j| (j, weights[j]))
+            .collect();
+        live.push((n, silence));
+        for _ in 0..count {
+            let mut best = 0;
+            for (k, &(j, w)) in live.iter().enumerate() {
+                self.credit[j] += w;
+                if self.credit[j] > self.credit[live[best].0] {
+                    best = k;
+                }
+            }
+            let j = live[best].0;
+            self.credit[j] -= 1.0;
+            play((j < n).then_some(j));
+        }
+    }
+
     /// Forgets what was played: the next mix starts from an empty accumulator.
     pub fn reset(&mut self) {
         self.credit.clear();
@@ -390,5 +407,35 @@ mod tests {
             }
         }
         assert_eq!(counts, [500, 300, 200]);
+    }
+
+    #[test]
+    fn playing_a_step_chooses_what_the_sub_steps_one_by_one_choose() {
+        // Mixes that change between steps, with modes dropped that still hold credit.
+        let mixes: [&[f64]; 4] = [
+            &[0.5, 0.3, 0.0, 0.1],
+            &[0.0, 0.2, 0.7, 0.0],
+            &[0.25; 4],
+            &[0.0, 0.0, 0.0, 0.9],
+        ];
+        let (mut one, mut all) = (Multiplexer::new(), Multiplexer::new());
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for round in 0..30 {
+            let w = mixes[round % 4];
+            let count = 3 + round % 7;
+            for _ in 0..count {
+                a.push(one.next(w));
+            }
+            all.play(w, count, |j| b.push(j));
+        }
+        assert_eq!(a, b);
+        assert!(a.contains(&None) && a.contains(&Some(2)));
+        // Control: another mix gives another sequence.
+        let mut other = Multiplexer::new();
+        let mut c = Vec::new();
+        for round in 0..30 {
+            other.play(mixes[(round + 1) % 4], 3 + round % 7, |j| c.push(j));
+        }
+        assert_ne!(a, c);
     }
 }

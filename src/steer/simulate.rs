@@ -220,9 +220,10 @@ pub fn run(
         let mut add = |u: u32, dt: f64| played.push((u, dt));
         match setup.mixing {
             Mixing::Multiplex => {
-                for _ in 0..substeps {
-                    let start = x.clone();
-                    match mux.next(&decision.weights) {
+                let mut start = x.clone();
+                mux.play(&decision.weights, substeps, |j| {
+                    start.copy_from_slice(&x);
+                    match j {
                         Some(j) => {
                             plant.flow(j, &mut x, sub);
                             add(plant.modes()[j], sub);
@@ -231,7 +232,7 @@ pub fn run(
                     }
                     brownian(&mut x, &setup.noise, sub, h, rng);
                     length += distance(&start, &x);
-                }
+                });
             }
             Mixing::Continuous => {
                 integrate_mix(plant, &decision.weights, &mut x, step);

@@ -9,16 +9,32 @@
 //! so the old fixed 0.2 s step with 20 ms sub-steps snapped every particle onto the played
 //! mode's nodes.
 //!
-//! The rule, for the modes a decision plays (weight above 0), with `v_i = sum_u w_u |f_iu|`
-//! particle `i`'s gross speed under the full-duty mix (each mode's share of its motion, not
-//! the net sum: the net velocity of a mix of hundreds of modes is a cancellation, a small
-//! fraction of the modes' own speeds, that a step long enough for each share to cross a
-//! tenth of its node spacing breaks; with the net speed the p = 60 / N = 600 pair of
-//! `tests/steer_scale.rs` ran away from its target, with the gross one it reaches it):
-//! - a sub-step at most [`SUBSTEP_OF_RELAXATION`] of the fastest played mode's `tau_u`;
-//! - a step whose largest displacement `max_i |v_i| step` is at most [`MOVE_OF_SCALE`] of the
-//!   smallest played `l_u`, and no longer than [`LONGEST_STEP_S`] (a camera frame);
+//! The rule, for the modes a decision plays (weight above 0), with `f_iu` mode `u`'s velocity
+//! of particle `i` at the state:
+//! - a step whose net displacement `max_i |sum_u w_u f_iu| step` is at most [`MOVE_OF_SCALE`]
+//!   of the smallest played `l_u` (the mix's velocities hold over the step), and no longer
+//!   than [`LONGEST_STEP_S`] (a camera frame);
+//! - a sub-step at most [`SUBSTEP_OF_RELAXATION`] of the fastest played mode's `tau_u`, and
+//!   short enough that `sqrt(sum_u f_iu^2) substep`, one sub-step of every played mode added
+//!   as independent errors, is at most [`MOVE_OF_SCALE`] of the smallest `l_u` for every
+//!   particle: the duty-cycle accumulator keeps each mode within about one sub-step of its
+//!   share at every moment, and the modes' velocities have unrelated signs, so this is how
+//!   far the multiplexed path strays from the averaged mix's;
 //! - at least as many sub-steps per step as modes in the mix, so that each can play.
+//!
+//! The net velocity of a mix of hundreds of modes is a cancellation, a small fraction of the
+//! modes' own speeds, so at p = 60 / N = 600 a step holds many cycles of the mix (about 200
+//! sub-steps, of about 60 modes). An earlier rule bounded the step by the gross speed
+//! `sum_u w_u |f_iu|` and played each mode about once a step; with the net speed and one
+//! cycle a step, the pair of `tests/steer_scale.rs` ran away from its target, since a cycle
+//! that long breaks the cancellation. Short sub-steps keep the cycles short, and the
+//! decisions are fewer: in 0.05 s of simulated time trial 0 of the p = 60 / N = 600 study
+//! went from 1,189 um (Euclidean) to 1,152 um in 124 decisions, against 3,610 decisions
+//! (to 1,154 um) under the gross rule. With the sub-step bound as the sum `sum_u |f_iu|` (a
+//! worst case, all errors aligned) rather than the root of the sum of squares, 0.5 s took 3.2
+//! times as long (more sub-steps) and moved the state less (to 985 against 956 um). An
+//! automatic step is cut into at most [`MOST_SUBSTEPS`] sub-steps, a bound on one step's
+//! work.
 //!
 //! Automatic values are the rule's, capped at the old fixed defaults ([`LONGEST_STEP_S`],
 //! [`LONGEST_SUBSTEP_S`]): where the rule allows more (a few low modes) the loop plays what
@@ -88,41 +104,86 @@ pub struct Limits {
     pub substeps: usize,
 }
 
-/// The rule's limits for the mix `weights` (full duty) of `model`'s modes, whose gross speed
-/// at the state is `velocity_um_s` per particle. `None` where nothing is played.
-pub fn limits(model: &Model, weights: &[f64], velocity_um_s: &[f64]) -> Option<Limits> {
+/// The most sub-steps an automatic step is cut into: where the net motion of a mix is slow
+/// against the burst of its modes, the rule's step holds many cycles of the mix, and this
+/// bounds the work (and the time without a new decision) of one step. A cap on cost, not a
+/// part of the rule: a given step longer than it is not counted as outside the rule.
+pub const MOST_SUBSTEPS: usize = 4096;
+
+/// The rule's limits for the mix `weights` (full duty) of `model`'s modes, whose velocities
+/// at the state are `velocities` (mode by mode, `p` particles each; `Model::velocities`).
+/// `None` where nothing is played.
+pub fn limits(model: &Model, weights: &[f64], velocities: &[f64], p: usize) -> Option<Limits> {
     let mut played = 0usize;
     let (mut rate, mut scale) = (0.0f64, f64::INFINITY);
+    let (mut net, mut burst) = (vec![0.0; p], vec![0.0; p]);
     for (j, &w) in weights.iter().enumerate() {
         if w > 0.0 {
             played += 1;
             rate = rate.max(model.mode_rate(j));
             scale = scale.min(model.mode_scale_um(j));
+            for ((n, b), &f) in net.iter_mut().zip(&mut burst).zip(&velocities[j * p..(j + 1) * p]) {
+                *n += w * f;
+                *b += f * f;
+            }
         }
     }
-    if played == 0 {
+    burst.iter_mut().for_each(|b| *b = b.sqrt());
+    (played > 0).then(|| rule(played, rate, scale, largest(&net), largest(&burst)))
+}
+
+/// The rule's limits where any one of the modes may play a whole step (the greedy policy's
+/// step and the silence's): the fastest mode's rate, the smallest scale, the largest speed of
+/// any mode at the state, and a sub-step per mode.
+pub fn any_mode_limits(model: &Model, velocities: &[f64], p: usize) -> Option<Limits> {
+    let n = model.modes().len();
+    if n == 0 {
         return None;
     }
-    let fastest = velocity_um_s.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let step = if fastest > 0.0 {
-        (MOVE_OF_SCALE * scale / fastest).min(LONGEST_STEP_S)
+    let rate = (0..n).fold(0.0f64, |m, j| m.max(model.mode_rate(j)));
+    let scale = (0..n).fold(f64::INFINITY, |m, j| m.min(model.mode_scale_um(j)));
+    let fastest = largest(&velocities[..n * p]);
+    Some(rule(n, rate, scale, fastest, fastest))
+}
+
+fn largest(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// The rule from the played modes' count, fastest rate, smallest scale, and the largest net
+/// and burst speeds of a particle (um/s).
+fn rule(played: usize, rate: f64, scale: f64, net: f64, burst: f64) -> Limits {
+    let step = if net > 0.0 {
+        (MOVE_OF_SCALE * scale / net).min(LONGEST_STEP_S)
     } else {
         LONGEST_STEP_S
     };
-    let substep = if rate > 0.0 { SUBSTEP_OF_RELAXATION / rate } else { step };
-    Some(Limits {
+    let by_motion = if burst > 0.0 {
+        MOVE_OF_SCALE * scale / burst
+    } else {
+        f64::INFINITY
+    };
+    let by_relaxation = if rate > 0.0 {
+        SUBSTEP_OF_RELAXATION / rate
+    } else {
+        f64::INFINITY
+    };
+    let substep = by_motion.min(by_relaxation);
+    Limits {
         step_s: step,
-        substep_s: substep,
+        substep_s: if substep.is_finite() { substep } else { step },
         substeps: played,
-    })
+    }
 }
 
-/// The step to play, s: the given one, else the rule's longest (or [`LONGEST_STEP_S`] where
-/// nothing is played).
+/// The step to play, s: the given one, else the rule's longest, at most [`MOST_SUBSTEPS`]
+/// automatic sub-steps long (or [`LONGEST_STEP_S`] where nothing is played).
 pub fn step_of(timing: Timing, limits: Option<Limits>) -> f64 {
-    timing
-        .step_s
-        .unwrap_or_else(|| limits.map_or(LONGEST_STEP_S, |l| l.step_s))
+    timing.step_s.unwrap_or_else(|| {
+        limits.map_or(LONGEST_STEP_S, |l| {
+            l.step_s.min(MOST_SUBSTEPS as f64 * l.substep_s.min(LONGEST_SUBSTEP_S))
+        })
+    })
 }
 
 /// The sub-step for a step of `step_s`, s: the given one (the step cut into the nearest whole
@@ -163,16 +224,27 @@ mod tests {
         let mut w = vec![0.0; 600];
         w[1] = 0.5;
         w[599] = 0.5;
-        let v = [10.0, -40.0];
-        let l = limits(&model, &w, &v).unwrap();
+        // Velocities mode by mode: modes 2 and 600 push particle 2 opposite ways.
+        let mut v = vec![0.0; 1200];
+        v[2..4].copy_from_slice(&[10.0, -40.0]);
+        v[1198..1200].copy_from_slice(&[10.0, 40.0]);
+        let l = limits(&model, &w, &v, 2).unwrap();
         assert_eq!(l.substeps, 2);
-        assert!((l.substep_s - 0.1 / model.mode_rate(599)).abs() <= 1e-15);
-        assert!((l.step_s - 0.1 * (800.0 / 1200.0) / 40.0).abs() <= 1e-15);
+        // The step from the net motion (10 um/s: particle 2's shares cancel), the sub-step
+        // from the burst of one sub-step of each mode (80 um/s) or the relaxation time.
+        let scale = 800.0 / 1200.0;
+        assert!((l.step_s - 0.1 * scale / 10.0).abs() <= 1e-15);
+        let burst = 0.1 * scale / 80.0;
+        assert!((l.substep_s - burst.min(0.1 / model.mode_rate(599))).abs() <= 1e-15);
+        // Control: the same speeds without the cancellation give a step 4 times as short.
+        v[1199] = -40.0;
+        let unbalanced = limits(&model, &w, &v, 2).unwrap();
+        assert!((unbalanced.step_s - 0.1 * scale / 40.0).abs() <= 1e-15);
         // Mode 2 alone allows a step 300 times as long (capped at the frame).
         let mut low = vec![0.0; 600];
         low[1] = 1.0;
-        let l2 = limits(&model, &low, &v).unwrap();
-        assert!(l2.step_s > 100.0 * l.step_s || l2.step_s == LONGEST_STEP_S);
+        let l2 = limits(&model, &low, &v, 2).unwrap();
+        assert!(l2.step_s > 100.0 * unbalanced.step_s || l2.step_s == LONGEST_STEP_S);
         // A given sub-step is kept; an auto one cuts the step into at least one per mode.
         let step = step_of(Timing::AUTO, Some(l));
         assert!(within(Some(l), step, substep_of(Timing::AUTO, Some(l), step)));
@@ -182,6 +254,6 @@ mod tests {
             step_of(coarse, Some(l)),
             substep_of(coarse, Some(l), 0.2)
         ));
-        assert_eq!(limits(&model, &vec![0.0; 600], &v), None);
+        assert_eq!(limits(&model, &vec![0.0; 600], &v, 2), None);
     }
 }

@@ -17,7 +17,7 @@ use gridmap::physics::sampling::stream;
 use gridmap::steer::policy::{Controller, Multiplexer, Objective, Policy};
 use gridmap::steer::simulate::MAX_CONTROL_STEPS;
 use gridmap::steer::simulate::{Mixing, Noise, Run, Setup, run};
-use gridmap::steer::timing::{LONGEST_STEP_S, Timing};
+use gridmap::steer::timing::Timing;
 use gridmap::steer::trials::{Cell, CellReport, Study, correlation, run_cell, stream_tag};
 use gridmap::steer::{Model, diffusion_um2_s};
 use serde::{Deserialize, Serialize};

@@ -92,11 +92,13 @@ pub(super) fn trials_command(args: &SteerArgs) -> Result<(), AppError> {
         None => (0, trials),
     };
     let cells_total = (p1 - p0 + 1) as u64 * (n1 - n0 + 1) as u64 * policies.len() as u64;
+    // The work, in cell-modes, for the progress's "under about a second": a trial takes
+    // hundreds to thousands of decisions of p x N each (automatic steps at many modes are
+    // microseconds, so the timeout over the step says nothing about it: a p = 60 / N = 600
+    // study under SLURM printed no progress line in minutes).
     let bar = Progress::new(
         cells_total * (range.1 - range.0),
-        (cells_total * (range.1 - range.0)) as f64
-            * (args.timeout / args.control.step.0.unwrap_or(LONGEST_STEP_S))
-            * 1e3,
+        (cells_total * (range.1 - range.0)) as f64 * f64::from(p1) * f64::from(n1) * 1e3,
         "gridmap steer",
         "trials",
     );

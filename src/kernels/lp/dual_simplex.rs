@@ -54,8 +54,11 @@ pub const REFACTOR_EVERY: usize = 128;
 /// basis.
 const SINGULAR_TOL: f64 = 1e-13;
 /// The most primal simplex pivots a warm start may take before it gives up and starts cold
-/// (a cold solve of the steering LP at p = 60, N = 600 takes about 250).
-const PRIMAL_PHASE_PIVOTS: usize = 120;
+/// (a cold solve of the steering LP at p = 60, N = 600 takes about 250). Along a steered
+/// path at that size, with steps from the net motion (`steer::timing`), a cap of 120 let
+/// half of the warm starts give up (290 pivots a decision on average, warm or cold); with
+/// 400, 96 % start warm and a decision takes 180.
+const PRIMAL_PHASE_PIVOTS: usize = 400;
 /// How many times a result may fail its check on fresh factors before the solve gives up.
 const RECHECKS: usize = 4;
 
