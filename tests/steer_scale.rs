@@ -89,3 +89,40 @@ fn the_old_fixed_step_does_not_reach_the_same_target() {
     assert!(matches!(r.ending, Ending::Stuck | Ending::Timeout));
     assert!(r.steps_outside_rule > 0);
 }
+
+/// The controller's decisions along its own closed loop (the path `gridmap bench --suite
+/// steer` times: start and target from `continuous_point` with seeds 11 and 12, 40 decisions
+/// per objective, each step's sub-steps played by the multiplexer). A warm start once met a
+/// pivot that disagreed with itself on freshly rebuilt factors there and rebuilt them forever
+/// (the bench never ended); now it gives up and the decision starts cold.
+#[test]
+fn decisions_along_the_closed_loop_path_end() {
+    use gridmap::physics::sampling::continuous_point;
+    use gridmap::steer::policy::{Multiplexer, Objective};
+    let physics = Physics::with_defaults(P, N as usize).unwrap();
+    let model = Model::ideal(&physics, &ModeSet::first(N).unwrap());
+    for objective in [Objective::Relaxed, Objective::Fastest, Objective::Coarse] {
+        let mut c = Controller::new(model.clone(), Policy::Lp, Timing::AUTO).with_objective(objective);
+        let (mut x, mut t) = (vec![0.0; P], vec![0.0; P]);
+        continuous_point(11, P, 0, &mut x);
+        continuous_point(12, P, 0, &mut t);
+        let (mut xu, tu): (Vec<f64>, Vec<f64>) = (
+            x.iter().map(|v| v * 800.0).collect(),
+            t.iter().map(|v| v * 800.0).collect(),
+        );
+        let before = gridmap::steer::policy::distance(&xu, &tu);
+        let mut mux = Multiplexer::new();
+        for _ in 0..40 {
+            let d = c.decide(&xu, &tu, None);
+            assert!(d.weights.iter().all(|w| w.is_finite() && *w >= 0.0));
+            let substeps = ((d.step_s / d.substep_s).round() as usize).max(1);
+            for _ in 0..substeps {
+                if let Some(j) = mux.next(&d.weights) {
+                    model.flow(j, &mut xu, d.step_s / substeps as f64);
+                }
+            }
+        }
+        // Control: the decisions steer (the state came nearer its target).
+        assert!(gridmap::steer::policy::distance(&xu, &tu) < before, "{objective:?}");
+    }
+}

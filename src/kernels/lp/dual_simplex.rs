@@ -263,6 +263,10 @@ impl DualWorkspace {
         let (m, n) = (lp.m, lp.n);
         let cap = cap.min(PRIMAL_PHASE_PIVOTS);
         let mut since = 0;
+        // Whether the factors were rebuilt since the last pivot: a pivot that disagrees with
+        // itself on fresh factors would disagree again after every rebuild (the same basis
+        // gives the same factors), so the phase gives up instead of rebuilding forever.
+        let mut fresh = false;
         loop {
             if !self.primal_feasible() {
                 return false;
@@ -283,7 +287,7 @@ impl DualWorkspace {
                 if !self.refactor(lp) {
                     return false;
                 }
-                since = 0;
+                (since, fresh) = (0, true);
                 continue;
             }
             if self.pivots >= cap {
@@ -293,7 +297,7 @@ impl DualWorkspace {
                 if !self.refactor(lp) {
                     return false;
                 }
-                since = 0;
+                (since, fresh) = (0, true);
                 continue;
             }
             if !self.inverse {
@@ -334,13 +338,14 @@ impl DualWorkspace {
                 }
             }
             if (piv - self.alpha[q]).abs() > 1e-8 * (1.0 + piv.abs()) {
-                if !self.refactor(lp) {
+                if fresh || !self.refactor(lp) {
                     return false;
                 }
-                since = 0;
+                (since, fresh) = (0, true);
                 continue;
             }
             self.pivot(row, q, piv, n);
+            fresh = false;
             // A basic value within PRIMAL_TOL below zero enters column q at that (tiny) negative
             // value: clamped, the next refactor recomputes it exactly.
             if self.xb[row] < 0.0 {
