@@ -150,7 +150,7 @@ impl Results {
         ClaimRow {
             figure: "follow-up paper (arXiv 2510.06116), not the seed paper".into(),
             claim: format!(
-                "steered success S about 1 - P/M: P = {p}, M = {n}, {} trials, same-side targets, noise off                  (the follow-up's P = 60, M = 600: docs/steering.md)",
+                "steered success S about 1 - P/M: P = {p}, M = {n}, {} trials, same-side targets, noise off (the follow-up's P = 60, M = 600: docs/steering.md)",
                 f(&cell, "trials")
             ),
             paper: format!("about {}", pct(100.0 * expected)),
