@@ -303,12 +303,7 @@ impl DualWorkspace {
             if !self.inverse {
                 self.invert();
             }
-            for (k, g) in self.gathered[..m].iter_mut().enumerate() {
-                *g = lp.a[k * n + q];
-            }
-            for i in 0..m {
-                self.column[i] = dot(&self.binv[i * m..(i + 1) * m], &self.gathered[..m]);
-            }
+            self.entering_column(lp, q);
             // Ratio test: the basic variable that reaches its bound first as column q grows
             // (an artificial at its fixed zero blocks at once; the largest pivot on ties).
             let mut row = usize::MAX;
@@ -354,6 +349,20 @@ impl DualWorkspace {
             since += 1;
             self.pivots += 1;
             self.primal_pivots += 1;
+        }
+    }
+
+    /// Column `q` of the constraints through the inverse, into `column` (gathered once into
+    /// `gathered`: A is row-major, its columns strided). Inlined, so that it takes the
+    /// target features of the loop that calls it.
+    #[inline(always)]
+    fn entering_column(&mut self, lp: Problem, q: usize) {
+        let (m, n) = (lp.m, lp.n);
+        for (k, g) in self.gathered[..m].iter_mut().enumerate() {
+            *g = lp.a[k * n + q];
+        }
+        for i in 0..m {
+            self.column[i] = dot(&self.binv[i * m..(i + 1) * m], &self.gathered[..m]);
         }
     }
 
@@ -478,7 +487,7 @@ impl DualWorkspace {
 
     #[inline(always)]
     fn iterate_body(&mut self, lp: Problem, limit: f64, cap: usize) -> Outcome {
-        let (m, n) = (lp.m, lp.n);
+        let n = lp.n;
         // Whether the factors are fresh (nothing pivoted since the last rebuild, or the exact
         // identity of the cold start): an exit is taken only on fresh factors.
         let mut fresh = true;
@@ -515,12 +524,7 @@ impl DualWorkspace {
             // The entering column through the inverse (column q gathered once: A is row-major,
             // its columns strided); its row-r entry is the pivot, and must agree with the pivot
             // row's (otherwise the factors have drifted: rebuild).
-            for (k, g) in self.gathered[..m].iter_mut().enumerate() {
-                *g = lp.a[k * n + q];
-            }
-            for i in 0..m {
-                self.column[i] = dot(&self.binv[i * m..(i + 1) * m], &self.gathered[..m]);
-            }
+            self.entering_column(lp, q);
             let piv = self.column[row];
             if (piv - self.alpha[q]).abs() > 1e-8 * (1.0 + piv.abs()) && !fresh {
                 if !self.refactor(lp) {
