@@ -343,15 +343,20 @@ mod tests {
         assert!(starts > 150, "{starts}");
     }
 
-    #[test]
-    fn the_dual_simplex_and_the_dense_tableau_agree() {
-        let mut state = 11u64;
-        let mut next = || {
+    /// A reproducible stream of uniform values in [-0.5, 0.5[ (a 64-bit LCG from `seed`).
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
             state = state
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((state >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
-        };
+        }
+    }
+
+    #[test]
+    fn the_dual_simplex_and_the_dense_tableau_agree() {
+        let mut next = uniform(11);
         let (mut both, mut neither) = (0, 0);
         for trial in 0..400 {
             let dims = 2 + trial % 6;
@@ -423,13 +428,7 @@ mod tests {
     fn a_costly_deviation_keeps_the_exact_mix() {
         // Random problems with an exact mix: at a deviation cost far above the exact mix's
         // time the relaxed LP gives that mix (same speed, no deviation).
-        let mut state = 5u64;
-        let mut next = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
-        };
+        let mut next = uniform(5);
         let mut compared = 0;
         for trial in 0..300 {
             let dims = 2 + trial % 4;
