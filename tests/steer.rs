@@ -610,3 +610,29 @@ fn the_python_client_finds_the_build_or_says_what_to_pass() {
     let v: Value = serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
     assert_eq!(v["good_request_errors"], 0, "{v}");
 }
+
+#[test]
+fn a_controller_without_verdicts_decides_and_moves_the_same() {
+    // A study turns the per-step verdict off (`Controller::verdicts`): nothing it plays may
+    // change, only the verdict's fields go.
+    let model = paper_model(5);
+    let setup = quiet(Mixing::Multiplex, 0.2, 0.02, 600.0);
+    let go = |verdicts: bool| {
+        let mut c = Controller::new(model.clone(), Policy::Lp, Timing::fixed(0.2, 0.02));
+        c.verdicts = verdicts;
+        let mut rng = stream(1, 0, 0, 0);
+        run(&mut c, &model, &setup, &[100.0, 300.0], &[300.0, 200.0], &mut rng, true)
+    };
+    let (with, without) = (go(true), go(false));
+    assert!(with.reached && without.reached);
+    assert_eq!(with.end_um, without.end_um);
+    assert_eq!(with.control_steps, without.control_steps);
+    for (a, b) in with.steps.iter().zip(&without.steps) {
+        assert_eq!((&a.decision.weights, a.decision.rule), (&b.decision.weights, b.decision.rule));
+        assert_eq!(b.decision.class, None);
+        assert!(b.decision.margin.is_nan() && !b.decision.controllable);
+    }
+    // The control: with verdicts every step has a class and a margin.
+    assert!(with.steps.iter().all(|s| s.decision.class.is_some() && !s.decision.margin.is_nan()));
+    assert!(without.controllable_share.is_nan() && with.controllable_share > 0.0);
+}

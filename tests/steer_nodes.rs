@@ -73,7 +73,7 @@ fn the_controllers_verdict_is_hulls_at_every_exact_node_of_the_ideal_modes() {
         let want = hull_class(x, &physics);
         let at = [to_um(x[0], h), to_um(x[1], h)];
         let d = controller.decide(&at, &[350.0, 250.0], None);
-        assert_eq!(d.class, want, "at {at:?} um (x = {} , {})", x[0], x[1]);
+        assert_eq!(d.class, Some(want), "at {at:?} um (x = {} , {})", x[0], x[1]);
         assert_eq!(d.controllable, want == Class::Interior, "at {at:?}");
         let authority = d.authority_um_s.expect("two particles have an authority");
         assert_eq!(authority > 0.0, want == Class::Interior, "at {at:?}: {authority}");
@@ -107,7 +107,7 @@ fn off_the_nodes_hull_and_the_controller_agree_on_interior() {
         let want = hull_class(nudged, &physics);
         let at = [to_um(x[0], h) + 0.5, to_um(x[1], h) + 0.25];
         let d = controller.decide(&at, &[350.0, 250.0], None);
-        assert_eq!(d.class, want, "at {at:?} um");
+        assert_eq!(d.class, Some(want), "at {at:?} um");
         total += 1;
         interior += (want == Class::Interior) as usize;
     }
@@ -115,7 +115,7 @@ fn off_the_nodes_hull_and_the_controller_agree_on_interior() {
     // The two states, nudged: interior for both.
     for at in [[200.5, 600.25], [100.5, 300.25]] {
         let d = controller.decide(&at, &[350.0, 250.0], None);
-        assert_eq!(d.class, Class::Interior, "at {at:?}");
+        assert_eq!(d.class, Some(Class::Interior), "at {at:?}");
         assert!(d.authority_um_s.unwrap() > 0.0);
     }
 }

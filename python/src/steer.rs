@@ -166,7 +166,7 @@ impl PyController {
         out.set_item(intern!(py, "speed_um_s"), d.speed_um_s)?;
         out.set_item(intern!(py, "margin"), d.margin.is_finite().then_some(d.margin))?;
         out.set_item(intern!(py, "margin_is_bound"), d.margin_is_bound)?;
-        out.set_item(intern!(py, "class"), d.class.name())?;
+        out.set_item(intern!(py, "class"), d.class.map(|c| c.name()))?;
         out.set_item(intern!(py, "controllable"), d.controllable)?;
         out.set_item(intern!(py, "authority_um_s"), d.authority_um_s)?;
         out.set_item(intern!(py, "rule"), rule_name(py, d.rule))?;

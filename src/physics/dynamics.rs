@@ -101,6 +101,39 @@ pub fn cell_flow(y0: f64, s: f64) -> f64 {
     if upper { 1.0 - d } else { d }
 }
 
+/// [`cell_flow`] with the growth `e^s` given instead of `s`: `tan(pi d) = tan(pi d0) e^s` as
+/// a product, no logarithm, for a caller that plays the same `s` many times and computes its
+/// exponential once (`steer::Model::flow_with`, a step's sub-steps). The same closed form; it
+/// agrees with `cell_flow` to a few ulps (a test). `e^s` may overflow to infinity or vanish:
+/// the limits are the borders' (1/2 and 0), as there.
+pub fn cell_flow_by(y0: f64, growth: f64) -> f64 {
+    if y0 <= 0.0 || y0 >= 1.0 || y0 == 0.5 {
+        return y0;
+    }
+    let (d0, upper) = if y0 < 0.5 { (y0, false) } else { (1.0 - y0, true) };
+    // tan(pi d0), accurate at both ends (as `ln_tan_pi`), times the growth.
+    let t = if d0 <= 0.25 {
+        (PI * d0).tan() * growth
+    } else {
+        growth / (PI * (0.5 - d0)).tan()
+    };
+    // Below 1 solve for d, above it for 1/2 - d (tan(pi (1/2 - d)) = 1 / t).
+    let d = if t <= 1.0 {
+        t.atan() / PI
+    } else {
+        0.5 - (1.0 / t).atan() / PI
+    };
+    if upper { 1.0 - d } else { d }
+}
+
+/// [`position`] with the growth `e^s` of its cell flow given (`s = 2 pi a u^2 t`).
+pub fn position_by(x0: f64, u: u32, growth: f64) -> f64 {
+    let uf = u as f64;
+    let z = uf * x0;
+    let j = z.floor();
+    (j + cell_flow_by(z - j, growth)) / uf
+}
+
 /// Coordinate `x0` after time `t` (s) under mode `u` with coefficient `a` (1/s): the
 /// closed-form solution of eq. (11).
 pub fn position(x0: f64, u: u32, a: f64, t: f64) -> f64 {
@@ -442,6 +475,30 @@ pub fn simulate(start: &[Coord], schedule: &[Step], coefficients: &Coefficients,
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_product_form_agrees_with_the_logarithmic_one() {
+        // Over the cell and over growths from vanishing to overflowing: a few ulps of the
+        // cell (or both at the same border).
+        let mut worst = 0.0f64;
+        for k in 1..2000 {
+            let y = k as f64 / 2000.0 + 1e-7 * (k % 7) as f64;
+            for s in [-800.0, -40.0, -3.0, -0.1, -1e-9, 0.0, 1e-9, 0.2, 2.5, 35.0, 800.0] {
+                let (a, b) = (cell_flow(y, s), cell_flow_by(y, f64::exp(s)));
+                worst = worst.max((a - b).abs());
+            }
+        }
+        assert!(worst < 1e-14, "{worst:e}");
+        // The control: a growth off by one part in 1e6 is seen.
+        assert!((cell_flow(0.3, 0.5) - cell_flow_by(0.3, f64::exp(0.5) * (1.0 + 1e-6))).abs() > 1e-9);
+        for g in [0.0, f64::INFINITY] {
+            for y in [0.0, 0.5, 1.0] {
+                assert_eq!(cell_flow_by(y, g), y);
+            }
+        }
+        assert_eq!(cell_flow_by(0.2, f64::INFINITY), 0.5);
+        assert_eq!(cell_flow_by(0.2, 0.0), 0.0);
+    }
 
     #[test]
     fn flow_fixes_equilibria_and_borders() {

@@ -18,7 +18,7 @@ pub mod timing;
 pub mod trials;
 
 use crate::field::{Field, FieldError, Tabulated, particle_scale};
-use crate::physics::dynamics::{Coefficients, position};
+use crate::physics::dynamics::{Coefficients, position, position_by};
 use crate::physics::model::{ModeSet, Physics};
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -32,6 +32,16 @@ pub struct Model {
     height_um: f64,
     modes: Vec<u32>,
     kind: Kind,
+}
+
+/// The growths `e^s` of the modes' closed-form flows over one duration, kept between the
+/// sub-steps of a step (`Model::flow_with`).
+#[derive(Clone, Debug, Default)]
+pub struct Growths {
+    t: f64,
+    particles: usize,
+    known: Vec<bool>,
+    values: Vec<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -196,6 +206,39 @@ impl Model {
                     *x = profile.flow(*x, scales[i], t);
                 }
             }
+        }
+    }
+
+    /// [`Model::flow`] for a caller that plays its modes many times for the same `t` (a step's
+    /// sub-steps): each ideal mode's growths `e^s` over `t`, one per particle, are computed the
+    /// first time it plays that `t` and kept in `growths` (the product form of the closed form,
+    /// `physics::dynamics::cell_flow_by`: a tangent and an arctangent per particle, where
+    /// `flow` also takes a logarithm and an exponential). Tabulated fields flow as in `flow`.
+    pub fn flow_with(&self, j: usize, x_um: &mut [f64], t: f64, growths: &mut Growths) {
+        let Kind::Ideal { a } = &self.kind else {
+            return self.flow(j, x_um, t);
+        };
+        let (p, n) = (x_um.len(), self.modes.len());
+        if growths.t != t || growths.known.len() != n || growths.particles != p {
+            growths.t = t;
+            growths.particles = p;
+            growths.known.clear();
+            growths.known.resize(n, false);
+            growths.values.resize(n * p, 0.0);
+        }
+        let u = self.modes[j];
+        let values = &mut growths.values[j * p..(j + 1) * p];
+        if !growths.known[j] {
+            let uf = u as f64;
+            for (g, &aij) in values.iter_mut().zip(&a[j]) {
+                // s as `physics::dynamics::position` forms it.
+                *g = (2.0 * PI * aij * uf * uf * t).exp();
+            }
+            growths.known[j] = true;
+        }
+        let h = self.height_um;
+        for (x, &g) in x_um.iter_mut().zip(values.iter()) {
+            *x = position_by(*x / h, u, g) * h;
         }
     }
 

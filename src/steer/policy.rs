@@ -74,6 +74,7 @@ pub struct Decision {
     /// target), um/s; the component along the target direction for single-mode rules.
     pub speed_um_s: f64,
     /// The signed margin t* of the n-dimensional test at the seen state (DESIGN.md section 2),
+    /// NaN where the controller makes no verdicts ([`Controller::verdicts`]),
     /// or, where `margin_is_bound`, a bound on it toward zero: a lower bound for a locally
     /// controllable state, an upper bound (t* at most this, below zero) for one that is not
     /// (the test stops once the verdict is certain,
@@ -85,8 +86,10 @@ pub struct Decision {
     /// particles the class of `cpu::interior2d::classify_vectors`, the test `gridmap hull`
     /// runs (exact on the degenerate lines); otherwise the n-dimensional test's. The vectors
     /// are `Model::velocities`, noise-level values zeroed (the zero floor of `Model::velocity`).
-    pub class: Class,
-    /// Whether the seen state is locally controllable (`class` is `interior`).
+    /// `None` where the controller makes no verdicts ([`Controller::verdicts`]).
+    pub class: Option<Class>,
+    /// Whether the seen state is locally controllable (`class` is `interior`; false without
+    /// a verdict).
     pub controllable: bool,
     /// The control authority, um/s: the speed available in every direction (the distance
     /// from 0 to the hull's boundary, `authority::authority`; 0 unless `interior`), for two
@@ -116,6 +119,11 @@ pub struct Controller {
     pub timing: Timing,
     /// What the `lp` policy's mix optimises.
     pub objective: Objective,
+    /// Whether each decision classifies the seen state (`Decision::class`, `margin`,
+    /// `authority_um_s`); on by default. No rule's choice depends on it: a study that reads
+    /// neither turns it off (`trials::run_cell`), so that its decisions skip the
+    /// n-dimensional test (at p = 60 / N = 600 about a fifth of a trial's time).
+    pub verdicts: bool,
     velocities: Vec<f64>,
     costs: Vec<f64>,
     lp: LpWorkspace,
@@ -148,6 +156,7 @@ impl Controller {
             policy,
             timing,
             objective: Objective::Relaxed,
+            verdicts: true,
             velocities: Vec::new(),
             costs: Vec::new(),
             lp: LpWorkspace::new(),
@@ -172,6 +181,11 @@ impl Controller {
         (self.lp_pivots, self.lp.started_warm)
     }
 
+    /// The LP's workspace (its last solve's counts, `lp::Workspace::counts`).
+    pub fn lp_workspace(&self) -> &LpWorkspace {
+        &self.lp
+    }
+
     /// Over every LP decision since the controller was made: the decisions, their simplex
     /// pivots, and how many started from the last basis.
     pub fn lp_totals(&self) -> (usize, usize, usize) {
@@ -191,24 +205,28 @@ impl Controller {
         let n = self.model.modes().len();
         self.velocities.resize(n * p, 0.0);
         self.model.velocities(seen_um, &mut self.velocities);
-        let verdict = classify(&self.velocities, p, n, MarginMode::Verdict, false, &mut self.nd);
-        let (class, authority_um_s) = if p == 2 {
-            let vectors: Vec<DVec2> = self
-                .velocities
-                .chunks_exact(2)
-                .map(|v| DVec2::new(v[0], v[1]))
-                .collect();
-            (classify_vectors(vectors.iter().copied()), Some(authority(&vectors)))
-        } else {
-            (verdict.class, None)
-        };
+        let (mut class, mut authority_um_s, mut margin, mut margin_is_bound) = (None, None, f64::NAN, false);
+        if self.verdicts {
+            let verdict = classify(&self.velocities, p, n, MarginMode::Verdict, false, &mut self.nd);
+            (margin, margin_is_bound) = (verdict.margin, verdict.margin_is_bound);
+            class = Some(verdict.class);
+            if p == 2 {
+                let vectors: Vec<DVec2> = self
+                    .velocities
+                    .chunks_exact(2)
+                    .map(|v| DVec2::new(v[0], v[1]))
+                    .collect();
+                class = Some(classify_vectors(vectors.iter().copied()));
+                authority_um_s = Some(authority(&vectors));
+            }
+        }
         let mut decision = Decision {
             weights: vec![0.0; n],
             speed_um_s: 0.0,
-            margin: verdict.margin,
-            margin_is_bound: verdict.margin_is_bound,
+            margin,
+            margin_is_bound,
             class,
-            controllable: class == Class::Interior,
+            controllable: class == Some(Class::Interior),
             authority_um_s,
             rule: Rule::Arrived,
             step_s: 0.0,

@@ -15,7 +15,7 @@
 //! walls reflect. Every random number comes from one stream per run (`sampling::stream`), so
 //! a seed gives the same run on every machine.
 
-use super::Model;
+use super::{Growths, Model};
 use super::policy::{Controller, Decision, Multiplexer, Rule, distance};
 use super::timing::Timing;
 use rand::rngs::StdRng;
@@ -115,7 +115,8 @@ pub struct Run {
     pub end_um: Vec<f64>,
     /// The largest |x_i - target_i| at the end, um.
     pub end_error_um: f64,
-    /// The smallest margin t* seen along the path (the controller's view).
+    /// The smallest margin t* seen along the path (the controller's view; NaN, as the share
+    /// below, where the controller makes no verdicts, `Controller::verdicts`).
     pub min_margin: f64,
     /// The share of steps at a locally controllable state.
     pub controllable_share: f64,
@@ -184,6 +185,7 @@ pub fn run(
     let mut x = from_um.to_vec();
     let mut seen = x.clone();
     let mut mux = Multiplexer::new();
+    let mut growths = Growths::default();
     let mut t = 0.0;
     let mut length = 0.0;
     let mut min_margin = f64::INFINITY;
@@ -225,7 +227,7 @@ pub fn run(
                     start.copy_from_slice(&x);
                     match j {
                         Some(j) => {
-                            plant.flow(j, &mut x, sub);
+                            plant.flow_with(j, &mut x, sub, &mut growths);
                             add(plant.modes()[j], sub);
                         }
                         None => add(0, sub),
@@ -280,8 +282,12 @@ pub fn run(
         to_um: to_um.to_vec(),
         end_error_um: max_error(&x, to_um),
         end_um: x,
-        min_margin,
-        controllable_share: controllable as f64 / steps.max(1) as f64,
+        min_margin: if controller.verdicts { min_margin } else { f64::NAN },
+        controllable_share: if controller.verdicts {
+            controllable as f64 / steps.max(1) as f64
+        } else {
+            f64::NAN
+        },
         steps_outside_rule: outside,
         step_range_s: if steps == 0 { (0.0, 0.0) } else { (shortest, longest) },
         steps: records,
@@ -350,12 +356,14 @@ pub fn integrate_mix(model: &Model, weights: &[f64], x: &mut [f64], duration: f6
     }
 }
 
-/// Replays a schedule of (mode, seconds) with the model's exact flows from `from_um`.
+/// Replays a schedule of (mode, seconds) with the model's exact flows from `from_um`, as
+/// [`run`] plays them (`Model::flow_with`: a multiplexed run's sub-steps replay bit for bit).
 pub fn replay(model: &Model, from_um: &[f64], schedule: &[(u32, f64)]) -> Vec<f64> {
     let mut x = from_um.to_vec();
+    let mut growths = Growths::default();
     for &(u, t) in schedule {
         if let Some(j) = model.modes().iter().position(|&m| m == u) {
-            model.flow(j, &mut x, t);
+            model.flow_with(j, &mut x, t, &mut growths);
         }
     }
     x

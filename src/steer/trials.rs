@@ -198,8 +198,13 @@ pub fn run_cell(
         .map_init(
             || {
                 (
-                    Controller::new(controller_model.clone(), policy, study.setup.timing)
-                        .with_objective(study.objective),
+                    {
+                        let mut c = Controller::new(controller_model.clone(), policy, study.setup.timing)
+                            .with_objective(study.objective);
+                        // A study counts endings, steps and time: no verdict per step.
+                        c.verdicts = false;
+                        c
+                    },
                     NdWorkspace::new(),
                     vec![0.0; n * p],
                 )

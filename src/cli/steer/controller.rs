@@ -30,7 +30,7 @@ struct Reply<'a> {
     /// locally controllable state, an upper bound for one that is not.
     margin_is_bound: bool,
     /// The verdict at the seen state (for two particles `gridmap hull`'s test).
-    class: gridmap::kernels::class::Class,
+    class: Option<gridmap::kernels::class::Class>,
     controllable: bool,
     /// The speed available in every direction, um/s (two particles; null for more): the
     /// physical number to threshold on, where `margin` is on unit vectors.

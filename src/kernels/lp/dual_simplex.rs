@@ -59,6 +59,13 @@ const SINGULAR_TOL: f64 = 1e-13;
 /// half of the warm starts give up (290 pivots a decision on average, warm or cold); with
 /// 400, 96 % start warm and a decision takes 180.
 const PRIMAL_PHASE_PIVOTS: usize = 400;
+/// Pivots after a rebuild during which the dual simplex pivots on although the pivot's two
+/// computations (the entering column's entry and the pivot row's) disagree: so soon after a
+/// rebuild the disagreement is the basis's conditioning, which fresh factors do not mend, and
+/// rebuilding at each such pivot took one cold solve along the steering bench's p = 60 /
+/// N = 600 path 397 rebuilds for 736 pivots (42 ms). Every exit is still taken on fresh
+/// factors only.
+const MISMATCH_GRACE: usize = 16;
 /// How many times a result may fail its check on fresh factors before the solve gives up.
 const RECHECKS: usize = 4;
 
@@ -526,7 +533,7 @@ impl DualWorkspace {
             // row's (otherwise the factors have drifted: rebuild).
             self.entering_column(lp, q);
             let piv = self.column[row];
-            if (piv - self.alpha[q]).abs() > 1e-8 * (1.0 + piv.abs()) && !fresh {
+            if (piv - self.alpha[q]).abs() > 1e-8 * (1.0 + piv.abs()) && !fresh && since >= MISMATCH_GRACE {
                 if !self.refactor(lp) {
                     return Outcome::Failed;
                 }
@@ -763,11 +770,34 @@ unsafe fn row_times_matrix_avx2(y: &[f64], a: &[f64], n: usize, out: &mut [f64])
 fn row_times_matrix_portable(y: &[f64], a: &[f64], n: usize, out: &mut [f64]) {
     let out = &mut out[..n];
     out.fill(0.0);
+    // The rows with y_i != 0, four at a time: each pass over `out` adds four rows (one load
+    // and one store of `out` per four products, where a row at a time stores once per product).
+    let mut rows = [0usize; 4];
+    let mut k = 0;
     for (i, &yi) in y.iter().enumerate() {
         if yi != 0.0 {
-            for (o, x) in out.iter_mut().zip(&a[i * n..(i + 1) * n]) {
-                *o += yi * *x;
+            rows[k] = i;
+            k += 1;
+            if k == 4 {
+                let [r0, r1, r2, r3] = rows;
+                let (y0, y1, y2, y3) = (y[r0], y[r1], y[r2], y[r3]);
+                let (a0, a1, a2, a3) = (
+                    &a[r0 * n..(r0 + 1) * n],
+                    &a[r1 * n..(r1 + 1) * n],
+                    &a[r2 * n..(r2 + 1) * n],
+                    &a[r3 * n..(r3 + 1) * n],
+                );
+                for j in 0..n {
+                    out[j] += (y0 * a0[j] + y1 * a1[j]) + (y2 * a2[j] + y3 * a3[j]);
+                }
+                k = 0;
             }
+        }
+    }
+    for &i in &rows[..k] {
+        let yi = y[i];
+        for (o, x) in out.iter_mut().zip(&a[i * n..(i + 1) * n]) {
+            *o += yi * *x;
         }
     }
 }
