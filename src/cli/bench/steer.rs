@@ -123,18 +123,25 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
     // start toward its target, each decision timed where the loop makes it.
     let mut path = |objective: Objective| {
         let mut c = Controller::new(c.model.clone(), Policy::Lp, Timing::AUTO).with_objective(objective);
+        // The same decisions without the verdict (what a study's steps cost): the same
+        // states in the same order, so the same warm bases.
+        let mut bare = c.clone();
+        bare.verdicts = false;
         continuous_point(11, p, 0, &mut x);
         continuous_point(12, p, 0, &mut t);
         let (mut xu, tu): (Vec<f64>, Vec<f64>) = (
             x.iter().map(|v| v * 800.0).collect(),
             t.iter().map(|v| v * 800.0).collect(),
         );
-        let (mut times, mut pivots, mut warm_starts) = (Vec::new(), 0usize, 0usize);
+        let (mut times, mut bare_times, mut pivots, mut warm_starts) = (Vec::new(), Vec::new(), 0usize, 0usize);
         let mut mux = gridmap::steer::policy::Multiplexer::new();
         for _ in 0..decisions {
             let start = Instant::now();
             let d = std::hint::black_box(c.decide(&xu, &tu, None));
             times.push(start.elapsed());
+            let start = Instant::now();
+            std::hint::black_box(bare.decide(&xu, &tu, None));
+            bare_times.push(start.elapsed());
             let (k, warm) = c.last_lp();
             pivots += k;
             warm_starts += warm as usize;
@@ -145,17 +152,24 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
                 }
             }
         }
-        (times, pivots as f64 / decisions as f64, warm_starts)
+        (times, bare_times, pivots as f64 / decisions as f64, warm_starts)
     };
     let mut rows = vec![("controller decision, independent states (relaxed)".to_string(), cold)];
     for objective in [Objective::Relaxed, Objective::Fastest, Objective::Coarse] {
-        let (times, pivots, hits) = path(objective);
+        let (times, bare_times, pivots, hits) = path(objective);
         rows.push((
             format!(
                 "controller decision along its own closed-loop path, --objective {} (auto steps; {pivots:.1} pivots per decision, {hits} warm starts)",
                 objective.name()
             ),
             times,
+        ));
+        rows.push((
+            format!(
+                "of which without the verdict (the LP and the step rule, as a study decides), --objective {}",
+                objective.name()
+            ),
+            bare_times,
         ));
     }
     rows.push(("of which the margin (independent states)".to_string(), margin));
