@@ -155,6 +155,8 @@ fn solve_toward(
         b: &d[..dims],
         m: dims,
         n: cols,
+        // The deviation columns +-e_i / lambda.
+        signed_units: deviation_cost.map(|lambda| 1.0 / lambda),
     };
     let cap = PIVOT_CAP_FACTOR * (dims + cols);
     let warm = ws

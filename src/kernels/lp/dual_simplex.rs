@@ -134,6 +134,10 @@ pub struct Problem<'a> {
     pub b: &'a [f64],
     pub m: usize,
     pub n: usize,
+    /// `Some(s)` where the last `2 m` columns are `+s e_i, -s e_i` for each row i in turn
+    /// (stored in `a` as well): the passes over A compute them from `y` directly
+    /// ([`row_times_problem`]).
+    pub signed_units: Option<f64>,
 }
 
 impl DualWorkspace {
@@ -333,7 +337,7 @@ impl DualWorkspace {
             }
             // The pivot row through the inverse, as the dual simplex's pricing makes it.
             self.rho[..m].copy_from_slice(&self.binv[row * m..(row + 1) * m]);
-            row_times_matrix(&self.rho[..m], lp.a, n, &mut self.alpha[..n]);
+            row_times_problem(&self.rho[..m], lp, &mut self.alpha[..n]);
             for &j in &self.basis[..m] {
                 if j < n {
                     self.alpha[j] = 0.0;
@@ -461,7 +465,7 @@ impl DualWorkspace {
                 &mut self.column[..m],
             );
         }
-        row_times_matrix(&self.rho[..m], lp.a, n, &mut self.alpha[..n]);
+        row_times_problem(&self.rho[..m], lp, &mut self.alpha[..n]);
         // Basic columns never enter (their entries are 0, or 1 for the leaving column, up
         // to rounding): zeroed, so that the passes below need no test of basic-ness.
         for &j in &self.basis[..m] {
@@ -684,7 +688,7 @@ impl DualWorkspace {
             self.pi[c] = if j < n { 1.0 } else { 0.0 };
         }
         lu_solve_transposed(lu, perm, m, &mut self.pi[..m], &mut self.column[..m]);
-        row_times_matrix(&self.pi[..m], lp.a, n, &mut self.alpha[..n]);
+        row_times_problem(&self.pi[..m], lp, &mut self.alpha[..n]);
         for j in 0..n {
             self.d[j] = if self.basic[j] { 0.0 } else { 1.0 - self.alpha[j] };
         }
@@ -737,39 +741,59 @@ fn update_and_square(row: &mut [f64], pivot_row: &[f64], f: f64) -> f64 {
     s
 }
 
-/// `out = y^T A` for `A` row-major with `n` columns: one pass over A, row by row (rows whose
-/// `y_i` is 0 skipped: the early inverses are sparse), in the CPU's widest vector unit.
-pub fn row_times_matrix(y: &[f64], a: &[f64], n: usize, out: &mut [f64]) {
+/// `out = y^T A` for an LP's matrix: one pass over A, row by row (rows whose `y_i` is 0
+/// skipped: the early inverses are sparse), in the CPU's widest vector unit; where the problem
+/// ends in signed unit columns (`Problem::signed_units`) those are `+-s y_i` at once instead of
+/// a pass over their zeros (the same values, bit for bit: the dense pass adds exact zeros).
+pub fn row_times_problem(y: &[f64], lp: Problem, out: &mut [f64]) {
+    match lp.signed_units {
+        None => row_times_columns(y, lp.a, lp.n, lp.n, out),
+        Some(s) => {
+            let dense = lp.n - 2 * lp.m;
+            row_times_columns(y, lp.a, lp.n, dense, out);
+            for (i, &yi) in y[..lp.m].iter().enumerate() {
+                let (plus, minus) = if yi != 0.0 { (yi * s, yi * -s) } else { (0.0, 0.0) };
+                out[dense + 2 * i] = plus;
+                out[dense + 2 * i + 1] = minus;
+            }
+        }
+    }
+}
+
+/// `out[..cols] = y^T A[.., ..cols]` for `A` row-major with rows of `stride` (`cols` of them
+/// read).
+fn row_times_columns(y: &[f64], a: &[f64], stride: usize, cols: usize, out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has AVX-512F (checked just above).
-            return unsafe { row_times_matrix_avx512(y, a, n, out) };
+            return unsafe { row_times_columns_avx512(y, a, stride, cols, out) };
         }
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
             // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { row_times_matrix_avx2(y, a, n, out) };
+            return unsafe { row_times_columns_avx2(y, a, stride, cols, out) };
         }
     }
-    row_times_matrix_portable(y, a, n, out);
+    row_times_columns_portable(y, a, stride, cols, out);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn row_times_matrix_avx512(y: &[f64], a: &[f64], n: usize, out: &mut [f64]) {
-    row_times_matrix_portable(y, a, n, out);
+unsafe fn row_times_columns_avx512(y: &[f64], a: &[f64], stride: usize, cols: usize, out: &mut [f64]) {
+    row_times_columns_portable(y, a, stride, cols, out);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn row_times_matrix_avx2(y: &[f64], a: &[f64], n: usize, out: &mut [f64]) {
-    row_times_matrix_portable(y, a, n, out);
+unsafe fn row_times_columns_avx2(y: &[f64], a: &[f64], stride: usize, cols: usize, out: &mut [f64]) {
+    row_times_columns_portable(y, a, stride, cols, out);
 }
 
 #[inline(always)]
-fn row_times_matrix_portable(y: &[f64], a: &[f64], n: usize, out: &mut [f64]) {
-    let out = &mut out[..n];
+fn row_times_columns_portable(y: &[f64], a: &[f64], stride: usize, cols: usize, out: &mut [f64]) {
+    let out = &mut out[..cols];
     out.fill(0.0);
+    let row = |i: usize| &a[i * stride..i * stride + cols];
     // The rows with y_i != 0, four at a time: each pass over `out` adds four rows (one load
     // and one store of `out` per four products, where a row at a time stores once per product).
     let mut rows = [0usize; 4];
@@ -781,13 +805,8 @@ fn row_times_matrix_portable(y: &[f64], a: &[f64], n: usize, out: &mut [f64]) {
             if k == 4 {
                 let [r0, r1, r2, r3] = rows;
                 let (y0, y1, y2, y3) = (y[r0], y[r1], y[r2], y[r3]);
-                let (a0, a1, a2, a3) = (
-                    &a[r0 * n..(r0 + 1) * n],
-                    &a[r1 * n..(r1 + 1) * n],
-                    &a[r2 * n..(r2 + 1) * n],
-                    &a[r3 * n..(r3 + 1) * n],
-                );
-                for j in 0..n {
+                let (a0, a1, a2, a3) = (row(r0), row(r1), row(r2), row(r3));
+                for j in 0..cols {
                     out[j] += (y0 * a0[j] + y1 * a1[j]) + (y2 * a2[j] + y3 * a3[j]);
                 }
                 k = 0;
@@ -796,7 +815,7 @@ fn row_times_matrix_portable(y: &[f64], a: &[f64], n: usize, out: &mut [f64]) {
     }
     for &i in &rows[..k] {
         let yi = y[i];
-        for (o, x) in out.iter_mut().zip(&a[i * n..(i + 1) * n]) {
+        for (o, x) in out.iter_mut().zip(row(i)) {
             *o += yi * *x;
         }
     }
@@ -815,6 +834,40 @@ mod tests {
     }
 
     #[test]
+    fn signed_unit_columns_price_as_the_dense_pass_does() {
+        // The steering LP's deviation columns +-e_i / lambda: computed from y directly, bit for
+        // bit the dense pass's values (zeros in y included).
+        let mut s = 11u64;
+        for trial in 0..50 {
+            let m = 1 + trial % 13;
+            let dense = m + trial % 17;
+            let n = dense + 2 * m;
+            let unit = 1.0 / 1000.0;
+            let mut a: Vec<f64> = (0..m * n).map(|_| lcg(&mut s)).collect();
+            for i in 0..m {
+                for j in dense..n {
+                    a[i * n + j] = 0.0;
+                }
+                a[i * n + dense + 2 * i] = unit;
+                a[i * n + dense + 2 * i + 1] = -1.0 / 1000.0;
+            }
+            let y: Vec<f64> = (0..m).map(|i| if i % 3 == 1 { 0.0 } else { lcg(&mut s) }).collect();
+            let b = vec![0.0; m];
+            let lp = Problem { a: &a, b: &b, m, n, signed_units: None };
+            let (mut full, mut units) = (vec![0.0; n], vec![0.0; n]);
+            row_times_problem(&y, lp, &mut full);
+            row_times_problem(&y, Problem { signed_units: Some(unit), ..lp }, &mut units);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&full), bits(&units), "trial {trial}");
+            // The control: another scale is seen.
+            if y.iter().any(|&v| v != 0.0) {
+                row_times_problem(&y, Problem { signed_units: Some(unit * 1.5), ..lp }, &mut units);
+                assert_ne!(bits(&full), bits(&units), "trial {trial}");
+            }
+        }
+    }
+
+    #[test]
     fn a_small_lp_by_hand() {
         // x1 + x2 = 1, x1 - x2 = 0.5: x = (0.75, 0.25) with objective 1 (the only solution).
         let a = [1.0, 1.0, 1.0, -1.0];
@@ -826,6 +879,7 @@ mod tests {
                 b: &b,
                 m: 2,
                 n: 2,
+                signed_units: None,
             },
             f64::INFINITY,
             100,
@@ -839,6 +893,7 @@ mod tests {
                 b: &[-1.0],
                 m: 1,
                 n: 2,
+                signed_units: None,
             },
             f64::INFINITY,
             100,
@@ -863,7 +918,7 @@ mod tests {
             // b in the cone of the first m columns' positive mix: feasible.
             let b: Vec<f64> = (0..m).map(|i| (0..m).map(|j| a[i * n + j] * 0.5).sum()).collect();
             let mut ws = DualWorkspace::default();
-            if ws.solve(Problem { a: &a, b: &b, m, n }, f64::INFINITY, 10_000) != Outcome::Optimal {
+            if ws.solve(Problem { a: &a, b: &b, m, n, signed_units: None }, f64::INFINITY, 10_000) != Outcome::Optimal {
                 continue;
             }
             let basis = ws.basis[..m].to_vec();
@@ -871,7 +926,7 @@ mod tests {
             let eps = 0.02 * (1 + trial % 5) as f64;
             let a2: Vec<f64> = a.iter().map(|v| v + eps * lcg(&mut s)).collect();
             let b2: Vec<f64> = b.iter().map(|v| v + eps * lcg(&mut s)).collect();
-            let lp = Problem { a: &a2, b: &b2, m, n };
+            let lp = Problem { a: &a2, b: &b2, m, n, signed_units: None };
             let mut cold = DualWorkspace::default();
             let expected = cold.solve(lp, f64::INFINITY, 10_000);
             let mut warm = DualWorkspace::default();
@@ -906,7 +961,7 @@ mod tests {
             let n = m + 1 + (trial * 7) % 40;
             let a: Vec<f64> = (0..m * n).map(|_| lcg(&mut s)).collect();
             let b: Vec<f64> = (0..m).map(|_| lcg(&mut s)).collect();
-            let lp = Problem { a: &a, b: &b, m, n };
+            let lp = Problem { a: &a, b: &b, m, n, signed_units: None };
             let mut ws = DualWorkspace::default();
             match ws.solve(lp, f64::INFINITY, 10_000) {
                 Outcome::Optimal => {

@@ -519,6 +519,7 @@ fn solve_dual(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Op
         b: &ws.rhs[..dims],
         m: dims,
         n,
+        signed_units: None,
     };
     let limit = match mode {
         MarginMode::Verdict => 1.0 + n as f64 * MARGIN_TOL,
