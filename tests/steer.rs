@@ -628,11 +628,18 @@ fn a_controller_without_verdicts_decides_and_moves_the_same() {
     assert_eq!(with.end_um, without.end_um);
     assert_eq!(with.control_steps, without.control_steps);
     for (a, b) in with.steps.iter().zip(&without.steps) {
-        assert_eq!((&a.decision.weights, a.decision.rule), (&b.decision.weights, b.decision.rule));
+        assert_eq!(
+            (&a.decision.weights, a.decision.rule),
+            (&b.decision.weights, b.decision.rule)
+        );
         assert_eq!(b.decision.class, None);
         assert!(b.decision.margin.is_nan() && !b.decision.controllable);
     }
     // The control: with verdicts every step has a class and a margin.
-    assert!(with.steps.iter().all(|s| s.decision.class.is_some() && !s.decision.margin.is_nan()));
+    assert!(
+        with.steps
+            .iter()
+            .all(|s| s.decision.class.is_some() && !s.decision.margin.is_nan())
+    );
     assert!(without.controllable_share.is_nan() && with.controllable_share > 0.0);
 }

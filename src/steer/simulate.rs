@@ -15,9 +15,9 @@
 //! walls reflect. Every random number comes from one stream per run (`sampling::stream`), so
 //! a seed gives the same run on every machine.
 
-use super::{Growths, Model};
 use super::policy::{Controller, Decision, Multiplexer, Rule, distance};
 use super::timing::Timing;
+use super::{Growths, Model};
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;

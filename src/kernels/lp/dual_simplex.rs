@@ -853,15 +853,35 @@ mod tests {
             }
             let y: Vec<f64> = (0..m).map(|i| if i % 3 == 1 { 0.0 } else { lcg(&mut s) }).collect();
             let b = vec![0.0; m];
-            let lp = Problem { a: &a, b: &b, m, n, signed_units: None };
+            let lp = Problem {
+                a: &a,
+                b: &b,
+                m,
+                n,
+                signed_units: None,
+            };
             let (mut full, mut units) = (vec![0.0; n], vec![0.0; n]);
             row_times_problem(&y, lp, &mut full);
-            row_times_problem(&y, Problem { signed_units: Some(unit), ..lp }, &mut units);
+            row_times_problem(
+                &y,
+                Problem {
+                    signed_units: Some(unit),
+                    ..lp
+                },
+                &mut units,
+            );
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&full), bits(&units), "trial {trial}");
             // The control: another scale is seen.
             if y.iter().any(|&v| v != 0.0) {
-                row_times_problem(&y, Problem { signed_units: Some(unit * 1.5), ..lp }, &mut units);
+                row_times_problem(
+                    &y,
+                    Problem {
+                        signed_units: Some(unit * 1.5),
+                        ..lp
+                    },
+                    &mut units,
+                );
                 assert_ne!(bits(&full), bits(&units), "trial {trial}");
             }
         }
@@ -918,7 +938,18 @@ mod tests {
             // b in the cone of the first m columns' positive mix: feasible.
             let b: Vec<f64> = (0..m).map(|i| (0..m).map(|j| a[i * n + j] * 0.5).sum()).collect();
             let mut ws = DualWorkspace::default();
-            if ws.solve(Problem { a: &a, b: &b, m, n, signed_units: None }, f64::INFINITY, 10_000) != Outcome::Optimal {
+            if ws.solve(
+                Problem {
+                    a: &a,
+                    b: &b,
+                    m,
+                    n,
+                    signed_units: None,
+                },
+                f64::INFINITY,
+                10_000,
+            ) != Outcome::Optimal
+            {
                 continue;
             }
             let basis = ws.basis[..m].to_vec();
@@ -926,7 +957,13 @@ mod tests {
             let eps = 0.02 * (1 + trial % 5) as f64;
             let a2: Vec<f64> = a.iter().map(|v| v + eps * lcg(&mut s)).collect();
             let b2: Vec<f64> = b.iter().map(|v| v + eps * lcg(&mut s)).collect();
-            let lp = Problem { a: &a2, b: &b2, m, n, signed_units: None };
+            let lp = Problem {
+                a: &a2,
+                b: &b2,
+                m,
+                n,
+                signed_units: None,
+            };
             let mut cold = DualWorkspace::default();
             let expected = cold.solve(lp, f64::INFINITY, 10_000);
             let mut warm = DualWorkspace::default();
@@ -961,7 +998,13 @@ mod tests {
             let n = m + 1 + (trial * 7) % 40;
             let a: Vec<f64> = (0..m * n).map(|_| lcg(&mut s)).collect();
             let b: Vec<f64> = (0..m).map(|_| lcg(&mut s)).collect();
-            let lp = Problem { a: &a, b: &b, m, n, signed_units: None };
+            let lp = Problem {
+                a: &a,
+                b: &b,
+                m,
+                n,
+                signed_units: None,
+            };
             let mut ws = DualWorkspace::default();
             match ws.solve(lp, f64::INFINITY, 10_000) {
                 Outcome::Optimal => {
