@@ -87,17 +87,27 @@ fn ln_tan_pi(d: f64) -> f64 {
 /// Works on the distance `d = min(y, 1 - y)` to the nearer border, which obeys
 /// `tan(pi d(t)) = tan(pi d0) exp(s)` on both halves of the cell (Lemma 2's reflection).
 pub fn cell_flow(y0: f64, s: f64) -> f64 {
+    by_nearer_border(y0, |d0| {
+        let g = ln_tan_pi(d0) + s;
+        // tan(pi d) = e^g; below 1 solve for d, above it for 1/2 - d (tan(pi (1/2 - d)) = e^-g).
+        if g <= 0.0 {
+            g.exp().atan() / PI
+        } else {
+            0.5 - (-g).exp().atan() / PI
+        }
+    })
+}
+
+/// A cell coordinate `y0` moved by `flow`, which maps the distance `d0` to the nearer border
+/// (in `]0, 1/2[`) to its new distance: the borders and the middle stay where they are, and
+/// the upper half is the lower one reflected.
+#[inline(always)]
+fn by_nearer_border(y0: f64, flow: impl FnOnce(f64) -> f64) -> f64 {
     if y0 <= 0.0 || y0 >= 1.0 || y0 == 0.5 {
         return y0;
     }
     let (d0, upper) = if y0 < 0.5 { (y0, false) } else { (1.0 - y0, true) };
-    let g = ln_tan_pi(d0) + s;
-    // tan(pi d) = e^g; below 1 solve for d, above it for 1/2 - d (tan(pi (1/2 - d)) = e^-g).
-    let d = if g <= 0.0 {
-        g.exp().atan() / PI
-    } else {
-        0.5 - (-g).exp().atan() / PI
-    };
+    let d = flow(d0);
     if upper { 1.0 - d } else { d }
 }
 
@@ -107,41 +117,43 @@ pub fn cell_flow(y0: f64, s: f64) -> f64 {
 /// agrees with `cell_flow` to a few ulps (a test). `e^s` may overflow to infinity or vanish:
 /// the limits are the borders' (1/2 and 0), as there.
 pub fn cell_flow_by(y0: f64, growth: f64) -> f64 {
-    if y0 <= 0.0 || y0 >= 1.0 || y0 == 0.5 {
-        return y0;
-    }
-    let (d0, upper) = if y0 < 0.5 { (y0, false) } else { (1.0 - y0, true) };
-    // tan(pi d0), accurate at both ends (as `ln_tan_pi`), times the growth.
-    let t = if d0 <= 0.25 {
-        (PI * d0).tan() * growth
-    } else {
-        growth / (PI * (0.5 - d0)).tan()
-    };
-    // Below 1 solve for d, above it for 1/2 - d (tan(pi (1/2 - d)) = 1 / t).
-    let d = if t <= 1.0 {
-        t.atan() / PI
-    } else {
-        0.5 - (1.0 / t).atan() / PI
-    };
-    if upper { 1.0 - d } else { d }
+    by_nearer_border(y0, |d0| {
+        // tan(pi d0), accurate at both ends (as `ln_tan_pi`), times the growth.
+        let t = if d0 <= 0.25 {
+            (PI * d0).tan() * growth
+        } else {
+            growth / (PI * (0.5 - d0)).tan()
+        };
+        // Below 1 solve for d, above it for 1/2 - d (tan(pi (1/2 - d)) = 1 / t).
+        if t <= 1.0 {
+            t.atan() / PI
+        } else {
+            0.5 - (1.0 / t).atan() / PI
+        }
+    })
 }
 
 /// [`position`] with the growth `e^s` of its cell flow given (`s = 2 pi a u^2 t`).
 pub fn position_by(x0: f64, u: u32, growth: f64) -> f64 {
+    in_cell(x0, u, |y| cell_flow_by(y, growth))
+}
+
+/// A coordinate `x0` moved within its cell of mode `u` by `flow` (on the cell's own
+/// coordinate in `[0, 1]`).
+#[inline(always)]
+fn in_cell(x0: f64, u: u32, flow: impl FnOnce(f64) -> f64) -> f64 {
     let uf = u as f64;
     let z = uf * x0;
     let j = z.floor();
-    (j + cell_flow_by(z - j, growth)) / uf
+    (j + flow(z - j)) / uf
 }
 
 /// Coordinate `x0` after time `t` (s) under mode `u` with coefficient `a` (1/s): the
 /// closed-form solution of eq. (11).
 pub fn position(x0: f64, u: u32, a: f64, t: f64) -> f64 {
     let uf = u as f64;
-    let z = uf * x0;
-    let j = z.floor();
     let s = 2.0 * PI * a * uf * uf * t;
-    (j + cell_flow(z - j, s)) / uf
+    in_cell(x0, u, |y| cell_flow(y, s))
 }
 
 /// One coordinate of a state: its value, and the exact fraction it equals while it has not

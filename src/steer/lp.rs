@@ -74,12 +74,6 @@ impl Workspace {
         self.hits = 0;
     }
 
-    /// The last solve's dual simplex counts: pivots (all), of which a warm start's primal
-    /// ones, and rebuilds of the factors.
-    pub fn counts(&self) -> (usize, usize, usize) {
-        (self.dual.pivots, self.dual.primal_pivots, self.dual.refactors)
-    }
-
     fn worth_trying(&self) -> bool {
         self.tries < 4 || 2 * self.hits >= self.tries
     }

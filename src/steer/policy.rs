@@ -122,7 +122,8 @@ pub struct Controller {
     /// Whether each decision classifies the seen state (`Decision::class`, `margin`,
     /// `authority_um_s`); on by default. No rule's choice depends on it: a study that reads
     /// neither turns it off (`trials::run_cell`), so that its decisions skip the
-    /// n-dimensional test (at p = 60 / N = 600 about a fifth of a trial's time).
+    /// n-dimensional test (at p = 60 / N = 600, 17 % of trial 0's time). See
+    /// [`Controller::with_verdicts`].
     pub verdicts: bool,
     velocities: Vec<f64>,
     costs: Vec<f64>,
@@ -176,14 +177,15 @@ impl Controller {
         self
     }
 
+    /// The same controller with its per-decision verdicts on or off ([`Controller::verdicts`]).
+    pub fn with_verdicts(mut self, verdicts: bool) -> Controller {
+        self.verdicts = verdicts;
+        self
+    }
+
     /// Simplex pivots of the last LP solve, and whether it started from the last basis.
     pub fn last_lp(&self) -> (usize, bool) {
         (self.lp_pivots, self.lp.started_warm)
-    }
-
-    /// The LP's workspace (its last solve's counts, `lp::Workspace::counts`).
-    pub fn lp_workspace(&self) -> &LpWorkspace {
-        &self.lp
     }
 
     /// Over every LP decision since the controller was made: the decisions, their simplex

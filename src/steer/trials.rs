@@ -198,13 +198,10 @@ pub fn run_cell(
         .map_init(
             || {
                 (
-                    {
-                        let mut c = Controller::new(controller_model.clone(), policy, study.setup.timing)
-                            .with_objective(study.objective);
-                        // A study counts endings, steps and time: no verdict per step.
-                        c.verdicts = false;
-                        c
-                    },
+                    // A study counts endings, steps and time: no verdict per step.
+                    Controller::new(controller_model.clone(), policy, study.setup.timing)
+                        .with_objective(study.objective)
+                        .with_verdicts(false),
                     NdWorkspace::new(),
                     vec![0.0; n * p],
                 )

@@ -125,8 +125,7 @@ fn decision_latency(p: usize, n: u32, decisions: usize) -> Result<Vec<Entry>, Ap
         let mut c = Controller::new(c.model.clone(), Policy::Lp, Timing::AUTO).with_objective(objective);
         // The same decisions without the verdict (what a study's steps cost): the same
         // states in the same order, so the same warm bases.
-        let mut bare = c.clone();
-        bare.verdicts = false;
+        let mut bare = c.clone().with_verdicts(false);
         continuous_point(11, p, 0, &mut x);
         continuous_point(12, p, 0, &mut t);
         let (mut xu, tu): (Vec<f64>, Vec<f64>) = (

@@ -140,6 +140,19 @@ pub struct Problem<'a> {
     pub signed_units: Option<f64>,
 }
 
+impl<'a> Problem<'a> {
+    /// A problem whose columns are all stored and priced as they are (no signed units).
+    pub fn dense(a: &'a [f64], b: &'a [f64], m: usize, n: usize) -> Problem<'a> {
+        Problem {
+            a,
+            b,
+            m,
+            n,
+            signed_units: None,
+        }
+    }
+}
+
 impl DualWorkspace {
     fn prepare(&mut self, m: usize, n: usize) {
         self.m = m;
@@ -853,13 +866,7 @@ mod tests {
             }
             let y: Vec<f64> = (0..m).map(|i| if i % 3 == 1 { 0.0 } else { lcg(&mut s) }).collect();
             let b = vec![0.0; m];
-            let lp = Problem {
-                a: &a,
-                b: &b,
-                m,
-                n,
-                signed_units: None,
-            };
+            let lp = Problem::dense(&a, &b, m, n);
             let (mut full, mut units) = (vec![0.0; n], vec![0.0; n]);
             row_times_problem(&y, lp, &mut full);
             row_times_problem(
@@ -893,31 +900,11 @@ mod tests {
         let a = [1.0, 1.0, 1.0, -1.0];
         let b = [1.0, 0.5];
         let mut ws = DualWorkspace::default();
-        let out = ws.solve(
-            Problem {
-                a: &a,
-                b: &b,
-                m: 2,
-                n: 2,
-                signed_units: None,
-            },
-            f64::INFINITY,
-            100,
-        );
+        let out = ws.solve(Problem::dense(&a, &b, 2, 2), f64::INFINITY, 100);
         assert_eq!(out, Outcome::Optimal);
         assert!((ws.objective() - 1.0).abs() < 1e-12);
         // x1 + x2 = -1 has no nonnegative solution: the ray y = -1 has y.A <= 0, y.b > 0.
-        let out = ws.solve(
-            Problem {
-                a: &[1.0, 1.0],
-                b: &[-1.0],
-                m: 1,
-                n: 2,
-                signed_units: None,
-            },
-            f64::INFINITY,
-            100,
-        );
+        let out = ws.solve(Problem::dense(&[1.0, 1.0], &[-1.0], 1, 2), f64::INFINITY, 100);
         assert_eq!(out, Outcome::Infeasible);
         let mut y = [0.0];
         ws.ray(&mut y);
@@ -938,18 +925,7 @@ mod tests {
             // b in the cone of the first m columns' positive mix: feasible.
             let b: Vec<f64> = (0..m).map(|i| (0..m).map(|j| a[i * n + j] * 0.5).sum()).collect();
             let mut ws = DualWorkspace::default();
-            if ws.solve(
-                Problem {
-                    a: &a,
-                    b: &b,
-                    m,
-                    n,
-                    signed_units: None,
-                },
-                f64::INFINITY,
-                10_000,
-            ) != Outcome::Optimal
-            {
+            if ws.solve(Problem::dense(&a, &b, m, n), f64::INFINITY, 10_000) != Outcome::Optimal {
                 continue;
             }
             let basis = ws.basis[..m].to_vec();
@@ -957,13 +933,7 @@ mod tests {
             let eps = 0.02 * (1 + trial % 5) as f64;
             let a2: Vec<f64> = a.iter().map(|v| v + eps * lcg(&mut s)).collect();
             let b2: Vec<f64> = b.iter().map(|v| v + eps * lcg(&mut s)).collect();
-            let lp = Problem {
-                a: &a2,
-                b: &b2,
-                m,
-                n,
-                signed_units: None,
-            };
+            let lp = Problem::dense(&a2, &b2, m, n);
             let mut cold = DualWorkspace::default();
             let expected = cold.solve(lp, f64::INFINITY, 10_000);
             let mut warm = DualWorkspace::default();
@@ -998,13 +968,7 @@ mod tests {
             let n = m + 1 + (trial * 7) % 40;
             let a: Vec<f64> = (0..m * n).map(|_| lcg(&mut s)).collect();
             let b: Vec<f64> = (0..m).map(|_| lcg(&mut s)).collect();
-            let lp = Problem {
-                a: &a,
-                b: &b,
-                m,
-                n,
-                signed_units: None,
-            };
+            let lp = Problem::dense(&a, &b, m, n);
             let mut ws = DualWorkspace::default();
             match ws.solve(lp, f64::INFINITY, 10_000) {
                 Outcome::Optimal => {

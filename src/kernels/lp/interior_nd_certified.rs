@@ -514,13 +514,7 @@ fn solve_dual(dims: usize, n: usize, mode: MarginMode, ws: &mut Workspace) -> Op
             *x = unit[j * dims + i] - mean;
         }
     }
-    let lp = Problem {
-        a: &ws.matrix[..dims * n],
-        b: &ws.rhs[..dims],
-        m: dims,
-        n,
-        signed_units: None,
-    };
+    let lp = Problem::dense(&ws.matrix[..dims * n], &ws.rhs[..dims], dims, n);
     let limit = match mode {
         MarginMode::Verdict => 1.0 + n as f64 * MARGIN_TOL,
         MarginMode::Exact => f64::INFINITY,
