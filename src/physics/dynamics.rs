@@ -134,8 +134,62 @@ pub fn cell_flow_by(y0: f64, growth: f64) -> f64 {
 }
 
 /// [`position`] with the growth `e^s` of its cell flow given (`s = 2 pi a u^2 t`).
+/// The scalar form of [`positions_by`], which the steering loop plays (and tests hold to this).
 pub fn position_by(x0: f64, u: u32, growth: f64) -> f64 {
     in_cell(x0, u, |y| cell_flow_by(y, growth))
+}
+
+/// [`position_by`] for a whole state at once: every coordinate `x_um[i]` (um, in a channel
+/// `height_um` high) moved under mode `u` with growth `growths[i]`, four at a time through
+/// `wide`'s vectorised sine, cosine and arctangent (the Cephes algorithms of libm's, in SIMD
+/// lanes). The same closed form as `cell_flow_by`, operation for operation, except that
+/// `tan(pi d0)` is `sin / cos` and that every branch is a lane select; the two agree to a few
+/// ulps (a test holds the batch to the scalar form and `wide`'s functions to libm's on the
+/// ranges used: `pi d0` in `]0, pi/4]`, arctangents of `[0, 1]`). Each coordinate takes the
+/// same lane arithmetic wherever it sits in the state (the last group is padded), so a run
+/// and its replay agree bit for bit.
+pub fn positions_by(x_um: &mut [f64], u: u32, growths: &[f64], height_um: f64) {
+    debug_assert_eq!(x_um.len(), growths.len());
+    let mut xs = x_um.chunks_exact_mut(4);
+    let mut gs = growths.chunks_exact(4);
+    for (x, g) in (&mut xs).zip(&mut gs) {
+        let moved = lanes_by([x[0], x[1], x[2], x[3]], [g[0], g[1], g[2], g[3]], u, height_um);
+        x.copy_from_slice(&moved);
+    }
+    let (x, g) = (xs.into_remainder(), gs.remainder());
+    if !x.is_empty() {
+        // Padding lanes sit on a border (0 stays 0) with unit growth.
+        let (mut xl, mut gl) = ([0.0; 4], [1.0; 4]);
+        xl[..x.len()].copy_from_slice(x);
+        gl[..g.len()].copy_from_slice(g);
+        let moved = lanes_by(xl, gl, u, height_um);
+        x.copy_from_slice(&moved[..x.len()]);
+    }
+}
+
+/// Four lanes of [`positions_by`]: `in_cell`, `by_nearer_border` and `cell_flow_by` with
+/// their branches as selects.
+#[inline(always)]
+fn lanes_by(x_um: [f64; 4], growth: [f64; 4], u: u32, height_um: f64) -> [f64; 4] {
+    use wide::f64x4;
+    let (zero, one, half, pi) = (f64x4::ZERO, f64x4::ONE, f64x4::splat(0.5), f64x4::splat(PI));
+    let (uf, h, g) = (f64x4::splat(u as f64), f64x4::splat(height_um), f64x4::from(growth));
+    let z = uf * (f64x4::from(x_um) / h);
+    let j = z.floor();
+    let y0 = z - j;
+    let fixed = y0.simd_le(zero) | y0.simd_ge(one) | y0.simd_eq(half);
+    let upper = y0.simd_gt(half);
+    let d0 = upper.select(one - y0, y0);
+    // tan(pi d0) from the nearer end: below 1/4 directly, above it as 1 / tan(pi (1/2 - d0)).
+    let near = d0.simd_le(f64x4::splat(0.25));
+    let (sin, cos) = (pi * near.select(d0, half - d0)).sin_cos();
+    let t = near.select(sin / cos * g, g / (sin / cos));
+    // Below 1 solve for d, above it for 1/2 - d.
+    let below = t.simd_le(one);
+    let angle = below.select(t, one / t).atan() / pi;
+    let d = below.select(angle, half - angle);
+    let y = fixed.select(y0, upper.select(one - d, d));
+    ((j + y) / uf * h).to_array()
 }
 
 /// A coordinate `x0` moved within its cell of mode `u` by `flow` (on the cell's own
@@ -510,6 +564,82 @@ mod tests {
         }
         assert_eq!(cell_flow_by(0.2, f64::INFINITY), 0.5);
         assert_eq!(cell_flow_by(0.2, 0.0), 0.0);
+    }
+
+    #[test]
+    fn the_batch_flow_agrees_with_the_scalar_one() {
+        // Every coordinate of a state through `positions_by` against `position_by` one at a
+        // time: the cells of several modes, growths from vanishing to overflowing, the borders,
+        // the middles and the quarter points (where the tangent switches ends), and a state
+        // whose length is not a multiple of four.
+        let h = 800.0;
+        let mut worst = 0.0f64;
+        let mut compared = 0usize;
+        for u in [1u32, 2, 7, 157, 600] {
+            let cell = h / u as f64;
+            let mut x: Vec<f64> = (0..4001)
+                .map(|k| (k as f64 / 4000.0) * h * (1.0 - 1e-12) + 1e-9 * (k % 5) as f64)
+                .collect();
+            x.extend([0.0, h, 0.25 * cell, 0.5 * cell, 0.75 * cell, cell, 1.5 * cell]);
+            for s in [-800.0, -35.0, -1.0, -1e-9, 0.0, 1e-9, 0.3, 4.0, 40.0, 800.0] {
+                let growths: Vec<f64> = (0..x.len())
+                    .map(|i| f64::exp(s * (1.0 + 0.01 * (i % 3) as f64)))
+                    .collect();
+                let mut batch = x.clone();
+                positions_by(&mut batch, u, &growths, h);
+                for ((&x0, &g), &b) in x.iter().zip(&growths).zip(&batch) {
+                    let scalar = position_by(x0 / h, u, g) * h;
+                    // In ulps of the coordinate (or of its cell, near 0): one ulp of the cell
+                    // coordinate may round `j + y` to a neighbour.
+                    worst = worst.max((b - scalar).abs() / (f64::EPSILON * scalar.abs().max(cell)));
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared > 200_000);
+        assert!(worst <= 4.0, "worst {worst} ulps");
+        // Fixed points stay put exactly, and the limits of the growth are the borders'.
+        let mut fixed = vec![0.0, 400.0, 200.0, 800.0, 600.0];
+        positions_by(&mut fixed, 2, &[5.0; 5], h);
+        assert_eq!(fixed, vec![0.0, 400.0, 200.0, 800.0, 600.0]);
+        let mut ends = vec![10.0, 10.0, 790.0];
+        positions_by(&mut ends, 1, &[f64::INFINITY, 0.0, 0.0], h);
+        assert_eq!(ends, vec![400.0, 0.0, 800.0]);
+        // The control: one part in 1e9 of growth is seen.
+        let (mut a, mut b) = (vec![123.0], vec![123.0]);
+        positions_by(&mut a, 3, &[2.0], h);
+        positions_by(&mut b, 3, &[2.0 * (1.0 + 1e-9)], h);
+        assert!((a[0] - b[0]).abs() > 1e-10, "{:e}", a[0] - b[0]);
+    }
+
+    #[test]
+    fn the_vectorised_tangent_and_arctangent_match_libm_on_their_ranges() {
+        // `wide`'s sine / cosine over ]0, pi/4] and arctangent over [0, 1], the ranges the
+        // batch flow evaluates, against std's (libm's) in ulps of the result.
+        use wide::f64x4;
+        let ulps = |a: f64, b: f64| (a - b).abs() / (f64::EPSILON * b.abs().max(f64::MIN_POSITIVE));
+        let worst = |f: &dyn Fn(f64x4) -> f64x4, g: &dyn Fn(f64) -> f64, from: f64, to: f64| {
+            let mut worst = 0.0f64;
+            for k in 0..50_000 {
+                let xs: [f64; 4] = std::array::from_fn(|l| from + (to - from) * ((4 * k + l) as f64 + 0.5) / 200_000.0);
+                for (x, y) in xs.iter().zip(f(f64x4::from(xs)).to_array()) {
+                    worst = worst.max(ulps(y, g(*x)));
+                }
+            }
+            worst
+        };
+        let tan = |x: f64x4| {
+            let (s, c) = x.sin_cos();
+            s / c
+        };
+        let (t, a) = (
+            worst(&tan, &f64::tan, 1e-300, std::f64::consts::FRAC_PI_4),
+            worst(&|x: f64x4| x.atan(), &f64::atan, 0.0, 1.0),
+        );
+        assert!(t <= 4.0 && a <= 4.0, "tan {t} ulps, atan {a} ulps");
+        // The control: the same check on single precision's tangent fails.
+        let single = |x: f64x4| f64x4::from(x.to_array().map(|v| (v as f32).tan() as f64));
+        assert!(worst(&single, &f64::tan, 0.1, 0.7) > 1e6);
     }
 
     #[test]

@@ -18,7 +18,7 @@ pub mod timing;
 pub mod trials;
 
 use crate::field::{Field, FieldError, Tabulated, particle_scale};
-use crate::physics::dynamics::{Coefficients, position, position_by};
+use crate::physics::dynamics::{Coefficients, position, positions_by};
 use crate::physics::model::{ModeSet, Physics};
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -213,7 +213,9 @@ impl Model {
     /// sub-steps): each ideal mode's growths `e^s` over `t`, one per particle, are computed the
     /// first time it plays that `t` and kept in `growths` (the product form of the closed form,
     /// `physics::dynamics::cell_flow_by`: a tangent and an arctangent per particle, where
-    /// `flow` also takes a logarithm and an exponential). Tabulated fields flow as in `flow`.
+    /// `flow` also takes a logarithm and an exponential), and the state moves four particles
+    /// at a time (`physics::dynamics::positions_by`, SIMD lanes). Tabulated fields flow as in
+    /// `flow`.
     pub fn flow_with(&self, j: usize, x_um: &mut [f64], t: f64, growths: &mut Growths) {
         let Kind::Ideal { a } = &self.kind else {
             return self.flow(j, x_um, t);
@@ -236,10 +238,7 @@ impl Model {
             }
             growths.known[j] = true;
         }
-        let h = self.height_um;
-        for (x, &g) in x_um.iter_mut().zip(values.iter()) {
-            *x = position_by(*x / h, u, g) * h;
-        }
+        positions_by(x_um, u, values, self.height_um);
     }
 
     /// The largest rate |d v / d X| (1/s) of the mix `weights` over the channel, an upper
