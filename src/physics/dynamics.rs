@@ -141,9 +141,9 @@ pub fn position_by(x0: f64, u: u32, growth: f64) -> f64 {
 
 /// [`position_by`] for a whole state at once: every coordinate `x_um[i]` (um, in a channel
 /// `height_um` high) moved under mode `u` with growth `growths[i]`, four at a time through
-/// `wide`'s vectorised sine, cosine and arctangent (the Cephes algorithms of libm's, in SIMD
-/// lanes). The same closed form as `cell_flow_by`, operation for operation, except that
-/// `tan(pi d0)` is `sin / cos` and that every branch is a lane select; the two agree to a few
+/// `wide`'s vectorised sine, cosine and arctangent (SIMD ports of Cephes' polynomial
+/// approximations). The same closed form as `cell_flow_by`, operation for operation, except
+/// that `tan(pi d0)` is `sin / cos` and that every branch is a lane select; the two agree to a few
 /// ulps (a test holds the batch to the scalar form and `wide`'s functions to libm's on the
 /// ranges used: `pi d0` in `]0, pi/4]`, arctangents of `[0, 1]`). Each coordinate takes the
 /// same lane arithmetic wherever it sits in the state (the last group is padded), so a run
